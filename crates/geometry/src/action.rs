@@ -91,7 +91,10 @@ mod tests {
     #[test]
     fn action_json_shape() {
         let a = Action::Move(PolarAction::new(1.5, -0.25).unwrap());
-        assert_eq!(serde_json::to_string(&a).unwrap(), r#"{"type":"move","r_m":1.5,"theta_rad":-0.25}"#);
+        assert_eq!(
+            serde_json::to_string(&a).unwrap(),
+            r#"{"type":"move","r_m":1.5,"theta_rad":-0.25}"#
+        );
         assert_eq!(serde_json::to_string(&Action::Stop).unwrap(), r#"{"type":"stop"}"#);
         let back: Action = serde_json::from_str(r#"{"type":"stop"}"#).unwrap();
         assert_eq!(back, Action::Stop);

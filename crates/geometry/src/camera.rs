@@ -3,7 +3,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GeometryError, finite};
-use crate::math::{Isometry3, Matrix3, Point3, Real, Rotation3, Translation3, UnitQuaternion, Vec3};
+use crate::math::{
+    Isometry3, Matrix3, Point3, Real, Rotation3, Translation3, UnitQuaternion, Vec3,
+};
 use crate::pose::AgentPose;
 use crate::view::ViewLabel;
 
@@ -149,7 +151,7 @@ impl CameraIntrinsics {
     /// lie outside the image; see [`Projection::pixel_index`].
     pub fn project_from_camera(&self, point_in_camera: &Point3) -> Option<Projection> {
         let depth = point_in_camera.z;
-        if !(depth > 0.0) {
+        if depth.is_nan() || depth <= 0.0 {
             return None;
         }
         let u = self.cx() + self.fx() * point_in_camera.x / depth;
@@ -302,6 +304,7 @@ pub fn camera_from_world(pose: &AgentPose, mount: &CameraMount, view: ViewLabel)
 
 /// A posed pinhole camera: intrinsics plus where the camera is in the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::struct_field_names, reason = "transforms are named by what they map")]
 pub struct Camera {
     intrinsics: CameraIntrinsics,
     world_from_camera: Isometry3,
@@ -422,8 +425,12 @@ mod tests {
     #[test]
     fn point_behind_camera_does_not_project() {
         let pose = AgentPose::new(Point3::origin(), 0.0).unwrap();
-        let cam =
-            Camera::for_view(CameraIntrinsics::default(), &pose, &CameraMount::default(), ViewLabel::Deg90);
+        let cam = Camera::for_view(
+            CameraIntrinsics::default(),
+            &pose,
+            &CameraMount::default(),
+            ViewLabel::Deg90,
+        );
         // View 90 looks along −Y; a point at +Y is behind it.
         assert_eq!(cam.project(&Point3::new(0.0, 3.0, 0.88)), None);
         // A point in the image plane through the optical centre (λ = 0) does not project either.

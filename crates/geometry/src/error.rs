@@ -64,9 +64,5 @@ pub enum GeometryError {
 
 /// Checks that `value` is finite, naming `field` in the error.
 pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, GeometryError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(GeometryError::NonFinite { field, value })
-    }
+    if value.is_finite() { Ok(value) } else { Err(GeometryError::NonFinite { field, value }) }
 }

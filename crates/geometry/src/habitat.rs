@@ -133,11 +133,7 @@ mod tests {
         let s = (PI / 4.0).sin();
         let q = [0.0, s, 0.0, s];
         assert_relative_eq!(yaw_from_habitat_rotation(q).unwrap(), PI / 2.0, epsilon = 1e-12);
-        assert_relative_eq!(
-            habitat_rotation_from_yaw(PI / 2.0)[1],
-            s,
-            epsilon = 1e-12
-        );
+        assert_relative_eq!(habitat_rotation_from_yaw(PI / 2.0)[1], s, epsilon = 1e-12);
     }
 
     #[test]

@@ -21,7 +21,7 @@ impl std::fmt::Debug for ImageMask {
             .field("width", &self.width)
             .field("height", &self.height)
             .field("set", &self.count_set())
-            .finish()
+            .finish_non_exhaustive()
     }
 }
 

@@ -1,5 +1,7 @@
 //! Known values and round trips for the camera model and the Habitat conversion.
 
+#![allow(clippy::unwrap_used, reason = "test helpers: a failed unwrap is a failed test")]
+
 use approx::assert_relative_eq;
 use proptest::prelude::*;
 use rememnav_geometry::habitat::{
@@ -7,7 +9,7 @@ use rememnav_geometry::habitat::{
     yaw_from_habitat_rotation,
 };
 use rememnav_geometry::{
-    AgentPose, Camera, CameraIntrinsics, CameraMount, PolarAction, Point3, ViewLabel,
+    AgentPose, Camera, CameraIntrinsics, CameraMount, Point3, PolarAction, ViewLabel,
     camera_from_world, endpoint_in_world, world_from_camera, wrap_angle,
 };
 

@@ -5,13 +5,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::MemoryError;
 
-/// The paper's internal stop distance d_stop = 0.8 m (planar, to the mean goal estimate).
+/// The paper's internal stop distance `d_stop` = 0.8 m (planar, to the mean goal estimate).
 pub const DEFAULT_STOP_DISTANCE_M: Real = 0.8;
 
 /// Goal estimates **g**ₜʷ gathered while approaching a verified target.
 ///
 /// The agent stops once the planar distance from its position to the mean estimate,
-/// `d_goal = ‖(pₜ − ḡₜ)_xy‖₂`, drops below d_stop.
+/// `d_goal = ‖(pₜ − ḡₜ)_xy‖₂`, drops below `d_stop`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GoalBuffer {
     estimates: Vec<Point3>,
@@ -64,13 +64,13 @@ impl GoalBuffer {
         Some(Point3::from(sum / self.estimates.len() as Real))
     }
 
-    /// d_goal = ‖(pₜʷ − ḡₜʷ)_xy‖₂ (Eq. 15), or `None` when the buffer is empty.
+    /// `d_goal = ‖(pₜʷ − ḡₜʷ)_xy‖₂` (Eq. 15), or `None` when the buffer is empty.
     pub fn planar_distance(&self, position: &Point3) -> Option<Real> {
         self.mean().map(|g| (position.x - g.x).hypot(position.y - g.y))
     }
 
     /// Whether the agent at `position` should stop: the buffer is non-empty and
-    /// d_goal < `d_stop_m` (strictly).
+    /// `d_goal < d_stop_m` (strictly).
     pub fn should_stop(&self, position: &Point3, d_stop_m: Real) -> bool {
         self.planar_distance(position).is_some_and(|d| d < d_stop_m)
     }

@@ -6,7 +6,7 @@
 //!   front of the camera, inside the view's navigability mask and within τθ = 40° of its heading
 //!   (Eq. 5); [`Trigger::retrieve`] returns the furthest (Eq. 6).
 //! * [`GoalBuffer`]: goal estimates gathered while approaching a verified target, their mean and
-//!   the planar stop test against d_stop = 0.8 m (Eq. 13–15).
+//!   the planar stop test against `d_stop` = 0.8 m (Eq. 13–15).
 //!
 //! Nothing here reads a clock or a random number generator: the same inputs give the same
 //! outputs, bit for bit.

@@ -1,8 +1,7 @@
 //! The geometric trigger and historical retrieval (paper Eq. 4–6).
 
 use rememnav_geometry::{
-    AgentPose, Camera, CameraIntrinsics, CameraMount, ImageMask, Pixel, Real, ViewLabel,
-    wrap_angle,
+    AgentPose, Camera, CameraIntrinsics, CameraMount, ImageMask, Pixel, Real, ViewLabel, wrap_angle,
 };
 use serde::{Deserialize, Serialize};
 
@@ -81,7 +80,7 @@ pub struct TriggerHit {
     pub distance_m: Real,
 }
 
-/// The geometry trigger: 𝓘ₜʰⁱᵗ = { i | λᵢ > 0, (uᵢ, vᵢ) ∈ Mask_nav(a_dir), |Δθᵢ| < τθ } (Eq. 5).
+/// The geometry trigger: 𝓘ₜʰⁱᵗ = { i | λᵢ > 0, (uᵢ, vᵢ) ∈ `Mask_nav(a_dir)`, |Δθᵢ| < τθ } (Eq. 5).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Trigger {
@@ -121,7 +120,12 @@ impl Trigger {
     }
 
     /// Tests one node against Eq. 5.
-    fn test(&self, index: usize, node: &MemoryNode, query: &TriggerQuery<'_>) -> Option<TriggerHit> {
+    fn test(
+        &self,
+        index: usize,
+        node: &MemoryNode,
+        query: &TriggerQuery<'_>,
+    ) -> Option<TriggerHit> {
         // λᵢ [uᵢ vᵢ 1]ᵀ = K T_{w→t} [pᵢ 1]ᵀ, with λᵢ > 0.
         let projection = query.camera.project(&node.position)?;
         let (column, row) = projection.pixel_index(query.camera.intrinsics())?;
