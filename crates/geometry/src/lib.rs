@@ -30,25 +30,37 @@
 //! * **Habitat** (Y up, −Z forward, quaternions `[x, y, z, w]`) is converted in [`habitat`] only.
 //!
 //! ```text
-//!  Top view (world +Z out of the page)            Side view of one camera (view 330 ≈ ahead)
+//!  Top view (world +Z out of the page), agent heading ψ along body +X:
 //!
-//!              +Y (left)                                    optical +Z
-//!               ^                                  cam o---------__
-//!        view   |   view                            |  \  tilt      --__  (pitched down
-//!         270   |    330      heading ψ             |   v +Y (down)     --> by |tilt|)
-//!          <----+----/------->  +X (forward)   0.88 m|
-//!              / \  30° each side of the heading     |
-//!        210  /   \   30          view α looks      |
-//!            v  90 v              at yaw ψ − α     ==+======================= floor z = 0
-//!        150                                        agent base (body origin)
+//!                        270  (left, body +Y)
+//!                  210    |    330
+//!                     \   |   /          view α looks along yaw ψ − α:
+//!                      \  |  /           30 and 330 flank the heading by 30°,
+//!                       \ | /            90 is the agent's right, 270 its left
+//!          back  <-------(o)------->  heading ψ (body +X)
+//!                       / | \
+//!                      /  |  \
+//!                     /   |   \
+//!                  150    |    30
+//!                         90  (right, body −Y)
 //!
-//!  Image plane of a view (what the camera sees):
+//!  Side view of one view's camera:
 //!
-//!   (0,0) +-------------------------> u (columns)        optical frame: +X right, +Y down,
-//!         |                                              +Z into the picture
-//!         |          (W/2, H/2) principal point
-//!         |                +
-//!         v  v (rows)                                    λ [u v 1]ᵀ = K · camera_from_world · p
+//!        optical centre o - - - - - - - - - -  level
+//!        0.88 m above   | `-._    tilt = −0.25 rad (negative looks down)
+//!        the floor      |     `-._
+//!                       |         `-> optical +Z (the optical axis)
+//!                       |             optical +Y points down-and-back, +X to the right
+//!     ==================+=================================  floor, z = 0
+//!                  agent base = body origin
+//!
+//!  Image of a view:
+//!
+//!     (0,0) +------------------------------> u (columns)
+//!           |
+//!           |            + (W/2, H/2) principal point
+//!           |
+//!           v v (rows)          λ [u v 1]ᵀ = K · camera_from_world · p_world
 //! ```
 //!
 //! # Example
