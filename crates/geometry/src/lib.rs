@@ -87,6 +87,7 @@ mod action;
 mod camera;
 mod error;
 pub mod habitat;
+mod image;
 mod mask;
 pub mod math;
 mod pose;
@@ -99,6 +100,7 @@ pub use camera::{
     world_from_camera,
 };
 pub use error::GeometryError;
+pub use image::{DepthImage, ImageBuf, RgbImage, SemanticImage};
 pub use mask::ImageMask;
 pub use math::{Isometry3, Point3, Real, Vec3};
 pub use pose::{AgentPose, wrap_angle};
