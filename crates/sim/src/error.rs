@@ -24,7 +24,7 @@ pub enum SimError {
         reason: String,
     },
     /// A scene file could not be read as a scene (see [`crate::format`]).
-    #[error("scene file {path}: {problem}")]
+    #[error("{problem}: {path}")]
     SceneFile {
         /// The problem, saying where in the file.
         problem: SceneFileProblem,
@@ -32,7 +32,7 @@ pub enum SimError {
         path: PathBuf,
     },
     /// A file could not be read or written.
-    #[error("{action} {path}: {source}")]
+    #[error("{action} failed: {source}: {path}")]
     Io {
         /// What was being done, e.g. `"reading"`.
         action: &'static str,
