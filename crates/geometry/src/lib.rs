@@ -85,6 +85,7 @@
 
 mod action;
 mod camera;
+pub mod draw;
 mod error;
 pub mod habitat;
 mod image;

@@ -1,0 +1,165 @@
+//! Minimal drawing on [`RgbImage`]s: a built-in 5×7 bitmap font for labels and numbers, and the
+//! 2×3 panorama tiling of the six views (as WMNav shows them to the VLM).
+
+use crate::error::GeometryError;
+use crate::image::RgbImage;
+use crate::view::ViewLabel;
+
+/// Glyph rows (5 bits each, most significant bit on the left), top to bottom.
+type Glyph = [u8; 7];
+
+fn glyph(c: char) -> Option<Glyph> {
+    Some(match c {
+        '0' => [0x0e, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0e],
+        '1' => [0x04, 0x0c, 0x04, 0x04, 0x04, 0x04, 0x0e],
+        '2' => [0x0e, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1f],
+        '3' => [0x1e, 0x01, 0x01, 0x0e, 0x01, 0x01, 0x1e],
+        '4' => [0x02, 0x06, 0x0a, 0x12, 0x1f, 0x02, 0x02],
+        '5' => [0x1f, 0x10, 0x1e, 0x01, 0x01, 0x11, 0x0e],
+        '6' => [0x06, 0x08, 0x10, 0x1e, 0x11, 0x11, 0x0e],
+        '7' => [0x1f, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
+        '8' => [0x0e, 0x11, 0x11, 0x0e, 0x11, 0x11, 0x0e],
+        '9' => [0x0e, 0x11, 0x11, 0x0f, 0x01, 0x02, 0x0c],
+        'A' => [0x0e, 0x11, 0x11, 0x1f, 0x11, 0x11, 0x11],
+        'n' => [0x00, 0x00, 0x16, 0x19, 0x11, 0x11, 0x11],
+        'g' => [0x00, 0x0f, 0x11, 0x11, 0x0f, 0x01, 0x0e],
+        'l' => [0x0c, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0e],
+        'e' => [0x00, 0x00, 0x0e, 0x11, 0x1f, 0x10, 0x0e],
+        ' ' => [0; 7],
+        _ => return None,
+    })
+}
+
+/// Whether [`draw_text`] has a glyph for `c` (digits, space and the letters of "Angle").
+pub fn has_glyph(c: char) -> bool {
+    glyph(c).is_some()
+}
+
+/// Size in pixels of `text` drawn at `scale` (each glyph cell is 6×8 font pixels including
+/// spacing), as `(width, height)`.
+pub fn text_size(text: &str, scale: u32) -> (u32, u32) {
+    let n = text.chars().count() as u32;
+    (n * 6 * scale, 8 * scale)
+}
+
+/// Draws `text` with its top-left corner at `(x, y)`, each font pixel a `scale × scale` block of
+/// `color`, on an optional background box one font pixel wider on each side. Characters without a
+/// glyph (see [`has_glyph`]) draw as a filled box, so a missing glyph is visible rather than
+/// silently dropped. Pixels outside the image are skipped.
+pub fn draw_text(
+    image: &mut RgbImage,
+    x: i64,
+    y: i64,
+    text: &str,
+    scale: u32,
+    color: [u8; 3],
+    background: Option<[u8; 3]>,
+) {
+    let scale = i64::from(scale.max(1));
+    let mut put = |px: i64, py: i64, c: [u8; 3]| {
+        if let (Ok(px), Ok(py)) = (u32::try_from(px), u32::try_from(py))
+            && let Some(p) = image.get_mut(px, py)
+        {
+            *p = c;
+        }
+    };
+    if let Some(bg) = background {
+        let (w, h) = text_size(text, scale as u32);
+        for py in (y - scale)..(y + i64::from(h)) {
+            for px in (x - scale)..(x + i64::from(w)) {
+                put(px, py, bg);
+            }
+        }
+    }
+    for (i, c) in text.chars().enumerate() {
+        let rows = glyph(c).unwrap_or([0x1f; 7]);
+        let gx = x + i as i64 * 6 * scale;
+        for (r, bits) in rows.iter().enumerate() {
+            for col in 0..5 {
+                if bits & (0x10 >> col) != 0 {
+                    for dy in 0..scale {
+                        for dx in 0..scale {
+                            put(gx + col * scale + dx, y + r as i64 * scale + dy, color);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Tiles the six views (in [`ViewLabel::ALL`] order) into one `3W × 2H` image: 30, 90, 150 on
+/// the top row and 210, 270, 330 on the bottom row, each labelled "Angle α" in its top-left
+/// corner when `labels` is set. Views of different sizes are placed at the size of the first one
+/// (cropped or padded with black).
+///
+/// # Errors
+/// [`GeometryError::ImageSize`] when the tiled image would exceed the image size limit.
+pub fn tile_panorama(views: &[RgbImage; 6], labels: bool) -> Result<RgbImage, GeometryError> {
+    let (w, h) = (views[0].width(), views[0].height());
+    let mut out = RgbImage::filled(3 * w, 2 * h, [0, 0, 0])?;
+    for (view, image) in ViewLabel::ALL.iter().zip(views) {
+        let (row, col) = view.panorama_tile();
+        let (ox, oy) = (col as u32 * w, row as u32 * h);
+        for y in 0..h.min(image.height()) {
+            for x in 0..w.min(image.width()) {
+                if let (Some(src), Some(dst)) = (image.get(x, y), out.get_mut(ox + x, oy + y)) {
+                    *dst = *src;
+                }
+            }
+        }
+        if labels {
+            let scale = (h / 160).max(2);
+            let margin = i64::from(2 * scale);
+            draw_text(
+                &mut out,
+                i64::from(ox) + margin,
+                i64::from(oy) + margin,
+                &format!("Angle {}", view.degrees()),
+                scale,
+                [255, 255, 255],
+                Some([0, 0, 0]),
+            );
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn digits_and_label_letters_have_glyphs() {
+        assert!("Angle 0123456789".chars().all(has_glyph));
+        assert!(!has_glyph('?'));
+        assert_eq!(text_size("Angle 30", 2), (96, 16));
+    }
+
+    #[test]
+    fn text_is_drawn_where_asked() {
+        let mut img = RgbImage::filled(20, 10, [0, 0, 0]).unwrap();
+        draw_text(&mut img, 1, 1, "1", 1, [255, 0, 0], None);
+        // Glyph '1' row 0 is 0b00100: one pixel at column 1 + 2.
+        assert_eq!(*img.get(3, 1).unwrap(), [255, 0, 0]);
+        assert_eq!(*img.get(2, 1).unwrap(), [0, 0, 0]);
+        // Row 6 is 0b01110: glyph columns 1..=3.
+        assert!((1..=3).all(|c| *img.get(1 + c, 7).unwrap() == [255, 0, 0]));
+        // Off-image text does not panic.
+        draw_text(&mut img, -50, -50, "123", 3, [1, 1, 1], Some([2, 2, 2]));
+        draw_text(&mut img, 18, 8, "88", 4, [1, 1, 1], Some([2, 2, 2]));
+    }
+
+    #[test]
+    fn panorama_places_views_in_two_rows_of_three() {
+        let views: [RgbImage; 6] =
+            std::array::from_fn(|i| RgbImage::filled(4, 3, [i as u8 * 10, 0, 0]).unwrap());
+        let p = tile_panorama(&views, false).unwrap();
+        assert_eq!((p.width(), p.height()), (12, 6));
+        assert_eq!(p.get(0, 0).unwrap()[0], 0); // 30
+        assert_eq!(p.get(4, 0).unwrap()[0], 10); // 90
+        assert_eq!(p.get(8, 2).unwrap()[0], 20); // 150
+        assert_eq!(p.get(0, 3).unwrap()[0], 30); // 210
+        assert_eq!(p.get(11, 5).unwrap()[0], 50); // 330
+    }
+}
