@@ -482,6 +482,36 @@ impl Scene {
         self.rooms.iter().find(|r| r.aabb.contains_xy(p))
     }
 
+    /// The first object (in voxel order) with a voxel whose centre lies inside the vertical
+    /// cylinder of `radius_m` around `(x, y)` between heights `z_min` and `z_max`, or `None` when
+    /// that space is free. Used to tell a user that a pose is inside a wall or furniture.
+    pub fn first_instance_in_cylinder(
+        &self,
+        x: Real,
+        y: Real,
+        radius_m: Real,
+        z_min: Real,
+        z_max: Real,
+    ) -> Option<InstanceId> {
+        let r = radius_m.max(0.0);
+        let [(i0, i1), (j0, j1), (k0, k1)] = self
+            .grid
+            .index_range(&Point3::new(x - r, y - r, z_min), &Point3::new(x + r, y + r, z_max));
+        for k in k0..k1 {
+            for j in j0..j1 {
+                for i in i0..i1 {
+                    let c = self.grid.voxel_center(i, j, k);
+                    if (c.x - x).hypot(c.y - y) <= r
+                        && let Some(surface) = self.surface_at(i, j, k)
+                    {
+                        return Some(surface.instance);
+                    }
+                }
+            }
+        }
+        None
+    }
+
     /// Objects of a category, in id order.
     pub fn objects_of(&self, category: Category) -> impl Iterator<Item = &ObjectInfo> {
         self.objects.iter().filter(move |o| o.category == category)
@@ -753,6 +783,25 @@ mod tests {
         assert_eq!(scene.objects()[0].id, InstanceId(1));
         assert_eq!(scene.palette().len(), 1);
         assert_eq!(scene.palette()[0].instance, InstanceId(1));
+    }
+
+    #[test]
+    fn cylinder_query_finds_the_wall() {
+        let mut b = SceneBuilder::new(meta(), [2.0, 2.0, 1.0], 0.05).unwrap();
+        let wall = b.add_object(Category::Wall, None);
+        b.fill_box(wall, RED, Point3::new(1.0, 0.0, 0.0), Point3::new(1.1, 2.0, 1.0));
+        let scene = b.finish();
+        assert_eq!(
+            scene.first_instance_in_cylinder(1.05, 1.0, 0.18, 0.05, 0.88),
+            Some(InstanceId(1))
+        );
+        // 0.18 m radius from x = 0.8 reaches 0.98 < 1.0: free.
+        assert_eq!(scene.first_instance_in_cylinder(0.8, 1.0, 0.18, 0.05, 0.88), None);
+        // From x = 0.85 the disk reaches the first wall voxel centre at 1.025.
+        assert_eq!(
+            scene.first_instance_in_cylinder(0.85, 1.0, 0.18, 0.05, 0.88),
+            Some(InstanceId(1))
+        );
     }
 
     #[test]
