@@ -11,11 +11,15 @@
 mod category;
 mod error;
 pub mod format;
+pub mod geodesic;
+mod navgrid;
 mod scene;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
 pub use error::{SceneFileProblem, SimError};
 pub use format::{load_scene, save_scene};
+pub use geodesic::DistanceField;
+pub use navgrid::{NavGrid, NavGridConfig};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
     RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,
