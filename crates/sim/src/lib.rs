@@ -12,6 +12,7 @@ mod category;
 mod error;
 pub mod format;
 pub mod geodesic;
+pub mod metrics;
 mod navgrid;
 mod scene;
 
@@ -19,6 +20,7 @@ pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
 pub use error::{SceneFileProblem, SimError};
 pub use format::{load_scene, save_scene};
 pub use geodesic::DistanceField;
+pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
 pub use navgrid::{NavGrid, NavGridConfig};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
