@@ -13,6 +13,7 @@ mod error;
 pub mod format;
 pub mod geodesic;
 pub mod metrics;
+mod motion;
 mod navgrid;
 mod scene;
 
@@ -21,6 +22,7 @@ pub use error::{SceneFileProblem, SimError};
 pub use format::{load_scene, save_scene};
 pub use geodesic::DistanceField;
 pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
+pub use motion::{BodyConfig, MotionModel, MotionOutcome};
 pub use navgrid::{NavGrid, NavGridConfig};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
