@@ -9,6 +9,7 @@
 //! The simulator is synchronous and deterministic: no clocks, no global random state.
 
 mod category;
+pub mod episodes;
 mod error;
 pub mod format;
 pub mod geodesic;
@@ -19,6 +20,9 @@ mod navgrid;
 mod scene;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
+pub use episodes::{
+    Episode, EpisodeConfig, EpisodeSet, GoalObject, SceneEpisodes, SceneGoals, generate_episodes,
+};
 pub use error::{SceneFileProblem, SimError};
 pub use format::{load_scene, save_scene};
 pub use geodesic::DistanceField;
