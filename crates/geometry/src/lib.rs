@@ -86,6 +86,7 @@
 mod action;
 mod camera;
 pub mod draw;
+mod environment;
 mod error;
 pub mod habitat;
 mod image;
@@ -99,6 +100,9 @@ pub use camera::{
     Camera, CameraIntrinsics, CameraMount, DEFAULT_CAMERA_HEIGHT_M, DEFAULT_CAMERA_TILT_RAD,
     DEFAULT_HEIGHT, DEFAULT_HFOV_DEG, DEFAULT_WIDTH, Pixel, Projection, camera_from_world,
     world_from_camera,
+};
+pub use environment::{
+    Environment, MotionSummary, Observation, PrivilegedObservation, StepResult, ViewObservation,
 };
 pub use error::GeometryError;
 pub use image::{DepthImage, ImageBuf, RgbImage, SemanticImage};
