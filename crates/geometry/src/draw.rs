@@ -88,6 +88,83 @@ pub fn draw_text(
     }
 }
 
+/// Blends `color` over the pixel at `(x, y)` with opacity `alpha` in `[0, 1]`; outside the image
+/// nothing happens.
+pub fn blend_pixel(image: &mut RgbImage, x: i64, y: i64, color: [u8; 3], alpha: f64) {
+    let a = alpha.clamp(0.0, 1.0);
+    if let (Ok(px), Ok(py)) = (u32::try_from(x), u32::try_from(y))
+        && let Some(p) = image.get_mut(px, py)
+    {
+        for (dst, src) in p.iter_mut().zip(color) {
+            *dst = (f64::from(*dst) * (1.0 - a) + f64::from(src) * a).round() as u8;
+        }
+    }
+}
+
+/// Fills the disk of radius `radius` (pixels) centred on the continuous position `(cx, cy)`,
+/// covering the pixels whose centres lie inside it.
+pub fn fill_circle(
+    image: &mut RgbImage,
+    cx: f64,
+    cy: f64,
+    radius: f64,
+    color: [u8; 3],
+    alpha: f64,
+) {
+    if !(cx.is_finite() && cy.is_finite() && radius.is_finite()) || radius <= 0.0 {
+        return;
+    }
+    let (x0, x1) = ((cx - radius).floor() as i64, (cx + radius).ceil() as i64);
+    let (y0, y1) = ((cy - radius).floor() as i64, (cy + radius).ceil() as i64);
+    for y in y0.max(-1)..=y1.min(i64::from(image.height())) {
+        for x in x0.max(-1)..=x1.min(i64::from(image.width())) {
+            let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
+            if dx * dx + dy * dy <= radius * radius {
+                blend_pixel(image, x, y, color, alpha);
+            }
+        }
+    }
+}
+
+/// Draws a segment of the given `width` (pixels) between continuous positions `a` and `b`,
+/// with round ends: every pixel whose centre is within `width / 2` of the segment.
+pub fn draw_line(
+    image: &mut RgbImage,
+    a: (f64, f64),
+    b: (f64, f64),
+    width: f64,
+    color: [u8; 3],
+    alpha: f64,
+) {
+    let finite = [a.0, a.1, b.0, b.1, width].iter().all(|v| v.is_finite());
+    if !finite || width <= 0.0 {
+        return;
+    }
+    let r = width / 2.0;
+    // Clip the bounding box to the image (plus the pen) so huge segments cost only what is shown.
+    let (w, h) = (f64::from(image.width()), f64::from(image.height()));
+    let x0 = (a.0.min(b.0) - r).floor().max(-1.0) as i64;
+    let x1 = (a.0.max(b.0) + r).ceil().min(w) as i64;
+    let y0 = (a.1.min(b.1) - r).floor().max(-1.0) as i64;
+    let y1 = (a.1.max(b.1) + r).ceil().min(h) as i64;
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = dx * dx + dy * dy;
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+            let t = if len2 > 0.0 {
+                (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
+            if qx * qx + qy * qy <= r * r {
+                blend_pixel(image, x, y, color, alpha);
+            }
+        }
+    }
+}
+
 /// Tiles the six views (in [`ViewLabel::ALL`] order) into one `3W × 2H` image: 30, 90, 150 on
 /// the top row and 210, 270, 330 on the bottom row, each labelled "Angle α" in its top-left
 /// corner when `labels` is set. Views of different sizes are placed at the size of the first one
@@ -148,6 +225,23 @@ mod tests {
         // Off-image text does not panic.
         draw_text(&mut img, -50, -50, "123", 3, [1, 1, 1], Some([2, 2, 2]));
         draw_text(&mut img, 18, 8, "88", 4, [1, 1, 1], Some([2, 2, 2]));
+    }
+
+    #[test]
+    fn lines_circles_and_blending() {
+        let mut img = RgbImage::filled(10, 10, [0, 0, 0]).unwrap();
+        draw_line(&mut img, (0.0, 5.0), (10.0, 5.0), 1.0, [255, 255, 255], 1.0);
+        // Row 4 (centres at y = 4.5) is within 0.5 of y = 5: covered; row 6 is not.
+        assert!((0..10).all(|x| *img.get(x, 4).unwrap() == [255, 255, 255]));
+        assert_eq!(*img.get(3, 6).unwrap(), [0, 0, 0]);
+        fill_circle(&mut img, 2.0, 2.0, 1.0, [0, 100, 0], 0.5);
+        assert_eq!(*img.get(1, 1).unwrap(), [0, 50, 0]);
+        assert_eq!(*img.get(3, 3).unwrap(), [0, 0, 0]);
+        // Degenerate and off-image inputs do nothing and do not panic.
+        draw_line(&mut img, (f64::NAN, 0.0), (1.0, 1.0), 2.0, [1, 2, 3], 1.0);
+        draw_line(&mut img, (-1e12, -1e12), (1e12, 1e12), 3.0, [9, 9, 9], 1.0);
+        fill_circle(&mut img, -100.0, -100.0, 5.0, [1, 1, 1], 1.0);
+        assert_eq!(*img.get(0, 0).unwrap(), [9, 9, 9]);
     }
 
     #[test]
