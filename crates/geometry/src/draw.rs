@@ -165,23 +165,35 @@ pub fn draw_line(
     }
 }
 
-/// Tiles the six views (in [`ViewLabel::ALL`] order) into one `3W × 2H` image: 30, 90, 150 on
-/// the top row and 210, 270, 330 on the bottom row, each labelled "Angle α" in its top-left
-/// corner when `labels` is set. Views of different sizes are placed at the size of the first one
-/// (cropped or padded with black).
+/// Gap between panorama tiles, in pixels (WMNav-style tiling as the agent issue specifies).
+pub const PANORAMA_GAP_PX: u32 = 10;
+
+/// Tiles the six views (in [`ViewLabel::ALL`] order) into one image of `3W + 2·gap` by
+/// `2H + gap` pixels: 30, 90, 150 on the top row and 210, 270, 330 on the bottom row, separated
+/// by `gap_px` of white, each labelled "Angle α" in its top-left corner when `labels` is set.
+/// Views of different sizes are placed at the size of the first one (cropped or padded with
+/// black).
 ///
 /// # Errors
 /// [`GeometryError::ImageSize`] when the tiled image would exceed the image size limit.
-pub fn tile_panorama(views: &[RgbImage; 6], labels: bool) -> Result<RgbImage, GeometryError> {
+pub fn tile_panorama(
+    views: &[RgbImage; 6],
+    gap_px: u32,
+    labels: bool,
+) -> Result<RgbImage, GeometryError> {
     let (w, h) = (views[0].width(), views[0].height());
-    let mut out = RgbImage::filled(3 * w, 2 * h, [0, 0, 0])?;
+    let too_big = || GeometryError::ImageSize { width: u32::MAX, height: u32::MAX };
+    let total_w = w.checked_mul(3).and_then(|v| v.checked_add(2 * gap_px)).ok_or_else(too_big)?;
+    let total_h = h.checked_mul(2).and_then(|v| v.checked_add(gap_px)).ok_or_else(too_big)?;
+    let mut out = RgbImage::filled(total_w, total_h, [255, 255, 255])?;
     for (view, image) in ViewLabel::ALL.iter().zip(views) {
         let (row, col) = view.panorama_tile();
-        let (ox, oy) = (col as u32 * w, row as u32 * h);
-        for y in 0..h.min(image.height()) {
-            for x in 0..w.min(image.width()) {
-                if let (Some(src), Some(dst)) = (image.get(x, y), out.get_mut(ox + x, oy + y)) {
-                    *dst = *src;
+        let (ox, oy) = (col as u32 * (w + gap_px), row as u32 * (h + gap_px));
+        for y in 0..h {
+            for x in 0..w {
+                let src = image.get(x, y).copied().unwrap_or([0, 0, 0]);
+                if let Some(dst) = out.get_mut(ox + x, oy + y) {
+                    *dst = src;
                 }
             }
         }
@@ -248,12 +260,27 @@ mod tests {
     fn panorama_places_views_in_two_rows_of_three() {
         let views: [RgbImage; 6] =
             std::array::from_fn(|i| RgbImage::filled(4, 3, [i as u8 * 10, 0, 0]).unwrap());
-        let p = tile_panorama(&views, false).unwrap();
+        let p = tile_panorama(&views, 0, false).unwrap();
         assert_eq!((p.width(), p.height()), (12, 6));
         assert_eq!(p.get(0, 0).unwrap()[0], 0); // 30
         assert_eq!(p.get(4, 0).unwrap()[0], 10); // 90
         assert_eq!(p.get(8, 2).unwrap()[0], 20); // 150
         assert_eq!(p.get(0, 3).unwrap()[0], 30); // 210
         assert_eq!(p.get(11, 5).unwrap()[0], 50); // 330
+        // With a 2 px gap: 3·4 + 2·2 = 16 wide, 2·3 + 2 = 8 high, white between tiles.
+        let p = tile_panorama(&views, 2, false).unwrap();
+        assert_eq!((p.width(), p.height()), (16, 8));
+        assert_eq!(*p.get(4, 0).unwrap(), [255, 255, 255]);
+        assert_eq!(p.get(6, 0).unwrap()[0], 10); // 90 starts after the gap
+        assert_eq!(p.get(15, 7).unwrap()[0], 50); // 330
+        // Labels: white glyph pixels on a black box at the top-left of each tile.
+        let big: [RgbImage; 6] =
+            std::array::from_fn(|_| RgbImage::filled(320, 240, [90, 90, 90]).unwrap());
+        let p = tile_panorama(&big, PANORAMA_GAP_PX, true).unwrap();
+        let label_box = (0..60).flat_map(|x| (0..20).map(move |y| (x, y)));
+        let white =
+            label_box.clone().filter(|&(x, y)| *p.get(x, y).unwrap() == [255, 255, 255]).count();
+        let black = label_box.filter(|&(x, y)| *p.get(x, y).unwrap() == [0, 0, 0]).count();
+        assert!(white > 50 && black > 300, "white {white}, black {black}");
     }
 }
