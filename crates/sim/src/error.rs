@@ -42,6 +42,15 @@ pub enum SimError {
         #[source]
         source: std::io::Error,
     },
+    /// Writing to a caller-supplied stream (not a named file) failed.
+    #[error("writing {what}: {source}")]
+    Write {
+        /// What was being written, e.g. `"PLY mesh"`.
+        what: &'static str,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
     /// Invalid geometry input (camera, pose).
     #[error(transparent)]
     Geometry(#[from] rememnav_geometry::GeometryError),

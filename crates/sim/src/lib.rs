@@ -10,10 +10,17 @@
 
 mod category;
 mod error;
+pub mod mesh;
+pub mod parry_bridge;
+mod ply;
+pub mod render;
+pub mod render_bench;
 mod scene;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
 pub use error::{SceneFileProblem, SimError};
+pub use ply::{PlyStats, write_ply};
+pub use render::{RenderSettings, Renderer, ViewRender};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
     RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,

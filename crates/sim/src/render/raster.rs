@@ -1,0 +1,377 @@
+//! The rasteriser: chunked quads, per-view culling, and a z-buffer that samples pixel centres.
+//!
+//! Every quad is tested against the ray through each pixel centre with *homogeneous* edge
+//! functions: for a quad edge from `Pa` to `Pb` (camera frame, camera at the origin) the ray
+//! direction `d = ((u − cx)/f, (v − cy)/f, 1)` is inside the edge when `d · (Pb × Pa) > 0`. That is
+//! a linear function of the pixel position, it needs no near-plane clipping (quads that reach
+//! behind the camera, like the floor under it, are handled exactly), and for a front-facing quad
+//! all four tests pass only when the ray meets the quad *in front of* the camera. Depth comes from
+//! the quad's plane: `1/z` is affine in the pixel position.
+//!
+//! Ties (a pixel centre exactly on an edge) follow a top-left rule on the edge function's
+//! coefficients, so two quads sharing an edge never both claim, nor both miss, that pixel.
+
+use rememnav_geometry::Camera;
+
+use crate::mesh::{FaceDir, Quad, greedy_mesh_chunked};
+use crate::scene::VoxelGrid;
+
+/// Side of the cubic chunks the quads are cut into, in voxels (1.6 m at 5 cm).
+pub(crate) const CHUNK_CELLS: u32 = 32;
+
+/// Id stored in the quad buffer for pixels that hit nothing.
+pub(crate) const NO_QUAD: u32 = u32::MAX;
+
+/// Quads of one chunk facing one way: culled together.
+#[derive(Debug, Clone)]
+struct Group {
+    dir: FaceDir,
+    /// Smallest and largest plane coordinate of the group's quads.
+    plane_range: [i32; 2],
+    /// Box of the group's quads, grid corners.
+    lo: [i32; 3],
+    hi: [i32; 3],
+    /// Range in [`ChunkedMesh::quads`].
+    start: usize,
+    end: usize,
+}
+
+/// The scene's quads cut into chunks and grouped by chunk and direction.
+#[derive(Debug, Clone)]
+pub(crate) struct ChunkedMesh {
+    quads: Vec<Quad>,
+    groups: Vec<Group>,
+}
+
+impl ChunkedMesh {
+    pub(crate) fn new(grid: &VoxelGrid) -> Self {
+        let mut quads = greedy_mesh_chunked(grid, CHUNK_CELLS);
+        let chunk = CHUNK_CELLS as i32;
+        let chunk_of = |q: &Quad| -> [i32; 3] {
+            let p = q.point(q.min[0], q.min[1]);
+            let mut c = p.map(|x| x.div_euclid(chunk));
+            c[q.dir.axis()] = q.layer().div_euclid(chunk);
+            c
+        };
+        quads.sort_by_key(|q| {
+            let [cx, cy, cz] = chunk_of(q);
+            (cz, cy, cx, q.dir.index(), q.plane, q.min, q.max)
+        });
+        let mut groups: Vec<Group> = Vec::new();
+        let mut current: Option<([i32; 3], FaceDir)> = None;
+        for (i, q) in quads.iter().enumerate() {
+            let key = (chunk_of(q), q.dir);
+            let lo = q.point(q.min[0], q.min[1]);
+            let hi = q.point(q.max[0], q.max[1]);
+            if current != Some(key) {
+                current = Some(key);
+                groups.push(Group {
+                    dir: q.dir,
+                    plane_range: [q.plane, q.plane],
+                    lo,
+                    hi,
+                    start: i,
+                    end: i + 1,
+                });
+            } else if let Some(g) = groups.last_mut() {
+                g.end = i + 1;
+                g.plane_range = [g.plane_range[0].min(q.plane), g.plane_range[1].max(q.plane)];
+                for a in 0..3 {
+                    g.lo[a] = g.lo[a].min(lo[a]);
+                    g.hi[a] = g.hi[a].max(hi[a]);
+                }
+            }
+        }
+        Self { quads, groups }
+    }
+
+    pub(crate) fn quads(&self) -> &[Quad] {
+        &self.quads
+    }
+}
+
+/// A camera expressed in the grid frame (grid-corner units), ready for rasterising.
+#[derive(Debug, Clone)]
+pub(crate) struct View {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    /// Focal length in pixels.
+    pub(crate) f: f64,
+    pub(crate) cx: f64,
+    pub(crate) cy: f64,
+    /// Camera centre in grid-corner units: `(p − origin) / s`.
+    pub(crate) cam: [f64; 3],
+    /// `camera_from_world` rotation, row-major (`r_cw[r][c]`).
+    pub(crate) r_cw: [[f64; 3]; 3],
+    /// Voxel size, metres.
+    pub(crate) voxel_size_m: f64,
+    /// Frustum planes through the camera centre in the grid frame (inside ≥ 0): left, right,
+    /// top, bottom, front.
+    planes: [[f64; 3]; 5],
+}
+
+impl View {
+    pub(crate) fn new(camera: &Camera, grid: &VoxelGrid) -> Self {
+        let k = camera.intrinsics();
+        let iso = camera.world_from_camera();
+        let r = iso.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        let s = grid.voxel_size_m();
+        let o = grid.origin();
+        let t = iso.translation.vector;
+        let cam = [(t.x - o.x) / s, (t.y - o.y) / s, (t.z - o.z) / s];
+        // r_cw = transpose of world_from_camera's rotation.
+        let r_cw = [
+            [m[(0, 0)], m[(1, 0)], m[(2, 0)]],
+            [m[(0, 1)], m[(1, 1)], m[(2, 1)]],
+            [m[(0, 2)], m[(1, 2)], m[(2, 2)]],
+        ];
+        let (f, cx, cy) = (k.fx(), k.cx(), k.cy());
+        let (w, h) = (f64::from(k.width()), f64::from(k.height()));
+        let planes_cam =
+            [[f, 0.0, cx], [-f, 0.0, w - cx], [0.0, f, cy], [0.0, -f, h - cy], [0.0, 0.0, 1.0]];
+        // World (= grid) normal of a camera-frame normal: r_wc · n = r_cwᵀ · n.
+        let planes = planes_cam
+            .map(|n| [0, 1, 2].map(|a| r_cw[0][a] * n[0] + r_cw[1][a] * n[1] + r_cw[2][a] * n[2]));
+        Self {
+            width: k.width() as usize,
+            height: k.height() as usize,
+            f,
+            cx,
+            cy,
+            cam,
+            r_cw,
+            voxel_size_m: s,
+            planes,
+        }
+    }
+
+    /// A grid-frame point in the camera frame (grid units).
+    fn to_camera(&self, p: [i32; 3]) -> [f64; 3] {
+        let d = [
+            f64::from(p[0]) - self.cam[0],
+            f64::from(p[1]) - self.cam[1],
+            f64::from(p[2]) - self.cam[2],
+        ];
+        self.r_cw.map(|row| row[0] * d[0] + row[1] * d[1] + row[2] * d[2])
+    }
+
+    /// Whether a box of grid corners is entirely outside one frustum plane.
+    fn box_outside(&self, lo: [i32; 3], hi: [i32; 3]) -> bool {
+        self.planes.iter().any(|n| {
+            let mut dot = 0.0;
+            for a in 0..3 {
+                let v = if n[a] > 0.0 { hi[a] } else { lo[a] };
+                dot += n[a] * (f64::from(v) - self.cam[a]);
+            }
+            dot < 0.0
+        })
+    }
+
+    /// Whether the camera is strictly on the outward side of the plane of `dir` at `plane`.
+    fn faces(&self, dir: FaceDir, plane: i32) -> bool {
+        let c = self.cam[dir.axis()] - f64::from(plane);
+        if dir.is_positive() { c > FRONT_EPS } else { c < -FRONT_EPS }
+    }
+}
+
+/// How far (grid units) the camera must be in front of a plane for its quads to be drawn; closer
+/// planes are seen edge-on.
+const FRONT_EPS: f64 = 1e-7;
+
+/// Closest z (grid units) used to bound a quad's screen rectangle.
+const Z_EPS: f64 = 1e-6;
+
+/// An edge function `a·x + b·y + c` with `x, y` pixel-centre offsets from the principal point;
+/// inside when it exceeds `thr` (0, or just below 0 for top-left edges so ties count inside).
+#[derive(Debug, Clone, Copy)]
+struct Edge {
+    a: f32,
+    b: f32,
+    c: f32,
+    thr: f32,
+}
+
+impl Edge {
+    #[inline]
+    fn passes(&self, x: f32, row_c: f32) -> bool {
+        self.a * x + row_c > self.thr
+    }
+}
+
+/// Rasterises every visible quad of `mesh` into `inv_depth` (1/z in 1/m, 0 = nothing) and
+/// `quad_ids` (indices into `mesh.quads()`, [`NO_QUAD`] = nothing). Both buffers have
+/// `width × height` entries and must be cleared by the caller.
+pub(crate) fn rasterise(
+    mesh: &ChunkedMesh,
+    view: &View,
+    inv_depth: &mut [f32],
+    quad_ids: &mut [u32],
+) {
+    for g in &mesh.groups {
+        // Back faces: the camera must be in front of at least the most favourable plane.
+        let best = if g.dir.is_positive() { g.plane_range[0] } else { g.plane_range[1] };
+        if !view.faces(g.dir, best) || view.box_outside(g.lo, g.hi) {
+            continue;
+        }
+        for (i, q) in mesh.quads[g.start..g.end].iter().enumerate() {
+            if view.faces(q.dir, q.plane) {
+                draw_quad(q, (g.start + i) as u32, view, inv_depth, quad_ids);
+            }
+        }
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// Screen rectangle (inclusive pixel index ranges) of a convex polygon in the camera frame,
+/// clipped to `z ≥ Z_EPS`, or `None` when it is behind the camera or off-screen.
+fn screen_rect(p: &[[f64; 3]; 4], view: &View) -> Option<[usize; 4]> {
+    let (mut umin, mut umax, mut vmin, mut vmax) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let mut add = |q: [f64; 3]| {
+        let u = view.cx + view.f * q[0] / q[2];
+        let v = view.cy + view.f * q[1] / q[2];
+        umin = umin.min(u);
+        umax = umax.max(u);
+        vmin = vmin.min(v);
+        vmax = vmax.max(v);
+    };
+    for e in 0..4 {
+        let a = p[e];
+        let b = p[(e + 1) % 4];
+        let (ina, inb) = (a[2] >= Z_EPS, b[2] >= Z_EPS);
+        if ina {
+            add(a);
+        }
+        if ina != inb {
+            let t = (Z_EPS - a[2]) / (b[2] - a[2]);
+            add([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), Z_EPS]);
+        }
+    }
+    if !(umin <= umax && vmin <= vmax) {
+        return None;
+    }
+    // Pixel i has its centre at i + 0.5; one pixel of margin, the edge tests decide.
+    let (w, h) = (view.width as f64, view.height as f64);
+    let c0 = (umin - 1.5).ceil().max(0.0);
+    let c1 = (umax + 0.5).floor().min(w - 1.0);
+    let r0 = (vmin - 1.5).ceil().max(0.0);
+    let r1 = (vmax + 0.5).floor().min(h - 1.0);
+    (c0 <= c1 && r0 <= r1).then(|| [c0 as usize, c1 as usize, r0 as usize, r1 as usize])
+}
+
+fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &mut [u32]) {
+    let p = q.corners().map(|c| view.to_camera(c));
+    // Entirely outside one frustum plane (camera frame, unnormalised)?
+    let (f, cx, cy) = (view.f, view.cx, view.cy);
+    let (w, h) = (view.width as f64, view.height as f64);
+    let outside = |n: [f64; 3]| p.iter().all(|c| n[0] * c[0] + n[1] * c[1] + n[2] * c[2] < 0.0);
+    if outside([0.0, 0.0, 1.0])
+        || outside([f, 0.0, cx])
+        || outside([-f, 0.0, w - cx])
+        || outside([0.0, f, cy])
+        || outside([0.0, -f, h - cy])
+    {
+        return;
+    }
+    let Some([c0, c1, r0, r1]) = screen_rect(&p, view) else {
+        return;
+    };
+    // Edge functions: d · (Pb × Pa) with d = (x/f, y/f, 1), scaled by f and normalised.
+    let mut edges = [Edge { a: 0.0, b: 0.0, c: 0.0, thr: 0.0 }; 4];
+    for (e, edge) in edges.iter_mut().enumerate() {
+        let m = cross(p[(e + 1) % 4], p[e]);
+        let (a, b, c) = (m[0], m[1], m[2] * f);
+        let scale = a.abs().max(b.abs()).max(c.abs());
+        if !(scale > 0.0 && scale.is_finite()) {
+            return;
+        }
+        let (a, b, c) = ((a / scale) as f32, (b / scale) as f32, (c / scale) as f32);
+        let top_left = a > 0.0 || (a == 0.0 && b > 0.0);
+        *edge = Edge { a, b, c, thr: if top_left { -f32::from_bits(1) } else { 0.0 } };
+    }
+    // 1/z from the plane n·X = c (camera frame, metres), n the outward normal: c < 0 in front.
+    let axis = q.dir.axis();
+    let sign = if q.dir.is_positive() { 1.0 } else { -1.0 };
+    let n = [sign * view.r_cw[0][axis], sign * view.r_cw[1][axis], sign * view.r_cw[2][axis]];
+    let c_m = sign * (f64::from(q.plane) - view.cam[axis]) * view.voxel_size_m;
+    if c_m >= 0.0 {
+        return;
+    }
+    let aw = (n[0] / (f * c_m)) as f32;
+    let bw = (n[1] / (f * c_m)) as f32;
+    let cw = (n[2] / c_m) as f32;
+    if !(aw.is_finite() && bw.is_finite() && cw.is_finite()) {
+        return;
+    }
+    let width = view.width;
+    let x_of = |col: usize| col as f32 + 0.5 - cx as f32;
+    for row in r0..=r1 {
+        let y = row as f32 + 0.5 - cy as f32;
+        let mut lo = c0;
+        let mut hi = c1;
+        let mut empty = false;
+        for e in &edges {
+            let rc = e.b * y + e.c;
+            if e.a > 0.0 {
+                // Passing columns are [k, ∞): find the first.
+                let est = (-rc / e.a) as f64 + cx - 0.5;
+                let mut k = if est.is_finite() {
+                    est.ceil().clamp(lo as f64, hi as f64 + 1.0) as usize
+                } else {
+                    lo
+                };
+                while k > lo && e.passes(x_of(k - 1), rc) {
+                    k -= 1;
+                }
+                while k <= hi && !e.passes(x_of(k), rc) {
+                    k += 1;
+                }
+                lo = k;
+            } else if e.a < 0.0 {
+                // Passing columns are (−∞, k]: find the last.
+                let est = (-rc / e.a) as f64 + cx - 0.5;
+                let mut k = if est.is_finite() {
+                    est.floor().clamp(lo as f64 - 1.0, hi as f64) as isize
+                } else {
+                    hi as isize
+                };
+                while k < hi as isize && e.passes(x_of((k + 1) as usize), rc) {
+                    k += 1;
+                }
+                while k >= lo as isize && !e.passes(x_of(k as usize), rc) {
+                    k -= 1;
+                }
+                if k < lo as isize {
+                    empty = true;
+                } else {
+                    hi = k as usize;
+                }
+            } else if !e.passes(0.0, rc) {
+                empty = true;
+            }
+            if empty || lo > hi {
+                empty = true;
+                break;
+            }
+        }
+        if empty {
+            continue;
+        }
+        let row_w = bw * y + cw;
+        let base = row * width;
+        let zs = &mut inv_depth[base + lo..=base + hi];
+        let ids = &mut quad_ids[base + lo..=base + hi];
+        let mut x = x_of(lo);
+        for (z, qid) in zs.iter_mut().zip(ids.iter_mut()) {
+            let wv = aw * x + row_w;
+            let nearer = wv > *z;
+            *z = if nearer { wv } else { *z };
+            *qid = if nearer { id } else { *qid };
+            x += 1.0;
+        }
+    }
+}
