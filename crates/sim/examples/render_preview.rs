@@ -28,10 +28,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let c = v.rgb.get(x, y).copied().unwrap_or_default();
                     rgb.put_pixel(ox + x, oy + y, image::Rgb(c));
                     let d = v.depth.get(x, y).copied().unwrap_or_default();
-                    depth.put_pixel(ox + x, oy + y, image::Luma([(d / 10.0 * 255.0).min(255.0) as u8]));
+                    depth.put_pixel(
+                        ox + x,
+                        oy + y,
+                        image::Luma([(d / 10.0 * 255.0).min(255.0) as u8]),
+                    );
                     let s = v.semantic.get(x, y).copied().unwrap_or_default();
                     let hsh = s.wrapping_mul(2_654_435_761);
-                    sem.put_pixel(ox + x, oy + y, image::Rgb([(hsh >> 24) as u8, (hsh >> 16) as u8, (hsh >> 8) as u8]));
+                    sem.put_pixel(
+                        ox + x,
+                        oy + y,
+                        image::Rgb([(hsh >> 24) as u8, (hsh >> 16) as u8, (hsh >> 8) as u8]),
+                    );
                 }
             }
         }

@@ -22,6 +22,13 @@ pub(crate) const CHUNK_CELLS: u32 = 32;
 /// Id stored in the quad buffer for pixels that hit nothing.
 pub(crate) const NO_QUAD: u32 = u32::MAX;
 
+/// The quad buffer stores `index | axis << AXIS_SHIFT` (axis of the quad's normal), so that the
+/// shader can find the in-plane coordinates of a hit without looking the quad up.
+pub(crate) const AXIS_SHIFT: u32 = 30;
+
+/// Mask of the quad index in the quad buffer.
+pub(crate) const INDEX_MASK: u32 = (1 << AXIS_SHIFT) - 1;
+
 /// Quads of one chunk facing one way: culled together.
 #[derive(Debug, Clone)]
 struct Group {
@@ -46,6 +53,8 @@ pub(crate) struct ChunkedMesh {
 impl ChunkedMesh {
     pub(crate) fn new(grid: &VoxelGrid) -> Self {
         let mut quads = greedy_mesh_chunked(grid, CHUNK_CELLS);
+        // Indices must fit under the axis bits (a billion quads is far beyond any house).
+        quads.truncate(INDEX_MASK as usize);
         let chunk = CHUNK_CELLS as i32;
         let chunk_of = |q: &Quad| -> [i32; 3] {
             let p = q.point(q.min[0], q.min[1]);
@@ -192,15 +201,9 @@ struct Edge {
     thr: f32,
 }
 
-impl Edge {
-    #[inline]
-    fn passes(&self, x: f32, row_c: f32) -> bool {
-        self.a * x + row_c > self.thr
-    }
-}
-
 /// Rasterises every visible quad of `mesh` into `inv_depth` (1/z in 1/m, 0 = nothing) and
-/// `quad_ids` (indices into `mesh.quads()`, [`NO_QUAD`] = nothing). Both buffers have
+/// `quad_ids` (indices into `mesh.quads()` with the axis in the top bits, see [`AXIS_SHIFT`];
+/// [`NO_QUAD`] = nothing). Both buffers have
 /// `width × height` entries and must be cleared by the caller.
 pub(crate) fn rasterise(
     mesh: &ChunkedMesh,
@@ -216,7 +219,8 @@ pub(crate) fn rasterise(
         }
         for (i, q) in mesh.quads[g.start..g.end].iter().enumerate() {
             if view.faces(q.dir, q.plane) {
-                draw_quad(q, (g.start + i) as u32, view, inv_depth, quad_ids);
+                let code = (g.start + i) as u32 | (q.dir.axis() as u32) << AXIS_SHIFT;
+                draw_quad(q, code, view, inv_depth, quad_ids);
             }
         }
     }
@@ -308,70 +312,99 @@ fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &m
         return;
     }
     let width = view.width;
-    let x_of = |col: usize| col as f32 + 0.5 - cx as f32;
+    let (cxf, cyf) = (cx as f32, cy as f32);
+    // Per edge: −1/a, to estimate where the edge crosses a row (x = −(b·y + c)/a).
+    let neg_inv_a = edges.map(|e| if e.a == 0.0 { 0.0 } else { -1.0 / e.a });
+    let (c0i, c1i) = (c0 as i32, c1 as i32);
+    let x_of = |col: i32| col as f32 + 0.5 - cxf;
     for row in r0..=r1 {
-        let y = row as f32 + 0.5 - cy as f32;
-        let mut lo = c0;
-        let mut hi = c1;
-        let mut empty = false;
-        for e in &edges {
+        let y = row as f32 + 0.5 - cyf;
+        // The columns where each edge passes form an interval (the edge function, even rounded,
+        // is monotonic along the row): estimate its end from the crossing x = −(b·y + c)/a, then
+        // correct the estimate with exact tests. The span is the intersection.
+        let (mut lo, mut hi) = (c0i, c1i);
+        for (e, nia) in edges.iter().zip(neg_inv_a) {
             let rc = e.b * y + e.c;
+            let passes = |col: i32| e.a * x_of(col) + rc > e.thr;
+            let est = rc * nia + cxf - 0.5;
+            // Clamped first (NaN and huge estimates land on the range ends).
+            let guess = est.clamp(lo as f32 - 1.0, hi as f32 + 1.0);
             if e.a > 0.0 {
-                // Passing columns are [k, ∞): find the first.
-                let est = (-rc / e.a) as f64 + cx - 0.5;
-                let mut k = if est.is_finite() {
-                    est.ceil().clamp(lo as f64, hi as f64 + 1.0) as usize
-                } else {
-                    lo
-                };
-                while k > lo && e.passes(x_of(k - 1), rc) {
+                // Passing columns are [k, ∞).
+                let mut k = round_i32(guess).clamp(lo, hi + 1);
+                while k > lo && passes(k - 1) {
                     k -= 1;
                 }
-                while k <= hi && !e.passes(x_of(k), rc) {
+                while k <= hi && !passes(k) {
                     k += 1;
                 }
                 lo = k;
             } else if e.a < 0.0 {
-                // Passing columns are (−∞, k]: find the last.
-                let est = (-rc / e.a) as f64 + cx - 0.5;
-                let mut k = if est.is_finite() {
-                    est.floor().clamp(lo as f64 - 1.0, hi as f64) as isize
-                } else {
-                    hi as isize
-                };
-                while k < hi as isize && e.passes(x_of((k + 1) as usize), rc) {
+                // Passing columns are (−∞, k].
+                let mut k = round_i32(guess).clamp(lo - 1, hi);
+                while k < hi && passes(k + 1) {
                     k += 1;
                 }
-                while k >= lo as isize && !e.passes(x_of(k as usize), rc) {
+                while k >= lo && !passes(k) {
                     k -= 1;
                 }
-                if k < lo as isize {
-                    empty = true;
-                } else {
-                    hi = k as usize;
-                }
-            } else if !e.passes(0.0, rc) {
-                empty = true;
+                hi = k;
+            } else if !passes(lo) {
+                hi = lo - 1;
             }
-            if empty || lo > hi {
-                empty = true;
+            if lo > hi {
                 break;
             }
         }
-        if empty {
+        if lo > hi {
             continue;
         }
+        let (lo, hi) = (lo as usize, hi as usize);
         let row_w = bw * y + cw;
         let base = row * width;
-        let zs = &mut inv_depth[base + lo..=base + hi];
-        let ids = &mut quad_ids[base + lo..=base + hi];
-        let mut x = x_of(lo);
-        for (z, qid) in zs.iter_mut().zip(ids.iter_mut()) {
-            let wv = aw * x + row_w;
-            let nearer = wv > *z;
-            *z = if nearer { wv } else { *z };
-            *qid = if nearer { id } else { *qid };
-            x += 1.0;
+        depth_span(
+            &mut inv_depth[base + lo..=base + hi],
+            &mut quad_ids[base + lo..=base + hi],
+            x_of(lo as i32),
+            aw,
+            row_w,
+            id,
+        );
+    }
+}
+
+/// Rounds to the nearest integer (an estimate only; the caller corrects it).
+#[inline]
+fn round_i32(x: f32) -> i32 {
+    // `as` saturates and maps NaN to 0; callers clamp `x` to a small range first.
+    (x + 0.5) as i32
+}
+
+/// The z-buffer inner loop over one row span: keeps `(1/z, id)` where `1/z = aw·x + row_w` is
+/// nearer (larger) than what is stored. `x0` is the first pixel's centre offset; written with
+/// masks on fixed-size chunks so that it compiles to SIMD.
+#[inline]
+fn depth_span(zs: &mut [f32], ids: &mut [u32], x0: f32, aw: f32, row_w: f32, id: u32) {
+    const LANES: usize = 8;
+    let n = zs.len().min(ids.len());
+    let (zs, ids) = (&mut zs[..n], &mut ids[..n]);
+    let lane = |i: usize| i as u32 as f32;
+    let step = |z: &mut f32, q: &mut u32, x: f32| {
+        let wv = aw * x + row_w;
+        let m = if wv > *z { u32::MAX } else { 0 };
+        *z = f32::from_bits((wv.to_bits() & m) | (z.to_bits() & !m));
+        *q = (id & m) | (*q & !m);
+    };
+    let mut zc = zs.chunks_exact_mut(LANES);
+    let mut qc = ids.chunks_exact_mut(LANES);
+    let mut start = x0;
+    for (cz, cq) in (&mut zc).zip(&mut qc) {
+        for l in 0..LANES {
+            step(&mut cz[l], &mut cq[l], start + lane(l));
         }
+        start += LANES as f32;
+    }
+    for (l, (z, q)) in zc.into_remainder().iter_mut().zip(qc.into_remainder()).enumerate() {
+        step(z, q, start + lane(l));
     }
 }
