@@ -4,7 +4,7 @@
 //! `cargo bench -p rememnav-sim --bench render`. Prints `panorama_ms` (median) with every core
 //! and with one thread, megapixels per second, and parry `Voxels`/`TriMesh` Mrays/s with the
 //! ratio. Targets on the 2-core project machine: panorama ≤ 25 ms (≥ 70 Mpx/s) and ≥ 10× a parry
-//! TriMesh ray cast.
+//! `TriMesh` ray cast.
 //!
 //! `REMEMNAV_BENCH_QUICK=1` skips the criterion pass (the report alone).
 

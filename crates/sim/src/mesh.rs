@@ -54,7 +54,7 @@ impl FaceDir {
 
     /// Whether the normal points along the positive axis.
     pub const fn is_positive(self) -> bool {
-        self.index() % 2 == 0
+        self.index().is_multiple_of(2)
     }
 
     /// The direction with this axis and sign.

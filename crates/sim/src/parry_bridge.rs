@@ -5,7 +5,7 @@
 //! uses `f64` nalgebra ([`rememnav_geometry::math`]). Conversions happen here and nowhere else.
 //!
 //! Besides conversions this module builds parry [`Voxels`] and [`TriMesh`] shapes of a scene and
-//! casts **one ray per pixel centre** of a [`Camera`] against them ([`cast_camera`]). That ray
+//! casts **one ray per pixel centre** of a [`Camera`] against them ([`ParryScene::cast_camera`]). That ray
 //! cast is the ground truth the rasteriser is checked against and the baseline it is timed
 //! against (see [`crate::render_bench`]):
 //!

@@ -5,7 +5,7 @@
 //! exposed voxel faces and stays small (a wall is two triangles, not thousands).
 //!
 //! Format: **binary little-endian PLY 1.0** (about a third of the size of ASCII and faster to
-//! load), with the standard elements every reader understands (MeshLab, Blender, Open3D,
+//! load), with the standard elements every reader understands (`MeshLab`, Blender, `Open3D`,
 //! trimesh):
 //!
 //! ```text
@@ -48,7 +48,8 @@ pub struct PlyStats {
 }
 
 /// Writes the scene's exposed voxel faces as a binary little-endian PLY triangle mesh with
-/// per-vertex colours (see the [module docs](self)).
+/// per-vertex colours: the greedy-merged quads of [`crate::mesh::greedy_mesh`], four vertices
+/// coloured with the material's base colour and two counter-clockwise triangles each.
 ///
 /// # Errors
 /// [`SimError::Write`] when `out` fails; [`SimError::InvalidParameter`] when the mesh has more

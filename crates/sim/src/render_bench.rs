@@ -103,7 +103,7 @@ pub fn synthetic_house(seed: u64) -> Scene {
     };
     let b = SceneBuilder::new(meta, [15.0, 12.0, 2.75], DEFAULT_VOXEL_SIZE_M)
         .unwrap_or_else(|_| unreachable!("a 15 m × 12 m × 2.75 m grid is within the limits"));
-    let mut h = HouseWriter { b, rng: Lcg(seed ^ 0x5eed_0f_4017_e5) };
+    let mut h = HouseWriter { b, rng: Lcg(seed ^ 0x5eed_0f40_17e5) };
     let (x0, x1, x2, x3) = (0.2, 6.0, 10.5, 14.8);
     let (y0, y1, y2) = (0.2, 5.5, 11.8);
     let (wall_in, ceil_z, top) = (0.1, 2.65, 2.75);
@@ -656,19 +656,19 @@ pub struct RenderBenchReport {
     pub parry_voxels: Option<ParryThroughput>,
     /// parry `TriMesh` throughput.
     pub parry_trimesh: Option<ParryThroughput>,
-    /// Fraction of those pixels where the renderer and the TriMesh ray cast agree (depth within
+    /// Fraction of those pixels where the renderer and the `TriMesh` ray cast agree (depth within
     /// 1 mm and the same instance).
     pub trimesh_agreement: Option<f64>,
 }
 
 impl RenderBenchReport {
-    /// Renderer pixels per second over TriMesh rays per second, both on
+    /// Renderer pixels per second over `TriMesh` rays per second, both on
     /// [`threads`](Self::threads) threads.
     pub fn speedup_vs_trimesh(&self) -> Option<f64> {
         self.parry_trimesh.map(|t| self.mpx_s / t.mrays_s)
     }
 
-    /// Renderer pixels per second over Voxels rays per second, both on
+    /// Renderer pixels per second over `Voxels` rays per second, both on
     /// [`threads`](Self::threads) threads.
     pub fn speedup_vs_voxels(&self) -> Option<f64> {
         self.parry_voxels.map(|t| self.mpx_s / t.mrays_s)
@@ -802,7 +802,7 @@ pub fn run_render_benchmark(
     if parry_poses.is_empty() {
         return report;
     }
-    let Ok(parry) = ParryScene::new(Arc::clone(&scene)) else { return report };
+    let Ok(parry) = ParryScene::new(scene) else { return report };
     let cameras: Vec<Camera> = parry_poses
         .iter()
         .flat_map(|pose| ViewLabel::ALL.map(|v| Camera::for_view(k, pose, &options.mount, v)))

@@ -264,7 +264,7 @@ fn screen_rect(p: &[[f64; 3]; 4], view: &View) -> Option<[usize; 4]> {
     let c1 = (umax + 0.5).floor().min(w - 1.0);
     let r0 = (vmin - 1.5).ceil().max(0.0);
     let r1 = (vmax + 0.5).floor().min(h - 1.0);
-    (c0 <= c1 && r0 <= r1).then(|| [c0 as usize, c1 as usize, r0 as usize, r1 as usize])
+    (c0 <= c1 && r0 <= r1).then_some([c0 as usize, c1 as usize, r0 as usize, r1 as usize])
 }
 
 fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &mut [u32]) {
@@ -406,5 +406,150 @@ fn depth_span(zs: &mut [f32], ids: &mut [u32], x0: f32, aw: f32, row_w: f32, id:
     }
     for (l, (z, q)) in zc.into_remainder().iter_mut().zip(qc.into_remainder()).enumerate() {
         step(z, q, start + lane(l));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rememnav_geometry::{CameraIntrinsics, Isometry3, Point3};
+
+    /// A 1 m grid with the given voxels set to the given palette values.
+    fn grid(voxels: &[([i64; 3], u16)]) -> VoxelGrid {
+        let mut g = VoxelGrid::new(1.0, Point3::origin(), [6, 6, 6]).unwrap();
+        for &([i, j, k], c) in voxels {
+            g.set(i, j, k, c);
+        }
+        g
+    }
+
+    /// Rasterises `g` from `camera`; returns (1/z, quad index) per pixel.
+    fn draw(g: &VoxelGrid, camera: &Camera) -> (Vec<f32>, Vec<u32>) {
+        let mesh = ChunkedMesh::new(g);
+        let view = View::new(camera, g);
+        let n = camera.intrinsics().pixel_count();
+        let (mut z, mut ids) = (vec![0.0; n], vec![NO_QUAD; n]);
+        rasterise(&mesh, &view, &mut z, &mut ids);
+        (z, ids)
+    }
+
+    fn covered(ids: &[u32]) -> Vec<bool> {
+        ids.iter().map(|&i| i != NO_QUAD).collect()
+    }
+
+    /// Camera at `eye` with the identity rotation: optical axes = world axes (+Z forward, +X
+    /// right, +Y down).
+    fn axis_camera(k: CameraIntrinsics, eye: [f64; 3]) -> Camera {
+        Camera::new(k, Isometry3::translation(eye[0], eye[1], eye[2]))
+    }
+
+    #[test]
+    fn adjacent_faces_split_pixels_on_their_shared_edge_exactly_once() {
+        // Two voxels side by side along X above a camera looking up +Z: their −Z faces meet at
+        // x = 2, which projects through the centres of the middle pixel column.
+        let k = CameraIntrinsics::new(9, 9, 2.0 * 1.125f64.atan()).unwrap();
+        let camera = axis_camera(k, [2.0, 1.5, 0.0]);
+        let both = grid(&[([1, 1, 2], 1), ([2, 1, 2], 2)]);
+        let left = grid(&[([1, 1, 2], 1)]);
+        let right = grid(&[([2, 1, 2], 2)]);
+        let (_, ids) = draw(&both, &camera);
+        let (_, l) = draw(&left, &camera);
+        let (_, r) = draw(&right, &camera);
+        let (cb, cl, cr) = (covered(&ids), covered(&l), covered(&r));
+        let count = |c: &[bool]| c.iter().filter(|&&x| x).count();
+        assert!(count(&cl) > 0 && count(&cr) > 0);
+        for i in 0..cb.len() {
+            assert!(!(cl[i] && cr[i]), "pixel {i} claimed by both faces");
+            assert_eq!(cb[i], cl[i] || cr[i], "pixel {i}");
+        }
+        // Top-left rule: the centre column (on the shared edge) belongs to the right face.
+        let centre_col: Vec<usize> = (0..9).map(|row| row * 9 + 4).filter(|&i| cb[i]).collect();
+        assert!(!centre_col.is_empty());
+        assert!(centre_col.iter().all(|&i| cr[i] && !cl[i]));
+        // 2 m away: covered pixels see z = 2 exactly (to f32 rounding).
+        let (z, _) = draw(&both, &camera);
+        for (i, &w) in z.iter().enumerate() {
+            if cb[i] {
+                assert!((1.0 / w - 2.0).abs() < 1e-6, "{w}");
+            }
+        }
+        // The merged face of two equal voxels covers the same pixels.
+        let merged = grid(&[([1, 1, 2], 1), ([2, 1, 2], 1)]);
+        let (_, m) = draw(&merged, &camera);
+        assert_eq!(covered(&m), cb);
+    }
+
+    #[test]
+    fn back_faces_and_quads_behind_the_camera_are_not_drawn() {
+        let k = CameraIntrinsics::new(16, 12, 1.2).unwrap();
+        let g = grid(&[([2, 2, 4], 1)]);
+        // In front (above, looking up +Z): drawn; only the −Z face is seen.
+        let (_, ids) = draw(&g, &axis_camera(k, [2.5, 2.5, 1.0]));
+        let mesh = ChunkedMesh::new(&g);
+        let drawn: Vec<u32> = ids.iter().copied().filter(|&i| i != NO_QUAD).collect();
+        assert!(!drawn.is_empty());
+        assert!(
+            drawn.iter().all(|&i| mesh.quads()[(i & INDEX_MASK) as usize].dir == FaceDir::NegZ)
+        );
+        // Behind the camera (camera above the voxel, still looking up): nothing.
+        let (_, ids) = draw(&g, &axis_camera(k, [2.5, 2.5, 5.5]));
+        assert!(ids.iter().all(|&i| i == NO_QUAD));
+    }
+
+    #[test]
+    fn a_floor_reaching_behind_the_camera_is_drawn_below_the_horizon_with_exact_depth() {
+        // A 6 m × 6 m floor slab (top at z = 1); camera 1 m above it at its middle, looking along
+        // +Y (optical +Z = world +Y, optical +Y = world −Z).
+        let mut g = VoxelGrid::new(1.0, Point3::origin(), [6, 6, 6]).unwrap();
+        for j in 0..6 {
+            for i in 0..6 {
+                g.set(i, j, 0, 1);
+            }
+        }
+        let k = CameraIntrinsics::new(20, 16, 1.5).unwrap();
+        let rotation = rememnav_geometry::math::UnitQuaternion::from_rotation_matrix(
+            &rememnav_geometry::math::Rotation3::from_matrix_unchecked(
+                rememnav_geometry::math::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0),
+            ),
+        );
+        let iso = Isometry3::from_parts(
+            rememnav_geometry::math::Translation3::new(3.0, 3.0, 2.0),
+            rotation,
+        );
+        let camera = Camera::new(k, iso);
+        let (z, ids) = draw(&g, &camera);
+        let f = k.fx() as f32;
+        for row in 0..16usize {
+            for col in 0..20usize {
+                let i = row * 20 + col;
+                let v = row as f32 + 0.5 - 8.0;
+                if v <= 0.0 {
+                    assert_eq!(ids[i], NO_QUAD, "row {row} is at or above the horizon");
+                    continue;
+                }
+                // Ray (x/f, v/f, 1) drops 1 m at z = f / v, if the floor is still there.
+                let depth = f / v;
+                let x = (col as f32 + 0.5 - 10.0) * depth / f;
+                if depth < 2.9 && x.abs() < 2.9 {
+                    assert_ne!(ids[i], NO_QUAD, "row {row} col {col}");
+                    assert!(
+                        (1.0 / z[i] - depth).abs() < 1e-5 * depth,
+                        "row {row}: {} vs {depth}",
+                        1.0 / z[i]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_one_pixel_image_sees_what_its_centre_ray_sees() {
+        let k = CameraIntrinsics::new(1, 1, 0.5).unwrap();
+        let g = grid(&[([2, 2, 4], 1)]);
+        let (z, ids) = draw(&g, &axis_camera(k, [2.5, 2.5, 1.0]));
+        assert_ne!(ids[0], NO_QUAD);
+        assert!((1.0 / z[0] - 3.0).abs() < 1e-6);
+        let (_, ids) = draw(&g, &axis_camera(k, [3.5, 2.5, 1.0]));
+        assert_eq!(ids[0], NO_QUAD);
     }
 }

@@ -278,6 +278,7 @@ fn row_geometry(
     let n = zs.len().min(codes.len()).min(scratch.uv.len()).min(scratch.z.len());
     let (zs, codes) = (&mut zs[..n], &codes[..n]);
     let (uvs, raw) = (&mut scratch.uv[..n], &mut scratch.z[..n]);
+    let unlimited = max_depth_m.is_nan();
     for (i, (((zv, code), uv), rz)) in
         zs.iter_mut().zip(codes).zip(uvs.iter_mut()).zip(raw.iter_mut()).enumerate()
     {
@@ -307,7 +308,7 @@ fn row_geometry(
         };
         *uv = pack_uv(u, v);
         // `w > 0` is false for no hit (0); NaN or +∞ ranges keep every depth.
-        let keep = w > 0.0 && !(z > max_depth_m);
+        let keep = w > 0.0 && (z <= max_depth_m || unlimited);
         *zv = if keep { z } else { 0.0 };
     }
 }
