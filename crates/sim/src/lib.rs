@@ -9,8 +9,15 @@
 //! The simulator is synchronous and deterministic: no clocks, no global random state.
 
 mod category;
+pub mod episodes;
 mod error;
+pub mod format;
+pub mod geodesic;
+pub mod goals;
 pub mod mesh;
+pub mod metrics;
+mod motion;
+mod navgrid;
 pub mod parry_bridge;
 mod ply;
 pub mod render;
@@ -18,7 +25,16 @@ pub mod render_bench;
 mod scene;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
+pub use episodes::{
+    Episode, EpisodeConfig, EpisodeSet, GoalObject, SceneEpisodes, SceneGoals, generate_episodes,
+};
 pub use error::{SceneFileProblem, SimError};
+pub use format::{load_scene, save_scene};
+pub use geodesic::DistanceField;
+pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
+pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
+pub use motion::{BodyConfig, MotionModel, MotionOutcome};
+pub use navgrid::{NavGrid, NavGridConfig};
 pub use ply::{PlyStats, write_ply};
 pub use render::{RenderSettings, Renderer, ViewRender};
 pub use scene::{
