@@ -27,10 +27,15 @@
 //!    from the edge equations and corrected by exact tests at its ends, so the inner loop only
 //!    evaluates `1/z = a·x + b·y + c` (exact from the quad's plane) and keeps the nearest
 //!    `(1/z, quad id)` per pixel. All inner loops are `f32`; per-quad set-up is `f64`.
-//! 4. **Shade once per pixel** (`shade.rs`): from the quad id and depth, the hit point and the
-//!    voxel behind it are recovered; face lighting, procedural per-voxel texture (a hash of the
-//!    voxel coordinates, faded out below two pixels per voxel so that nothing aliases) and a mild
-//!    distance falloff give the colour.
+//! 4. **Shade in a deferred pass** (`shade.rs`): from the quad id and `1/z` of each pixel, a
+//!    vectorised pass writes the depth and finds the voxel behind the hit; colour is computed once
+//!    per voxel face (flat-shaded voxels): face lighting, procedural per-voxel texture (a hash of
+//!    the voxel coordinates, faded out below two pixels per voxel so that nothing aliases) and a
+//!    mild distance falloff, reused along runs of pixels and from the row above.
+//!
+//! Measured on the 2-core project VM (`cargo bench -p rememnav-sim --bench render`, 15 m × 12 m
+//! house, 40 pieces of furniture): a panorama takes 15–18 ms median on two threads (100–120
+//! Mpx/s) and 35–42 ms on one, 20–25× a parry `TriMesh` ray cast of the same pixels.
 //!
 //! **Parallelism**: [`Renderer::render_panorama`] renders the six views on
 //! [`RenderSettings::threads`] `std::thread::scope` threads (no thread pool dependency), each

@@ -107,7 +107,9 @@ impl Renderer {
             };
         }
         let view = View::new(camera, grid);
-        let mut inv_depth = vec![0.0f32; n];
+        // -0.0, not 0.0: a zeroed allocation would be mapped to the zero page on the first read
+        // and faulted again on the first write; -0.0 compares like 0 (nothing nearer).
+        let mut inv_depth = vec![-0.0f32; n];
         let mut ids = vec![NO_QUAD; n];
         rasterise(&self.mesh, &view, &mut inv_depth, &mut ids);
         let mut rgb = vec![[0u8; 3]; n];

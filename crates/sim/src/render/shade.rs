@@ -13,9 +13,13 @@
 //!   grout lines fade when they get thinner than a pixel, so distant and grazing surfaces are
 //!   smooth instead of striped.
 //!
-//! The per-voxel variation is computed once per run of pixels of one row that see the same voxel
-//! of the same quad (a voxel is many pixels wide up close), which keeps shading cheap; the result
-//! depends only on the row, so it is deterministic.
+//! **Flat-shaded voxels.** Light and texture are evaluated once per voxel face, at its centre, so
+//! every pixel of a voxel face has the same colour (only tile grout varies inside a voxel). That
+//! is the voxel look, and it is what makes shading cheap: a row is shaded in two passes, a
+//! branch-free one (vectorised: depth and the hit's in-plane voxel coordinates for every pixel)
+//! and one over runs of pixels that see the same voxel face, which reuses the colour of the row
+//! above when that row saw the same face and computes it otherwise. The colour of a face does not
+//! depend on where it was computed, so images are deterministic.
 
 use crate::category::Category;
 use crate::mesh::{FaceDir, Quad};
@@ -54,7 +58,7 @@ impl QuadLook {
             scene.object(InstanceId(instance)).is_some_and(|o| o.category == Category::Ceiling);
         let light = face_light(q.dir) * if ceiling { 0.78 } else { 1.0 };
         let (albedo, gloss) = match texture {
-            Texture::Glass => (0.55, [0.05, 0.25]),
+            Texture::Glass => (0.55, [0.02, 0.14]),
             Texture::Ceramic => (1.0, [0.03, 0.20]),
             Texture::Metal => (1.0, [0.02, 0.15]),
             Texture::Tile => (1.0, [0.0, 0.06]),
@@ -137,7 +141,7 @@ fn voxel_variation(look: &QuadLook, voxel: [i32; 3], iuv: [i32; 2], fade: f32) -
     let [x, y, z] = voxel;
     let salt = look.salt;
     let m = match look.texture {
-        Texture::Paint => 1.0 + 0.018 * fade * noise(x, y, z, 1),
+        Texture::Paint => 1.0 + 0.01 * fade * noise(x, y, z, 1),
         Texture::Wood => {
             // Streaks along the grain (X on horizontal faces, horizontal on vertical faces):
             // the streak value depends on the across-grain coordinate only.
@@ -216,7 +220,7 @@ fn voxel_color(
     let variation = if fade > 0.0 { voxel_variation(look, voxel, iuv, fade) } else { [1.0; 3] };
     // ≈ 1/(1 + 0.035 r) on [0, 20] m, without a division: a mild distance falloff.
     let falloff = 1.0 - r * (0.033 - 0.0008 * r);
-    let lum = (0.82 + 0.18 * cos) * falloff;
+    let lum = (0.88 + 0.12 * cos) * falloff;
     let grazing = 1.0 - cos;
     let gloss = (look.gloss[0] + look.gloss[1] * grazing * grazing * grazing) * falloff;
     (
