@@ -14,9 +14,14 @@ mod error;
 pub mod format;
 pub mod geodesic;
 pub mod goals;
+pub mod mesh;
 pub mod metrics;
 mod motion;
 mod navgrid;
+pub mod parry_bridge;
+mod ply;
+pub mod render;
+pub mod render_bench;
 mod scene;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
@@ -30,6 +35,8 @@ pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
 pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
 pub use motion::{BodyConfig, MotionModel, MotionOutcome};
 pub use navgrid::{NavGrid, NavGridConfig};
+pub use ply::{PlyStats, write_ply};
+pub use render::{RenderSettings, Renderer, ViewRender};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
     RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,
