@@ -10,11 +10,15 @@
 
 mod category;
 mod error;
+pub mod house;
 mod scene;
+mod topdown;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
 pub use error::{SceneFileProblem, SimError};
+pub use house::{HouseConfig, generate_house};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
     RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,
 };
+pub use topdown::{top_down_image, top_down_pixel};

@@ -1,0 +1,924 @@
+//! Voxel models of furniture, each drawn in a local frame ([`Spot`]): `u` across the object's
+//! front (0 to `w`), `v` from its back (0, usually against a wall) to its front (`d`), `z` up
+//! from the floor. Every model stays inside its footprint `[0, w) × [0, d)`, so the placer's
+//! footprint covers all of its voxels.
+//!
+//! The shapes are chosen so a vision-language model can tell them apart in a 640×480 render:
+//! a bed is a wooden frame with a headboard, a white mattress, pillows and a coloured blanket;
+//! a sofa a low fabric seat with a backrest, armrests and cushions; a chair four thin legs, a
+//! seat at 0.45 m and a backrest; a toilet a white bowl with a tank and a raised lid; a plant a
+//! terracotta pot under a blob of leaves; a tv a thin dark screen in a bezel on a stand.
+
+use crate::category::Category;
+use crate::house::frame::Frame;
+use crate::house::paint::Painter;
+use crate::house::palette::{self as pal, choose, vary};
+use crate::house::rng::Rng;
+use crate::scene::{InstanceId, Material, Texture};
+
+/// Where a model goes: its frame and footprint size (metres).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Spot {
+    pub(crate) f: Frame,
+    pub(crate) w: f64,
+    pub(crate) d: f64,
+}
+
+impl Spot {
+    pub(crate) fn new(f: Frame, w_cells: i32, d_cells: i32, s: f64) -> Spot {
+        Spot { f, w: f64::from(w_cells) * s, d: f64::from(d_cells) * s }
+    }
+
+    /// World xy (metres) of local `(u, v)`.
+    pub(crate) fn world(&self, s: f64, u: f64, v: f64) -> (f64, f64) {
+        self.f.world(s, u, v)
+    }
+}
+
+fn darker(m: Material, by: u8) -> Material {
+    Material::new(m.color.map(|c| c.saturating_sub(by)), m.texture)
+}
+
+fn lighter(m: Material, by: u8) -> Material {
+    Material::new(m.color.map(|c| c.saturating_add(by)), m.texture)
+}
+
+/// Draws a box in the spot's frame.
+fn part(p: &mut Painter<'_>, id: InstanceId, m: Material, at: &Spot, lo: [f64; 3], hi: [f64; 3]) {
+    p.part(id, m, &at.f, lo, hi);
+}
+
+/// Four square legs of side `t` at the corners of `[u0, u1) × [v0, v1)`, from `z0` to `z1`.
+fn legs(
+    p: &mut Painter<'_>,
+    id: InstanceId,
+    m: Material,
+    at: &Spot,
+    uv: [f64; 4],
+    t: f64,
+    z: (f64, f64),
+) {
+    let [u0, v0, u1, v1] = uv;
+    for (u, v) in [(u0, v0), (u1 - t, v0), (u0, v1 - t), (u1 - t, v1 - t)] {
+        part(p, id, m, at, [u, v, z.0], [u + t, v + t, z.1]);
+    }
+}
+
+/// A bed: wooden frame and headboard at `v = 0`, mattress, pillows, blanket; maybe a pile of
+/// clothes (a separate object) on the blanket.
+pub(crate) fn bed(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, clothes: bool) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Bed);
+    let wood = choose(pal::WOODS, rng, 8);
+    let head = if rng.chance(0.4) { choose(pal::UPHOLSTERY, rng, 8) } else { wood };
+    let blanket = choose(pal::BLANKETS, rng, 10);
+    let pillow = if rng.chance(0.7) { pal::MATTRESS } else { choose(pal::ACCENTS, rng, 8) };
+    let head_h = rng.uniform(0.9, 1.1);
+    part(p, id, wood, at, [0.0, 0.0, 0.0], [w, d, 0.3]);
+    part(p, id, head, at, [0.0, 0.0, 0.0], [w, 2.0 * s, head_h]);
+    part(p, id, pal::MATTRESS, at, [s, 2.0 * s, 0.3], [w - s, d - s, 0.5]);
+    // The blanket hangs over the sides and the foot, one voxel proud of the mattress.
+    let fold = rng.uniform(0.55, 0.8);
+    part(p, id, blanket, at, [0.0, fold, 0.3], [w, d, 0.55]);
+    part(p, id, lighter(blanket, 30), at, [0.0, fold, 0.55], [w, fold + 2.0 * s, 0.55 + s]);
+    let n = if w >= 1.3 { 2 } else { 1 };
+    let pw = (w - 0.2 - 0.1 * f64::from(n - 1)) / f64::from(n);
+    for i in 0..n {
+        let u0 = 0.1 + f64::from(i) * (pw + 0.1);
+        part(p, id, pillow, at, [u0, 3.0 * s, 0.5], [u0 + pw, 0.45, 0.6]);
+    }
+    if clothes {
+        let c = p.object(Category::Clothes);
+        let u0 = rng.uniform(0.1, (w - 0.5).max(0.1));
+        let v0 = (d - 0.6).max(fold + 0.1);
+        for layer in 0..3 {
+            let m = choose(pal::TEXTILES, rng, 10);
+            let z0 = 0.55 + f64::from(layer) * s;
+            let inset = f64::from(layer) * 0.02;
+            part(
+                p,
+                c,
+                m,
+                at,
+                [u0 + inset, v0 + inset, z0],
+                [u0 + 0.4 - inset, v0 + 0.3 - inset, z0 + s],
+            );
+        }
+    }
+}
+
+/// A bedside table with a drawer and, maybe, a lamp.
+pub(crate) fn nightstand(
+    p: &mut Painter<'_>,
+    at: &Spot,
+    rng: &mut Rng,
+    wood: Material,
+    lamp: bool,
+) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Nightstand);
+    part(p, id, wood, at, [0.0, 0.0, 0.0], [w, d, 0.55]);
+    part(p, id, darker(wood, 40), at, [s, d - s, 0.3], [w - s, d, 0.3 + s]);
+    part(p, id, pal::CHROME, at, [w / 2.0 - s / 2.0, d - s, 0.4], [w / 2.0 + s / 2.0, d, 0.4 + s]);
+    if lamp {
+        table_lamp(p, at, rng, (w / 2.0, d / 2.0), 0.55);
+    }
+}
+
+/// A small lamp standing at local `(u, v)` on a surface at height `z`.
+fn table_lamp(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, uv: (f64, f64), z: f64) {
+    let s = p.s;
+    let id = p.object(Category::Lamp);
+    let base = if rng.chance(0.5) { pal::CERAMIC } else { pal::BLACK_METAL };
+    let shade = choose(pal::SHADES, rng, 6);
+    let (u, v) = uv;
+    part(p, id, base, at, [u - 0.05, v - 0.05, z], [u + 0.05, v + 0.05, z + s]);
+    part(p, id, base, at, [u - s / 2.0, v - s / 2.0, z + s], [u + s / 2.0, v + s / 2.0, z + 0.22]);
+    part(p, id, shade, at, [u - 0.12, v - 0.12, z + 0.2], [u + 0.12, v + 0.12, z + 0.36]);
+}
+
+/// A tall two-door wardrobe or a low cabinet (sideboard, vanity base, tv stand), `h` high.
+pub(crate) fn cabinet(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) -> InstanceId {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Cabinet);
+    let body = if rng.chance(0.5) {
+        choose(pal::WOODS, rng, 8)
+    } else {
+        choose(pal::FURNITURE_PAINTS, rng, 6)
+    };
+    part(p, id, darker(body, 50), at, [0.0, 0.0, 0.0], [w, d - s, 2.0 * s]);
+    part(p, id, body, at, [0.0, 0.0, 2.0 * s], [w, d, h]);
+    let doors = ((w / 0.5).round() as i32).max(1);
+    let dw = w / f64::from(doors);
+    for i in 1..doors {
+        let u = f64::from(i) * dw;
+        part(p, id, darker(body, 35), at, [u - s / 2.0, d - s, 3.0 * s], [u + s / 2.0, d, h - s]);
+    }
+    for i in 0..doors {
+        let u = f64::from(i) * dw + if i % 2 == 0 { dw - 2.0 * s } else { s };
+        let zc = if h > 1.2 { 1.05 } else { h - 0.15 };
+        part(p, id, pal::CHROME, at, [u, d - s, zc - s], [u + s, d, zc + s]);
+    }
+    id
+}
+
+/// A chest of drawers, `h` high.
+pub(crate) fn chest_of_drawers(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::ChestOfDrawers);
+    let body = if rng.chance(0.6) {
+        choose(pal::WOODS, rng, 8)
+    } else {
+        choose(pal::FURNITURE_PAINTS, rng, 6)
+    };
+    part(p, id, body, at, [0.0, 0.0, 0.0], [w, d, h]);
+    let drawers = ((h - 0.1) / 0.2).floor().max(2.0) as i32;
+    let dh = (h - 0.1) / f64::from(drawers);
+    for i in 1..drawers {
+        let z = 0.1 + f64::from(i) * dh;
+        part(p, id, darker(body, 40), at, [s, d - s, z], [w - s, d, z + s]);
+    }
+    for i in 0..drawers {
+        let z = 0.1 + (f64::from(i) + 0.5) * dh;
+        for u in [w * 0.25, w * 0.75] {
+            part(p, id, pal::CHROME, at, [u - s / 2.0, d - s, z], [u + s / 2.0, d, z + s]);
+        }
+    }
+}
+
+/// A sofa (or an armchair, when `category` is [`Category::Chair`]) with decorative cushions.
+pub(crate) fn sofa(
+    p: &mut Painter<'_>,
+    at: &Spot,
+    rng: &mut Rng,
+    category: Category,
+    fabric: Material,
+) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(category);
+    let leg = choose(pal::WOODS, rng, 4);
+    let arm = if w > 1.2 { rng.uniform(0.15, 0.25) } else { 0.15 };
+    let back = 0.2;
+    legs(p, id, darker(leg, 30), at, [s, s, w - s, d - s], s, (0.0, 0.08));
+    part(p, id, fabric, at, [0.0, 0.0, 0.08], [w, d, 0.25]);
+    part(p, id, lighter(fabric, 12), at, [arm, back, 0.25], [w - arm, d, 0.45]);
+    part(p, id, fabric, at, [0.0, 0.0, 0.08], [w, back, rng.uniform(0.8, 0.9)]);
+    let arm_h = rng.uniform(0.55, 0.65);
+    part(p, id, fabric, at, [0.0, 0.0, 0.08], [arm, d, arm_h]);
+    part(p, id, fabric, at, [w - arm, 0.0, 0.08], [w, d, arm_h]);
+    // Seams between the seat cushions.
+    let seats = ((w - 2.0 * arm) / 0.65).round().max(1.0) as i32;
+    let sw = (w - 2.0 * arm) / f64::from(seats);
+    for i in 1..seats {
+        let u = arm + f64::from(i) * sw;
+        part(p, id, darker(fabric, 30), at, [u - s / 2.0, back, 0.45 - s], [u + s / 2.0, d, 0.45]);
+    }
+    let cushions =
+        if category == Category::Sofa { rng.range_i32(1, 3) } else { i32::from(rng.chance(0.5)) };
+    for i in 0..cushions {
+        let c = p.object(Category::Cushion);
+        let m = choose(pal::ACCENTS, rng, 10);
+        let u0 = match i {
+            0 => arm + 0.05,
+            1 => w - arm - 0.45,
+            _ => w / 2.0 - 0.2,
+        };
+        part(p, c, m, at, [u0, back, 0.45], [u0 + 0.4, back + 0.15, 0.8]);
+    }
+}
+
+/// A dining or kitchen chair facing `+v` (its backrest at `v = 0`).
+pub(crate) fn chair(p: &mut Painter<'_>, at: &Spot, wood: Material, seat: Material) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Chair);
+    legs(p, id, wood, at, [0.0, 0.0, w, d], s, (0.0, 0.42));
+    part(p, id, seat, at, [0.0, 0.0, 0.42], [w, d, 0.47]);
+    part(p, id, wood, at, [0.0, 0.0, 0.47], [s, s, 0.92]);
+    part(p, id, wood, at, [w - s, 0.0, 0.47], [w, s, 0.92]);
+    part(p, id, wood, at, [0.0, 0.0, 0.72], [w, s, 0.92]);
+    part(p, id, wood, at, [2.0 * s, 0.0, 0.47], [w - 2.0 * s, s, 0.52]);
+}
+
+/// An office chair facing `+v`: star base, column, padded seat and tall back.
+pub(crate) fn office_chair(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Chair);
+    let fabric = if rng.chance(0.6) { pal::BLACK_METAL } else { choose(pal::UPHOLSTERY, rng, 8) };
+    let fabric = Material::new(fabric.color, Texture::Fabric);
+    let (cu, cv) = (w / 2.0, d / 2.0);
+    part(p, id, pal::BLACK_METAL, at, [0.0, cv - s / 2.0, 0.0], [w, cv + s / 2.0, s]);
+    part(p, id, pal::BLACK_METAL, at, [cu - s / 2.0, 0.0, 0.0], [cu + s / 2.0, d, s]);
+    part(
+        p,
+        id,
+        pal::STEEL,
+        at,
+        [cu - s / 2.0, cv - s / 2.0, s],
+        [cu + s / 2.0, cv + s / 2.0, 0.42],
+    );
+    part(p, id, fabric, at, [s, s, 0.42], [w - s, d - s, 0.5]);
+    part(p, id, fabric, at, [2.0 * s, 0.0, 0.5], [w - 2.0 * s, 2.0 * s, 1.0]);
+    part(p, id, pal::BLACK_METAL, at, [0.0, 0.1, 0.6], [s, d - 0.1, 0.65]);
+    part(p, id, pal::BLACK_METAL, at, [w - s, 0.1, 0.6], [w, d - 0.1, 0.65]);
+}
+
+/// A table `h` high (dining, kitchen, coffee) with an apron under the top.
+pub(crate) fn table(p: &mut Painter<'_>, at: &Spot, wood: Material, h: f64) -> InstanceId {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Table);
+    let t = if w > 1.0 { 2.0 * s } else { s };
+    legs(p, id, darker(wood, 20), at, [s, s, w - s, d - s], t, (0.0, h - s));
+    part(p, id, wood, at, [0.0, 0.0, h - s], [w, d, h]);
+    part(p, id, darker(wood, 20), at, [s, s, h - 2.0 * s], [w - s, 2.0 * s, h - s]);
+    part(p, id, darker(wood, 20), at, [s, d - 2.0 * s, h - 2.0 * s], [w - s, d - s, h - s]);
+    id
+}
+
+/// A tv stand (a low cabinet) with a flat-screen tv on it facing `+v`; returns the tv's top.
+pub(crate) fn tv_on_stand(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) -> f64 {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let stand_h = rng.uniform(0.45, 0.55);
+    cabinet(p, at, rng, stand_h);
+    let tv = p.object(Category::TvMonitor);
+    let sw = (w - 0.2).min(rng.uniform(1.0, 1.4)).max(0.6);
+    let sh = sw * 0.58;
+    let (u0, u1) = (w / 2.0 - sw / 2.0, w / 2.0 + sw / 2.0);
+    let v = (d / 2.0).max(2.0 * s);
+    let z0 = stand_h + 0.1;
+    part(
+        p,
+        tv,
+        pal::BLACK_METAL,
+        at,
+        [w / 2.0 - 0.15, v - 0.1, stand_h],
+        [w / 2.0 + 0.15, v + 0.1, stand_h + s],
+    );
+    part(
+        p,
+        tv,
+        pal::BLACK_METAL,
+        at,
+        [w / 2.0 - s / 2.0, v - s, stand_h + s],
+        [w / 2.0 + s / 2.0, v, z0],
+    );
+    screen(p, tv, at, (u0, u1), v, (z0, z0 + sh));
+    z0 + sh
+}
+
+/// A screen one voxel thick at `v`: a dark bezel around a glossy black panel, facing `+v`.
+fn screen(p: &mut Painter<'_>, id: InstanceId, at: &Spot, u: (f64, f64), v: f64, z: (f64, f64)) {
+    let s = p.s;
+    part(p, id, pal::BLACK_METAL, at, [u.0, v, z.0], [u.1, v + s, z.1]);
+    part(p, id, pal::SCREEN, at, [u.0 + s, v, z.0 + s], [u.1 - s, v + s, z.1 - s]);
+}
+
+/// A desk with a drawer pedestal, a keyboard, one or two monitors (tv_monitor) and maybe a lamp.
+pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Desk);
+    let wood = if rng.chance(0.6) {
+        choose(pal::WOODS, rng, 8)
+    } else {
+        choose(pal::FURNITURE_PAINTS, rng, 6)
+    };
+    let top = 0.75;
+    part(p, id, wood, at, [0.0, 0.0, top - s], [w, d, top]);
+    let ped = 0.4f64.min(w / 3.0);
+    let left = rng.chance(0.5);
+    let (p0, p1) = if left { (0.0, ped) } else { (w - ped, w) };
+    part(p, id, wood, at, [p0, 0.0, 0.0], [p1, d, top - s]);
+    for z in [0.25, 0.5] {
+        part(p, id, darker(wood, 40), at, [p0 + s, d - s, z], [p1 - s, d, z + s]);
+    }
+    let (l0, l1) = if left { (w - s, w) } else { (0.0, s) };
+    part(p, id, wood, at, [l0, 0.0, 0.0], [l1, d, top - s]);
+    part(p, id, darker(wood, 20), at, [0.0, 0.0, 0.3], [w, s, top - s]);
+    // Keyboard in front of the monitor.
+    let kc = w / 2.0;
+    part(p, id, pal::BLACK_METAL, at, [kc - 0.22, d - 0.3, top], [kc + 0.22, d - 0.15, top + s]);
+    let tv = p.object(Category::TvMonitor);
+    let two = w >= 1.4 && rng.chance(0.35);
+    let sw = rng.uniform(0.5, 0.6);
+    let v = 0.12f64.min(d / 3.0);
+    let z0 = top + 0.12;
+    let centres: Vec<f64> =
+        if two { vec![kc - sw / 2.0 - s / 2.0, kc + sw / 2.0 + s / 2.0] } else { vec![kc] };
+    for c in centres {
+        part(p, tv, pal::BLACK_METAL, at, [c - 0.1, v - 0.05, top], [c + 0.1, v + 0.1, top + s]);
+        part(p, tv, pal::BLACK_METAL, at, [c - s / 2.0, v - s, top + s], [c + s / 2.0, v, z0]);
+        screen(p, tv, at, (c - sw / 2.0, c + sw / 2.0), v, (z0, z0 + sw * 0.6));
+    }
+    if rng.chance(0.5) {
+        let u = if left { w - 0.15 } else { 0.15 };
+        table_lamp(p, at, rng, (u, 0.15), top);
+    }
+}
+
+/// The monitor's footprint on a desk of depth `d` (local `v` range), for reachability.
+pub(crate) fn desk_monitor_depth(d: f64) -> f64 {
+    0.12f64.min(d / 3.0) + 0.1
+}
+
+/// A toilet against the wall at `v = 0`, centred in its footprint: tank, bowl with water, raised
+/// lid.
+pub(crate) fn toilet(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let id = p.object(Category::Toilet);
+    let c = at.w / 2.0;
+    let w = 0.4;
+    let (u0, u1) = (c - w / 2.0, c + w / 2.0);
+    let d = at.d.min(0.7);
+    let lid = if rng.chance(0.8) { pal::CERAMIC } else { darker(pal::CERAMIC, 30) };
+    part(p, id, pal::CERAMIC, at, [u0 + s, 0.0, 0.4], [u1 - s, 0.2, 0.8]);
+    part(p, id, pal::CHROME, at, [c - s / 2.0, 0.1, 0.8], [c + s / 2.0, 0.1 + s, 0.8 + s]);
+    part(p, id, pal::CERAMIC, at, [u0 + 2.0 * s, 0.15, 0.0], [u1 - 2.0 * s, d - 0.15, 0.25]);
+    part(p, id, pal::CERAMIC, at, [u0 + s, 0.15, 0.25], [u1 - s, d, 0.35]);
+    part(p, id, pal::WATER, at, [u0 + 2.0 * s, 0.25, 0.3], [u1 - 2.0 * s, d - 2.0 * s, 0.35]);
+    // The rim with the seat, leaving the water visible.
+    part(p, id, lid, at, [u0 + s, 0.2, 0.35], [u1 - s, 0.25, 0.4]);
+    part(p, id, lid, at, [u0 + s, d - s, 0.35], [u1 - s, d, 0.4]);
+    part(p, id, lid, at, [u0 + s, 0.2, 0.35], [u0 + 2.0 * s, d, 0.4]);
+    part(p, id, lid, at, [u1 - 2.0 * s, 0.2, 0.35], [u1 - s, d, 0.4]);
+    // Lid raised against the tank.
+    part(p, id, lid, at, [u0 + s, 0.2, 0.4], [u1 - s, 0.2 + s, 0.78]);
+}
+
+/// A vanity: a cabinet with a ceramic basin and a tap on top.
+pub(crate) fn vanity(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    cabinet(p, at, rng, 0.8);
+    let id = p.object(Category::Sink);
+    basin(p, id, at, (0.0, w), d, 0.8, pal::CERAMIC);
+    let c = w / 2.0;
+    part(p, id, pal::CHROME, at, [c - s / 2.0, s, 0.88], [c + s / 2.0, 2.0 * s, 1.0]);
+    part(p, id, pal::CHROME, at, [c - s / 2.0, 2.0 * s, 0.95], [c + s / 2.0, 0.15, 1.0]);
+}
+
+/// A basin `[u0, u1) × [0, d)` whose rim top is at `z + 0.08`: bottom and four rims.
+fn basin(
+    p: &mut Painter<'_>,
+    id: InstanceId,
+    at: &Spot,
+    u: (f64, f64),
+    d: f64,
+    z: f64,
+    m: Material,
+) {
+    let s = p.s;
+    let (u0, u1) = u;
+    let top = z + 0.1;
+    part(p, id, m, at, [u0, 0.0, z], [u1, d, z + s]);
+    part(p, id, m, at, [u0, 0.0, z], [u1, 2.0 * s, top]);
+    part(p, id, m, at, [u0, d - s, z], [u1, d, top]);
+    part(p, id, m, at, [u0, 0.0, z], [u0 + s, d, top]);
+    part(p, id, m, at, [u1 - s, 0.0, z], [u1, d, top]);
+}
+
+/// A bathtub along the wall at `v = 0`.
+pub(crate) fn bathtub(p: &mut Painter<'_>, at: &Spot) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Bathtub);
+    let h = 0.55;
+    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.0], [w, d, 0.1]);
+    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.1], [w, 2.0 * s, h]);
+    part(p, id, pal::CERAMIC, at, [0.0, d - 2.0 * s, 0.1], [w, d, h]);
+    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.1], [2.0 * s, d, h]);
+    part(p, id, pal::CERAMIC, at, [w - 2.0 * s, 0.0, 0.1], [w, d, h]);
+    part(p, id, pal::WATER, at, [2.0 * s, 2.0 * s, 0.1], [w - 2.0 * s, d - 2.0 * s, 0.1 + s]);
+    part(p, id, pal::CHROME, at, [0.1, 0.0, h], [0.1 + s, 2.0 * s, h + 0.15]);
+}
+
+/// A shower in a corner: tray, glass on the two open sides, a shower head; `corner_at_start`
+/// puts the second wall at `u = 0`.
+pub(crate) fn shower(p: &mut Painter<'_>, at: &Spot, corner_at_start: bool) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Shower);
+    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.0], [w, d, 0.1]);
+    let glass = Material::new([200, 225, 235], Texture::Glass);
+    part(p, id, glass, at, [0.0, d - s, 0.1], [w, d, 2.0]);
+    let u = if corner_at_start { w - s } else { 0.0 };
+    part(p, id, glass, at, [u, 0.0, 0.1], [u + s, d, 2.0]);
+    part(p, id, pal::CHROME, at, [w / 2.0 - s, 0.0, 1.9], [w / 2.0 + s, 0.15, 1.95]);
+}
+
+/// A towel on a rail hanging on the wall at `v = 0`, from `z0` to `z1`.
+pub(crate) fn towel(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z0: f64, z1: f64) {
+    let s = p.s;
+    let id = p.object(Category::Towel);
+    let m = choose(pal::TEXTILES, rng, 8);
+    part(p, id, pal::CHROME, at, [0.0, 0.0, z1 - s], [at.w, s, z1]);
+    part(p, id, m, at, [s, 0.0, z0], [at.w - s, s, z1 - s]);
+}
+
+/// One module of a kitchen counter run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Module {
+    Base,
+    Sink,
+    Stove,
+}
+
+/// A run of kitchen counter against the wall at `v = 0`: base cabinets with a stone top, with
+/// sink and stove modules (their own objects). `modules` holds `(kind, u0, u1)` in metres.
+pub(crate) fn counter_run(
+    p: &mut Painter<'_>,
+    at: &Spot,
+    modules: &[(Module, f64, f64)],
+    style: &KitchenStyle,
+) {
+    let s = p.s;
+    let d = at.d;
+    let id = p.object(Category::Counter);
+    let top = 0.9;
+    for &(kind, u0, u1) in modules {
+        match kind {
+            Module::Base | Module::Sink => {
+                part(p, id, darker(style.body, 60), at, [u0, 0.0, 0.0], [u1, d - s, 0.1]);
+                part(p, id, style.body, at, [u0, 0.0, 0.1], [u1, d, top - s]);
+                part(p, id, darker(style.body, 35), at, [u0, d - s, 0.1], [u0 + s, d, top - s]);
+                part(
+                    p,
+                    id,
+                    pal::CHROME,
+                    at,
+                    [u1 - 2.0 * s, d - s, top - 0.15],
+                    [u1 - s, d, top - 0.1],
+                );
+                if kind == Module::Sink {
+                    part(p, id, style.top, at, [u0, 0.0, top - s], [u1, d, top]);
+                    let sink = p.object(Category::Sink);
+                    let (a, b) = (u0 + 0.08, u1 - 0.08);
+                    p.clear_part(&at.f, [a, 0.1, top - 0.2], [b, d - 0.08, top]);
+                    part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [b, d - 0.08, top - 0.15]);
+                    part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [a + s, d - 0.08, top]);
+                    part(p, sink, pal::STEEL, at, [b - s, 0.1, top - 0.2], [b, d - 0.08, top]);
+                    part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [b, 0.1 + s, top]);
+                    part(p, sink, pal::STEEL, at, [a, d - 0.08 - s, top - 0.2], [b, d - 0.08, top]);
+                    let c = (u0 + u1) / 2.0;
+                    part(
+                        p,
+                        sink,
+                        pal::CHROME,
+                        at,
+                        [c - s / 2.0, s, top],
+                        [c + s / 2.0, 2.0 * s, top + 0.18],
+                    );
+                    part(
+                        p,
+                        sink,
+                        pal::CHROME,
+                        at,
+                        [c - s / 2.0, 2.0 * s, top + 0.13],
+                        [c + s / 2.0, 0.2, top + 0.18],
+                    );
+                } else {
+                    part(p, id, style.top, at, [u0, 0.0, top - s], [u1, d, top]);
+                }
+            }
+            Module::Stove => {
+                let st = p.object(Category::Stove);
+                part(p, st, style.stove, at, [u0, 0.0, 0.0], [u1, d, top - s]);
+                part(p, st, pal::SCREEN, at, [u0, 0.0, top - s], [u1, d, top]);
+                part(p, st, pal::SCREEN, at, [u0 + 0.05, d - s, 0.15], [u1 - 0.05, d, 0.65]);
+                part(p, st, pal::CHROME, at, [u0 + 0.05, d - s, 0.7], [u1 - 0.05, d, 0.7 + s]);
+                let burner = Material::new([96, 92, 92], Texture::Metal);
+                for (bu, bv) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.7), (0.75, 0.7)] {
+                    let (cu, cv) = (u0 + (u1 - u0) * bu, d * bv);
+                    part(p, st, burner, at, [cu - s, cv - s, top], [cu + s, cv + s, top + s]);
+                }
+            }
+        }
+    }
+}
+
+/// The colours of one kitchen.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct KitchenStyle {
+    pub(crate) body: Material,
+    pub(crate) top: Material,
+    pub(crate) stove: Material,
+}
+
+impl KitchenStyle {
+    pub(crate) fn new(rng: &mut Rng) -> KitchenStyle {
+        let body = if rng.chance(0.5) {
+            choose(pal::FURNITURE_PAINTS, rng, 6)
+        } else {
+            choose(pal::WOODS, rng, 6)
+        };
+        KitchenStyle {
+            body,
+            top: choose(pal::COUNTERTOPS, rng, 6),
+            stove: if rng.chance(0.5) { pal::STEEL } else { pal::BLACK_METAL },
+        }
+    }
+}
+
+/// A range hood over a stove, hanging on the wall at `v = 0` from `z0` up to the ceiling.
+pub(crate) fn range_hood(p: &mut Painter<'_>, at: &Spot, u: (f64, f64), z0: f64, ceiling: f64) {
+    let id = p.object(Category::Stove);
+    part(p, id, pal::STEEL, at, [u.0, 0.0, z0], [u.1, 0.45, z0 + 0.15]);
+    let c = (u.0 + u.1) / 2.0;
+    part(p, id, pal::STEEL, at, [c - 0.15, 0.0, z0 + 0.15], [c + 0.15, 0.25, ceiling]);
+}
+
+/// Upper kitchen cabinets hanging on the wall at `v = 0` over `[u0, u1)` from `z0` to `z1`.
+pub(crate) fn wall_cabinet(
+    p: &mut Painter<'_>,
+    at: &Spot,
+    u: (f64, f64),
+    z: (f64, f64),
+    style: &KitchenStyle,
+) {
+    let s = p.s;
+    let id = p.object(Category::Cabinet);
+    part(p, id, style.body, at, [u.0, 0.0, z.0], [u.1, 0.35, z.1]);
+    let doors = (((u.1 - u.0) / 0.45).round() as i32).max(1);
+    let dw = (u.1 - u.0) / f64::from(doors);
+    for i in 1..doors {
+        let x = u.0 + f64::from(i) * dw;
+        part(
+            p,
+            id,
+            darker(style.body, 35),
+            at,
+            [x - s / 2.0, 0.35 - s, z.0 + s],
+            [x + s / 2.0, 0.35, z.1 - s],
+        );
+    }
+    for i in 0..doors {
+        let x = u.0 + f64::from(i) * dw + dw / 2.0;
+        part(
+            p,
+            id,
+            pal::CHROME,
+            at,
+            [x - s / 2.0, 0.35 - s, z.0 + s],
+            [x + s / 2.0, 0.35, z.0 + 2.0 * s],
+        );
+    }
+}
+
+/// A refrigerator `h` tall: a metal box with a freezer seam and handles.
+pub(crate) fn refrigerator(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Refrigerator);
+    let body = choose(pal::FRIDGES, rng, 4);
+    part(p, id, body, at, [0.0, 0.0, 0.0], [w, d, h]);
+    let seam = h * 0.62;
+    part(p, id, darker(body, 60), at, [0.0, d - s, seam], [w, d, seam + s]);
+    let handle = if body.color[0] > 120 { pal::BLACK_METAL } else { pal::CHROME };
+    part(p, id, handle, at, [w - 2.0 * s, d - s, seam - 0.55], [w - s, d, seam - 0.1]);
+    part(p, id, handle, at, [w - 2.0 * s, d - s, seam + 0.1], [w - s, d, seam + 0.4]);
+}
+
+/// A bookshelf: frame, back, shelves and rows of coloured books.
+pub(crate) fn shelving(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Shelving);
+    let wood = if rng.chance(0.7) {
+        choose(pal::WOODS, rng, 8)
+    } else {
+        choose(pal::FURNITURE_PAINTS, rng, 6)
+    };
+    part(p, id, wood, at, [0.0, 0.0, 0.0], [s, d, h]);
+    part(p, id, wood, at, [w - s, 0.0, 0.0], [w, d, h]);
+    part(p, id, darker(wood, 25), at, [0.0, 0.0, 0.0], [w, s, h]);
+    part(p, id, wood, at, [0.0, 0.0, 0.0], [w, d, 0.08]);
+    part(p, id, wood, at, [0.0, 0.0, h - s], [w, d, h]);
+    let shelves = ((h - 0.1) / 0.36).floor().max(2.0) as i32;
+    let gap = (h - 0.08 - s) / f64::from(shelves);
+    for i in 0..shelves {
+        let z = 0.08 + f64::from(i) * gap;
+        if i > 0 {
+            part(p, id, wood, at, [0.0, 0.0, z - s], [w, d, z]);
+        }
+        // Books, one voxel wide each, with a gap now and then.
+        let mut u = s;
+        while u + s <= w - s + 1e-9 {
+            if rng.chance(0.12) {
+                u += s * f64::from(rng.range_i32(1, 3));
+                continue;
+            }
+            let m = choose(pal::BOOKS, rng, 14);
+            let bh = rng.uniform(0.5, 0.85) * (gap - s);
+            part(p, id, m, at, [u, s, z], [u + s, d - s, z + bh]);
+            u += s;
+        }
+    }
+}
+
+/// The kinds of potted plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PlantShape {
+    Bush,
+    Tree,
+    Spiky,
+}
+
+/// A potted plant centred in its footprint: a pot (terracotta mostly) with soil, and a leafy
+/// blob (a bush, a small tree on a trunk, or spiky upright leaves). `z` is the surface it stands
+/// on (0 for the floor); `size` scales it (1 is a floor plant about 1–1.5 m tall).
+pub(crate) fn plant(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z: f64, size: f64) {
+    let s = p.s;
+    let id = p.object(Category::Plant);
+    let r = (at.w.min(at.d) / 2.0).max(s);
+    let centre = at.world(s, at.w / 2.0, at.d / 2.0);
+    let pot = choose(pal::POTS, rng, 8);
+    let pot_r = (r * rng.uniform(0.5, 0.65)).max(s);
+    let pot_h = (0.35 * size).max(2.0 * s);
+    p.disc(id, pot, centre, pot_r, (z, z + pot_h - s));
+    p.disc(id, darker(pot, 25), centre, pot_r, (z + pot_h - s, z + pot_h));
+    p.disc(id, pal::SOIL, centre, (pot_r - s).max(s * 0.5), (z + pot_h - s, z + pot_h));
+    let shape = if size < 0.6 {
+        PlantShape::Bush
+    } else {
+        match rng.below(3) {
+            0 => PlantShape::Bush,
+            1 => PlantShape::Tree,
+            _ => PlantShape::Spiky,
+        }
+    };
+    let base = z + pot_h;
+    match shape {
+        PlantShape::Bush => {
+            let rz = r * rng.uniform(0.8, 1.1);
+            foliage(p, id, rng, (centre.0, centre.1, base + rz * 0.8), (r, rz));
+        }
+        PlantShape::Tree => {
+            let trunk = rng.uniform(0.3, 0.6) * size;
+            let bark = darker(pal::WOODS[2], 10);
+            p.disc(id, bark, centre, s * 0.5, (base, base + trunk + r * 0.5));
+            foliage(p, id, rng, (centre.0, centre.1, base + trunk + r * 0.8), (r, r * 0.9));
+        }
+        PlantShape::Spiky => {
+            let height = rng.uniform(0.6, 1.0) * size;
+            spiky_leaves(p, id, rng, centre, r, (base, base + height));
+        }
+    }
+}
+
+/// An ellipsoid of leaf voxels (radii `r.0` across, `r.1` up) with a ragged surface.
+fn foliage(p: &mut Painter<'_>, id: InstanceId, rng: &mut Rng, c: (f64, f64, f64), r: (f64, f64)) {
+    let s = p.s;
+    let (rx, rz) = (r.0.max(s), r.1.max(s));
+    let i0 = ((c.0 - rx) / s).floor() as i64;
+    let i1 = ((c.0 + rx) / s).ceil() as i64;
+    let j0 = ((c.1 - rx) / s).floor() as i64;
+    let j1 = ((c.1 + rx) / s).ceil() as i64;
+    let k0 = ((c.2 - rz) / s).floor().max(0.0) as i64;
+    let k1 = ((c.2 + rz) / s).ceil() as i64;
+    for k in k0..k1 {
+        let dz = ((k as f64 + 0.5) * s - c.2) / rz;
+        for j in j0..j1 {
+            let dy = ((j as f64 + 0.5) * s - c.1) / rx;
+            for i in i0..i1 {
+                let dx = ((i as f64 + 0.5) * s - c.0) / rx;
+                let q = dx * dx + dy * dy + dz * dz;
+                // Solid core, ragged shell.
+                if q > 1.0 || (q > 0.6 && rng.chance(0.35)) {
+                    continue;
+                }
+                let m = vary(rng.pick_copy(pal::LEAVES, pal::LEAVES[0]), rng, 12);
+                p.voxel(id, m, i, j, k);
+            }
+        }
+    }
+}
+
+/// Upright leaves of varying heights (a snake plant), within radius `r` of `c`.
+fn spiky_leaves(
+    p: &mut Painter<'_>,
+    id: InstanceId,
+    rng: &mut Rng,
+    c: (f64, f64),
+    r: f64,
+    z: (f64, f64),
+) {
+    let s = p.s;
+    let i0 = ((c.0 - r) / s).floor() as i64;
+    let i1 = ((c.0 + r) / s).ceil() as i64;
+    let j0 = ((c.1 - r) / s).floor() as i64;
+    let j1 = ((c.1 + r) / s).ceil() as i64;
+    let k0 = (z.0 / s).round() as i64;
+    for j in j0..j1 {
+        for i in i0..i1 {
+            let dx = (i as f64 + 0.5) * s - c.0;
+            let dy = (j as f64 + 0.5) * s - c.1;
+            let q = (dx * dx + dy * dy).sqrt() / r;
+            if q > 0.8 || rng.chance(0.4) {
+                continue;
+            }
+            let top = z.0 + (z.1 - z.0) * (1.0 - 0.6 * q) * rng.uniform(0.6, 1.0);
+            let m = vary(rng.pick_copy(pal::LEAVES, pal::LEAVES[0]), rng, 10);
+            let k1 = (top / s).round() as i64;
+            for k in k0..k1.max(k0 + 1) {
+                p.voxel(id, m, i, j, k);
+            }
+        }
+    }
+}
+
+/// A floor lamp: a round base, a pole and a shade.
+pub(crate) fn floor_lamp(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let id = p.object(Category::Lamp);
+    let c = at.world(s, at.w / 2.0, at.d / 2.0);
+    let metal = if rng.chance(0.5) { pal::BLACK_METAL } else { pal::STEEL };
+    let shade = choose(pal::SHADES, rng, 6);
+    let r = at.w.min(at.d) / 2.0;
+    let h = rng.uniform(1.4, 1.65);
+    p.disc(id, metal, c, r * 0.7, (0.0, s));
+    p.disc(id, metal, c, s * 0.5, (s, h));
+    p.disc(id, shade, c, r, (h - 0.1, h + 0.05));
+    p.disc(id, shade, c, r * 0.75, (h + 0.05, h + 0.2));
+}
+
+/// A lamp hanging from the ceiling at world `c`, its shade's bottom at `z`.
+pub(crate) fn pendant_lamp(
+    p: &mut Painter<'_>,
+    rng: &mut Rng,
+    c: (f64, f64),
+    z: f64,
+    ceiling: f64,
+) {
+    let s = p.s;
+    let id = p.object(Category::Lamp);
+    let shade = if rng.chance(0.5) { pal::BLACK_METAL } else { choose(pal::SHADES, rng, 6) };
+    p.disc(id, pal::BLACK_METAL, c, s * 0.5, (z + 0.2, ceiling));
+    p.disc(id, shade, c, 0.2, (z, z + 0.1));
+    p.disc(id, shade, c, 0.12, (z + 0.1, z + 0.2));
+    p.disc(id, pal::WARM_LIGHT, c, 0.1, (z, z + s));
+}
+
+/// A framed picture hanging flat on the wall at `v = 0`, from `z0` to `z1`: a landscape, an
+/// abstract of colour blocks, or a dark portrait.
+pub(crate) fn picture(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z0: f64, z1: f64) {
+    let s = p.s;
+    let id = p.object(Category::Picture);
+    let frame = choose(pal::PICTURE_FRAMES, rng, 4);
+    let w = at.w;
+    part(p, id, frame, at, [0.0, 0.0, z0], [w, s, z1]);
+    let (a, b, c0, c1) = (s, w - s, z0 + s, z1 - s);
+    if b <= a || c1 <= c0 {
+        return;
+    }
+    match rng.below(3) {
+        0 => {
+            let horizon = c0 + (c1 - c0) * rng.uniform(0.35, 0.55);
+            part(p, id, vary(pal::ART[0], rng, 12), at, [a, 0.0, horizon], [b, s, c1]);
+            let ground = if rng.chance(0.5) { pal::ART[2] } else { pal::ART[1] };
+            part(p, id, vary(ground, rng, 12), at, [a, 0.0, c0], [b, s, horizon]);
+            let u = rng.uniform(a, (b - s).max(a));
+            part(p, id, pal::ART[3], at, [u, 0.0, c1 - 2.0 * s], [u + s, s, c1 - s]);
+        }
+        1 => {
+            let n = rng.range_i32(2, 4);
+            let bw = (b - a) / f64::from(n);
+            for i in 0..n {
+                let m = choose(pal::ART, rng, 16);
+                let u = a + f64::from(i) * bw;
+                let split = c0 + (c1 - c0) * rng.uniform(0.3, 0.7);
+                part(p, id, m, at, [u, 0.0, c0], [u + bw, s, split]);
+                part(p, id, choose(pal::ART, rng, 16), at, [u, 0.0, split], [u + bw, s, c1]);
+            }
+        }
+        _ => {
+            part(p, id, pal::ART[6], at, [a, 0.0, c0], [b, s, c1]);
+            let (cu, cz) = ((a + b) / 2.0, (c0 + c1) / 2.0);
+            let (ru, rz) = ((b - a) * 0.22, (c1 - c0) * 0.3);
+            part(
+                p,
+                id,
+                choose(pal::ART, rng, 16),
+                at,
+                [cu - ru, 0.0, cz - rz],
+                [cu + ru, s, cz + rz],
+            );
+        }
+    }
+}
+
+/// A rug one voxel thick, with a border; fills only empty floor voxels (it lies under what
+/// already stands on it).
+pub(crate) fn rug(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let id = p.object(Category::Rug);
+    let base = choose(pal::RUGS, rng, 10);
+    let border = choose(pal::RUGS, rng, 10);
+    let (w, d) = (at.w, at.d);
+    p.part_under(id, border, &at.f, [0.0, 0.0, 0.0], [w, d, s]);
+    p.part_under(id, base, &at.f, [0.1, 0.1, 0.0], [w - 0.1, d - 0.1, s]);
+    if rng.chance(0.5) && w > 0.6 && d > 0.6 {
+        p.part_under(id, border, &at.f, [0.2, 0.2, 0.0], [w - 0.2, d - 0.2, s]);
+        p.part_under(id, base, &at.f, [0.2 + s, 0.2 + s, 0.0], [w - 0.2 - s, d - 0.2 - s, s]);
+    }
+}
+
+/// A bar or kitchen stool, `h` high.
+pub(crate) fn stool(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Stool);
+    let wood = choose(pal::WOODS, rng, 8);
+    let metal = if rng.chance(0.5) { pal::BLACK_METAL } else { wood };
+    legs(p, id, metal, at, [s, s, w - s, d - s], s, (0.0, h - s));
+    part(p, id, metal, at, [s, s, 0.25], [w - s, 2.0 * s, 0.25 + s]);
+    part(p, id, metal, at, [s, d - 2.0 * s, 0.25], [w - s, d - s, 0.25 + s]);
+    let c = at.world(s, w / 2.0, d / 2.0);
+    p.disc(id, wood, c, w / 2.0, (h - s, h));
+}
+
+/// A bench (seating): a padded top on legs.
+pub(crate) fn bench(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Seating);
+    let wood = choose(pal::WOODS, rng, 8);
+    let pad = choose(pal::UPHOLSTERY, rng, 8);
+    legs(p, id, wood, at, [0.0, 0.0, w, d], s, (0.0, 0.38));
+    part(p, id, wood, at, [0.0, 0.0, 0.38], [w, d, 0.4]);
+    part(p, id, pad, at, [s, s, 0.4], [w - s, d - s, 0.47]);
+}
+
+/// A fireplace with a chimney breast up to the ceiling: stone surround, dark firebox with
+/// embers, wooden mantel.
+pub(crate) fn fireplace(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, ceiling: f64) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Fireplace);
+    let stone = choose(pal::FIREPLACE_STONE, rng, 8);
+    let wood = choose(pal::WOODS, rng, 8);
+    part(p, id, stone, at, [0.0, 0.0, 0.0], [w, d, 1.0]);
+    part(p, id, darker(stone, 20), at, [0.0, 0.0, 0.0], [w, d, 0.1]);
+    let (a, b) = (w * 0.25, w * 0.75);
+    part(p, id, pal::FIREBOX, at, [a, 2.0 * s, 0.1], [b, d, 0.7]);
+    part(p, id, pal::EMBER, at, [a + s, 3.0 * s, 0.1], [b - s, d - 2.0 * s, 0.1 + s]);
+    part(p, id, wood, at, [0.0, 0.0, 1.0], [w, d, 1.0 + s]);
+    part(p, id, stone, at, [s * 2.0, 0.0, 1.0 + s], [w - 2.0 * s, (d - 0.1).max(s), ceiling]);
+}
+
+/// A kitchen island: a free-standing counter block with a top overhanging on the `+v` side.
+pub(crate) fn island(p: &mut Painter<'_>, at: &Spot, style: &KitchenStyle) {
+    let s = p.s;
+    let (w, d) = (at.w, at.d);
+    let id = p.object(Category::Counter);
+    part(p, id, darker(style.body, 60), at, [s, s, 0.0], [w - s, d - 0.25, 0.1]);
+    part(p, id, style.body, at, [0.0, 0.0, 0.1], [w, d - 0.2, 0.9 - s]);
+    part(p, id, style.top, at, [0.0, 0.0, 0.9 - s], [w, d, 0.9]);
+}
