@@ -68,6 +68,14 @@ impl Rect {
         }
     }
 
+    /// Offsets in cells `(dx, dy) ≥ 0` from the centre of cell `(x, y)` to the nearest cell
+    /// centre of the rectangle.
+    pub(crate) fn gap_to_cell(&self, x: i32, y: i32) -> (i64, i64) {
+        let dx = i64::from((self.x0 - x).max(x - (self.x1 - 1)).max(0));
+        let dy = i64::from((self.y0 - y).max(y - (self.y1 - 1)).max(0));
+        (dx, dy)
+    }
+
     /// Squared distance in cells between the centre of cell `(x, y)` and the nearest cell
     /// centre of the rectangle.
     pub(crate) fn distance2_to_cell(&self, x: i32, y: i32) -> i64 {

@@ -1,5 +1,7 @@
 //! The generator's entry point: plan, shell, furniture.
 
+use std::fmt::Write as _;
+
 use rememnav_geometry::Point3;
 
 use crate::error::SimError;
@@ -62,7 +64,7 @@ pub fn generate_house(config: &HouseConfig) -> Result<Scene, SimError> {
 
     let mut name = format!("house-{seed}-{rooms}r");
     if s != DEFAULT_VOXEL_SIZE_M {
-        name.push_str(&format!("-{}mm", (s * 1000.0).round()));
+        let _ = write!(name, "-{}mm", (s * 1000.0).round());
     }
     let meta = SceneMeta {
         name,

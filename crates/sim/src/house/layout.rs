@@ -427,13 +427,13 @@ fn extra_door_chance(a: RoomType, b: RoomType) -> f64 {
 
 /// Plans a house: rooms, doors and windows, translated into a grid with a margin.
 pub(crate) fn plan_house(program: &[RoomType], seed_rng: &Rng, s: f64) -> Plan {
+    const ATTEMPTS: u32 = 6;
     let h = ((0.05 / s).round() as i32).max(1);
     let hall = program.iter().position(|&t| t == RoomType::Hallway);
     let margin = cells(0.2, s) + h;
     let limit = cells(MAX_FOOTPRINT_M, s) - 2 * margin;
     // Shrink the size ranges until the footprint fits; the last try uses minimum sizes, which
     // always fit (10 rooms at minimum size span about 20 m × 12 m).
-    const ATTEMPTS: u32 = 6;
     let mut attempt = 0;
     loop {
         let mut rng = Rng::stream(seed_rng.clone().next_u64(), u64::from(attempt));
@@ -511,9 +511,24 @@ fn add_doors(plan: &mut Plan, links: &[(usize, usize)], rng: &mut Rng, s: f64) {
         }
     }
     let n = plan.rooms.len();
+    let mut doors = vec![0usize; n];
+    for d in &plan.doors {
+        doors[d.rooms.0] += 1;
+        doors[d.rooms.1] += 1;
+    }
+    // Small rooms (bathrooms, narrow rooms) keep at most two doorways, so that the doorway
+    // clearance zones leave room for their furniture.
+    let small = |plan: &Plan, r: usize| {
+        let i = plan.interior(r);
+        plan.rooms[r].room_type == RoomType::Bathroom
+            || f64::from(i.width().min(i.height())) * s < 2.6
+    };
     for a in 0..n {
         for b in a + 1..n {
             if linked.contains(&(a, b)) {
+                continue;
+            }
+            if (small(plan, a) && doors[a] >= 2) || (small(plan, b) && doors[b] >= 2) {
                 continue;
             }
             let p = extra_door_chance(plan.rooms[a].room_type, plan.rooms[b].room_type);
@@ -522,6 +537,8 @@ fn add_doors(plan: &mut Plan, links: &[(usize, usize)], rng: &mut Rng, s: f64) {
             }
             if let Some(opening) = place_door(&plan.rooms[a].rect, &plan.rooms[b].rect, rng, s, h) {
                 linked.insert((a, b));
+                doors[a] += 1;
+                doors[b] += 1;
                 plan.doors.push(PlanDoor { rooms: (a, b), opening });
             }
         }

@@ -38,7 +38,7 @@
 //!   side), and every placement is checked with a flood fill of the free floor for an agent of
 //!   radius 0.18 m (a column is blocked by voxels whose centre is in `z ∈ (0.05, 0.9]` m): from
 //!   each doorway of a room the agent reaches every other doorway, a free spot within 0.85 m of
-//!   every goal object (chair, bed, plant, toilet, tv_monitor, sofa), and all but 0.3 m² of the
+//!   every goal object (`chair`, `bed`, `plant`, `toilet`, `tv_monitor`, `sofa`), and all but 0.3 m² of the
 //!   room's free floor. The tests check the finished scenes for this (within 1.0 m).
 //! * **Rugs** are one voxel (5 cm) thick and lie on the floor, under furniture; they are not
 //!   obstacles (their voxels sit below the 0.05 m band), so navigation must treat a 5 cm step

@@ -321,7 +321,7 @@ fn screen(p: &mut Painter<'_>, id: InstanceId, at: &Spot, u: (f64, f64), v: f64,
     part(p, id, pal::SCREEN, at, [u.0 + s, v, z.0 + s], [u.1 - s, v + s, z.1 - s]);
 }
 
-/// A desk with a drawer pedestal, a keyboard, one or two monitors (tv_monitor) and maybe a lamp.
+/// A desk with a drawer pedestal, a keyboard, one or two monitors (`tv_monitor`) and maybe a lamp.
 pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
     let s = p.s;
     let (w, d) = (at.w, at.d);
@@ -507,7 +507,7 @@ pub(crate) fn counter_run(
                     part(p, sink, pal::STEEL, at, [b - s, 0.1, top - 0.2], [b, d - 0.08, top]);
                     part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [b, 0.1 + s, top]);
                     part(p, sink, pal::STEEL, at, [a, d - 0.08 - s, top - 0.2], [b, d - 0.08, top]);
-                    let c = (u0 + u1) / 2.0;
+                    let c = f64::midpoint(u0, u1);
                     part(
                         p,
                         sink,
@@ -571,7 +571,7 @@ impl KitchenStyle {
 pub(crate) fn range_hood(p: &mut Painter<'_>, at: &Spot, u: (f64, f64), z0: f64, ceiling: f64) {
     let id = p.object(Category::Stove);
     part(p, id, pal::STEEL, at, [u.0, 0.0, z0], [u.1, 0.45, z0 + 0.15]);
-    let c = (u.0 + u.1) / 2.0;
+    let c = f64::midpoint(u.0, u.1);
     part(p, id, pal::STEEL, at, [c - 0.15, 0.0, z0 + 0.15], [c + 0.15, 0.25, ceiling]);
 }
 
@@ -840,7 +840,7 @@ pub(crate) fn picture(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z0: f64, z1
         }
         _ => {
             part(p, id, pal::ART[6], at, [a, 0.0, c0], [b, s, c1]);
-            let (cu, cz) = ((a + b) / 2.0, (c0 + c1) / 2.0);
+            let (cu, cz) = (f64::midpoint(a, b), f64::midpoint(c0, c1));
             let (ru, rz) = ((b - a) * 0.22, (c1 - c0) * 0.3);
             part(
                 p,

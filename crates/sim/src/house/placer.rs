@@ -8,7 +8,8 @@
 //! * `reserved`: the clearance zone in front of every doorway (the door width plus 0.2 m either
 //!   side, 1.1 m deep), where no furniture may stand;
 //! * `centre`: columns where the agent's centre cannot be, i.e. within the agent radius
-//!   (0.18 m, centre to centre) of a solid column.
+//!   (0.18 m) of a solid column, measured from the cell centre to the column's footprint square
+//!   as the navigation grid measures it.
 //!
 //! A group of pieces is accepted only if its footprints are inside the room, clear of
 //! `solid` and `reserved` (checked in O(1) with a summed-area table) and of each other, and if
@@ -60,10 +61,30 @@ pub(crate) fn obstacle_layers(s: f64) -> (i64, i64) {
     (lo, hi)
 }
 
-/// Agent-centre blocking over a `w × h` mask: `true` where a `true` cell of `solid` lies within
-/// `r2` squared cells (centre to centre).
-pub(crate) fn dilate(solid: &[bool], w: usize, h: usize, r2: i64) -> Vec<bool> {
-    let r = (r2 as f64).sqrt().floor() as usize;
+/// Whether a solid column `(dx, dy)` cells away (centre to centre) is within the agent radius of
+/// a cell centre, measured to the column's footprint square as the navigation grid does:
+/// `(|dx| − ½)₊² + (|dy| − ½)₊² ≤ (r/s)²`, written in half cells as `a² + b² ≤ r4` with
+/// `r4 = ⌊4 (r/s)²⌋`.
+pub(crate) const fn within_radius(dx: i64, dy: i64, r4: i64) -> bool {
+    let a = 2 * dx.abs() - 1;
+    let b = 2 * dy.abs() - 1;
+    let a = if a > 0 { a } else { 0 };
+    let b = if b > 0 { b } else { 0 };
+    a * a + b * b <= r4
+}
+
+/// `r4` of [`within_radius`] for radius `r_m` at voxel size `s`, and the largest offset (cells)
+/// that can be within it.
+pub(crate) fn radius_in_half_cells(r_m: f64, s: f64) -> (i64, i32) {
+    let r4 = (4.0 * (r_m / s).powi(2) + 1e-9).floor() as i64;
+    let reach = (((r4 as f64).sqrt() + 1.0) / 2.0 + 1e-9).floor() as i32;
+    (r4, reach)
+}
+
+/// Agent-centre blocking over a `w × h` mask: `true` where a `true` cell of `solid` is
+/// [`within_radius`] `r4`.
+pub(crate) fn dilate(solid: &[bool], w: usize, h: usize, r4: i64) -> Vec<bool> {
+    let r = (((r4 as f64).sqrt() + 1.0) / 2.0 + 1e-9).floor() as usize;
     let far = (r + 1) as i64;
     // Horizontal distance to the nearest solid cell in the same row, capped at r + 1.
     let mut hd = vec![far; w * h];
@@ -97,7 +118,7 @@ pub(crate) fn dilate(solid: &[bool], w: usize, h: usize, r2: i64) -> Vec<bool> {
             blocked[y * w + x] = (y0..=y1).any(|yy| {
                 let dy = yy.abs_diff(y) as i64;
                 let dx = hd[yy * w + x];
-                dx <= r as i64 && dx * dx + dy * dy <= r2
+                dx <= r as i64 && within_radius(dx, dy, r4)
             });
         }
     }
@@ -152,7 +173,7 @@ pub(crate) struct Placer {
     seeds: Vec<Vec<(i32, i32)>>,
     goals: Vec<Rect>,
     r_cells: i32,
-    r2: i64,
+    r4: i64,
     reach2: i64,
     pocket_limit: usize,
     /// Per wall, along it: the top (metres) of what stands against or hangs on it.
@@ -170,8 +191,7 @@ impl Placer {
         let s = columns.s;
         let interior = plan.interior(room);
         let plan_rect = plan.rooms[room].rect;
-        let r_cells = (AGENT_RADIUS_M / s + 1e-9).floor() as i32;
-        let r2 = ((AGENT_RADIUS_M / s).powi(2) + 1e-9).floor() as i64;
+        let (r4, r_cells) = radius_in_half_cells(AGENT_RADIUS_M, s);
         let win = plan_rect.expand(r_cells + 2);
         let (w, h) = (win.width() as usize, win.height() as usize);
         let mut solid_mask = vec![false; w * h];
@@ -180,7 +200,7 @@ impl Placer {
                 solid_mask[((y - win.y0) as usize) * w + (x - win.x0) as usize] = columns.get(x, y);
             }
         }
-        let centre_mask = dilate(&solid_mask, w, h, r2);
+        let centre_mask = dilate(&solid_mask, w, h, r4);
         let walls = Walls { interior };
         let reach = GOAL_REACH_M / s;
         let mut placer = Placer {
@@ -195,7 +215,7 @@ impl Placer {
             seeds: Vec::new(),
             goals: Vec::new(),
             r_cells,
-            r2,
+            r4,
             reach2: (reach * reach).floor() as i64,
             pocket_limit: (POCKET_LIMIT_M2 / (s * s)) as usize,
             wall_top: Side::ALL.map(|side| vec![0.0; walls.length(side).max(0) as usize]),
@@ -329,7 +349,8 @@ impl Placer {
         let grown = rect.expand(self.r_cells).intersection(&self.win);
         for y in grown.y0..grown.y1 {
             for x in grown.x0..grown.x1 {
-                if rect.distance2_to_cell(x, y) <= self.r2 {
+                let (dx, dy) = rect.gap_to_cell(x, y);
+                if within_radius(dx, dy, self.r4) {
                     let i = self.index(x, y);
                     self.centre[i] = (i32::from(self.centre[i]) + delta) as u16;
                 }
@@ -493,20 +514,30 @@ mod tests {
         for &(x, y) in &[(3, 4), (10, 10), (22, 0), (0, 16), (15, 5)] {
             solid[y * w + x] = true;
         }
-        for r2 in [0, 2, 12, 13] {
-            let fast = dilate(&solid, w, h, r2);
+        for r4 in [0, 2, 12, 13, 51] {
+            let fast = dilate(&solid, w, h, r4);
             for y in 0..h {
                 for x in 0..w {
                     let brute = (0..h).any(|yy| {
                         (0..w).any(|xx| {
                             let (dx, dy) = (xx.abs_diff(x) as i64, yy.abs_diff(y) as i64);
-                            solid[yy * w + xx] && dx * dx + dy * dy <= r2
+                            solid[yy * w + xx] && within_radius(dx, dy, r4)
                         })
                     });
-                    assert_eq!(fast[y * w + x], brute, "r2 {r2} at ({x}, {y})");
+                    assert_eq!(fast[y * w + x], brute, "r4 {r4} at ({x}, {y})");
                 }
             }
         }
+    }
+
+    #[test]
+    fn radius_matches_the_navigation_grid() {
+        // 0.18 m at 5 cm: a column 4 cells away along an axis is 3.5 cells = 0.175 m from the
+        // centre (blocks); 5 cells away is 0.225 m (does not); (3, 3) is 0.177 m (blocks).
+        let (r4, reach) = radius_in_half_cells(AGENT_RADIUS_M, 0.05);
+        assert_eq!((r4, reach), (51, 4));
+        assert!(within_radius(4, 0, r4) && !within_radius(5, 0, r4));
+        assert!(within_radius(3, 3, r4) && !within_radius(4, 3, r4));
     }
 
     #[test]

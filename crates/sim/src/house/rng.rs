@@ -1,22 +1,22 @@
-//! A small deterministic random number generator (SplitMix64).
+//! A small deterministic random number generator (`SplitMix64`).
 //!
 //! The generator is written out here rather than taken from `rand` so that a seed produces the
-//! same house bit for bit whatever the dependency versions: SplitMix64 (Steele, Lea and Flood,
+//! same house bit for bit whatever the dependency versions: `SplitMix64` (Steele, Lea and Flood,
 //! "Fast splittable pseudorandom number generators", OOPSLA 2014) is ten lines of integer
 //! arithmetic. Floats are drawn from the top 53 bits, and nothing here calls a transcendental
 //! function, so the stream is identical on every IEEE-754 platform.
 
-/// The golden-ratio increment of SplitMix64.
+/// The golden-ratio increment of `SplitMix64`.
 const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
 
-/// Mixes a 64-bit value into a well-distributed one (the SplitMix64 finaliser).
+/// Mixes a 64-bit value into a well-distributed one (the `SplitMix64` finaliser).
 pub(crate) const fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
 }
 
-/// SplitMix64: a 64-bit state advanced by a constant and mixed on output.
+/// `SplitMix64`: a 64-bit state advanced by a constant and mixed on output.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Rng {
     state: u64,
@@ -108,7 +108,7 @@ mod tests {
 
     #[test]
     fn splitmix64_reference_values() {
-        // The published SplitMix64 sequence for seed 1234567 (Rosetta Code,
+        // The published `SplitMix64` sequence for seed 1234567 (Rosetta Code,
         // "Pseudo-random numbers/Splitmix64").
         let mut rng = Rng::new(1_234_567);
         assert_eq!(rng.next_u64(), 6_457_827_717_110_365_317);

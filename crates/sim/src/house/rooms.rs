@@ -201,7 +201,7 @@ impl Room<'_> {
         if z1 - z0 < 0.25 {
             return;
         }
-        let at = near.map(|(side, a, b)| (side, (a + b) / 2));
+        let at = near.map(|(side, a, b)| (side, i32::midpoint(a, b)));
         if let Some((spot, _, _)) = self.hang(w_m, (z0, z1), at) {
             models::picture(&mut self.p, &spot, &mut self.rng, z0, z1);
         }
@@ -232,8 +232,12 @@ impl Room<'_> {
         models::plant(&mut self.p, &spot, &mut self.rng, z, 0.4);
     }
 
-    /// A rug over `rect` (clipped to the room).
+    /// A rug over `rect` (clipped to the room). Rugs are one voxel thick, so there are none when
+    /// a voxel is thicker than the 5 cm step the agent walks over.
     fn rug(&mut self, rect: Rect) {
+        if self.s() > 0.05 + 1e-9 {
+            return;
+        }
         let r = rect.intersection(&self.interior());
         if r.width() >= self.c(0.5) && r.height() >= self.c(0.5) {
             let spot = self.spot(&r, Dir::PosY);
@@ -293,40 +297,76 @@ pub(crate) fn furnish(room: &mut Room<'_>, room_type: RoomType) {
     }
 }
 
-/// The tv, sofa and coffee table of a living room, as placed.
+/// The tv, sofa and coffee table of a living room, as placed: all along-wall and depth values
+/// in cells of the tv wall's frame.
 #[derive(Debug, Clone, Copy)]
 struct Lounge {
     side: Side,
-    /// Centre of the group along the tv wall (cells).
+    /// Centre of the group along the tv wall.
     uc: i32,
-    /// Distance of the sofa's back from the tv wall (cells).
+    /// Distance of the sofa's back from the tv wall.
     back: i32,
     with_table: bool,
+    /// Sofa, tv stand and coffee table sizes (along the wall, away from it).
+    sofa: (i32, i32),
+    stand: (i32, i32),
+    table: (i32, i32),
+    /// Gap between the coffee table and the sofa.
+    gap: i32,
 }
 
-fn living_room(r: &mut Room<'_>) {
+impl Lounge {
+    fn at(&self, interior: &Rect, u: i32, v: i32, (w, d): (i32, i32)) -> Rect {
+        Frame::on_side(interior, self.side, u, v).rect(w, d)
+    }
+
+    fn stand_rect(&self, interior: &Rect) -> Rect {
+        self.at(interior, self.uc - self.stand.0 / 2, 0, self.stand)
+    }
+
+    /// The middle of the stand, where the tv (a goal) stands.
+    fn tv_rect(&self, interior: &Rect, half: i32) -> Rect {
+        self.at(interior, self.uc - half, self.stand.1 / 2 - 2, (2 * half, 4))
+    }
+
+    fn sofa_rect(&self, interior: &Rect) -> Rect {
+        self.at(interior, self.uc - self.sofa.0 / 2, self.back - self.sofa.1, self.sofa)
+    }
+
+    /// Distance of the coffee table's far edge from the tv wall.
+    fn table_v(&self) -> i32 {
+        self.back - self.sofa.1 - self.gap - self.table.1
+    }
+
+    fn table_rect(&self, interior: &Rect) -> Rect {
+        self.at(interior, self.uc - self.table.0 / 2, self.table_v(), self.table)
+    }
+}
+
+/// Finds a place for the tv, the sofa facing it and the coffee table, trying smaller sofas and
+/// shorter viewing distances when the room is tight.
+fn place_lounge(r: &mut Room<'_>) -> Option<Lounge> {
     let interior = r.interior();
-    let mut placed = None;
     for (sofa_m, view) in
         [(r.rng.uniform(1.8, 2.4), (2.0, 2.8)), (1.6, (1.6, 2.4)), (1.4, (1.3, 1.8))]
     {
-        let (sw, sd) = (r.c(sofa_m), r.cr(0.85, 0.95));
-        let (tw, td) = (r.cr(1.2, 1.8).min(sw), r.c(0.45));
-        let (cw, cd) = (r.cr(0.9, 1.2).min(sw - r.c(0.4)), r.c(0.55));
+        let sofa = (r.c(sofa_m), r.cr(0.85, 0.95));
+        let stand = (r.cr(1.2, 1.8).min(sofa.0), r.c(0.45));
+        let table = (r.cr(0.9, 1.2).min(sofa.0 - r.c(0.4)), r.c(0.55));
         let (gap, walk) = (r.c(0.4), r.c(0.7));
         let step = r.c(0.1);
         let mut cands = Vec::new();
         for side in Side::ALL {
             let (len, depth) = (r.pl.walls.length(side), r.pl.walls.depth(side));
-            let mut back = td + r.cr(view.0, view.1) + sd;
+            let mut back = stand.1 + r.cr(view.0, view.1) + sofa.1;
             if depth - back < r.c(0.9) {
                 back = depth;
             }
-            let span = sw.max(tw);
+            let span = sofa.0.max(stand.0);
             if back > depth || span > len {
                 continue;
             }
-            let with_table = back - sd - gap - cd - td >= walk;
+            let with_table = back - sofa.1 - gap - table.1 - stand.1 >= walk;
             for uc in (span / 2..=len - (span - span / 2)).step_by(step as usize) {
                 let lenf = f64::from(len);
                 let mut score =
@@ -337,80 +377,79 @@ fn living_room(r: &mut Room<'_>) {
                 if back == depth {
                     score += 0.2;
                 }
-                for table in [with_table, false] {
-                    cands.push((
-                        score + if table { 0.5 } else { 0.0 },
-                        Lounge { side, uc, back, with_table: table },
-                    ));
+                for with_table in [with_table, false] {
+                    let l = Lounge { side, uc, back, with_table, sofa, stand, table, gap };
+                    cands.push((score + if with_table { 0.5 } else { 0.0 }, l));
                 }
             }
         }
-        let tv_goal = (r.c(0.3), 2);
+        let half = r.c(0.3);
         let pieces = |l: &Lounge| {
-            let at =
-                |u: i32, v: i32, w: i32, d: i32| Frame::on_side(&interior, l.side, u, v).rect(w, d);
             let mut v = vec![
-                blocking(at(l.uc - tw / 2, 0, tw, td), 1.4, false),
-                goal_only(at(l.uc - tv_goal.0, td / 2 - tv_goal.1, 2 * tv_goal.0, 2 * tv_goal.1)),
-                blocking(at(l.uc - sw / 2, l.back - sd, sw, sd), 0.9, true),
+                blocking(l.stand_rect(&interior), 1.4, false),
+                goal_only(l.tv_rect(&interior, half)),
+                blocking(l.sofa_rect(&interior), 0.9, true),
             ];
             if l.with_table {
-                v.push(blocking(at(l.uc - cw / 2, l.back - sd - gap - cd, cw, cd), 0.45, false));
+                v.push(blocking(l.table_rect(&interior), 0.45, false));
             }
             v
         };
         if let Some(l) = r.search(cands, pieces) {
-            placed = Some((l, (sw, sd, tw, td, cw, cd, gap)));
-            break;
+            return Some(l);
         }
     }
-    if let Some((l, (sw, sd, tw, td, cw, cd, gap))) = placed {
-        let at =
-            |u: i32, v: i32, w: i32, d: i32| Frame::on_side(&interior, l.side, u, v).rect(w, d);
-        let inward = l.side.inward();
-        let table_rect = at(l.uc - cw / 2, l.back - sd - gap - cd, cw, cd);
-        if l.with_table && r.rng.chance(0.7) {
-            let extra = r.c(0.35);
-            r.rug(at(
-                l.uc - cw / 2 - extra,
-                l.back - sd - gap - cd - extra,
-                cw + 2 * extra,
-                cd + gap + 2 * extra,
-            ));
+    None
+}
+
+/// Draws a placed lounge and what goes with it: rug, armchair, floor lamp, picture.
+fn draw_lounge(r: &mut Room<'_>, l: &Lounge) {
+    let interior = r.interior();
+    let inward = l.side.inward();
+    if l.with_table && r.rng.chance(0.7) {
+        let extra = r.c(0.35);
+        let size = (l.table.0 + 2 * extra, l.table.1 + l.gap + 2 * extra);
+        r.rug(l.at(&interior, l.uc - l.table.0 / 2 - extra, l.table_v() - extra, size));
+    }
+    let stand = r.spot(&l.stand_rect(&interior), inward);
+    models::tv_on_stand(&mut r.p, &stand, &mut r.rng);
+    let sofa_rect = l.sofa_rect(&interior);
+    let sofa = r.spot(&sofa_rect, inward.opposite());
+    let fabric = choose(pal::UPHOLSTERY, &mut r.rng, 8);
+    models::sofa(&mut r.p, &sofa, &mut r.rng, Category::Sofa, fabric);
+    if l.with_table {
+        let spot = r.spot(&l.table_rect(&interior), inward);
+        let wood = choose(pal::WOODS, &mut r.rng, 8);
+        models::table(&mut r.p, &spot, wood, 0.42);
+        if r.rng.chance(0.3) {
+            r.small_plant_on(&spot, (spot.w / 2.0, spot.d / 2.0), 0.42);
         }
-        let stand = r.spot(&at(l.uc - tw / 2, 0, tw, td), inward);
-        models::tv_on_stand(&mut r.p, &stand, &mut r.rng);
-        let sofa_rect = at(l.uc - sw / 2, l.back - sd, sw, sd);
-        let sofa = r.spot(&sofa_rect, inward.opposite());
-        let fabric = choose(pal::UPHOLSTERY, &mut r.rng, 8);
-        models::sofa(&mut r.p, &sofa, &mut r.rng, Category::Sofa, fabric);
-        if l.with_table {
-            let spot = r.spot(&table_rect, inward);
-            let wood = choose(pal::WOODS, &mut r.rng, 8);
-            models::table(&mut r.p, &spot, wood, 0.42);
-            if r.rng.chance(0.3) {
-                r.small_plant_on(&spot, (spot.w / 2.0, spot.d / 2.0), 0.42);
-            }
-            if r.rng.chance(0.6) {
-                lounge_armchair(r, &l, (cw, cd, sd, gap));
-            }
+        if r.rng.chance(0.6) {
+            lounge_armchair(r, l);
         }
-        if r.rng.chance(0.5) {
-            let lw = r.c(0.35);
-            let u = if r.rng.chance(0.5) { l.uc + sw - sw / 2 + 1 } else { l.uc - sw / 2 - 1 - lw };
-            let rect = at(u, l.back - lw, lw, lw);
-            if r.pl.try_place(&[blocking(rect, 1.85, false)]) {
-                let spot = r.spot(&rect, inward);
-                models::floor_lamp(&mut r.p, &spot, &mut r.rng);
-            }
+    }
+    if r.rng.chance(0.5) {
+        let lw = r.c(0.35);
+        let sw = l.sofa.0;
+        let u = if r.rng.chance(0.5) { l.uc + sw - sw / 2 + 1 } else { l.uc - sw / 2 - 1 - lw };
+        let rect = l.at(&interior, u, l.back - lw, (lw, lw));
+        if r.pl.try_place(&[blocking(rect, 1.85, false)]) {
+            let spot = r.spot(&rect, inward);
+            models::floor_lamp(&mut r.p, &spot, &mut r.rng);
         }
-        if l.back == r.pl.walls.depth(l.side) && r.rng.chance(0.8) {
-            let behind =
-                r.pl.walls.touching(&sofa_rect, 0).into_iter().find(|t| t.0 == l.side.opposite());
-            if let Some(wall) = behind {
-                r.picture(Some(wall));
-            }
+    }
+    if l.back == r.pl.walls.depth(l.side) && r.rng.chance(0.8) {
+        let behind =
+            r.pl.walls.touching(&sofa_rect, 0).into_iter().find(|t| t.0 == l.side.opposite());
+        if let Some(wall) = behind {
+            r.picture(Some(wall));
         }
+    }
+}
+
+fn living_room(r: &mut Room<'_>) {
+    if let Some(l) = place_lounge(r) {
+        draw_lounge(r, &l);
     } else {
         // A cramped room: a sofa and a tv wherever they fit.
         if let Some((spot, _, _)) = r.against_wall(1.4, 0.85, 0.9, true, Pref::Centre) {
@@ -444,11 +483,12 @@ fn living_room(r: &mut Room<'_>) {
 }
 
 /// An armchair beside the coffee table, facing it.
-fn lounge_armchair(r: &mut Room<'_>, l: &Lounge, (cw, cd, sd, gap): (i32, i32, i32, i32)) {
+fn lounge_armchair(r: &mut Room<'_>, l: &Lounge) {
     let interior = r.interior();
     let a = r.c(0.8);
-    let v = l.back - sd - gap - cd / 2 - a / 2;
+    let v = l.table_v() + l.table.1 / 2 - a / 2;
     let clear = r.c(0.3);
+    let cw = l.table.0;
     let u_axis = l.side.inward().clockwise();
     let options =
         [(l.uc + cw - cw / 2 + clear, u_axis.opposite()), (l.uc - cw / 2 - clear - a, u_axis)];
@@ -474,13 +514,14 @@ enum Stands {
     Neither,
 }
 
-fn bedroom(r: &mut Room<'_>) {
+/// A bed `bw × bd` (cells) with its headboard against a wall and nightstands `ns` either side
+/// when they fit; returns where it went.
+fn place_bed(
+    r: &mut Room<'_>,
+    (bw, bd): (i32, i32),
+    (nw, nd): (i32, i32),
+) -> Option<(Side, i32, Stands)> {
     let interior = r.interior();
-    let short = interior.width().min(interior.height());
-    let double = short >= r.c(2.9) && r.rng.chance(0.85);
-    let bw = if double { r.cr(1.4, 1.8) } else { r.cr(0.9, 1.2) };
-    let bd = r.cr(2.0, 2.1);
-    let (nw, nd) = (r.c(0.45), r.c(0.4));
     let gap = 1;
     let step = r.c(0.1) as usize;
     let mut cands = Vec::new();
@@ -493,33 +534,24 @@ fn bedroom(r: &mut Room<'_>) {
         for u in (0..=len - bw).step_by(step) {
             let lenf = f64::from(len);
             let centred = -(f64::from(u) + f64::from(bw) / 2.0 - lenf / 2.0).abs() / lenf * 0.5;
-            for (stands, bonus) in [
-                (Stands::Both, 1.0),
-                (Stands::Left, 0.5),
-                (Stands::Right, 0.5),
-                (Stands::Neither, 0.0),
+            let left_ok = u - gap - nw >= 0;
+            let right_ok = u + bw + gap + nw <= len;
+            for (stands, bonus, ok) in [
+                (Stands::Both, 1.0, left_ok && right_ok),
+                (Stands::Left, 0.5, left_ok),
+                (Stands::Right, 0.5, right_ok),
+                (Stands::Neither, 0.0, true),
             ] {
-                let left_ok = u - gap - nw >= 0;
-                let right_ok = u + bw + gap + nw <= len;
-                let ok = match stands {
-                    Stands::Both => left_ok && right_ok,
-                    Stands::Left => left_ok,
-                    Stands::Right => right_ok,
-                    Stands::Neither => true,
-                };
                 if ok {
-                    cands.push((
-                        centred + bonus + door + r.rng.uniform(0.0, 0.3),
-                        (side, u, stands),
-                    ));
+                    let score = centred + bonus + door + r.rng.uniform(0.0, 0.3);
+                    cands.push((score, (side, u, stands)));
                 }
             }
         }
     }
-    let head = 1.1;
-    let pieces = |&(side, u, stands): &(Side, i32, Stands)| {
+    r.search(cands, |&(side, u, stands)| {
         let at = |u: i32, w: i32, d: i32| Frame::on_side(&interior, side, u, 0).rect(w, d);
-        let mut v = vec![blocking(at(u, bw, bd), head, true)];
+        let mut v = vec![blocking(at(u, bw, bd), 1.1, true)];
         if matches!(stands, Stands::Both | Stands::Left) {
             v.push(blocking(at(u - gap - nw, nw, nd), 0.95, false));
         }
@@ -527,9 +559,25 @@ fn bedroom(r: &mut Room<'_>) {
             v.push(blocking(at(u + bw + gap, nw, nd), 0.95, false));
         }
         v
-    };
-    let found = r.search(cands, pieces);
+    })
+}
+
+fn bedroom(r: &mut Room<'_>) {
+    let interior = r.interior();
+    let short = interior.width().min(interior.height());
+    let double = short >= r.c(2.9) && r.rng.chance(0.85);
+    let bw = if double { r.cr(1.4, 1.8) } else { r.cr(0.9, 1.2) };
+    let bd = r.cr(2.0, 2.1);
+    let (nw, nd) = (r.c(0.45), r.c(0.4));
+    let gap = 1;
+    let mut bed = (bw, bd);
+    let mut found = place_bed(r, bed, (nw, nd));
+    if found.is_none() {
+        bed = (r.c(0.9), r.c(2.0));
+        found = place_bed(r, bed, (nw, nd));
+    }
     if let Some((side, u, stands)) = found {
+        let (bw, bd) = bed;
         let at = |u: i32, w: i32, d: i32| Frame::on_side(&interior, side, u, 0).rect(w, d);
         let inward = side.inward();
         if r.rng.chance(0.5) {
@@ -651,8 +699,12 @@ fn desk_group(r: &mut Room<'_>) -> bool {
 }
 
 fn bathroom(r: &mut Room<'_>) {
-    if let Some((spot, _, _)) = r.against_wall(0.6, 0.7, 0.85, true, Pref::Any) {
-        models::toilet(&mut r.p, &spot, &mut r.rng);
+    // The toilet's footprint keeps 0.1 m free either side when it can.
+    for width in [0.6, 0.5, 0.4] {
+        if let Some((spot, _, _)) = r.against_wall(width, 0.7, 0.85, true, Pref::Any) {
+            models::toilet(&mut r.p, &spot, &mut r.rng);
+            break;
+        }
     }
     let vw = r.rng.uniform(0.6, 0.9);
     if let Some((spot, _, _)) = r.against_wall(vw, 0.5, 1.1, false, Pref::Any) {
@@ -758,8 +810,8 @@ fn counter_modules(r: &mut Room<'_>, len: i32, sink: bool, stove: bool) -> Vec<(
     let mut out = Vec::new();
     let mut u = 0;
     let max_base = r.c(0.6);
-    for i in 0..slots {
-        let mut p = parts[i];
+    for (i, &part) in parts.iter().enumerate() {
+        let mut p = part;
         while p > 0 {
             let w = if p > max_base + unit / 2 { max_base } else { p };
             out.push((Module::Base, u, u + w));
@@ -882,7 +934,7 @@ fn draw_run(
                 if r.pl.try_hang(run.side, ua, ub, 1.45, top) {
                     models::wall_cabinet(&mut r.p, &spot, (fa, fb), (1.45, top), style);
                 } else if kind == Module::Base && r.rng.chance(0.3) {
-                    r.small_plant_on(&spot, ((fa + fb) / 2.0, 0.15), 0.9);
+                    r.small_plant_on(&spot, (f64::midpoint(fa, fb), 0.15), 0.9);
                 }
             }
         }
@@ -1089,10 +1141,10 @@ fn dining_room(r: &mut Room<'_>) {
     }
     if r.rng.chance(0.8) {
         let w = r.rng.uniform(1.2, 1.8);
-        if let Some(spot) = r.cabinet(w, 0.45, 0.85) {
-            if r.rng.chance(0.4) {
-                r.small_plant_on(&spot, (spot.w * 0.25, spot.d / 2.0), 0.85);
-            }
+        if let Some(spot) = r.cabinet(w, 0.45, 0.85)
+            && r.rng.chance(0.4)
+        {
+            r.small_plant_on(&spot, (spot.w * 0.25, spot.d / 2.0), 0.85);
         }
     }
     if r.rng.chance(0.3) {

@@ -164,7 +164,7 @@ fn glaze(b: &mut SceneBuilder, plan: &Plan, o: &Opening, z: (i32, i32), id: Inst
     b.fill_box(id, palette::GLASS, lo, hi);
     // A mullion in wide windows.
     if o.b - o.a > (1.2 / s) as i32 {
-        let mid = (o.a + o.b) / 2;
+        let mid = i32::midpoint(o.a, o.b);
         let (lo, hi) = wall_box(o, band, (mid, mid + 1), z, s);
         b.fill_box(id, palette::WHITE_PAINT, lo, hi);
     }

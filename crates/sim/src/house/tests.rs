@@ -2,6 +2,7 @@
 //! room program, and reachability measured on the finished voxels.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 
 use super::*;
 use crate::category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
@@ -57,7 +58,7 @@ fn fingerprints_are_pinned() {
     for (seed, rooms, expected) in pins {
         let got = fingerprint(&house(seed, Some(rooms)));
         if got != expected {
-            report.push_str(&format!("(seed {seed}, {rooms} rooms): {got}\n"));
+            let _ = writeln!(report, "(seed {seed}, {rooms} rooms): {got}");
         }
     }
     assert!(report.is_empty(), "fingerprints changed (bump GENERATOR_VERSION):\n{report}");
@@ -93,7 +94,7 @@ fn other_voxel_sizes_work() {
 
 /// The free floor of a finished scene, measured on its voxels: a column is blocked when any
 /// voxel centre in it lies in `z ∈ (0.05, 0.9]`, and a cell is free when no blocked column lies
-/// within 0.18 m of it (centre to centre).
+/// within 0.18 m of its centre (measured to the column's footprint square).
 struct FreeSpace {
     nx: i64,
     ny: i64,
@@ -110,7 +111,7 @@ impl FreeSpace {
         let mut blocked = vec![false; (nx * ny) as usize];
         for k in 0..nz {
             let zc = grid.voxel_center(0, 0, k).z;
-            if zc <= 0.05 || zc > 0.9 {
+            if zc <= 0.05 + 1e-9 || zc > 0.9 + 1e-9 {
                 continue;
             }
             let layer = &cells[(nx * ny * k) as usize..(nx * ny * (k + 1)) as usize];
@@ -118,10 +119,11 @@ impl FreeSpace {
                 *b |= c != 0;
             }
         }
-        // Free when no blocked column is within 0.18 m: per row, the distance to the nearest
-        // blocked column; then the minimum over the rows within reach.
+        // Free when no blocked column's footprint square is within 0.18 m of the cell centre
+        // (as the navigation grid measures it): per row, the distance to the nearest blocked
+        // column; then the rows within reach.
         let r = 0.18 / s;
-        let reach = r.floor() as i64;
+        let reach = (r + 0.5).floor() as i64;
         let far = i64::MAX / 4;
         let mut row_dist = vec![far; (nx * ny) as usize];
         for j in 0..ny {
@@ -142,6 +144,7 @@ impl FreeSpace {
                 *d = (*d).min(next - i);
             }
         }
+        let gap = |d: i64| (d.abs() as f64 - 0.5).max(0.0);
         let mut free = vec![true; (nx * ny) as usize];
         for j in 0..ny {
             for i in 0..nx {
@@ -151,7 +154,7 @@ impl FreeSpace {
                         continue;
                     }
                     let dx = row_dist[(i + nx * y) as usize];
-                    if dx <= reach && (((dx * dx + dy * dy) as f64).sqrt() <= r + 1e-9) {
+                    if dx <= reach && gap(dx).hypot(gap(dy)) <= r + 1e-9 {
                         free[(i + nx * j) as usize] = false;
                         break;
                     }
@@ -258,10 +261,10 @@ fn check_goal_rules(scene: &Scene) {
         let has = |c: Category| scene.objects_of(c).any(|o| o.room == Some(room.id));
         match room.room_type {
             RoomType::Bedroom => {
-                assert!(has(Category::Bed), "{name}: bedroom {:?} has no bed", room.id)
+                assert!(has(Category::Bed), "{name}: bedroom {:?} has no bed", room.id);
             }
             RoomType::Bathroom => {
-                assert!(has(Category::Toilet), "{name}: bathroom {:?} has no toilet", room.id)
+                assert!(has(Category::Toilet), "{name}: bathroom {:?} has no toilet", room.id);
             }
             RoomType::LivingRoom => {
                 assert!(has(Category::Sofa), "{name}: living room has no sofa");
@@ -417,16 +420,35 @@ fn invariants_hold_over_many_houses() {
 }
 
 /// No panic and a valid house for many seeds at every room count. Slow in a debug build, so
-/// ignored by default: `cargo test --release -p rememnav-sim -- --ignored many_seeds`.
+/// ignored by default: `cargo test --release -p rememnav-sim -- --ignored many_seeds` (400
+/// houses; set `HOUSE_SEEDS` for more).
 #[test]
 #[ignore = "slow in debug builds; run with --release"]
 fn many_seeds_never_panic() {
-    for seed in 0..400u64 {
+    let mut failures = Vec::new();
+    let n: u64 = std::env::var("HOUSE_SEEDS").ok().and_then(|v| v.parse().ok()).unwrap_or(400);
+    for seed in 0..n {
         let rooms = 3 + (seed % 8) as u32;
-        let scene = house(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15), Some(rooms));
-        check_reachability(&scene);
-        check_goal_rules(&scene);
-        check_object_rooms(&scene);
-        check_plausible_sizes(&scene);
+        // Every tenth house at another voxel size.
+        let voxel_size_m = match seed % 30 {
+            0 => 0.1,
+            10 => 0.04,
+            20 => 0.025,
+            _ => 0.05,
+        };
+        let seed = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let result = std::panic::catch_unwind(|| {
+            let config = HouseConfig { seed, rooms: Some(rooms), voxel_size_m };
+            let scene = generate_house(&config).unwrap();
+            check_reachability(&scene);
+            check_goal_rules(&scene);
+            check_object_rooms(&scene);
+            check_plausible_sizes(&scene);
+        });
+        if let Err(e) = result {
+            let msg = e.downcast_ref::<String>().cloned().unwrap_or_default();
+            failures.push(format!("seed {seed} rooms {rooms}: {msg}"));
+        }
     }
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
