@@ -9,14 +9,30 @@
 //! The simulator is synchronous and deterministic: no clocks, no global random state.
 
 mod category;
+pub mod episodes;
 mod error;
+pub mod format;
+pub mod geodesic;
+pub mod goals;
 pub mod house;
+pub mod metrics;
+mod motion;
+mod navgrid;
 mod scene;
 mod topdown;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
+pub use episodes::{
+    Episode, EpisodeConfig, EpisodeSet, GoalObject, SceneEpisodes, SceneGoals, generate_episodes,
+};
 pub use error::{SceneFileProblem, SimError};
+pub use format::{load_scene, save_scene};
+pub use geodesic::DistanceField;
+pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
 pub use house::{HouseConfig, generate_house};
+pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
+pub use motion::{BodyConfig, MotionModel, MotionOutcome};
+pub use navgrid::{NavGrid, NavGridConfig};
 pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
     RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,
