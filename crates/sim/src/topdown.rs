@@ -85,7 +85,15 @@ pub(crate) const fn floor_color(t: RoomType) -> [u8; 3] {
 }
 
 /// A top-down map of `scene` at `pixels_per_m` pixels per metre (clamped to 200; 20 when it is
-/// not a positive number). See the [module docs](self) for colours and orientation.
+/// not a positive number), coloured by category.
+///
+/// Each pixel shows the highest voxel of its column below 1.4 m (the scene is cut there, like an
+/// architectural floor plan): walls dark grey, floors a light tint per room type, doorways as a
+/// gap in the wall between two orange jambs, windows light blue, furniture in a colour per
+/// category (the six goal categories in strong colours: bed blue, sofa red, chair orange, toilet
+/// cyan, tv purple, plant green), lower furniture a little darker. Outside is white.
+///
+/// North (+y) is up and east (+x) right; [`top_down_pixel`] maps world points onto the image.
 pub fn top_down_image(scene: &Scene, pixels_per_m: f64) -> RgbImage {
     let ppm = scale(pixels_per_m);
     let grid = scene.grid();

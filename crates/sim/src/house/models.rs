@@ -265,8 +265,18 @@ pub(crate) fn office_chair(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
     );
     part(p, id, fabric, at, [s, s, 0.42], [w - s, d - s, 0.5]);
     part(p, id, fabric, at, [2.0 * s, 0.0, 0.5], [w - 2.0 * s, 2.0 * s, 1.0]);
-    part(p, id, pal::BLACK_METAL, at, [0.0, 0.1, 0.6], [s, d - 0.1, 0.65]);
-    part(p, id, pal::BLACK_METAL, at, [w - s, 0.1, 0.6], [w, d - 0.1, 0.65]);
+    // Armrests on posts standing on the seat's edge.
+    for u in [0.0, w - s] {
+        part(p, id, pal::BLACK_METAL, at, [u, 0.1, 0.6], [u + s, d - 0.1, 0.65]);
+        part(
+            p,
+            id,
+            pal::BLACK_METAL,
+            at,
+            [u, d / 2.0 - s / 2.0, 0.42],
+            [u + s, d / 2.0 + s / 2.0, 0.6],
+        );
+    }
 }
 
 /// A table `h` high (dining, kitchen, coffee) with an apron under the top.
@@ -321,7 +331,8 @@ fn screen(p: &mut Painter<'_>, id: InstanceId, at: &Spot, u: (f64, f64), v: f64,
     part(p, id, pal::SCREEN, at, [u.0 + s, v, z.0 + s], [u.1 - s, v + s, z.1 - s]);
 }
 
-/// A desk with a drawer pedestal, a keyboard, one or two monitors (`tv_monitor`) and maybe a lamp.
+/// A desk with a drawer pedestal, a keyboard, one or two monitors (`tv_monitor`, one object
+/// each) and maybe a lamp.
 pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
     let s = p.s;
     let (w, d) = (at.w, at.d);
@@ -346,7 +357,6 @@ pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
     // Keyboard in front of the monitor.
     let kc = w / 2.0;
     part(p, id, pal::BLACK_METAL, at, [kc - 0.22, d - 0.3, top], [kc + 0.22, d - 0.15, top + s]);
-    let tv = p.object(Category::TvMonitor);
     let two = w >= 1.4 && rng.chance(0.35);
     let sw = rng.uniform(0.5, 0.6);
     let v = 0.12f64.min(d / 3.0);
@@ -354,6 +364,7 @@ pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
     let centres: Vec<f64> =
         if two { vec![kc - sw / 2.0 - s / 2.0, kc + sw / 2.0 + s / 2.0] } else { vec![kc] };
     for c in centres {
+        let tv = p.object(Category::TvMonitor);
         part(p, tv, pal::BLACK_METAL, at, [c - 0.1, v - 0.05, top], [c + 0.1, v + 0.1, top + s]);
         part(p, tv, pal::BLACK_METAL, at, [c - s / 2.0, v - s, top + s], [c + s / 2.0, v, z0]);
         screen(p, tv, at, (c - sw / 2.0, c + sw / 2.0), v, (z0, z0 + sw * 0.6));
@@ -671,21 +682,21 @@ enum PlantShape {
     Spiky,
 }
 
-/// A potted plant centred in its footprint: a pot (terracotta mostly) with soil, and a leafy
-/// blob (a bush, a small tree on a trunk, or spiky upright leaves). `z` is the surface it stands
-/// on (0 for the floor); `size` scales it (1 is a floor plant about 1–1.5 m tall).
-pub(crate) fn plant(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z: f64, size: f64) {
+/// A potted plant centred in its footprint, `height` metres tall above the surface at `z` (0
+/// for the floor): a pot (terracotta mostly) with soil, and a bush on a short stem, a small tree
+/// on a trunk, or spiky upright leaves. Plants under 0.5 m are always bushes.
+pub(crate) fn plant(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z: f64, height: f64) {
     let s = p.s;
     let id = p.object(Category::Plant);
     let r = (at.w.min(at.d) / 2.0).max(s);
     let centre = at.world(s, at.w / 2.0, at.d / 2.0);
     let pot = choose(pal::POTS, rng, 8);
     let pot_r = (r * rng.uniform(0.5, 0.65)).max(s);
-    let pot_h = (0.35 * size).max(2.0 * s);
+    let pot_h = (height * rng.uniform(0.2, 0.3)).clamp(2.0 * s, 0.4);
     p.disc(id, pot, centre, pot_r, (z, z + pot_h - s));
     p.disc(id, darker(pot, 25), centre, pot_r, (z + pot_h - s, z + pot_h));
     p.disc(id, pal::SOIL, centre, (pot_r - s).max(s * 0.5), (z + pot_h - s, z + pot_h));
-    let shape = if size < 0.6 {
+    let shape = if height < 0.5 {
         PlantShape::Bush
     } else {
         match rng.below(3) {
@@ -694,22 +705,24 @@ pub(crate) fn plant(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z: f64, size:
             _ => PlantShape::Spiky,
         }
     };
-    let base = z + pot_h;
+    let (base, top) = (z + pot_h, z + height);
+    let bark = darker(pal::WOODS[2], 10);
     match shape {
         PlantShape::Bush => {
-            let rz = r * rng.uniform(0.8, 1.1);
-            foliage(p, id, rng, (centre.0, centre.1, base + rz * 0.8), (r, rz));
+            let rz = (r * rng.uniform(0.8, 1.1)).min((top - base) / 1.8).max(s);
+            let cz = top - rz;
+            if cz - rz * 0.8 > base + s {
+                p.disc(id, bark, centre, s * 0.5, (base, cz));
+            }
+            foliage(p, id, rng, (centre.0, centre.1, cz), (r, rz));
         }
         PlantShape::Tree => {
-            let trunk = rng.uniform(0.3, 0.6) * size;
-            let bark = darker(pal::WOODS[2], 10);
-            p.disc(id, bark, centre, s * 0.5, (base, base + trunk + r * 0.5));
-            foliage(p, id, rng, (centre.0, centre.1, base + trunk + r * 0.8), (r, r * 0.9));
+            let rz = (r * 0.9).min((top - base) * 0.4).max(s);
+            let cz = top - rz;
+            p.disc(id, bark, centre, s * 0.5, (base, cz));
+            foliage(p, id, rng, (centre.0, centre.1, cz), (r, rz));
         }
-        PlantShape::Spiky => {
-            let height = rng.uniform(0.6, 1.0) * size;
-            spiky_leaves(p, id, rng, centre, r, (base, base + height));
-        }
+        PlantShape::Spiky => spiky_leaves(p, id, rng, centre, r, (base, top)),
     }
 }
 
@@ -761,7 +774,7 @@ fn spiky_leaves(
             let dx = (i as f64 + 0.5) * s - c.0;
             let dy = (j as f64 + 0.5) * s - c.1;
             let q = (dx * dx + dy * dy).sqrt() / r;
-            if q > 0.8 || rng.chance(0.4) {
+            if q > 0.9 || rng.chance(0.25) {
                 continue;
             }
             let top = z.0 + (z.1 - z.0) * (1.0 - 0.6 * q) * rng.uniform(0.6, 1.0);

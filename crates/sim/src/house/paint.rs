@@ -123,7 +123,7 @@ impl Painter<'_> {
     }
 
     /// Fills the voxels whose column centre lies within `r` of `(cx, cy)`, from `z0` to `z1`
-    /// (world metres): a vertical cylinder.
+    /// (world metres): a vertical cylinder, at least the one to four columns nearest the centre.
     pub(crate) fn disc(
         &mut self,
         id: InstanceId,
@@ -134,7 +134,8 @@ impl Painter<'_> {
     ) {
         let s = self.s;
         let (k0, k1) = snap(z.0, z.1, s);
-        let r = r.max(s * 0.5);
+        // At least the columns around the centre, even when it lies on a column corner.
+        let r = r.max(s * 0.75);
         let (j0, j1) = (((centre.1 - r) / s).floor() as i64, ((centre.1 + r) / s).ceil() as i64);
         let (i0, i1) = (((centre.0 - r) / s).floor() as i64, ((centre.0 + r) / s).ceil() as i64);
         for j in j0..j1 {

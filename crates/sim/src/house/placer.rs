@@ -51,6 +51,9 @@ pub(crate) struct Footprint {
     pub(crate) blocking: bool,
     /// Whether it holds a goal object that must stay approachable.
     pub(crate) goal: bool,
+    /// A zone to keep free of furniture from now on (in front of a goal object, so that it is
+    /// seen and not walled in); it must be free of furniture now.
+    pub(crate) keep_clear: bool,
 }
 
 /// Whether voxel layer `k` of a grid (`k = 0` is the floor slab) is in the obstacle band.
@@ -73,18 +76,23 @@ pub(crate) const fn within_radius(dx: i64, dy: i64, r4: i64) -> bool {
     a * a + b * b <= r4
 }
 
+/// The largest offset (cells) along an axis that can be [`within_radius`] `r4`.
+fn reach_of(r4: i64) -> i64 {
+    (f64::midpoint((r4 as f64).sqrt(), 1.0) + 1e-9).floor() as i64
+}
+
 /// `r4` of [`within_radius`] for radius `r_m` at voxel size `s`, and the largest offset (cells)
 /// that can be within it.
 pub(crate) fn radius_in_half_cells(r_m: f64, s: f64) -> (i64, i32) {
     let r4 = (4.0 * (r_m / s).powi(2) + 1e-9).floor() as i64;
-    let reach = (((r4 as f64).sqrt() + 1.0) / 2.0 + 1e-9).floor() as i32;
+    let reach = reach_of(r4) as i32;
     (r4, reach)
 }
 
 /// Agent-centre blocking over a `w × h` mask: `true` where a `true` cell of `solid` is
 /// [`within_radius`] `r4`.
 pub(crate) fn dilate(solid: &[bool], w: usize, h: usize, r4: i64) -> Vec<bool> {
-    let r = (((r4 as f64).sqrt() + 1.0) / 2.0 + 1e-9).floor() as usize;
+    let r = reach_of(r4) as usize;
     let far = (r + 1) as i64;
     // Horizontal distance to the nearest solid cell in the same row, capped at r + 1.
     let mut hd = vec![far; w * h];
@@ -166,9 +174,10 @@ pub(crate) struct Placer {
     /// The masks' extent.
     win: Rect,
     solid: Vec<u16>,
-    reserved: Vec<bool>,
+    reserved: Vec<u16>,
     centre: Vec<u16>,
     sat: Vec<u32>,
+    sat_solid: Vec<u32>,
     /// Per doorway of the room: the columns of the opening on this room's side.
     seeds: Vec<Vec<(i32, i32)>>,
     goals: Vec<Rect>,
@@ -209,9 +218,10 @@ impl Placer {
             plan_rect,
             win,
             solid: solid_mask.iter().map(|&b| u16::from(b)).collect(),
-            reserved: vec![false; w * h],
+            reserved: vec![0; w * h],
             centre: centre_mask.iter().map(|&b| u16::from(b)).collect(),
             sat: Vec::new(),
+            sat_solid: Vec::new(),
             seeds: Vec::new(),
             goals: Vec::new(),
             r_cells,
@@ -253,7 +263,7 @@ impl Placer {
             // Furniture-free zone in front of the doorway.
             let f = crate::house::frame::Frame::on_side(&self.walls.interior, side, u0 - margin, 0);
             let zone = f.rect(u1 - u0 + 2 * margin, depth).intersection(&self.walls.interior);
-            self.mark_reserved(&zone);
+            self.mark_reserved(&zone, 1);
             self.mark_wall_open(side, u0 - 1, u1 + 1, 0.0);
             // Seeds: the opening's columns within this room's half of the wall.
             let band = if o.vertical {
@@ -280,11 +290,11 @@ impl Placer {
         }
     }
 
-    fn mark_reserved(&mut self, zone: &Rect) {
+    fn mark_reserved(&mut self, zone: &Rect, delta: i32) {
         for y in zone.y0..zone.y1 {
             for x in zone.x0..zone.x1 {
                 let i = self.index(x, y);
-                self.reserved[i] = true;
+                self.reserved[i] = (i32::from(self.reserved[i]) + delta) as u16;
             }
         }
     }
@@ -304,25 +314,33 @@ impl Placer {
     fn rebuild_sat(&mut self) {
         let (w, h) = (self.win.width() as usize, self.win.height() as usize);
         let mut sat = vec![0u32; (w + 1) * (h + 1)];
+        let mut sat_solid = vec![0u32; (w + 1) * (h + 1)];
         for y in 0..h {
-            let mut row = 0u32;
+            let (mut row, mut row_solid) = (0u32, 0u32);
             for x in 0..w {
                 let i = y * w + x;
-                row += u32::from(self.solid[i] > 0 || self.reserved[i]);
-                sat[(y + 1) * (w + 1) + x + 1] = sat[y * (w + 1) + x + 1] + row;
+                row += u32::from(self.solid[i] > 0 || self.reserved[i] > 0);
+                row_solid += u32::from(self.solid[i] > 0);
+                let at = (y + 1) * (w + 1) + x + 1;
+                sat[at] = sat[y * (w + 1) + x + 1] + row;
+                sat_solid[at] = sat_solid[y * (w + 1) + x + 1] + row_solid;
             }
         }
         self.sat = sat;
+        self.sat_solid = sat_solid;
+    }
+
+    /// The sum of a summed-area table over `r` (which must lie inside the masks).
+    fn sum(&self, sat: &[u32], r: &Rect) -> u32 {
+        let w = self.win.width() as usize + 1;
+        let (x0, x1) = ((r.x0 - self.win.x0) as usize, (r.x1 - self.win.x0) as usize);
+        let (y0, y1) = ((r.y0 - self.win.y0) as usize, (r.y1 - self.win.y0) as usize);
+        sat[y1 * w + x1] + sat[y0 * w + x0] - sat[y0 * w + x1] - sat[y1 * w + x0]
     }
 
     /// Number of solid or reserved columns in `r` (which must lie inside the masks).
     fn occupied_count(&self, r: &Rect) -> u32 {
-        let w = self.win.width() as usize + 1;
-        let (x0, x1) = ((r.x0 - self.win.x0) as usize, (r.x1 - self.win.x0) as usize);
-        let (y0, y1) = ((r.y0 - self.win.y0) as usize, (r.y1 - self.win.y0) as usize);
-        self.sat[y1 * w + x1] + self.sat[y0 * w + x0]
-            - self.sat[y0 * w + x1]
-            - self.sat[y1 * w + x0]
+        self.sum(&self.sat, r)
     }
 
     /// Whether `r` is inside the interior and clear of furniture, walls and doorway zones.
@@ -365,13 +383,18 @@ impl Placer {
             if p.rect.is_empty() || !self.walls.interior.contains_rect(&p.rect) {
                 return false;
             }
-            if p.blocking {
-                if !self.is_free(&p.rect) || !self.clear_of_openings(p) {
-                    return false;
-                }
-                if pieces[..i].iter().any(|q| q.blocking && q.rect.intersects(&p.rect)) {
-                    return false;
-                }
+            if p.blocking && (!self.is_free(&p.rect) || !self.clear_of_openings(p)) {
+                return false;
+            }
+            if p.keep_clear && self.sum(&self.sat_solid, &p.rect) > 0 {
+                return false;
+            }
+            let clash = |q: &Footprint| {
+                ((q.blocking && (p.blocking || p.keep_clear)) || (q.keep_clear && p.blocking))
+                    && q.rect.intersects(&p.rect)
+            };
+            if pieces[..i].iter().any(clash) {
+                return false;
             }
         }
         true
@@ -397,11 +420,17 @@ impl Placer {
         for p in pieces.iter().filter(|p| p.blocking) {
             self.add_footprint(&p.rect, 1);
         }
+        for p in pieces.iter().filter(|p| p.keep_clear) {
+            self.mark_reserved(&p.rect, 1);
+        }
         let goals = self.goals.len();
         self.goals.extend(pieces.iter().filter(|p| p.goal).map(|p| p.rect));
         if !self.reachable() {
             for p in pieces.iter().filter(|p| p.blocking) {
                 self.add_footprint(&p.rect, -1);
+            }
+            for p in pieces.iter().filter(|p| p.keep_clear) {
+                self.mark_reserved(&p.rect, -1);
             }
             self.goals.truncate(goals);
             return false;

@@ -56,11 +56,29 @@ pub(crate) struct Room<'a> {
 }
 
 fn blocking(rect: Rect, top_m: f64, goal: bool) -> Footprint {
-    Footprint { rect, top_m, blocking: true, goal }
+    Footprint { rect, top_m, blocking: true, goal, keep_clear: false }
 }
 
 fn goal_only(rect: Rect) -> Footprint {
-    Footprint { rect, top_m: 0.0, blocking: false, goal: true }
+    Footprint { rect, top_m: 0.0, blocking: false, goal: true, keep_clear: false }
+}
+
+/// Depth of the zone kept free in front of a goal object (metres), so that it is not walled in
+/// by other furniture and can be seen.
+const APRON_M: f64 = 0.3;
+
+/// The zone in front of a piece `w × d` (cells) standing in frame `f`, `depth` cells deep,
+/// clipped to `interior` (`None` if nothing is left).
+fn apron(interior: &Rect, f: &Frame, (w, d): (i32, i32), depth: i32) -> Option<Footprint> {
+    let ahead = Frame { ox: f.corner(0, d).0, oy: f.corner(0, d).1, facing: f.facing };
+    let rect = ahead.rect(w, depth).intersection(interior);
+    (!rect.is_empty()).then_some(Footprint {
+        rect,
+        top_m: 0.0,
+        blocking: false,
+        goal: false,
+        keep_clear: true,
+    })
 }
 
 impl Room<'_> {
@@ -150,8 +168,14 @@ impl Room<'_> {
         let (w, d) = (self.c(w_m), self.c(d_m));
         let interior = self.interior();
         let cands = self.wall_cands(w, pref, true);
+        let depth = self.c(APRON_M);
         let (side, u) = self.search(cands, |&(side, u)| {
-            vec![blocking(Frame::on_side(&interior, side, u, 0).rect(w, d), top_m, goal)]
+            let f = Frame::on_side(&interior, side, u, 0);
+            let mut v = vec![blocking(f.rect(w, d), top_m, goal)];
+            if goal {
+                v.extend(apron(&interior, &f, (w, d), depth));
+            }
+            v
         })?;
         let f = Frame::on_side(&interior, side, u, 0);
         Some((Spot::new(f, w, d, self.s()), side, u))
@@ -210,9 +234,9 @@ impl Room<'_> {
     /// A floor plant, preferably in a corner.
     fn floor_plant(&mut self, size_m: f64) {
         let size = self.rng.uniform(0.8, 1.2) * size_m;
-        let top = 0.4 + size * 1.6;
-        if let Some((spot, _, _)) = self.against_wall(size, size, top, true, Pref::Corner) {
-            models::plant(&mut self.p, &spot, &mut self.rng, 0.0, (size / 0.55).min(1.3));
+        let height = self.rng.uniform(0.9, 1.6).min(self.ceiling - 0.3);
+        if let Some((spot, _, _)) = self.against_wall(size, size, height, true, Pref::Corner) {
+            models::plant(&mut self.p, &spot, &mut self.rng, 0.0, height);
         }
     }
 
@@ -229,7 +253,8 @@ impl Room<'_> {
             return;
         }
         let spot = self.spot(&rect, Dir::PosY);
-        models::plant(&mut self.p, &spot, &mut self.rng, z, 0.4);
+        let height = self.rng.uniform(0.25, 0.4);
+        models::plant(&mut self.p, &spot, &mut self.rng, z, height);
     }
 
     /// A rug over `rect` (clipped to the room). Rugs are one voxel thick, so there are none when
@@ -384,12 +409,18 @@ fn place_lounge(r: &mut Room<'_>) -> Option<Lounge> {
             }
         }
         let half = r.c(0.3);
+        let depth = r.c(APRON_M);
         let pieces = |l: &Lounge| {
+            let stand = l.stand_rect(&interior);
+            let sofa = l.sofa_rect(&interior);
             let mut v = vec![
-                blocking(l.stand_rect(&interior), 1.4, false),
+                blocking(stand, 1.4, false),
                 goal_only(l.tv_rect(&interior, half)),
-                blocking(l.sofa_rect(&interior), 0.9, true),
+                blocking(sofa, 0.9, true),
             ];
+            let facing = l.side.inward();
+            v.extend(apron(&interior, &Frame::for_rect(&stand, facing), l.stand, depth));
+            v.extend(apron(&interior, &Frame::for_rect(&sofa, facing.opposite()), l.sofa, depth));
             if l.with_table {
                 v.push(blocking(l.table_rect(&interior), 0.45, false));
             }
@@ -496,7 +527,9 @@ fn lounge_armchair(r: &mut Room<'_>, l: &Lounge) {
     for k in 0..2 {
         let (u, facing) = options[(first + k) % 2];
         let rect = Frame::on_side(&interior, l.side, u, v).rect(a, a);
-        if r.pl.try_place(&[blocking(rect, 0.9, true)]) {
+        let mut pieces = vec![blocking(rect, 0.9, true)];
+        pieces.extend(apron(&interior, &Frame::for_rect(&rect, facing), (a, a), r.c(0.2)));
+        if r.pl.try_place(&pieces) {
             let spot = r.spot(&rect, facing);
             let fabric = choose(pal::UPHOLSTERY, &mut r.rng, 8);
             models::sofa(&mut r.p, &spot, &mut r.rng, Category::Chair, fabric);
@@ -643,12 +676,15 @@ fn stand_with_tv(r: &mut Room<'_>, near: Option<(Side, i32)>) {
         None => r.wall_cands(tw, Pref::Centre, true),
     };
     let half = r.c(0.3);
+    let depth = r.c(APRON_M);
     let found = r.search(cands, |&(side, u)| {
         let at = |u: i32, v: i32, w: i32, d: i32| Frame::on_side(&interior, side, u, v).rect(w, d);
-        vec![
+        let mut v = vec![
             blocking(at(u, 0, tw, td), 1.4, false),
             goal_only(at(u + tw / 2 - half, td / 2 - 2, 2 * half, 4)),
-        ]
+        ];
+        v.extend(apron(&interior, &Frame::on_side(&interior, side, u, 0), (tw, td), depth));
+        v
     });
     if let Some((side, u)) = found {
         let spot = r.spot(&Frame::on_side(&interior, side, u, 0).rect(tw, td), side.inward());
@@ -952,11 +988,13 @@ fn second_run(r: &mut Room<'_>, style: &models::KitchenStyle, first: Run, d: i32
         let len = r.pl.walls.length(side);
         // The corner shared with the first run's wall: the neighbour's end for the start side.
         let touches = if at_start { first.u == 0 } else { first.u + first.len == len_first };
-        let run = want.min(len - d);
+        let run = want.min(len - if touches { d } else { 0 });
         if run < r.c(0.9) {
             continue;
         }
-        let u = if at_start { len - d - run } else { d };
+        // Leave the corner square to the first run when it reaches the corner; otherwise take it.
+        let skip = if touches { d } else { 0 };
+        let u = if at_start { len - skip - run } else { skip };
         cands.push((if touches { 1.0 } else { 0.5 } + r.rng.uniform(0.0, 0.2), (side, u, run)));
     }
     let found = r.search(cands, |&(side, u, run)| {

@@ -53,7 +53,23 @@ fn same_config_same_scene_bit_for_bit() {
 /// and replaces these strings with the ones the failure message prints.
 #[test]
 fn fingerprints_are_pinned() {
-    let pins: [(u64, u32, &str); 3] = [(1, 4, "TODO"), (2, 7, "TODO"), (3, 10, "TODO")];
+    let pins: [(u64, u32, &str); 3] = [
+        (
+            1,
+            4,
+            "voxels 255824 hash 7c146be5f68225ae bathtub:1 bed:1 cabinet:7 ceiling:4 chest_of_drawers:1 clothes:1 counter:1 cushion:1 door:3 floor:4 lamp:2 nightstand:2 picture:5 plant:1 refrigerator:1 rug:2 shelving:1 sink:2 sofa:1 stove:2 table:1 toilet:1 towel:2 tv_monitor:1 wall:8 window:4",
+        ),
+        (
+            2,
+            7,
+            "voxels 380211 hash 76f7daa4620467c9 bed:1 cabinet:8 ceiling:7 chair:12 chest_of_drawers:3 counter:1 cushion:3 desk:1 door:7 floor:7 lamp:5 nightstand:2 picture:10 plant:7 refrigerator:1 rug:3 shelving:3 sink:2 sofa:1 stove:1 table:3 toilet:1 towel:2 tv_monitor:2 wall:18 window:9",
+        ),
+        (
+            3,
+            10,
+            "voxels 604166 hash 44842c6a514e69ac bathtub:1 bed:4 cabinet:11 ceiling:10 chair:13 clothes:2 counter:1 cushion:2 desk:2 door:11 fireplace:1 floor:10 lamp:8 nightstand:8 picture:10 plant:8 refrigerator:1 rug:5 seating:1 shelving:3 sink:2 sofa:1 stove:2 table:3 toilet:1 towel:2 tv_monitor:3 wall:27 window:12",
+        ),
+    ];
     let mut report = String::new();
     for (seed, rooms, expected) in pins {
         let got = fingerprint(&house(seed, Some(rooms)));
@@ -254,6 +270,33 @@ fn check_reachability(scene: &Scene) {
     }
 }
 
+/// Cross-check with the simulator's own navigation grid and ObjectNav view points: one
+/// navigable component holds every doorway, and every goal object has a view point in it (a
+/// navigable spot within 1 m from which the camera sees it).
+fn check_with_nav_grid(scene: &Scene) {
+    let name = &scene.meta().name;
+    let grid = crate::NavGrid::from_scene(scene, &crate::NavGridConfig::default()).unwrap();
+    let component = |aabb: &Aabb| {
+        let c = aabb.center();
+        let (cx, cy) = grid.cell_of(c.x, c.y);
+        grid.component(cx, cy)
+    };
+    let doors: Vec<_> = scene.objects_of(Category::Door).collect();
+    let main = component(&doors[0].aabb).unwrap_or_else(|| panic!("{name}: doorway not navigable"));
+    for d in &doors {
+        assert_eq!(component(&d.aabb), Some(main), "{name}: doorway {:?} cut off", d.aabb);
+    }
+    let config = crate::ViewPointConfig::default();
+    for o in scene.objects().iter().filter(|o| HM3D_GOAL_CATEGORIES.contains(&o.category)) {
+        let points = crate::view_points(scene, &grid, o, &config);
+        let reachable = points.iter().any(|&(x, y)| {
+            let (cx, cy) = grid.cell_of(x, y);
+            grid.component(cx, cy) == Some(main)
+        });
+        assert!(reachable, "{name}: {} {:?} has no reachable view point", o.category, o.id);
+    }
+}
+
 /// Each bedroom has a bed, each bathroom a toilet, the living room a sofa and a tv.
 fn check_goal_rules(scene: &Scene) {
     let name = &scene.meta().name;
@@ -370,6 +413,68 @@ fn check_nothing_floats(scene: &Scene) {
             o.aabb
         );
     }
+    check_single_pieces(scene);
+}
+
+/// Objects that are one piece are one 26-connected set of voxels (no part floats off).
+fn check_single_pieces(scene: &Scene) {
+    let single = [
+        Category::Plant,
+        Category::Chair,
+        Category::Bed,
+        Category::Sofa,
+        Category::Toilet,
+        Category::TvMonitor,
+        Category::Table,
+        Category::Lamp,
+        Category::Stool,
+        Category::Nightstand,
+        Category::Refrigerator,
+    ];
+    let grid = scene.grid();
+    let half = rememnav_geometry::Vec3::repeat(grid.voxel_size_m() / 2.0);
+    let [nx, ny, _] = grid.dims().map(i64::from);
+    let cells = grid.cells();
+    let palette = scene.palette();
+    for o in scene.objects().iter().filter(|o| single.contains(&o.category)) {
+        // The object's voxels within its box, flood-filled from the first one.
+        let g0 = grid.voxel_of(&(o.aabb.min + half));
+        let g1 = grid.voxel_of(&(o.aabb.max - half));
+        let size = [g1[0] - g0[0] + 1, g1[1] - g0[1] + 1, g1[2] - g0[2] + 1];
+        let local = |i: i64, j: i64, k: i64| (i + size[0] * (j + size[1] * k)) as usize;
+        let mut mine = vec![false; (size[0] * size[1] * size[2]) as usize];
+        for k in 0..size[2] {
+            for j in 0..size[1] {
+                for i in 0..size[0] {
+                    let c = cells[(g0[0] + i + nx * (g0[1] + j + ny * (g0[2] + k))) as usize];
+                    mine[local(i, j, k)] = c != 0 && palette[usize::from(c) - 1].instance == o.id;
+                }
+            }
+        }
+        let total = mine.iter().filter(|&&m| m).count();
+        let first = mine.iter().position(|&m| m).unwrap();
+        let mut seen = vec![false; mine.len()];
+        seen[first] = true;
+        let f = first as i64;
+        let mut stack = vec![[f % size[0], f / size[0] % size[1], f / (size[0] * size[1])]];
+        let mut count = 1;
+        while let Some(v) = stack.pop() {
+            for d in 0..27i64 {
+                let n = [v[0] + d % 3 - 1, v[1] + d / 3 % 3 - 1, v[2] + d / 9 - 1];
+                if (0..3).any(|a| n[a] < 0 || n[a] >= size[a]) {
+                    continue;
+                }
+                let x = local(n[0], n[1], n[2]);
+                if mine[x] && !seen[x] {
+                    seen[x] = true;
+                    count += 1;
+                    stack.push(n);
+                }
+            }
+        }
+        let name = &scene.meta().name;
+        assert_eq!(count, total, "{name}: {} {:?} is in pieces", o.category, o.id);
+    }
 }
 
 /// The generator's invariants on 32 houses over every room count, measured on the voxels of the
@@ -394,6 +499,7 @@ fn invariants_hold_over_many_houses() {
                         check_plausible_sizes(&scene);
                         if n % 4 == 0 {
                             check_nothing_floats(&scene);
+                            check_with_nav_grid(&scene);
                         }
                         for o in scene.objects() {
                             *seen.entry(o.category).or_default() += 1;
@@ -444,6 +550,7 @@ fn many_seeds_never_panic() {
             check_goal_rules(&scene);
             check_object_rooms(&scene);
             check_plausible_sizes(&scene);
+            check_with_nav_grid(&scene);
         });
         if let Err(e) = result {
             let msg = e.downcast_ref::<String>().cloned().unwrap_or_default();
