@@ -14,6 +14,7 @@ mod error;
 pub mod format;
 pub mod geodesic;
 pub mod goals;
+pub mod house;
 pub mod mesh;
 pub mod metrics;
 mod motion;
@@ -23,6 +24,7 @@ mod ply;
 pub mod render;
 pub mod render_bench;
 mod scene;
+mod topdown;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
 pub use episodes::{
@@ -32,6 +34,7 @@ pub use error::{SceneFileProblem, SimError};
 pub use format::{load_scene, save_scene};
 pub use geodesic::DistanceField;
 pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
+pub use house::{HouseConfig, generate_house};
 pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
 pub use motion::{BodyConfig, MotionModel, MotionOutcome};
 pub use navgrid::{NavGrid, NavGridConfig};
@@ -41,3 +44,4 @@ pub use scene::{
     Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
     RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,
 };
+pub use topdown::{top_down_image, top_down_pixel};
