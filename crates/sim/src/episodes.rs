@@ -455,7 +455,7 @@ impl EpisodeSet {
     /// # Errors
     /// [`SimError::Io`] naming the file.
     pub fn save(&self, path: &Path) -> Result<(), SimError> {
-        let io = |source| SimError::Io { action: "writing", path: path.to_path_buf(), source };
+        let io = |error| SimError::Io { action: "writing", path: path.to_path_buf(), error };
         let json = serde_json::to_vec(self).map_err(|e| io(std::io::Error::other(e)))?;
         let bytes = if path.extension().is_some_and(|e| e == "gz") {
             let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
@@ -473,7 +473,7 @@ impl EpisodeSet {
     /// [`SimError::Io`] when unreadable, [`SimError::InvalidParameter`] naming the file, the
     /// episode and the field otherwise.
     pub fn load(path: &Path) -> Result<Self, SimError> {
-        let io = |source| SimError::Io { action: "reading", path: path.to_path_buf(), source };
+        let io = |error| SimError::Io { action: "reading", path: path.to_path_buf(), error };
         let raw = std::fs::read(path).map_err(io)?;
         let json = if raw.starts_with(&[0x1f, 0x8b]) {
             let mut out = Vec::new();

@@ -32,15 +32,14 @@ pub enum SimError {
         path: PathBuf,
     },
     /// A file could not be read or written.
-    #[error("{action} failed: {source}: {path}")]
+    #[error("{action} failed: {error}: {path}")]
     Io {
         /// What was being done, e.g. `"reading"`.
         action: &'static str,
         /// The file.
         path: PathBuf,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
+        /// The OS error (part of the message, so not repeated as a source in error chains).
+        error: std::io::Error,
     },
     /// Writing to a caller-supplied stream (not a named file) failed.
     #[error("writing {what} failed: {source}")]

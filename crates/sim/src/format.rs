@@ -280,7 +280,7 @@ pub fn save_scene(scene: &Scene, path: &Path) -> Result<(), SimError> {
 /// # Errors
 /// [`SimError::Io`] naming the file.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let io = |action, source| SimError::Io { action, path: path.to_path_buf(), source };
+    let io = |action, error| SimError::Io { action, path: path.to_path_buf(), error };
     let file_name = path.file_name().ok_or_else(|| {
         io("writing", std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"))
     })?;
@@ -307,10 +307,10 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
 /// [`SimError::Io`] when the file cannot be read, [`SimError::SceneFile`] (with the path and
 /// the [`SceneFileProblem`]) when its contents are not a valid scene.
 pub fn load_scene(path: &Path) -> Result<Scene, SimError> {
-    let bytes = std::fs::read(path).map_err(|source| SimError::Io {
+    let bytes = std::fs::read(path).map_err(|error| SimError::Io {
         action: "reading",
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     decode_scene(&bytes)
         .map_err(|problem| SimError::SceneFile { problem, path: path.to_path_buf() })

@@ -8,13 +8,16 @@
 //!
 //! The simulator is synchronous and deterministic: no clocks, no global random state.
 
+pub mod builtin;
 mod category;
+mod env;
 pub mod episodes;
 mod error;
 pub mod format;
 pub mod geodesic;
 pub mod goals;
 pub mod house;
+pub mod map;
 pub mod mesh;
 pub mod metrics;
 mod motion;
@@ -27,6 +30,7 @@ mod scene;
 mod topdown;
 
 pub use category::{Category, HM3D_GOAL_CATEGORIES, RoomType};
+pub use env::{SceneRuntime, SimConfig, SimEnvironment};
 pub use episodes::{
     Episode, EpisodeConfig, EpisodeSet, GoalObject, SceneEpisodes, SceneGoals, generate_episodes,
 };

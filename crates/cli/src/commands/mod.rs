@@ -1,0 +1,24 @@
+//! One module per subcommand.
+
+mod bench;
+mod episodes;
+mod map;
+mod render;
+mod scenes;
+mod sources;
+
+use crate::cli::{BenchCommand, Command, EpisodesCommand, ScenesCommand};
+
+/// Runs a parsed command.
+pub(crate) fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Scenes(ScenesCommand::Generate(args)) => scenes::generate(&args),
+        Command::Scenes(ScenesCommand::Info(args)) => scenes::info(&args),
+        Command::Scenes(ScenesCommand::ExportMesh(args)) => scenes::export_mesh(&args),
+        Command::Scenes(ScenesCommand::ExportNavgrid(args)) => scenes::export_navgrid(&args),
+        Command::Episodes(EpisodesCommand::Generate(args)) => episodes::generate(&args),
+        Command::Map(args) => map::run(&args),
+        Command::Render(args) => render::run(&args),
+        Command::Bench(BenchCommand::Render(args)) => bench::render(&args),
+    }
+}

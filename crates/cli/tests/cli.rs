@@ -1,0 +1,172 @@
+//! End-to-end runs of the `rememnav` binary.
+
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn rememnav(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rememnav")).args(args).env("NO_COLOR", "1").output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn generate(dir: &Path, seed: &str, rooms: &str) -> String {
+    let scene = dir.join(format!("house-{seed}.rvox"));
+    let s = scene.to_str().unwrap().to_owned();
+    let o = rememnav(&["scenes", "generate", "--seed", seed, "--rooms", rooms, "--out", &s]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    s
+}
+
+#[test]
+fn generate_info_export_and_render_all_views() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = generate(dir.path(), "3", "4");
+
+    // The same seed gives the same file, bit for bit.
+    let again = dir.path().join("again.rvox");
+    let o = rememnav(&[
+        "scenes",
+        "generate",
+        "--seed",
+        "3",
+        "--rooms",
+        "4",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(std::fs::read(&scene).unwrap(), std::fs::read(&again).unwrap());
+
+    let o = rememnav(&["scenes", "info", "--scene", &scene]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info = String::from_utf8(o.stdout).unwrap();
+    assert!(info.contains("rooms (4)"), "{info}");
+    assert!(info.contains("living_room"), "{info}");
+
+    let ply = dir.path().join("house.ply");
+    let o = rememnav(&["scenes", "export-mesh", "--scene", &scene, "--out", ply.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read(&ply).unwrap().starts_with(b"ply\n"));
+
+    // A free spot: the centre of the first room.
+    let room_line = info.lines().find(|l| l.contains("living_room")).unwrap();
+    let nums: Vec<f64> = room_line
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    // id, x0, x1, y0, y1, area
+    let (x, y) = (f64::midpoint(nums[1], nums[2]), f64::midpoint(nums[3], nums[4]));
+    let out = dir.path().join("views");
+    let o = rememnav(&[
+        "render",
+        "--scene",
+        &scene,
+        "--x",
+        &x.to_string(),
+        "--y",
+        &y.to_string(),
+        "--yaw",
+        "-0.5",
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for a in [30, 90, 150, 210, 270, 330] {
+        for f in
+            ["rgb_{}.png", "depth_{}.npy", "depth_{}.png", "semantic_{}.npy", "semantic_{}.png"]
+        {
+            let name = f.replace("{}", &a.to_string());
+            assert!(out.join(&name).is_file(), "missing {name}");
+        }
+    }
+    let npy = std::fs::read(out.join("depth_30.npy")).unwrap();
+    let header_len = u16::from_le_bytes([npy[8], npy[9]]) as usize;
+    assert_eq!(npy.len(), 10 + header_len + 160 * 120 * 4);
+    let pano = image::open(out.join("panorama.png")).unwrap();
+    // 3·160 + 2·10 gap by 2·120 + 10.
+    assert_eq!((pano.width(), pano.height()), (500, 250));
+}
+
+#[test]
+fn render_one_view_and_warn_inside_a_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = generate(dir.path(), "5", "3");
+    let out = dir.path().join("one");
+    // The centre of the first wall between two rooms ("room -") lies inside that wall.
+    let o = rememnav(&["scenes", "info", "--scene", &scene]);
+    let info = String::from_utf8(o.stdout).unwrap();
+    let wall = info.lines().find(|l| l.contains(" wall ") && l.contains("room   -")).unwrap();
+    let centre = wall.split("centre (").nth(1).unwrap().split(')').next().unwrap();
+    let xy: Vec<String> = centre.split(',').map(|t| t.trim().to_owned()).collect();
+    let args = ["--yaw", "0", "--view", "90", "--width", "64", "--height", "48"];
+    let mut cmd = vec!["render", "--scene", &scene, "--x", &xy[0], "--y", &xy[1]];
+    cmd.extend(args);
+    let out_s = out.to_str().unwrap().to_owned();
+    cmd.extend(["--out", &out_s]);
+    let o = rememnav(&cmd);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("is inside"), "{}", stderr(&o));
+    assert!(out.join("rgb_90.png").is_file());
+    assert!(!out.join("rgb_30.png").exists());
+    assert!(!out.join("panorama.png").exists());
+    // Outside the house: no floor under the pose.
+    let o = rememnav(&[
+        "render", "--scene", &scene, "--x", "-3", "--y", "1", "--yaw", "0", "--view", "30",
+        "--width", "32", "--height", "24", "--out", &out_s,
+    ]);
+    assert!(o.status.success());
+    assert!(stderr(&o).contains("outside the scene's footprint"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_input_gets_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope.rvox");
+    let o = rememnav(&["scenes", "info", "--scene", missing.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.starts_with("error: reading failed:") && e.trim_end().ends_with("nope.rvox"), "{e}");
+
+    let corrupt = dir.path().join("corrupt.rvox");
+    std::fs::write(&corrupt, b"RVOX\r\n\x1a\n\x07\x00\x00\x00").unwrap();
+    let o = rememnav(&["scenes", "info", "--scene", corrupt.to_str().unwrap()]);
+    assert!(stderr(&o).contains("format version 7 is not supported"), "{}", stderr(&o));
+
+    let scene = generate(dir.path(), "1", "3");
+    let o = rememnav(&[
+        "render", "--scene", &scene, "--x", "nan", "--y", "1", "--yaw", "0", "--out", "x",
+    ]);
+    assert!(stderr(&o).contains("--x must be a finite number, got NaN"), "{}", stderr(&o));
+    let o = rememnav(&[
+        "render", "--scene", &scene, "--x", "one", "--y", "1", "--yaw", "0", "--out", "x",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("invalid value 'one' for '--x"), "{}", stderr(&o));
+    let o = rememnav(&[
+        "render",
+        "--scene",
+        &scene,
+        "--x",
+        "1",
+        "--y",
+        "1",
+        "--yaw",
+        "0",
+        "--hfov-deg",
+        "200",
+        "--out",
+        "x",
+    ]);
+    assert!(stderr(&o).contains("hfov_rad must be in (0, π)"), "{}", stderr(&o));
+    let o = rememnav(&["scenes", "generate", "--seed", "1", "--rooms", "11", "--out", "x.rvox"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("rooms"), "{}", stderr(&o));
+}

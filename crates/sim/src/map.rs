@@ -1,0 +1,121 @@
+//! Top-down maps with optional layers: navigable area, target instances and their view points,
+//! the start, the trajectory, goal estimates and memory nodes.
+
+use rememnav_geometry::draw::{blend_pixel, draw_line, draw_text, fill_circle};
+use rememnav_geometry::{AgentPose, Point3, RgbImage};
+
+use crate::episodes::GoalObject;
+use crate::navgrid::NavGrid;
+use crate::scene::Scene;
+use crate::topdown::{top_down_image, top_down_pixel};
+
+/// What to draw over the scene's top-down image. Every layer is optional.
+#[derive(Debug, Clone, Default)]
+pub struct MapLayers<'a> {
+    /// Tint the navigable cells.
+    pub navgrid: Option<&'a NavGrid>,
+    /// Target instances (outlined) and their view points (dots).
+    pub targets: &'a [GoalObject],
+    /// The start pose (a circle with a heading tick).
+    pub start: Option<AgentPose>,
+    /// The agent's positions, in order (a polyline, with the final position marked).
+    pub trajectory: &'a [Point3],
+    /// Goal estimates added while approaching a verified target (crosses).
+    pub goal_estimates: &'a [Point3],
+    /// Memory nodes (squares).
+    pub memory_nodes: &'a [Point3],
+}
+
+const NAV_TINT: [u8; 3] = [90, 200, 120];
+const TARGET: [u8; 3] = [230, 30, 30];
+const VIEW_POINT: [u8; 3] = [255, 140, 0];
+const START: [u8; 3] = [30, 90, 240];
+const PATH: [u8; 3] = [20, 20, 160];
+const GOAL_ESTIMATE: [u8; 3] = [200, 0, 200];
+const MEMORY: [u8; 3] = [0, 160, 160];
+
+/// Draws the map at `pixels_per_m`.
+pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> RgbImage {
+    let mut img = top_down_image(scene, pixels_per_m);
+    let px = |p: &Point3| top_down_pixel(scene, pixels_per_m, p);
+    let ppm = {
+        let (a, _) = px(&Point3::new(0.0, 0.0, 0.0));
+        let (b, _) = px(&Point3::new(1.0, 0.0, 0.0));
+        (b - a).abs().max(1.0)
+    };
+    if let Some(grid) = layers.navgrid {
+        for row in 0..img.height() {
+            for col in 0..img.width() {
+                // Invert top_down_pixel at the pixel centre.
+                let (x0, y0) = px(&Point3::new(0.0, 0.0, 0.0));
+                let x = (f64::from(col) + 0.5 - x0) / ppm;
+                let y = (y0 - (f64::from(row) + 0.5)) / ppm;
+                if grid.is_navigable_at(x, y) {
+                    blend_pixel(&mut img, i64::from(col), i64::from(row), NAV_TINT, 0.35);
+                }
+            }
+        }
+    }
+    let dot = (ppm * 0.04).max(1.0);
+    for goal in layers.targets {
+        for v in &goal.view_points {
+            let (x, y) = px(&Point3::new(v[0], v[1], 0.0));
+            fill_circle(&mut img, x, y, dot, VIEW_POINT, 0.6);
+        }
+    }
+    for goal in layers.targets {
+        if let Some(o) = scene.object(crate::scene::InstanceId(goal.object_id)) {
+            let (a, b) = (px(&o.aabb.min), px(&o.aabb.max));
+            let w = (ppm * 0.06).max(2.0);
+            let corners = [(a.0, a.1), (b.0, a.1), (b.0, b.1), (a.0, b.1)];
+            for i in 0..4 {
+                draw_line(&mut img, corners[i], corners[(i + 1) % 4], w, TARGET, 1.0);
+            }
+            let label = goal.object_id.to_string();
+            draw_text(
+                &mut img,
+                a.0.min(b.0) as i64,
+                b.1.min(a.1) as i64 - 12,
+                &label,
+                1,
+                [255, 255, 255],
+                Some(TARGET),
+            );
+        }
+    }
+    for m in layers.memory_nodes {
+        let (x, y) = px(m);
+        let h = (ppm * 0.12).max(2.0);
+        for dy in -(h as i64)..=(h as i64) {
+            for dx in -(h as i64)..=(h as i64) {
+                blend_pixel(&mut img, x as i64 + dx, y as i64 + dy, MEMORY, 0.8);
+            }
+        }
+    }
+    let width = (ppm * 0.05).max(1.5);
+    for pair in layers.trajectory.windows(2) {
+        draw_line(&mut img, px(&pair[0]), px(&pair[1]), width, PATH, 1.0);
+    }
+    for p in layers.trajectory {
+        let (x, y) = px(p);
+        fill_circle(&mut img, x, y, width * 1.2, PATH, 1.0);
+    }
+    for g in layers.goal_estimates {
+        let (x, y) = px(g);
+        let r = (ppm * 0.15).max(3.0);
+        draw_line(&mut img, (x - r, y - r), (x + r, y + r), width, GOAL_ESTIMATE, 1.0);
+        draw_line(&mut img, (x - r, y + r), (x + r, y - r), width, GOAL_ESTIMATE, 1.0);
+    }
+    if let Some(start) = layers.start {
+        let (x, y) = px(&start.position);
+        let r = (ppm * 0.18).max(3.0);
+        fill_circle(&mut img, x, y, r, START, 1.0);
+        let tip = start.position + start.forward() * 0.45;
+        draw_line(&mut img, (x, y), px(&tip), width * 1.5, START, 1.0);
+    }
+    if let Some(last) = layers.trajectory.last() {
+        let (x, y) = px(last);
+        fill_circle(&mut img, x, y, (ppm * 0.14).max(3.0), [0, 0, 0], 1.0);
+    }
+    img
+}
