@@ -273,17 +273,23 @@ fn update(
     let known = |k: isize, along_x: bool| {
         if along_x { x + k >= 0 && x + k < wi } else { y + k >= 0 && y + k < hi }
     };
-    let mut terms: Vec<(Real, Real)> = Vec::with_capacity(2);
-    if let Some(term) = axis_term(idx, 1, |k| known(k, true), t, state) {
-        terms.push(term);
+    // At most one term per axis; a fixed array keeps this hot path free of allocation.
+    let mut terms = [(0.0, 0.0); 2];
+    let mut n = 0;
+    for term in [
+        axis_term(idx, 1, |k| known(k, true), t, state),
+        axis_term(idx, wi, |k| known(k, false), t, state),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        terms[n] = term;
+        n += 1;
     }
-    if let Some(term) = axis_term(idx, wi, |k| known(k, false), t, state) {
-        terms.push(term);
-    }
-    if terms.is_empty() {
+    if n == 0 {
         return;
     }
-    let value = solve(&mut terms, s);
+    let value = solve(&mut terms[..n], s);
     if value < t[idx] {
         t[idx] = value;
         state[idx] = 1;
