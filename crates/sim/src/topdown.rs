@@ -25,12 +25,17 @@ const FALLBACK_PIXELS_PER_M: f64 = 20.0;
 /// Largest scale, keeping a 30 m house under 6000 pixels a side.
 const MAX_PIXELS_PER_M: f64 = 200.0;
 
-fn scale(pixels_per_m: f64) -> f64 {
-    if pixels_per_m.is_finite() && pixels_per_m > 0.0 {
+/// Largest image side (pixels).
+const MAX_SIDE_PX: f64 = 16_384.0;
+
+fn scale(scene: &Scene, pixels_per_m: f64) -> f64 {
+    let ppm = if pixels_per_m.is_finite() && pixels_per_m > 0.0 {
         pixels_per_m.min(MAX_PIXELS_PER_M)
     } else {
         FALLBACK_PIXELS_PER_M
-    }
+    };
+    let [w, h, _] = scene.grid().bounds().size();
+    ppm.min(MAX_SIDE_PX / w.max(h).max(1e-9))
 }
 
 /// The map colour of a category (floors use [`floor_color`]).
@@ -84,8 +89,8 @@ pub(crate) const fn floor_color(t: RoomType) -> [u8; 3] {
     }
 }
 
-/// A top-down map of `scene` at `pixels_per_m` pixels per metre (clamped to 200; 20 when it is
-/// not a positive number), coloured by category.
+/// A top-down map of `scene` at `pixels_per_m` pixels per metre (at most 200 and at most
+/// 16 384 pixels a side; 20 when it is not a positive number), coloured by category.
 ///
 /// Each pixel shows the highest voxel of its column below 1.4 m (the scene is cut there, like an
 /// architectural floor plan): walls dark grey, floors a light tint per room type, doorways as a
@@ -95,7 +100,7 @@ pub(crate) const fn floor_color(t: RoomType) -> [u8; 3] {
 ///
 /// North (+y) is up and east (+x) right; [`top_down_pixel`] maps world points onto the image.
 pub fn top_down_image(scene: &Scene, pixels_per_m: f64) -> RgbImage {
-    let ppm = scale(pixels_per_m);
+    let ppm = scale(scene, pixels_per_m);
     let grid = scene.grid();
     let [nx, ny, nz] = grid.dims().map(i64::from);
     let s = grid.voxel_size_m();
@@ -153,8 +158,8 @@ pub fn top_down_image(scene: &Scene, pixels_per_m: f64) -> RgbImage {
             pixels.push(if inside { columns[(i + nx * j) as usize] } else { [255, 255, 255] });
         }
     }
-    // The sizes are at most 30 m · 200 px/m (the grid limits keep scenes far below 65 536 px);
-    // fall back to a 1×1 image rather than panic.
+    // The scale keeps both sides within 16 384 pixels, so the buffer is always valid; the
+    // fallback is never taken.
     RgbImage::from_vec(width, height, pixels)
         .or_else(|_| RgbImage::filled(1, 1, [255, 255, 255]))
         .unwrap_or_else(|_| unreachable!("a 1×1 image is always valid"))
@@ -163,7 +168,7 @@ pub fn top_down_image(scene: &Scene, pixels_per_m: f64) -> RgbImage {
 /// Where world point `p` lands on [`top_down_image`]`(scene, pixels_per_m)`, in continuous pixel
 /// coordinates `(column, row)` (the top-left corner of the image is `(0, 0)`).
 pub fn top_down_pixel(scene: &Scene, pixels_per_m: f64, p: &Point3) -> (f64, f64) {
-    let ppm = scale(pixels_per_m);
+    let ppm = scale(scene, pixels_per_m);
     let bounds = scene.grid().bounds();
     ((p.x - bounds.min.x) * ppm, (bounds.max.y - p.y) * ppm)
 }

@@ -333,7 +333,9 @@ fn screen(p: &mut Painter<'_>, id: InstanceId, at: &Spot, u: (f64, f64), v: f64,
 
 /// A desk with a drawer pedestal, a keyboard, one or two monitors (`tv_monitor`, one object
 /// each) and maybe a lamp.
-pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
+///
+/// `monitors` are the `u` spans (metres) of the screens, at the back of the desk.
+pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, monitors: &[(f64, f64)]) {
     let s = p.s;
     let (w, d) = (at.w, at.d);
     let id = p.object(Category::Desk);
@@ -357,17 +359,14 @@ pub(crate) fn desk(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
     // Keyboard in front of the monitor.
     let kc = w / 2.0;
     part(p, id, pal::BLACK_METAL, at, [kc - 0.22, d - 0.3, top], [kc + 0.22, d - 0.15, top + s]);
-    let two = w >= 1.4 && rng.chance(0.35);
-    let sw = rng.uniform(0.5, 0.6);
     let v = 0.12f64.min(d / 3.0);
     let z0 = top + 0.12;
-    let centres: Vec<f64> =
-        if two { vec![kc - sw / 2.0 - s / 2.0, kc + sw / 2.0 + s / 2.0] } else { vec![kc] };
-    for c in centres {
+    for &(a, b) in monitors {
         let tv = p.object(Category::TvMonitor);
+        let c = f64::midpoint(a, b);
         part(p, tv, pal::BLACK_METAL, at, [c - 0.1, v - 0.05, top], [c + 0.1, v + 0.1, top + s]);
         part(p, tv, pal::BLACK_METAL, at, [c - s / 2.0, v - s, top + s], [c + s / 2.0, v, z0]);
-        screen(p, tv, at, (c - sw / 2.0, c + sw / 2.0), v, (z0, z0 + sw * 0.6));
+        screen(p, tv, at, (a, b), v, (z0, z0 + (b - a) * 0.6));
     }
     if rng.chance(0.5) {
         let u = if left { w - 0.15 } else { 0.15 };

@@ -707,26 +707,37 @@ fn desk_group(r: &mut Room<'_>) -> bool {
     let cw = r.c(0.55);
     let mon = r.c(models::desk_monitor_depth(f64::from(dd) * r.s()));
     let offset = r.rng.range_i32(-2, 2);
-    let half = r.c(0.25);
+    // One or two monitors (each a goal), as `u` spans in cells.
+    let sw = r.cr(0.5, 0.6);
+    let monitors = if f64::from(dw) * r.s() >= 1.4 && r.rng.chance(0.35) {
+        vec![(dw / 2 - sw, dw / 2), (dw / 2 + 1, dw / 2 + 1 + sw)]
+    } else {
+        vec![(dw / 2 - sw / 2, dw / 2 - sw / 2 + sw)]
+    };
     let walls = r.wall_cands(dw, Pref::Any, true);
     let mut cands: Vec<(f64, (Side, i32, bool))> =
         walls.iter().map(|&(s, (side, u))| (s + 0.5, (side, u, true))).collect();
     cands.extend(walls.iter().map(|&(s, (side, u))| (s - 0.5, (side, u, false))));
+    let room_in_front = r.c(0.6);
     let found = r.search(cands, |&(side, u, with_chair)| {
         let at = |u: i32, v: i32, w: i32, d: i32| Frame::on_side(&interior, side, u, v).rect(w, d);
-        let mut v = vec![
-            blocking(at(u, 0, dw, dd), 1.2, false),
-            goal_only(at(u + dw / 2 - half, 0, 2 * half, mon)),
-        ];
+        let mut v = vec![blocking(at(u, 0, dw, dd), 1.2, false)];
+        v.extend(monitors.iter().map(|&(a, b)| goal_only(at(u + a, 0, b - a, mon))));
         if with_chair {
             v.push(blocking(at(u + dw / 2 - cw / 2 + offset, dd, cw, cw), 1.0, true));
+        } else {
+            let f = Frame::on_side(&interior, side, u, 0);
+            v.extend(apron(&interior, &f, (dw, dd), room_in_front));
         }
         v
     });
     let Some((side, u, with_chair)) = found else { return false };
     let at = |u: i32, v: i32, w: i32, d: i32| Frame::on_side(&interior, side, u, v).rect(w, d);
     let spot = r.spot(&at(u, 0, dw, dd), side.inward());
-    models::desk(&mut r.p, &spot, &mut r.rng);
+    let s = r.s();
+    let spans: Vec<(f64, f64)> =
+        monitors.iter().map(|&(a, b)| (f64::from(a) * s, f64::from(b) * s)).collect();
+    models::desk(&mut r.p, &spot, &mut r.rng, &spans);
     if with_chair {
         let spot = r.spot(&at(u + dw / 2 - cw / 2 + offset, dd, cw, cw), side.inward().opposite());
         models::office_chair(&mut r.p, &spot, &mut r.rng);

@@ -62,12 +62,12 @@ fn fingerprints_are_pinned() {
         (
             2,
             7,
-            "voxels 380211 hash 76f7daa4620467c9 bed:1 cabinet:8 ceiling:7 chair:12 chest_of_drawers:3 counter:1 cushion:3 desk:1 door:7 floor:7 lamp:5 nightstand:2 picture:10 plant:7 refrigerator:1 rug:3 shelving:3 sink:2 sofa:1 stove:1 table:3 toilet:1 towel:2 tv_monitor:2 wall:18 window:9",
+            "voxels 380194 hash 578012c6579659cc bed:1 cabinet:8 ceiling:7 chair:12 chest_of_drawers:3 counter:1 cushion:3 desk:1 door:7 floor:7 lamp:5 nightstand:2 picture:10 plant:7 refrigerator:1 rug:3 shelving:3 sink:2 sofa:1 stove:1 table:3 toilet:1 towel:2 tv_monitor:2 wall:18 window:9",
         ),
         (
             3,
             10,
-            "voxels 604166 hash 44842c6a514e69ac bathtub:1 bed:4 cabinet:11 ceiling:10 chair:13 clothes:2 counter:1 cushion:2 desk:2 door:11 fireplace:1 floor:10 lamp:8 nightstand:8 picture:10 plant:8 refrigerator:1 rug:5 seating:1 shelving:3 sink:2 sofa:1 stove:2 table:3 toilet:1 towel:2 tv_monitor:3 wall:27 window:12",
+            "voxels 604149 hash d3cb34dab3226a97 bathtub:1 bed:4 cabinet:11 ceiling:10 chair:13 clothes:2 counter:1 cushion:2 desk:2 door:11 fireplace:1 floor:10 lamp:8 nightstand:8 picture:10 plant:8 refrigerator:1 rug:5 seating:1 shelving:3 sink:2 sofa:1 stove:2 table:3 toilet:1 towel:2 tv_monitor:3 wall:27 window:12",
         ),
     ];
     let mut report = String::new();
