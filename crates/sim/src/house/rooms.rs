@@ -753,13 +753,15 @@ fn bathroom(r: &mut Room<'_>) {
             break;
         }
     }
-    let vw = r.rng.uniform(0.6, 0.9);
-    if let Some((spot, _, _)) = r.against_wall(vw, 0.5, 1.1, false, Pref::Any) {
-        models::vanity(&mut r.p, &spot, &mut r.rng);
-    }
-    let tub = bathtub(r);
-    if !tub {
+    if !(r.rng.chance(0.8) && bathtub(r)) {
         shower(r);
+    }
+    let vw = r.rng.uniform(0.6, 0.9);
+    for width in [vw, 0.5] {
+        if let Some((spot, _, _)) = r.against_wall(width, 0.5, 1.1, false, Pref::Any) {
+            models::vanity(&mut r.p, &spot, &mut r.rng);
+            break;
+        }
     }
     for _ in 0..r.rng.range_i32(1, 2) {
         let w = r.rng.uniform(0.4, 0.5);
@@ -809,23 +811,27 @@ fn bathtub(r: &mut Room<'_>) -> bool {
 
 fn shower(r: &mut Room<'_>) -> bool {
     let interior = r.interior();
-    let w = r.c(0.9);
-    let mut cands = Vec::new();
-    for side in Side::ALL {
-        let len = r.pl.walls.length(side);
-        if w > len {
-            continue;
+    for size in [0.9, 0.8] {
+        let w = r.c(size);
+        let mut cands = Vec::new();
+        for side in Side::ALL {
+            let len = r.pl.walls.length(side);
+            if w > len {
+                continue;
+            }
+            cands.push((r.rng.unit(), (side, 0)));
+            cands.push((r.rng.unit(), (side, len - w)));
         }
-        cands.push((r.rng.unit(), (side, 0)));
-        cands.push((r.rng.unit(), (side, len - w)));
+        let found = r.search(cands, |&(side, u)| {
+            vec![blocking(Frame::on_side(&interior, side, u, 0).rect(w, w), 2.0, false)]
+        });
+        if let Some((side, u)) = found {
+            let spot = r.spot(&Frame::on_side(&interior, side, u, 0).rect(w, w), side.inward());
+            models::shower(&mut r.p, &spot, u == 0);
+            return true;
+        }
     }
-    let found = r.search(cands, |&(side, u)| {
-        vec![blocking(Frame::on_side(&interior, side, u, 0).rect(w, w), 2.0, false)]
-    });
-    let Some((side, u)) = found else { return false };
-    let spot = r.spot(&Frame::on_side(&interior, side, u, 0).rect(w, w), side.inward());
-    models::shower(&mut r.p, &spot, u == 0);
-    true
+    false
 }
 
 /// Splits `len` cells of counter into modules `(kind, u0, u1)` (cells): a sink and a stove when

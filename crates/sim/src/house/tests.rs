@@ -57,17 +57,17 @@ fn fingerprints_are_pinned() {
         (
             1,
             4,
-            "voxels 255824 hash 7c146be5f68225ae bathtub:1 bed:1 cabinet:7 ceiling:4 chest_of_drawers:1 clothes:1 counter:1 cushion:1 door:3 floor:4 lamp:2 nightstand:2 picture:5 plant:1 refrigerator:1 rug:2 shelving:1 sink:2 sofa:1 stove:2 table:1 toilet:1 towel:2 tv_monitor:1 wall:8 window:4",
+            "voxels 255930 hash 7495a454b853f105 bathtub:1 bed:1 cabinet:7 ceiling:4 chest_of_drawers:1 clothes:1 counter:1 cushion:1 door:3 floor:4 lamp:2 nightstand:2 picture:5 plant:1 refrigerator:1 rug:2 shelving:1 sink:2 sofa:1 stove:2 table:1 toilet:1 towel:2 tv_monitor:1 wall:8 window:4",
         ),
         (
             2,
             7,
-            "voxels 380194 hash 578012c6579659cc bed:1 cabinet:8 ceiling:7 chair:12 chest_of_drawers:3 counter:1 cushion:3 desk:1 door:7 floor:7 lamp:5 nightstand:2 picture:10 plant:7 refrigerator:1 rug:3 shelving:3 sink:2 sofa:1 stove:1 table:3 toilet:1 towel:2 tv_monitor:2 wall:18 window:9",
+            "voxels 380435 hash c2641466dbf12c24 bed:1 cabinet:8 ceiling:7 chair:12 chest_of_drawers:3 counter:1 cushion:3 desk:1 door:7 floor:7 lamp:5 nightstand:2 picture:10 plant:7 refrigerator:1 rug:3 shelving:3 sink:2 sofa:1 stove:1 table:3 toilet:1 towel:1 tv_monitor:2 wall:18 window:9",
         ),
         (
             3,
             10,
-            "voxels 604149 hash d3cb34dab3226a97 bathtub:1 bed:4 cabinet:11 ceiling:10 chair:13 clothes:2 counter:1 cushion:2 desk:2 door:11 fireplace:1 floor:10 lamp:8 nightstand:8 picture:10 plant:8 refrigerator:1 rug:5 seating:1 shelving:3 sink:2 sofa:1 stove:2 table:3 toilet:1 towel:2 tv_monitor:3 wall:27 window:12",
+            "voxels 604801 hash 033d91892b4d061f bed:4 cabinet:12 ceiling:10 chair:13 clothes:2 counter:1 cushion:2 desk:2 door:11 fireplace:1 floor:10 lamp:8 nightstand:8 picture:10 plant:8 refrigerator:1 rug:4 seating:1 shelving:3 shower:1 sink:2 sofa:1 stove:2 table:3 toilet:1 towel:2 tv_monitor:3 wall:27 window:12",
         ),
     ];
     let mut report = String::new();
