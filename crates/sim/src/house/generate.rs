@@ -11,7 +11,7 @@ use crate::house::paint::Painter;
 use crate::house::palette::room_style;
 use crate::house::placer::{Placer, obstacle_columns};
 use crate::house::rng::Rng;
-use crate::house::rooms::{Room, furnish};
+use crate::house::room::{Room, furnish};
 use crate::house::structure::build_shell;
 use crate::scene::{Aabb, DEFAULT_VOXEL_SIZE_M, RoomId, Scene, SceneBuilder, SceneMeta};
 

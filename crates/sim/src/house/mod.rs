@@ -26,7 +26,8 @@
 //!    enclose; doorways cut to the door height with a one-voxel frame ([`Category::Door`],
 //!    `room: None`) that does not narrow the opening; windows as glass in the wall (the house
 //!    stays closed).
-//! 4. **Furniture** (`rooms.rs`, `models.rs`, `placer.rs`). Each room is furnished by rules of
+//! 4. **Furniture** (`room.rs`, `living.rs`, `service.rs`,
+//!    `models.rs`, `fixtures.rs`, `decor.rs`, `placer.rs`). Each room is furnished by rules of
 //!    its type, most important piece first: bed and nightstands in bedrooms, toilet, vanity and
 //!    bathtub or shower in bathrooms, a tv facing a sofa across a coffee table in living rooms,
 //!    a counter run with sink, stove and fridge in kitchens, a table with chairs all round in
@@ -63,15 +64,19 @@
 //! [`Category::Door`]: crate::Category::Door
 
 mod config;
+mod decor;
+mod fixtures;
 mod frame;
 mod generate;
 mod layout;
+mod living;
 mod models;
 mod paint;
 mod palette;
 mod placer;
 mod rng;
-mod rooms;
+mod room;
+mod service;
 mod structure;
 #[cfg(test)]
 mod tests;

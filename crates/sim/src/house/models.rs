@@ -12,7 +12,7 @@
 use crate::category::Category;
 use crate::house::frame::Frame;
 use crate::house::paint::Painter;
-use crate::house::palette::{self as pal, choose, vary};
+use crate::house::palette::{self as pal, choose};
 use crate::house::rng::Rng;
 use crate::scene::{InstanceId, Material, Texture};
 
@@ -35,21 +35,28 @@ impl Spot {
     }
 }
 
-fn darker(m: Material, by: u8) -> Material {
+pub(crate) fn darker(m: Material, by: u8) -> Material {
     Material::new(m.color.map(|c| c.saturating_sub(by)), m.texture)
 }
 
-fn lighter(m: Material, by: u8) -> Material {
+pub(crate) fn lighter(m: Material, by: u8) -> Material {
     Material::new(m.color.map(|c| c.saturating_add(by)), m.texture)
 }
 
 /// Draws a box in the spot's frame.
-fn part(p: &mut Painter<'_>, id: InstanceId, m: Material, at: &Spot, lo: [f64; 3], hi: [f64; 3]) {
+pub(crate) fn part(
+    p: &mut Painter<'_>,
+    id: InstanceId,
+    m: Material,
+    at: &Spot,
+    lo: [f64; 3],
+    hi: [f64; 3],
+) {
     p.part(id, m, &at.f, lo, hi);
 }
 
 /// Four square legs of side `t` at the corners of `[u0, u1) × [v0, v1)`, from `z0` to `z1`.
-fn legs(
+pub(crate) fn legs(
     p: &mut Painter<'_>,
     id: InstanceId,
     m: Material,
@@ -128,7 +135,7 @@ pub(crate) fn nightstand(
 }
 
 /// A small lamp standing at local `(u, v)` on a surface at height `z`.
-fn table_lamp(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, uv: (f64, f64), z: f64) {
+pub(crate) fn table_lamp(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, uv: (f64, f64), z: f64) {
     let s = p.s;
     let id = p.object(Category::Lamp);
     let base = if rng.chance(0.5) { pal::CERAMIC } else { pal::BLACK_METAL };
@@ -379,263 +386,6 @@ pub(crate) fn desk_monitor_depth(d: f64) -> f64 {
     0.12f64.min(d / 3.0) + 0.1
 }
 
-/// A toilet against the wall at `v = 0`, centred in its footprint: tank, bowl with water, raised
-/// lid.
-pub(crate) fn toilet(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
-    let s = p.s;
-    let id = p.object(Category::Toilet);
-    let c = at.w / 2.0;
-    let w = 0.4;
-    let (u0, u1) = (c - w / 2.0, c + w / 2.0);
-    let d = at.d.min(0.7);
-    let lid = if rng.chance(0.8) { pal::CERAMIC } else { darker(pal::CERAMIC, 30) };
-    part(p, id, pal::CERAMIC, at, [u0 + s, 0.0, 0.4], [u1 - s, 0.2, 0.8]);
-    part(p, id, pal::CHROME, at, [c - s / 2.0, 0.1, 0.8], [c + s / 2.0, 0.1 + s, 0.8 + s]);
-    part(p, id, pal::CERAMIC, at, [u0 + 2.0 * s, 0.15, 0.0], [u1 - 2.0 * s, d - 0.15, 0.25]);
-    part(p, id, pal::CERAMIC, at, [u0 + s, 0.15, 0.25], [u1 - s, d, 0.35]);
-    part(p, id, pal::WATER, at, [u0 + 2.0 * s, 0.25, 0.3], [u1 - 2.0 * s, d - 2.0 * s, 0.35]);
-    // The rim with the seat, leaving the water visible.
-    part(p, id, lid, at, [u0 + s, 0.2, 0.35], [u1 - s, 0.25, 0.4]);
-    part(p, id, lid, at, [u0 + s, d - s, 0.35], [u1 - s, d, 0.4]);
-    part(p, id, lid, at, [u0 + s, 0.2, 0.35], [u0 + 2.0 * s, d, 0.4]);
-    part(p, id, lid, at, [u1 - 2.0 * s, 0.2, 0.35], [u1 - s, d, 0.4]);
-    // Lid raised against the tank.
-    part(p, id, lid, at, [u0 + s, 0.2, 0.4], [u1 - s, 0.2 + s, 0.78]);
-}
-
-/// A vanity: a cabinet with a ceramic basin and a tap on top.
-pub(crate) fn vanity(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
-    let s = p.s;
-    let (w, d) = (at.w, at.d);
-    cabinet(p, at, rng, 0.8);
-    let id = p.object(Category::Sink);
-    basin(p, id, at, (0.0, w), d, 0.8, pal::CERAMIC);
-    let c = w / 2.0;
-    part(p, id, pal::CHROME, at, [c - s / 2.0, s, 0.88], [c + s / 2.0, 2.0 * s, 1.0]);
-    part(p, id, pal::CHROME, at, [c - s / 2.0, 2.0 * s, 0.95], [c + s / 2.0, 0.15, 1.0]);
-}
-
-/// A basin `[u0, u1) × [0, d)` whose rim top is at `z + 0.08`: bottom and four rims.
-fn basin(
-    p: &mut Painter<'_>,
-    id: InstanceId,
-    at: &Spot,
-    u: (f64, f64),
-    d: f64,
-    z: f64,
-    m: Material,
-) {
-    let s = p.s;
-    let (u0, u1) = u;
-    let top = z + 0.1;
-    part(p, id, m, at, [u0, 0.0, z], [u1, d, z + s]);
-    part(p, id, m, at, [u0, 0.0, z], [u1, 2.0 * s, top]);
-    part(p, id, m, at, [u0, d - s, z], [u1, d, top]);
-    part(p, id, m, at, [u0, 0.0, z], [u0 + s, d, top]);
-    part(p, id, m, at, [u1 - s, 0.0, z], [u1, d, top]);
-}
-
-/// A bathtub along the wall at `v = 0`.
-pub(crate) fn bathtub(p: &mut Painter<'_>, at: &Spot) {
-    let s = p.s;
-    let (w, d) = (at.w, at.d);
-    let id = p.object(Category::Bathtub);
-    let h = 0.55;
-    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.0], [w, d, 0.1]);
-    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.1], [w, 2.0 * s, h]);
-    part(p, id, pal::CERAMIC, at, [0.0, d - 2.0 * s, 0.1], [w, d, h]);
-    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.1], [2.0 * s, d, h]);
-    part(p, id, pal::CERAMIC, at, [w - 2.0 * s, 0.0, 0.1], [w, d, h]);
-    part(p, id, pal::WATER, at, [2.0 * s, 2.0 * s, 0.1], [w - 2.0 * s, d - 2.0 * s, 0.1 + s]);
-    part(p, id, pal::CHROME, at, [0.1, 0.0, h], [0.1 + s, 2.0 * s, h + 0.15]);
-}
-
-/// A shower in a corner: tray, glass on the two open sides, a shower head; `corner_at_start`
-/// puts the second wall at `u = 0`.
-pub(crate) fn shower(p: &mut Painter<'_>, at: &Spot, corner_at_start: bool) {
-    let s = p.s;
-    let (w, d) = (at.w, at.d);
-    let id = p.object(Category::Shower);
-    part(p, id, pal::CERAMIC, at, [0.0, 0.0, 0.0], [w, d, 0.1]);
-    let glass = Material::new([200, 225, 235], Texture::Glass);
-    part(p, id, glass, at, [0.0, d - s, 0.1], [w, d, 2.0]);
-    let u = if corner_at_start { w - s } else { 0.0 };
-    part(p, id, glass, at, [u, 0.0, 0.1], [u + s, d, 2.0]);
-    part(p, id, pal::CHROME, at, [w / 2.0 - s, 0.0, 1.9], [w / 2.0 + s, 0.15, 1.95]);
-}
-
-/// A towel on a rail hanging on the wall at `v = 0`, from `z0` to `z1`.
-pub(crate) fn towel(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z0: f64, z1: f64) {
-    let s = p.s;
-    let id = p.object(Category::Towel);
-    let m = choose(pal::TEXTILES, rng, 8);
-    part(p, id, pal::CHROME, at, [0.0, 0.0, z1 - s], [at.w, s, z1]);
-    part(p, id, m, at, [s, 0.0, z0], [at.w - s, s, z1 - s]);
-}
-
-/// One module of a kitchen counter run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Module {
-    Base,
-    Sink,
-    Stove,
-}
-
-/// A run of kitchen counter against the wall at `v = 0`: base cabinets with a stone top, with
-/// sink and stove modules (their own objects). `modules` holds `(kind, u0, u1)` in metres.
-pub(crate) fn counter_run(
-    p: &mut Painter<'_>,
-    at: &Spot,
-    modules: &[(Module, f64, f64)],
-    style: &KitchenStyle,
-) {
-    let s = p.s;
-    let d = at.d;
-    let id = p.object(Category::Counter);
-    let top = 0.9;
-    for &(kind, u0, u1) in modules {
-        match kind {
-            Module::Base | Module::Sink => {
-                part(p, id, darker(style.body, 60), at, [u0, 0.0, 0.0], [u1, d - s, 0.1]);
-                part(p, id, style.body, at, [u0, 0.0, 0.1], [u1, d, top - s]);
-                part(p, id, darker(style.body, 35), at, [u0, d - s, 0.1], [u0 + s, d, top - s]);
-                part(
-                    p,
-                    id,
-                    pal::CHROME,
-                    at,
-                    [u1 - 2.0 * s, d - s, top - 0.15],
-                    [u1 - s, d, top - 0.1],
-                );
-                if kind == Module::Sink {
-                    part(p, id, style.top, at, [u0, 0.0, top - s], [u1, d, top]);
-                    let sink = p.object(Category::Sink);
-                    let (a, b) = (u0 + 0.08, u1 - 0.08);
-                    p.clear_part(&at.f, [a, 0.1, top - 0.2], [b, d - 0.08, top]);
-                    part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [b, d - 0.08, top - 0.15]);
-                    part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [a + s, d - 0.08, top]);
-                    part(p, sink, pal::STEEL, at, [b - s, 0.1, top - 0.2], [b, d - 0.08, top]);
-                    part(p, sink, pal::STEEL, at, [a, 0.1, top - 0.2], [b, 0.1 + s, top]);
-                    part(p, sink, pal::STEEL, at, [a, d - 0.08 - s, top - 0.2], [b, d - 0.08, top]);
-                    let c = f64::midpoint(u0, u1);
-                    part(
-                        p,
-                        sink,
-                        pal::CHROME,
-                        at,
-                        [c - s / 2.0, s, top],
-                        [c + s / 2.0, 2.0 * s, top + 0.18],
-                    );
-                    part(
-                        p,
-                        sink,
-                        pal::CHROME,
-                        at,
-                        [c - s / 2.0, 2.0 * s, top + 0.13],
-                        [c + s / 2.0, 0.2, top + 0.18],
-                    );
-                } else {
-                    part(p, id, style.top, at, [u0, 0.0, top - s], [u1, d, top]);
-                }
-            }
-            Module::Stove => {
-                let st = p.object(Category::Stove);
-                part(p, st, style.stove, at, [u0, 0.0, 0.0], [u1, d, top - s]);
-                part(p, st, pal::SCREEN, at, [u0, 0.0, top - s], [u1, d, top]);
-                part(p, st, pal::SCREEN, at, [u0 + 0.05, d - s, 0.15], [u1 - 0.05, d, 0.65]);
-                part(p, st, pal::CHROME, at, [u0 + 0.05, d - s, 0.7], [u1 - 0.05, d, 0.7 + s]);
-                let burner = Material::new([96, 92, 92], Texture::Metal);
-                for (bu, bv) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.7), (0.75, 0.7)] {
-                    let (cu, cv) = (u0 + (u1 - u0) * bu, d * bv);
-                    part(p, st, burner, at, [cu - s, cv - s, top], [cu + s, cv + s, top + s]);
-                }
-            }
-        }
-    }
-}
-
-/// The colours of one kitchen.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct KitchenStyle {
-    pub(crate) body: Material,
-    pub(crate) top: Material,
-    pub(crate) stove: Material,
-}
-
-impl KitchenStyle {
-    pub(crate) fn new(rng: &mut Rng) -> KitchenStyle {
-        let body = if rng.chance(0.5) {
-            choose(pal::FURNITURE_PAINTS, rng, 6)
-        } else {
-            choose(pal::WOODS, rng, 6)
-        };
-        KitchenStyle {
-            body,
-            top: choose(pal::COUNTERTOPS, rng, 6),
-            stove: if rng.chance(0.5) { pal::STEEL } else { pal::BLACK_METAL },
-        }
-    }
-}
-
-/// A range hood over a stove, hanging on the wall at `v = 0` from `z0` up to the ceiling.
-pub(crate) fn range_hood(p: &mut Painter<'_>, at: &Spot, u: (f64, f64), z0: f64, ceiling: f64) {
-    let id = p.object(Category::Stove);
-    part(p, id, pal::STEEL, at, [u.0, 0.0, z0], [u.1, 0.45, z0 + 0.15]);
-    let c = f64::midpoint(u.0, u.1);
-    part(p, id, pal::STEEL, at, [c - 0.15, 0.0, z0 + 0.15], [c + 0.15, 0.25, ceiling]);
-}
-
-/// Upper kitchen cabinets hanging on the wall at `v = 0` over `[u0, u1)` from `z0` to `z1`.
-pub(crate) fn wall_cabinet(
-    p: &mut Painter<'_>,
-    at: &Spot,
-    u: (f64, f64),
-    z: (f64, f64),
-    style: &KitchenStyle,
-) {
-    let s = p.s;
-    let id = p.object(Category::Cabinet);
-    part(p, id, style.body, at, [u.0, 0.0, z.0], [u.1, 0.35, z.1]);
-    let doors = (((u.1 - u.0) / 0.45).round() as i32).max(1);
-    let dw = (u.1 - u.0) / f64::from(doors);
-    for i in 1..doors {
-        let x = u.0 + f64::from(i) * dw;
-        part(
-            p,
-            id,
-            darker(style.body, 35),
-            at,
-            [x - s / 2.0, 0.35 - s, z.0 + s],
-            [x + s / 2.0, 0.35, z.1 - s],
-        );
-    }
-    for i in 0..doors {
-        let x = u.0 + f64::from(i) * dw + dw / 2.0;
-        part(
-            p,
-            id,
-            pal::CHROME,
-            at,
-            [x - s / 2.0, 0.35 - s, z.0 + s],
-            [x + s / 2.0, 0.35, z.0 + 2.0 * s],
-        );
-    }
-}
-
-/// A refrigerator `h` tall: a metal box with a freezer seam and handles.
-pub(crate) fn refrigerator(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
-    let s = p.s;
-    let (w, d) = (at.w, at.d);
-    let id = p.object(Category::Refrigerator);
-    let body = choose(pal::FRIDGES, rng, 4);
-    part(p, id, body, at, [0.0, 0.0, 0.0], [w, d, h]);
-    let seam = h * 0.62;
-    part(p, id, darker(body, 60), at, [0.0, d - s, seam], [w, d, seam + s]);
-    let handle = if body.color[0] > 120 { pal::BLACK_METAL } else { pal::CHROME };
-    part(p, id, handle, at, [w - 2.0 * s, d - s, seam - 0.55], [w - s, d, seam - 0.1]);
-    part(p, id, handle, at, [w - 2.0 * s, d - s, seam + 0.1], [w - s, d, seam + 0.4]);
-}
-
 /// A bookshelf: frame, back, shelves and rows of coloured books.
 pub(crate) fn shelving(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
     let s = p.s;
@@ -670,215 +420,6 @@ pub(crate) fn shelving(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, h: f64) {
             part(p, id, m, at, [u, s, z], [u + s, d - s, z + bh]);
             u += s;
         }
-    }
-}
-
-/// The kinds of potted plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum PlantShape {
-    Bush,
-    Tree,
-    Spiky,
-}
-
-/// A potted plant centred in its footprint, `height` metres tall above the surface at `z` (0
-/// for the floor): a pot (terracotta mostly) with soil, and a bush on a short stem, a small tree
-/// on a trunk, or spiky upright leaves. Plants under 0.5 m are always bushes.
-pub(crate) fn plant(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z: f64, height: f64) {
-    let s = p.s;
-    let id = p.object(Category::Plant);
-    let r = (at.w.min(at.d) / 2.0).max(s);
-    let centre = at.world(s, at.w / 2.0, at.d / 2.0);
-    let pot = choose(pal::POTS, rng, 8);
-    let pot_r = (r * rng.uniform(0.5, 0.65)).max(s);
-    let pot_h = (height * rng.uniform(0.2, 0.3)).clamp(2.0 * s, 0.4);
-    p.disc(id, pot, centre, pot_r, (z, z + pot_h - s));
-    p.disc(id, darker(pot, 25), centre, pot_r, (z + pot_h - s, z + pot_h));
-    p.disc(id, pal::SOIL, centre, (pot_r - s).max(s * 0.5), (z + pot_h - s, z + pot_h));
-    let shape = if height < 0.5 {
-        PlantShape::Bush
-    } else {
-        match rng.below(3) {
-            0 => PlantShape::Bush,
-            1 => PlantShape::Tree,
-            _ => PlantShape::Spiky,
-        }
-    };
-    let (base, top) = (z + pot_h, z + height);
-    let bark = darker(pal::WOODS[2], 10);
-    match shape {
-        PlantShape::Bush => {
-            let rz = (r * rng.uniform(0.8, 1.1)).min((top - base) / 1.8).max(s);
-            let cz = top - rz;
-            if cz - rz * 0.8 > base + s {
-                p.disc(id, bark, centre, s * 0.5, (base, cz));
-            }
-            foliage(p, id, rng, (centre.0, centre.1, cz), (r, rz));
-        }
-        PlantShape::Tree => {
-            let rz = (r * 0.9).min((top - base) * 0.4).max(s);
-            let cz = top - rz;
-            p.disc(id, bark, centre, s * 0.5, (base, cz));
-            foliage(p, id, rng, (centre.0, centre.1, cz), (r, rz));
-        }
-        PlantShape::Spiky => spiky_leaves(p, id, rng, centre, r, (base, top)),
-    }
-}
-
-/// An ellipsoid of leaf voxels (radii `r.0` across, `r.1` up) with a ragged surface.
-fn foliage(p: &mut Painter<'_>, id: InstanceId, rng: &mut Rng, c: (f64, f64, f64), r: (f64, f64)) {
-    let s = p.s;
-    let (rx, rz) = (r.0.max(s), r.1.max(s));
-    let i0 = ((c.0 - rx) / s).floor() as i64;
-    let i1 = ((c.0 + rx) / s).ceil() as i64;
-    let j0 = ((c.1 - rx) / s).floor() as i64;
-    let j1 = ((c.1 + rx) / s).ceil() as i64;
-    let k0 = ((c.2 - rz) / s).floor().max(0.0) as i64;
-    let k1 = ((c.2 + rz) / s).ceil() as i64;
-    for k in k0..k1 {
-        let dz = ((k as f64 + 0.5) * s - c.2) / rz;
-        for j in j0..j1 {
-            let dy = ((j as f64 + 0.5) * s - c.1) / rx;
-            for i in i0..i1 {
-                let dx = ((i as f64 + 0.5) * s - c.0) / rx;
-                let q = dx * dx + dy * dy + dz * dz;
-                // Solid core, ragged shell.
-                if q > 1.0 || (q > 0.6 && rng.chance(0.35)) {
-                    continue;
-                }
-                let m = vary(rng.pick_copy(pal::LEAVES, pal::LEAVES[0]), rng, 12);
-                p.voxel(id, m, i, j, k);
-            }
-        }
-    }
-}
-
-/// Upright leaves of varying heights (a snake plant), within radius `r` of `c`.
-fn spiky_leaves(
-    p: &mut Painter<'_>,
-    id: InstanceId,
-    rng: &mut Rng,
-    c: (f64, f64),
-    r: f64,
-    z: (f64, f64),
-) {
-    let s = p.s;
-    let i0 = ((c.0 - r) / s).floor() as i64;
-    let i1 = ((c.0 + r) / s).ceil() as i64;
-    let j0 = ((c.1 - r) / s).floor() as i64;
-    let j1 = ((c.1 + r) / s).ceil() as i64;
-    let k0 = (z.0 / s).round() as i64;
-    for j in j0..j1 {
-        for i in i0..i1 {
-            let dx = (i as f64 + 0.5) * s - c.0;
-            let dy = (j as f64 + 0.5) * s - c.1;
-            let q = (dx * dx + dy * dy).sqrt() / r;
-            if q > 0.9 || rng.chance(0.25) {
-                continue;
-            }
-            let top = z.0 + (z.1 - z.0) * (1.0 - 0.6 * q) * rng.uniform(0.6, 1.0);
-            let m = vary(rng.pick_copy(pal::LEAVES, pal::LEAVES[0]), rng, 10);
-            let k1 = (top / s).round() as i64;
-            for k in k0..k1.max(k0 + 1) {
-                p.voxel(id, m, i, j, k);
-            }
-        }
-    }
-}
-
-/// A floor lamp: a round base, a pole and a shade.
-pub(crate) fn floor_lamp(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
-    let s = p.s;
-    let id = p.object(Category::Lamp);
-    let c = at.world(s, at.w / 2.0, at.d / 2.0);
-    let metal = if rng.chance(0.5) { pal::BLACK_METAL } else { pal::STEEL };
-    let shade = choose(pal::SHADES, rng, 6);
-    let r = at.w.min(at.d) / 2.0;
-    let h = rng.uniform(1.4, 1.65);
-    p.disc(id, metal, c, r * 0.7, (0.0, s));
-    p.disc(id, metal, c, s * 0.5, (s, h));
-    p.disc(id, shade, c, r, (h - 0.1, h + 0.05));
-    p.disc(id, shade, c, r * 0.75, (h + 0.05, h + 0.2));
-}
-
-/// A lamp hanging from the ceiling at world `c`, its shade's bottom at `z`.
-pub(crate) fn pendant_lamp(
-    p: &mut Painter<'_>,
-    rng: &mut Rng,
-    c: (f64, f64),
-    z: f64,
-    ceiling: f64,
-) {
-    let s = p.s;
-    let id = p.object(Category::Lamp);
-    let shade = if rng.chance(0.5) { pal::BLACK_METAL } else { choose(pal::SHADES, rng, 6) };
-    p.disc(id, pal::BLACK_METAL, c, s * 0.5, (z + 0.2, ceiling));
-    p.disc(id, shade, c, 0.2, (z, z + 0.1));
-    p.disc(id, shade, c, 0.12, (z + 0.1, z + 0.2));
-    p.disc(id, pal::WARM_LIGHT, c, 0.1, (z, z + s));
-}
-
-/// A framed picture hanging flat on the wall at `v = 0`, from `z0` to `z1`: a landscape, an
-/// abstract of colour blocks, or a dark portrait.
-pub(crate) fn picture(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, z0: f64, z1: f64) {
-    let s = p.s;
-    let id = p.object(Category::Picture);
-    let frame = choose(pal::PICTURE_FRAMES, rng, 4);
-    let w = at.w;
-    part(p, id, frame, at, [0.0, 0.0, z0], [w, s, z1]);
-    let (a, b, c0, c1) = (s, w - s, z0 + s, z1 - s);
-    if b <= a || c1 <= c0 {
-        return;
-    }
-    match rng.below(3) {
-        0 => {
-            let horizon = c0 + (c1 - c0) * rng.uniform(0.35, 0.55);
-            part(p, id, vary(pal::ART[0], rng, 12), at, [a, 0.0, horizon], [b, s, c1]);
-            let ground = if rng.chance(0.5) { pal::ART[2] } else { pal::ART[1] };
-            part(p, id, vary(ground, rng, 12), at, [a, 0.0, c0], [b, s, horizon]);
-            let u = rng.uniform(a, (b - s).max(a));
-            part(p, id, pal::ART[3], at, [u, 0.0, c1 - 2.0 * s], [u + s, s, c1 - s]);
-        }
-        1 => {
-            let n = rng.range_i32(2, 4);
-            let bw = (b - a) / f64::from(n);
-            for i in 0..n {
-                let m = choose(pal::ART, rng, 16);
-                let u = a + f64::from(i) * bw;
-                let split = c0 + (c1 - c0) * rng.uniform(0.3, 0.7);
-                part(p, id, m, at, [u, 0.0, c0], [u + bw, s, split]);
-                part(p, id, choose(pal::ART, rng, 16), at, [u, 0.0, split], [u + bw, s, c1]);
-            }
-        }
-        _ => {
-            part(p, id, pal::ART[6], at, [a, 0.0, c0], [b, s, c1]);
-            let (cu, cz) = (f64::midpoint(a, b), f64::midpoint(c0, c1));
-            let (ru, rz) = ((b - a) * 0.22, (c1 - c0) * 0.3);
-            part(
-                p,
-                id,
-                choose(pal::ART, rng, 16),
-                at,
-                [cu - ru, 0.0, cz - rz],
-                [cu + ru, s, cz + rz],
-            );
-        }
-    }
-}
-
-/// A rug one voxel thick, with a border; fills only empty floor voxels (it lies under what
-/// already stands on it).
-pub(crate) fn rug(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng) {
-    let s = p.s;
-    let id = p.object(Category::Rug);
-    let base = choose(pal::RUGS, rng, 10);
-    let border = choose(pal::RUGS, rng, 10);
-    let (w, d) = (at.w, at.d);
-    p.part_under(id, border, &at.f, [0.0, 0.0, 0.0], [w, d, s]);
-    p.part_under(id, base, &at.f, [0.1, 0.1, 0.0], [w - 0.1, d - 0.1, s]);
-    if rng.chance(0.5) && w > 0.6 && d > 0.6 {
-        p.part_under(id, border, &at.f, [0.2, 0.2, 0.0], [w - 0.2, d - 0.2, s]);
-        p.part_under(id, base, &at.f, [0.2 + s, 0.2 + s, 0.0], [w - 0.2 - s, d - 0.2 - s, s]);
     }
 }
 
@@ -923,14 +464,4 @@ pub(crate) fn fireplace(p: &mut Painter<'_>, at: &Spot, rng: &mut Rng, ceiling: 
     part(p, id, pal::EMBER, at, [a + s, 3.0 * s, 0.1], [b - s, d - 2.0 * s, 0.1 + s]);
     part(p, id, wood, at, [0.0, 0.0, 1.0], [w, d, 1.0 + s]);
     part(p, id, stone, at, [s * 2.0, 0.0, 1.0 + s], [w - 2.0 * s, (d - 0.1).max(s), ceiling]);
-}
-
-/// A kitchen island: a free-standing counter block with a top overhanging on the `+v` side.
-pub(crate) fn island(p: &mut Painter<'_>, at: &Spot, style: &KitchenStyle) {
-    let s = p.s;
-    let (w, d) = (at.w, at.d);
-    let id = p.object(Category::Counter);
-    part(p, id, darker(style.body, 60), at, [s, s, 0.0], [w - s, d - 0.25, 0.1]);
-    part(p, id, style.body, at, [0.0, 0.0, 0.1], [w, d - 0.2, 0.9 - s]);
-    part(p, id, style.top, at, [0.0, 0.0, 0.9 - s], [w, d, 0.9]);
 }
