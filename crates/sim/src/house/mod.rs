@@ -5,7 +5,8 @@
 //!
 //! 1. **Program.** The rooms: always a living room, a bedroom and a bathroom; a kitchen from
 //!    four rooms on; a hallway from six (and half the time at five); then dining room, office,
-//!    more bedrooms (up to four) and a second bathroom, drawn by the seed.
+//!    more bedrooms (up to four) and a second bathroom, drawn by the seed. Room ids follow the
+//!    type: living room (`RoomId(0)`), hallway, kitchen, dining room, bedrooms, bathrooms, office.
 //! 2. **Layout** (`layout.rs`). Rooms are rectangles around a hub (the hallway, or the living
 //!    room when there is none): two rows along the hub's long sides, one room closing its east
 //!    end, and with a hallway the living room at its west end. Interior sizes are drawn from
