@@ -11,8 +11,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rememnav_geometry::{AgentPose, PolarAction};
 use rememnav_sim::render_bench::free_floor_poses;
 use rememnav_sim::{
-    BodyConfig, DistanceField, HouseConfig, MotionModel, NavGrid, NavGridConfig, builtin,
-    generate_house,
+    BodyConfig, ColliderKind, DistanceField, HouseConfig, MotionModel, NavGrid, NavGridConfig,
+    builtin, generate_house,
 };
 
 fn bench(c: &mut Criterion) {
@@ -37,6 +37,16 @@ fn bench(c: &mut Criterion) {
             let pose: &AgentPose = &poses[i];
             let action = PolarAction { r_m: 1.7, theta_rad: (i as f64) * 0.37 };
             black_box(motion.execute(black_box(pose), &action))
+        });
+    });
+    let voxel_motion =
+        MotionModel::with_collider(&scene, BodyConfig::default(), ColliderKind::Voxels)
+            .expect("motion model");
+    group.bench_function("polar_step_1.7m_voxels", |bench| {
+        bench.iter(|| {
+            i = (i + 1) % poses.len();
+            let action = PolarAction { r_m: 1.7, theta_rad: (i as f64) * 0.37 };
+            black_box(voxel_motion.execute(black_box(&poses[i]), &action))
         });
     });
     let grid = NavGrid::from_scene(&scene, &NavGridConfig::default()).expect("grid");

@@ -40,7 +40,7 @@ pub use geodesic::DistanceField;
 pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
 pub use house::{HouseConfig, generate_house};
 pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
-pub use motion::{BodyConfig, MotionModel, MotionOutcome};
+pub use motion::{BodyConfig, ColliderKind, MotionModel, MotionOutcome};
 pub use navgrid::{NavGrid, NavGridConfig};
 pub use ply::{PlyStats, write_ply};
 pub use render::{RenderSettings, Renderer, ViewRender};

@@ -11,9 +11,11 @@
 //! the band's voxel columns, projected to the floor, are an exact 2-D obstacle map. Those columns
 //! (plus every column without floor, so the agent never walks off the floor) are merged into
 //! maximal rectangles and extruded into a compound of cuboids spanning the middle of the band.
-//! Measured against parry's `Voxels` shape of the same columns (`benches/motion.rs`), the compound
-//! is exact and far faster (rust-deps §3: 7–9 µs versus 0.35–0.9 ms per `move_shape`), so it is
-//! the one used.
+//! The same columns can instead be held in parry's `Voxels` shape ([`ColliderKind::Voxels`]);
+//! both keep the body out of the obstacles and agree on free motion (tested; sliding is smoother
+//! against the cuboids, whose faces have no internal voxel edges), and the navigation benchmark
+//! (`cargo bench -p rememnav-sim --bench navigation`, `polar_step_*`) times both: the compound
+//! is the faster and is the default.
 //!
 //! This module and the renderer's parry bridge are the only places that name glam types.
 
@@ -56,6 +58,17 @@ impl Default for BodyConfig {
             skin_m: 0.01,
         }
     }
+}
+
+/// Which parry shape holds the static obstacles. Both describe exactly the same obstacles (the
+/// blocked floor columns extruded over the body's height band); they differ only in speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColliderKind {
+    /// A compound of cuboids, one per maximal rectangle of blocked columns (the default: fastest).
+    Cuboids,
+    /// parry's `Voxels` shape with one (voxel × voxel × band) cell per blocked column.
+    Voxels,
 }
 
 /// What executing one polar action did.
@@ -169,6 +182,19 @@ impl MotionModel {
     /// [`SimError::InvalidParameter`] for a non-positive radius, height or sub-step, or a step
     /// height outside `[0, height_m)`.
     pub fn new(scene: &Scene, config: BodyConfig) -> Result<Self, SimError> {
+        Self::with_collider(scene, config, ColliderKind::Cuboids)
+    }
+
+    /// As [`MotionModel::new`] with the obstacles held in the given kind of parry shape (for
+    /// measuring one against the other; the motion is the same).
+    ///
+    /// # Errors
+    /// As [`MotionModel::new`].
+    pub fn with_collider(
+        scene: &Scene,
+        config: BodyConfig,
+        kind: ColliderKind,
+    ) -> Result<Self, SimError> {
         let c = &config;
         let bad = |field, reason: String| Err(SimError::InvalidParameter { field, reason });
         if !(c.radius_m.is_finite() && c.radius_m > 0.0) {
@@ -223,9 +249,33 @@ impl MotionModel {
                 SharedShape::cuboid(hx as f32, hy as f32, ((z1 - z0) / 2.0) as f32),
             ));
         }
-        let rectangles = parts.len();
         let mut world = PhysicsWorld::default();
-        world.insert_collider(ColliderBuilder::compound(parts).build(), None);
+        let rectangles = match kind {
+            ColliderKind::Cuboids => {
+                let n = parts.len();
+                world.insert_collider(ColliderBuilder::compound(parts).build(), None);
+                n
+            }
+            ColliderKind::Voxels => {
+                // The same columns, plus a one-voxel ring around the grid.
+                let (nxi, nyi) = (nx as i32, ny as i32);
+                let mut coords: Vec<parry3d::math::IVector> = Vec::new();
+                for j in -1..=nyi {
+                    for i in -1..=nxi {
+                        let outside = i < 0 || j < 0 || i >= nxi || j >= nyi;
+                        if outside || map[i as usize + nx * j as usize] {
+                            coords.push(parry3d::math::IVector::new(i, j, 0));
+                        }
+                    }
+                }
+                let size = Vector::new(s as f32, s as f32, (z1 - z0) as f32);
+                let collider = ColliderBuilder::voxels(size, &coords)
+                    .translation(vector(&Point3::new(o.x, o.y, z0)))
+                    .build();
+                world.insert_collider(collider, None);
+                coords.len()
+            }
+        };
         world.detect_collisions(&(), &());
         let controller = KinematicCharacterController {
             up: Vector::Z,
@@ -244,7 +294,7 @@ impl MotionModel {
         &self.config
     }
 
-    /// Number of cuboids in the static collider.
+    /// Number of parts (cuboids or voxels) in the static collider.
     pub fn collider_parts(&self) -> usize {
         self.rectangles
     }

@@ -4,8 +4,8 @@
 
 use rememnav_geometry::{AgentPose, Point3, PolarAction};
 use rememnav_sim::{
-    BodyConfig, Category, Material, MotionModel, NavGrid, NavGridConfig, Scene, SceneBuilder,
-    SceneMeta, Texture,
+    BodyConfig, Category, ColliderKind, Material, MotionModel, NavGrid, NavGridConfig, Scene,
+    SceneBuilder, SceneMeta, Texture,
 };
 
 const M: Material = Material::new([120, 120, 120], Texture::Paint);
@@ -130,4 +130,39 @@ fn is_free_matches_the_geometry() {
     assert!(!model.is_free(1.5, 3.9), "under the table top");
     assert!(model.is_free(3.05, 2.5), "in the doorway");
     assert!(!model.is_free(4.6, 1.0), "against the pole");
+}
+
+#[test]
+fn voxel_collider_is_also_exact_and_agrees_without_contact() {
+    let scene = room();
+    let cuboids = MotionModel::new(&scene, BodyConfig::default()).unwrap();
+    let voxels =
+        MotionModel::with_collider(&scene, BodyConfig::default(), ColliderKind::Voxels).unwrap();
+    let mut state = 0x1234_5678_9abc_def1u64;
+    let mut next = move || {
+        state =
+            state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut pa, mut pb) = (
+        AgentPose::new(Point3::new(1.0, 1.0, 0.0), 0.0).unwrap(),
+        AgentPose::new(Point3::new(1.0, 1.0, 0.0), 0.0).unwrap(),
+    );
+    let mut free_moves = 0;
+    for step in 0..300 {
+        let action = PolarAction::new(1.7 * next(), (next() - 0.5) * 6.2).unwrap();
+        // From the same pose, a move without contact ends at the same point with either collider.
+        let a = cuboids.execute(&pa, &action);
+        let b = voxels.execute(&pa, &action);
+        if a.collisions == 0 && b.collisions == 0 {
+            free_moves += 1;
+            assert!((a.pose.position - b.pose.position).norm() < 1e-5, "step {step}");
+        }
+        // Each collider on its own walk never leaves the body inside geometry. (Sliding along a
+        // wall differs: the voxel shape's per-voxel contact normals make it rougher.)
+        pb = voxels.execute(&pb, &action).pose;
+        assert_free(&scene, &pb, &format!("voxels, step {step}"));
+        pa = a.pose;
+    }
+    assert!(free_moves > 50, "{free_moves}");
 }
