@@ -201,6 +201,21 @@ pub(crate) struct RenderArgs {
 pub(crate) enum BenchCommand {
     /// Panorama rendering throughput, with one and all threads, against parry ray casts.
     Render(BenchRenderArgs),
+    /// Polar motion step, geodesic distance field and built-in episode generation times.
+    Navigation(BenchNavigationArgs),
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct BenchNavigationArgs {
+    /// Seed of the house used for the step and field timings.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Rooms of that house.
+    #[arg(long, default_value_t = 10)]
+    pub rooms: u32,
+    /// Skip generating the built-in 1,000 episodes.
+    #[arg(long)]
+    pub skip_episodes: bool,
 }
 
 #[derive(Debug, Args)]

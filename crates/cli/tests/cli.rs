@@ -170,3 +170,70 @@ fn bad_input_gets_a_clear_error() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("rooms"), "{}", stderr(&o));
 }
+
+#[test]
+fn episodes_navgrid_and_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = generate(dir.path(), "9", "4");
+    let episodes = dir.path().join("eps.json.gz");
+    let o = rememnav(&[
+        "episodes",
+        "generate",
+        "--scenes",
+        &scene,
+        "--per-scene",
+        "4",
+        "--seed",
+        "1",
+        "--out",
+        episodes.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("wrote 4 episodes over 1 scenes"), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&episodes).unwrap()[..2], &[0x1f, 0x8b], "gzip");
+
+    let grid = dir.path().join("grid.npy");
+    let o =
+        rememnav(&["scenes", "export-navgrid", "--scene", &scene, "--out", grid.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let npy = std::fs::read(&grid).unwrap();
+    let header_len = u16::from_le_bytes([npy[8], npy[9]]) as usize;
+    let header = std::str::from_utf8(&npy[10..10 + header_len]).unwrap();
+    assert!(header.contains("'descr': '|u1'"), "{header}");
+    let sidecar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("grid.json")).unwrap()).unwrap();
+    assert_eq!(sidecar["index_order"], "yx");
+    assert_eq!(sidecar["cell_size_m"], 0.05);
+    let [h, w] = [sidecar["shape"][0].as_u64().unwrap(), sidecar["shape"][1].as_u64().unwrap()];
+    assert_eq!(npy.len() as u64, 10 + header_len as u64 + h * w);
+    let ones = npy[10 + header_len..].iter().filter(|&&b| b == 1).count() as u64;
+    assert_eq!(ones, sidecar["navigable_cells"].as_u64().unwrap());
+
+    let id = "house-9-000";
+    let map = dir.path().join("map.png");
+    let o = rememnav(&[
+        "map",
+        "--scene",
+        &scene,
+        "--episode",
+        episodes.to_str().unwrap(),
+        "--id",
+        id,
+        "--out",
+        map.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(image::open(&map).unwrap().width() > 100);
+    let o = rememnav(&[
+        "map",
+        "--scene",
+        &scene,
+        "--episode",
+        episodes.to_str().unwrap(),
+        "--id",
+        "nope",
+        "--out",
+        map.to_str().unwrap(),
+    ]);
+    assert!(stderr(&o).contains("no episode with id \"nope\""), "{}", stderr(&o));
+}

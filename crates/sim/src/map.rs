@@ -119,3 +119,50 @@ pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> Rgb
     }
     img
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::category::Category;
+    use crate::scene::{Material, SceneBuilder, SceneMeta, Texture};
+
+    #[test]
+    fn layers_are_drawn_where_their_points_are() {
+        let meta = SceneMeta { name: "map".into(), seed: None, generator: "test".into() };
+        let mut b = SceneBuilder::new(meta, [4.0, 3.0, 2.0], 0.05).unwrap();
+        let floor = b.add_object(Category::Floor, None);
+        b.fill_box(
+            floor,
+            Material::new([200, 200, 200], Texture::Paint),
+            Point3::new(0.0, 0.0, -0.05),
+            Point3::new(4.0, 3.0, 0.0),
+        );
+        let scene = b.finish();
+        let ppm = 20.0;
+        let at = |img: &RgbImage, p: Point3| {
+            let (x, y) = top_down_pixel(&scene, ppm, &p);
+            *img.get(x as u32, y as u32).unwrap()
+        };
+        let plain = draw_map(&scene, ppm, &MapLayers::default());
+        let trajectory =
+            [Point3::new(0.5, 0.5, 0.0), Point3::new(2.0, 0.5, 0.0), Point3::new(2.0, 2.0, 0.0)];
+        let estimates = [Point3::new(3.5, 2.5, 0.0)];
+        let memory = [Point3::new(0.5, 2.5, 0.0)];
+        let layers = MapLayers {
+            trajectory: &trajectory,
+            goal_estimates: &estimates,
+            memory_nodes: &memory,
+            start: Some(AgentPose::new(Point3::new(3.0, 1.0, 0.0), 0.0).unwrap()),
+            ..MapLayers::default()
+        };
+        let img = draw_map(&scene, ppm, &layers);
+        assert_eq!((img.width(), img.height()), (plain.width(), plain.height()));
+        assert_eq!(at(&img, Point3::new(1.2, 0.5, 0.0)), PATH, "on the first segment");
+        assert_eq!(at(&img, Point3::new(2.0, 2.0, 0.0)), [0, 0, 0], "final position");
+        assert_eq!(at(&img, estimates[0]), GOAL_ESTIMATE);
+        assert_ne!(at(&img, memory[0]), at(&plain, memory[0]));
+        assert_eq!(at(&img, Point3::new(3.0, 1.0, 0.0)), START);
+        // Away from every layer the map is unchanged.
+        assert_eq!(at(&img, Point3::new(3.5, 0.3, 0.0)), at(&plain, Point3::new(3.5, 0.3, 0.0)));
+    }
+}

@@ -20,5 +20,6 @@ pub(crate) fn run(command: Command) -> anyhow::Result<()> {
         Command::Map(args) => map::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Bench(BenchCommand::Render(args)) => bench::render(&args),
+        Command::Bench(BenchCommand::Navigation(args)) => bench::navigation(&args),
     }
 }
