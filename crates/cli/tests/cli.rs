@@ -206,7 +206,7 @@ fn episodes_navgrid_and_map() {
     assert_eq!(sidecar["cell_size_m"], 0.05);
     let [h, w] = [sidecar["shape"][0].as_u64().unwrap(), sidecar["shape"][1].as_u64().unwrap()];
     assert_eq!(npy.len() as u64, 10 + header_len as u64 + h * w);
-    let ones = npy[10 + header_len..].iter().filter(|&&b| b == 1).count() as u64;
+    let ones: u64 = npy[10 + header_len..].iter().map(|&b| u64::from(b)).sum();
     assert_eq!(ones, sidecar["navigable_cells"].as_u64().unwrap());
 
     let id = "house-9-000";
