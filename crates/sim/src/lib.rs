@@ -39,7 +39,7 @@ pub use format::{load_scene, save_scene};
 pub use geodesic::DistanceField;
 pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
 pub use house::{HouseConfig, generate_house};
-pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker};
+pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker, aggregate_by};
 pub use motion::{BodyConfig, ColliderKind, MotionModel, MotionOutcome};
 pub use navgrid::{NavGrid, NavGridConfig};
 pub use ply::{PlyStats, write_ply};

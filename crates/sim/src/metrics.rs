@@ -139,6 +139,18 @@ impl AggregateMetrics {
     }
 }
 
+/// Aggregates per key (e.g. per target category), in key order.
+pub fn aggregate_by<'a, K: Ord + Clone + 'a>(
+    episodes: impl IntoIterator<Item = (&'a K, &'a EpisodeMetrics)>,
+) -> std::collections::BTreeMap<K, AggregateMetrics> {
+    let mut groups: std::collections::BTreeMap<K, Vec<&EpisodeMetrics>> =
+        std::collections::BTreeMap::new();
+    for (k, m) in episodes {
+        groups.entry(k.clone()).or_default().push(m);
+    }
+    groups.into_iter().map(|(k, ms)| (k, AggregateMetrics::of(ms))).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -239,6 +251,31 @@ mod tests {
         assert_eq!(a.unreachable, 1);
         let empty = AggregateMetrics::of(&[]);
         assert_eq!((empty.episodes, empty.distance_to_goal), (0, None));
+    }
+
+    #[test]
+    fn per_category_aggregates() {
+        let e = |success: bool, spl| EpisodeMetrics {
+            success,
+            spl,
+            soft_spl: spl,
+            distance_to_goal: Some(if success { 0.5 } else { 2.0 }),
+            start_distance: Some(4.0),
+            path_length: 5.0,
+            stop_called: true,
+        };
+        let rows = [
+            ("bed", e(true, 0.8)),
+            ("chair", e(false, 0.0)),
+            ("bed", e(false, 0.0)),
+            ("chair", e(true, 0.4)),
+        ];
+        let by = aggregate_by(rows.iter().map(|(k, m)| (k, m)));
+        assert_eq!(by.keys().copied().collect::<Vec<_>>(), vec!["bed", "chair"]);
+        assert_relative_eq!(by["bed"].success_rate, 0.5);
+        assert_relative_eq!(by["bed"].spl, 0.4);
+        assert_relative_eq!(by["chair"].spl, 0.2);
+        assert_relative_eq!(by["chair"].distance_to_goal.unwrap(), 1.25);
     }
 
     #[test]
