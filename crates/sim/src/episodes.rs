@@ -53,6 +53,7 @@ use crate::error::SimError;
 use crate::geodesic::DistanceField;
 use crate::goals::{ViewPointConfig, view_points};
 use crate::navgrid::{NavGrid, NavGridConfig};
+use crate::rng::Rng;
 use crate::scene::Scene;
 
 /// The `format` field this build writes and reads.
@@ -182,30 +183,6 @@ impl Default for EpisodeConfig {
     }
 }
 
-/// `SplitMix64`: a tiny, stable generator (the output must not change with dependency versions).
-#[derive(Debug, Clone)]
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    fn next_f64(&mut self) -> Real {
-        (self.next_u64() >> 11) as Real / (1u64 << 53) as Real
-    }
-
-    /// Uniform in `0..n` (`n > 0`).
-    fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next_u64()) * n as u128) >> 64) as usize
-    }
-}
-
 /// FNV-1a of a string, to mix the scene id into the seed.
 fn fnv1a(s: &str) -> u64 {
     s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
@@ -288,12 +265,10 @@ fn generate_with_goals(
     goals: &SceneGoals,
     config: &EpisodeConfig,
 ) -> SceneEpisodes {
-    let mut rng = SplitMix64(config.seed ^ fnv1a(scene_id));
+    let mut rng = Rng::new(config.seed ^ fnv1a(scene_id));
     let mut categories: Vec<Category> = goals.goals.keys().copied().collect();
-    // Seeded Fisher–Yates so that which categories come first varies by scene.
-    for i in (1..categories.len()).rev() {
-        categories.swap(i, rng.below(i + 1));
-    }
+    // Seeded shuffle so that which categories come first varies by scene.
+    rng.shuffle(&mut categories);
     let grid = &goals.grid;
     let cells: Vec<(i64, i64)> = (0..i64::from(grid.height()))
         .flat_map(|cy| (0..i64::from(grid.width())).map(move |cx| (cx, cy)))
@@ -310,7 +285,7 @@ fn generate_with_goals(
         next_category += 1;
         let mut found = None;
         for _ in 0..config.max_attempts {
-            let (cx, cy) = cells[rng.below(cells.len())];
+            let (cx, cy) = cells[rng.below(cells.len() as u64) as usize];
             let (x, y) = grid.cell_center(cx, cy);
             let Some((geodesic, object_id)) = goals.nearest(category, x, y) else { continue };
             if !(config.min_geodesic_m..=config.max_geodesic_m).contains(&geodesic) {
@@ -322,7 +297,7 @@ fn generate_with_goals(
                 .map(|v| (v[0] - x).hypot(v[1] - y))
                 .fold(Real::INFINITY, Real::min);
             let ratio = geodesic / euclidean.max(1e-9);
-            if ratio < config.min_ratio && rng.next_f64() >= config.trivial_keep_probability {
+            if ratio < config.min_ratio && rng.unit() >= config.trivial_keep_probability {
                 continue;
             }
             found = Some((x, y, geodesic, euclidean, object_id));
@@ -333,7 +308,7 @@ fn generate_with_goals(
             continue;
         };
         failures_in_a_row = 0;
-        let yaw = wrap_angle((rng.next_f64() * 2.0 - 1.0) * std::f64::consts::PI);
+        let yaw = wrap_angle((rng.unit() * 2.0 - 1.0) * std::f64::consts::PI);
         episodes.push(Episode {
             episode_id: format!("{scene_id}-{:03}", episodes.len()),
             scene_id: scene_id.to_owned(),

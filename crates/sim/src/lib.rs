@@ -26,6 +26,7 @@ pub mod parry_bridge;
 mod ply;
 pub mod render;
 pub mod render_bench;
+mod rng;
 mod scene;
 mod topdown;
 

@@ -4,7 +4,7 @@ use crate::category::Category;
 use crate::house::models::{Spot, darker, part};
 use crate::house::paint::Painter;
 use crate::house::palette::{self as pal, choose, vary};
-use crate::house::rng::Rng;
+use crate::rng::Rng;
 use crate::scene::InstanceId;
 
 /// The kinds of potted plant.

@@ -6,7 +6,7 @@ use crate::category::Category;
 use crate::house::models::{Spot, cabinet, darker, part};
 use crate::house::paint::Painter;
 use crate::house::palette::{self as pal, choose};
-use crate::house::rng::Rng;
+use crate::rng::Rng;
 use crate::scene::{InstanceId, Material, Texture};
 
 /// A toilet against the wall at `v = 0`, centred in its footprint: tank, bowl with water, raised

@@ -10,9 +10,9 @@ use crate::house::layout::{plan_house, room_program};
 use crate::house::paint::Painter;
 use crate::house::palette::room_style;
 use crate::house::placer::{Placer, obstacle_columns};
-use crate::house::rng::Rng;
 use crate::house::room::{Room, furnish};
 use crate::house::structure::build_shell;
+use crate::rng::Rng;
 use crate::scene::{Aabb, DEFAULT_VOXEL_SIZE_M, RoomId, Scene, SceneBuilder, SceneMeta};
 
 /// Independent random streams, so that a change in one stage leaves the others' numbers alone.

@@ -28,7 +28,7 @@
 
 use crate::category::RoomType;
 use crate::house::frame::Rect;
-use crate::house::rng::Rng;
+use crate::rng::Rng;
 
 /// Interior size ranges (metres) of each room type: `(short side, long side)`.
 const fn size_ranges(t: RoomType) -> ((f64, f64), (f64, f64)) {

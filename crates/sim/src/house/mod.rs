@@ -75,7 +75,6 @@ mod models;
 mod paint;
 mod palette;
 mod placer;
-mod rng;
 mod room;
 mod service;
 mod structure;

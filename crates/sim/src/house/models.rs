@@ -13,7 +13,7 @@ use crate::category::Category;
 use crate::house::frame::Frame;
 use crate::house::paint::Painter;
 use crate::house::palette::{self as pal, choose};
-use crate::house::rng::Rng;
+use crate::rng::Rng;
 use crate::scene::{InstanceId, Material, Texture};
 
 /// Where a model goes: its frame and footprint size (metres).

@@ -4,7 +4,7 @@
 //! object ([`vary`]), so two sofas are both sofa-coloured but rarely identical.
 
 use crate::category::RoomType;
-use crate::house::rng::Rng;
+use crate::rng::Rng;
 use crate::scene::{Material, Texture};
 
 /// A material with `color` nudged by up to `amount` per channel (a shared shift plus a little

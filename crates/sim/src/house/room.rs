@@ -40,8 +40,8 @@ use crate::house::models::{self, Spot};
 use crate::house::paint::Painter;
 use crate::house::palette::{self as pal, choose};
 use crate::house::placer::{Footprint, Placer};
-use crate::house::rng::Rng;
 use crate::house::service::{bathroom, dining_room, kitchen};
+use crate::rng::Rng;
 
 /// Most connectivity checks spent on one item before giving up on it.
 pub(crate) const MAX_CHECKS: usize = 40;

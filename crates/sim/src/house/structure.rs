@@ -19,7 +19,7 @@ use rememnav_geometry::Point3;
 use crate::category::Category;
 use crate::house::layout::{Opening, Plan};
 use crate::house::palette::{self, RoomStyle};
-use crate::house::rng::Rng;
+use crate::rng::Rng;
 use crate::scene::{InstanceId, Material, RoomId, SceneBuilder};
 
 /// Builds the shell of `plan` into `b`; `styles` holds each room's surfaces.

@@ -1,7 +1,7 @@
 //! A small deterministic random number generator (`SplitMix64`).
 //!
 //! The generator is written out here rather than taken from `rand` so that a seed produces the
-//! same house bit for bit whatever the dependency versions: `SplitMix64` (Steele, Lea and Flood,
+//! same house and the same episodes bit for bit whatever the dependency versions: `SplitMix64` (Steele, Lea and Flood,
 //! "Fast splittable pseudorandom number generators", OOPSLA 2014) is ten lines of integer
 //! arithmetic. Floats are drawn from the top 53 bits, and nothing here calls a transcendental
 //! function, so the stream is identical on every IEEE-754 platform.
