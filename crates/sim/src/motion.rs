@@ -103,30 +103,8 @@ impl std::fmt::Debug for MotionModel {
 /// Blocked floor columns of a scene at voxel resolution: band occupancy or no floor.
 /// Row-major, `index = i + nx·j`.
 pub(crate) fn blocked_columns(scene: &Scene, max_step_m: Real, height_m: Real) -> Vec<bool> {
-    let grid = scene.grid();
-    let s = grid.voxel_size_m();
-    let [nx, ny, nz] = grid.dims();
-    let columns = nx as usize * ny as usize;
-    let mut floor = vec![false; columns];
-    let mut blocked = vec![false; columns];
-    let eps = 1e-9;
-    for k in 0..nz {
-        let bottom = grid.origin().z + Real::from(k) * s;
-        let top = bottom + s;
-        let is_floor = top <= max_step_m + eps && top >= -s - eps;
-        let in_band = top > max_step_m + eps && bottom < height_m - eps;
-        if !(is_floor || in_band) {
-            continue;
-        }
-        let layer = &grid.cells()[k as usize * columns..(k as usize + 1) * columns];
-        for (col, &cell) in layer.iter().enumerate() {
-            if cell != 0 {
-                floor[col] |= is_floor;
-                blocked[col] |= in_band;
-            }
-        }
-    }
-    blocked.iter().zip(&floor).map(|(&b, &f)| b || !f).collect()
+    let (floor, band) = crate::navgrid::column_occupancy(scene, max_step_m, height_m);
+    band.iter().zip(&floor).map(|(&b, &f)| b || !f).collect()
 }
 
 /// Merges a row-major boolean map into maximal-width rectangles, extended downwards while the

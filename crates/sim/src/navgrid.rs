@@ -41,6 +41,40 @@ impl Default for NavGridConfig {
     }
 }
 
+/// Per floor column of the scene's voxel grid (row-major, `index = i + nx·j`): whether it has
+/// floor (an occupied voxel whose top is at most `max_step_m` above `z = 0`) and whether a voxel
+/// lies in the height band (top above `max_step_m`, bottom below `height_m`). The navigability
+/// grid and the motion model's collider are both built from this one classification.
+pub(crate) fn column_occupancy(
+    scene: &Scene,
+    max_step_m: Real,
+    height_m: Real,
+) -> (Vec<bool>, Vec<bool>) {
+    let grid = scene.grid();
+    let s = grid.voxel_size_m();
+    let [nx, ny, nz] = grid.dims();
+    let columns = nx as usize * ny as usize;
+    let mut floor = vec![false; columns];
+    let mut band = vec![false; columns];
+    for k in 0..nz {
+        let bottom = grid.origin().z + Real::from(k) * s;
+        let top = bottom + s;
+        let is_floor = top <= max_step_m + EPS && top >= -s - EPS;
+        let in_band = top > max_step_m + EPS && bottom < height_m - EPS;
+        if !(is_floor || in_band) {
+            continue;
+        }
+        let layer = &grid.cells()[k as usize * columns..(k as usize + 1) * columns];
+        for (col, &cell) in layer.iter().enumerate() {
+            if cell != 0 {
+                floor[col] |= is_floor;
+                band[col] |= in_band;
+            }
+        }
+    }
+    (floor, band)
+}
+
 /// A boolean navigability grid over the floor with 4-connected component labels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NavGrid {
@@ -85,32 +119,9 @@ impl NavGrid {
         }
         let grid = scene.grid();
         let s = grid.voxel_size_m();
-        let [nx, ny, nz] = grid.dims();
+        let [nx, ny, _] = grid.dims();
         let origin = grid.origin();
-        // Per column: has floor, and has a voxel in the height band.
-        let columns = nx as usize * ny as usize;
-        let mut floor = vec![false; columns];
-        let mut blocked = vec![false; columns];
-        for k in 0..nz {
-            let bottom = origin.z + Real::from(k) * s;
-            let top = bottom + s;
-            let is_floor = top <= c.max_step_m + EPS && top >= -s - EPS;
-            let in_band = top > c.max_step_m + EPS && bottom < c.agent_height_m - EPS;
-            if !(is_floor || in_band) {
-                continue;
-            }
-            let layer = &grid.cells()[k as usize * columns..(k as usize + 1) * columns];
-            for (col, &cell) in layer.iter().enumerate() {
-                if cell != 0 {
-                    if is_floor {
-                        floor[col] = true;
-                    }
-                    if in_band {
-                        blocked[col] = true;
-                    }
-                }
-            }
-        }
+        let (floor, blocked) = column_occupancy(scene, c.max_step_m, c.agent_height_m);
         // Stamp every blocked column's footprint, grown by the radius, at voxel resolution.
         let reach = (c.agent_radius_m / s + 0.5).ceil() as i64;
         let mut offsets = Vec::new();
