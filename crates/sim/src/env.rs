@@ -16,7 +16,7 @@ use std::sync::{Arc, Mutex};
 
 use rememnav_geometry::{
     Action, AgentPose, CameraIntrinsics, CameraMount, Environment, MotionSummary, Observation,
-    Point3, PrivilegedObservation, Real, StepResult, ViewObservation,
+    Point3, PrivilegedObservation, Real, StepResult, ViewLabel, ViewObservation,
 };
 
 use crate::category::Category;
@@ -237,16 +237,26 @@ impl SimEnvironment {
     fn observe(&self, pose: &AgentPose, step: u32) -> Observation {
         let renders =
             self.runtime.renderer.render_panorama(pose, &self.config.mount, self.config.intrinsics);
+        // Move every image into the observation (no copies): split each render into its view
+        // (colour, depth) and its semantic image.
+        let split = |view: ViewLabel, r: crate::render::ViewRender| {
+            (ViewObservation { view, rgb: r.rgb, depth: r.depth }, r.semantic)
+        };
+        let [r0, r1, r2, r3, r4, r5] = renders;
+        let [v0, v1, v2, v3, v4, v5] = ViewLabel::ALL;
+        let parts = [
+            split(v0, r0),
+            split(v1, r1),
+            split(v2, r2),
+            split(v3, r3),
+            split(v4, r4),
+            split(v5, r5),
+        ];
+        let [(o0, s0), (o1, s1), (o2, s2), (o3, s3), (o4, s4), (o5, s5)] = parts;
+        let views = [o0, o1, o2, o3, o4, o5];
         let privileged = self.config.privileged.then(|| PrivilegedObservation {
-            semantic: std::array::from_fn(|i| renders[i].semantic.clone()),
+            semantic: [s0, s1, s2, s3, s4, s5],
             instance_categories: Arc::clone(&self.runtime.instance_categories),
-        });
-        let views = renders.map(|r| (r.rgb, r.depth));
-        let mut i = 0;
-        let views = views.map(|(rgb, depth)| {
-            let view = rememnav_geometry::ViewLabel::ALL[i];
-            i += 1;
-            ViewObservation { view, rgb, depth }
         });
         Observation {
             step,
