@@ -28,7 +28,8 @@ impl<T> std::fmt::Debug for ImageBuf<T> {
     }
 }
 
-fn check_size(width: u32, height: u32) -> Result<usize, GeometryError> {
+/// The pixel count of a `width × height` image, or an error for a zero or oversized one.
+pub(crate) fn check_size(width: u32, height: u32) -> Result<usize, GeometryError> {
     if width == 0 || height == 0 || width > 65_536 || height > 65_536 {
         return Err(GeometryError::ImageSize { width, height });
     }

@@ -2,6 +2,7 @@
 
 use crate::camera::CameraIntrinsics;
 use crate::error::GeometryError;
+use crate::image::check_size;
 
 /// A `width × height` boolean image, row-major, `(column, row)` addressing with `(0, 0)` at the
 /// top left — the same pixel grid as [`CameraIntrinsics`].
@@ -23,13 +24,6 @@ impl std::fmt::Debug for ImageMask {
             .field("set", &self.count_set())
             .finish_non_exhaustive()
     }
-}
-
-fn check_size(width: u32, height: u32) -> Result<usize, GeometryError> {
-    if width == 0 || height == 0 || width > 65_536 || height > 65_536 {
-        return Err(GeometryError::ImageSize { width, height });
-    }
-    Ok(width as usize * height as usize)
 }
 
 impl ImageMask {

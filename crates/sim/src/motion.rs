@@ -27,6 +27,7 @@ use rememnav_geometry::{AgentPose, Point3, PolarAction, Real, Vec3, wrap_angle};
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
+use crate::parry_bridge::point_to_parry;
 use crate::scene::Scene;
 
 /// The agent's body and how it moves.
@@ -149,10 +150,6 @@ pub(crate) fn rectangles(map: &[bool], nx: usize, ny: usize) -> Vec<(usize, usiz
     done
 }
 
-fn vector(p: &Point3) -> Vector {
-    Vector::new(p.x as f32, p.y as f32, p.z as f32)
-}
-
 impl MotionModel {
     /// The collider of `scene` for a body described by `config`.
     ///
@@ -208,7 +205,7 @@ impl MotionModel {
                 let centre = Point3::new(f64::midpoint(x0, x1), f64::midpoint(y0, y1), zc);
                 let half = [(x1 - x0) / 2.0, (y1 - y0) / 2.0, (z1 - z0) / 2.0].map(|v| v as f32);
                 (
-                    Pose::from_translation(vector(&centre)),
+                    Pose::from_translation(point_to_parry(&centre)),
                     SharedShape::cuboid(half[0], half[1], half[2]),
                 )
             })
@@ -223,7 +220,7 @@ impl MotionModel {
             (b.max.x + s / 2.0, b.min.y + h / 2.0, s / 2.0, h / 2.0 + s),
         ] {
             parts.push((
-                Pose::from_translation(vector(&Point3::new(cx, cy, zc))),
+                Pose::from_translation(point_to_parry(&Point3::new(cx, cy, zc))),
                 SharedShape::cuboid(hx as f32, hy as f32, ((z1 - z0) / 2.0) as f32),
             ));
         }
@@ -248,7 +245,7 @@ impl MotionModel {
                 }
                 let size = Vector::new(s as f32, s as f32, (z1 - z0) as f32);
                 let collider = ColliderBuilder::voxels(size, &coords)
-                    .translation(vector(&Point3::new(o.x, o.y, z0)))
+                    .translation(point_to_parry(&Point3::new(o.x, o.y, z0)))
                     .build();
                 world.insert_collider(collider, None);
                 coords.len()
