@@ -1,5 +1,7 @@
 //! The ReMemNav decision loop (paper Eq. 1–15), its backends and its records.
 //!
+//! * [`Agent`]: one decision per [`Agent::step`]; [`run_episode`] drives any
+//!   [`rememnav_geometry::Environment`].
 //! * [`AgentConfig`]: K, τθ, `d_stop`, the step limit, the sampling constants and the three
 //!   ablation switches, with the paper's defaults.
 //! * [`Reasoner`] and [`Tagger`]: the four VLM queries and the per-view tagger, async and object
@@ -7,19 +9,68 @@
 //!   model so that everything runs without a GPU.
 //! * [`sampling`]: the navigability mask, ray tracing, the action proposer and the numbered
 //!   arrows.
+//! * [`StepRecord`]: everything a step did (images, tags, queries and answers, trigger hits, the
+//!   retrieved node, candidates, the action, the goal buffer, fallbacks, per-module timings);
+//!   [`EpisodeStats`] counts over an episode's records.
 //!
 //! The agent never reads simulator internals: it sees the [`rememnav_geometry::Observation`]
 //! and acts through [`rememnav_geometry::Environment`].
+//!
+//! # One decision step
+//!
+//! 1. **Stop check** (Eq. 15): when the goal buffer is non-empty and the planar distance to its
+//!    mean is below `d_stop`, the step is STOP and nothing is asked.
+//! 2. **Tagging** (if `semantic_grounding`): "Angle α: tag, tag" lines ([`ViewTags::line`]).
+//! 3. **Navigate** (Eq. 1) over the 2×3 panorama with 10 px gaps and "Angle α" labels.
+//! 4. **Verify** (Eq. 8–9) the single view `a_dir` when the target is claimed visible (if
+//!    `target_verification`; when off, f̃ = f).
+//! 5. **Trigger and correction** (Eq. 4–7) when f̃ = 0 (if `memory_correction`): the nodes of
+//!    𝓜ₜ₋₁ (stored at steps before t) are tested in view `a_dir` with that view's navigability
+//!    mask; on a hit the furthest node's description goes to the correction query, whose
+//!    direction replaces `a_dir`.
+//! 6. **Memory append** (Eq. 3) of (pₜ, dₜ) at every non-stop step, approach steps included.
+//! 7. **Action sampling** (Eq. 10–11) in the final view ā: mask, rays, explored map, proposer
+//!    (explore, or approach when f̃ = 1), numbered arrows, select-action.
+//! 8. **Goal estimate** (Eq. 12–13) when approaching: the chosen arrow's end point, whether or
+//!    not the move will reach it (the motion stops at the obstacle, which is the point).
+//!
+//! # Fallbacks (each recorded as a [`Fallback`] in the step record)
+//!
+//! * Navigate answer unusable: direction = the view with the longest free ray, target not
+//!   visible, empty description (stored in memory as such).
+//! * Verify answer unusable: the claim is treated as rejected
+//!   ([`Fallback::TargetNotVerifiable`]), so the step explores.
+//! * Correction answer unusable: the initial direction is kept.
+//! * Tagging unusable: navigate without tag lines.
+//! * No candidate in the final view: the other views by decreasing longest free ray, exploring;
+//!   none anywhere: a [`SamplingConfig::fallback_move_m`] move along the longest free ray.
+//! * Select-action answer unusable or naming no candidate: the candidate closest to the view's
+//!   centre line (longest on ties), i.e. the arrow that best follows the chosen direction.
+//!
+//! Transport failures ([`BackendError::Transport`], [`BackendError::Unsupported`]) are not
+//! fallen back from: the step fails with the error, and the runner decides (retry, skip the
+//! episode, abort).
 
+mod agent;
 mod backend;
 mod config;
+mod episode;
 mod error;
+mod record;
 pub mod sampling;
+mod stats;
 
+pub use agent::Agent;
 pub use backend::{
     ActionMode, BackendInfo, BackendResult, BoxFuture, CorrectAnswer, CorrectRequest,
     NavigateAnswer, NavigateRequest, QueryContext, Reasoner, SelectActionAnswer,
     SelectActionRequest, TagRequest, Tagger, VerifyAnswer, VerifyRequest, ViewTags,
 };
 pub use config::{AgentConfig, ModuleSwitches, SamplingConfig};
+pub use episode::{EpisodeEnd, EpisodeRun, run_episode};
 pub use error::{AgentError, BackendError, QueryKind};
+pub use record::{
+    Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode, StepImages, StepRecord,
+    TriggerRecord,
+};
+pub use stats::{EpisodeStats, REVISIT_MIN_GAP_STEPS, REVISIT_RADIUS_M};

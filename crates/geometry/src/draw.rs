@@ -177,7 +177,7 @@ pub const PANORAMA_GAP_PX: u32 = 10;
 /// # Errors
 /// [`GeometryError::ImageSize`] when the tiled image would exceed the image size limit.
 pub fn tile_panorama(
-    views: &[RgbImage; 6],
+    views: [&RgbImage; 6],
     gap_px: u32,
     labels: bool,
 ) -> Result<RgbImage, GeometryError> {
@@ -189,12 +189,18 @@ pub fn tile_panorama(
     for (view, image) in ViewLabel::ALL.iter().zip(views) {
         let (row, col) = view.panorama_tile();
         let (ox, oy) = (col as u32 * (w + gap_px), row as u32 * (h + gap_px));
+        // Row by row: the part of each source row that fits, black where the source is short.
+        let copy_w = image.width().min(w) as usize;
+        let out_w = total_w as usize;
+        let dst = out.as_mut_slice();
         for y in 0..h {
-            for x in 0..w {
-                let src = image.get(x, y).copied().unwrap_or([0, 0, 0]);
-                if let Some(dst) = out.get_mut(ox + x, oy + y) {
-                    *dst = src;
-                }
+            let start = (oy + y) as usize * out_w + ox as usize;
+            let line = &mut dst[start..start + w as usize];
+            if y < image.height() {
+                line[..copy_w].copy_from_slice(&image.row(y)[..copy_w]);
+                line[copy_w..].fill([0, 0, 0]);
+            } else {
+                line.fill([0, 0, 0]);
             }
         }
         if labels {
@@ -260,7 +266,7 @@ mod tests {
     fn panorama_places_views_in_two_rows_of_three() {
         let views: [RgbImage; 6] =
             std::array::from_fn(|i| RgbImage::filled(4, 3, [i as u8 * 10, 0, 0]).unwrap());
-        let p = tile_panorama(&views, 0, false).unwrap();
+        let p = tile_panorama(views.each_ref(), 0, false).unwrap();
         assert_eq!((p.width(), p.height()), (12, 6));
         assert_eq!(p.get(0, 0).unwrap()[0], 0); // 30
         assert_eq!(p.get(4, 0).unwrap()[0], 10); // 90
@@ -268,7 +274,7 @@ mod tests {
         assert_eq!(p.get(0, 3).unwrap()[0], 30); // 210
         assert_eq!(p.get(11, 5).unwrap()[0], 50); // 330
         // With a 2 px gap: 3·4 + 2·2 = 16 wide, 2·3 + 2 = 8 high, white between tiles.
-        let p = tile_panorama(&views, 2, false).unwrap();
+        let p = tile_panorama(views.each_ref(), 2, false).unwrap();
         assert_eq!((p.width(), p.height()), (16, 8));
         assert_eq!(*p.get(4, 0).unwrap(), [255, 255, 255]);
         assert_eq!(p.get(6, 0).unwrap()[0], 10); // 90 starts after the gap
@@ -276,7 +282,7 @@ mod tests {
         // Labels: white glyph pixels on a black box at the top-left of each tile.
         let big: [RgbImage; 6] =
             std::array::from_fn(|_| RgbImage::filled(320, 240, [90, 90, 90]).unwrap());
-        let p = tile_panorama(&big, PANORAMA_GAP_PX, true).unwrap();
+        let p = tile_panorama(big.each_ref(), PANORAMA_GAP_PX, true).unwrap();
         let label_box = (0..60).flat_map(|x| (0..20).map(move |y| (x, y)));
         let white =
             label_box.clone().filter(|&(x, y)| *p.get(x, y).unwrap() == [255, 255, 255]).count();

@@ -124,8 +124,7 @@ pub(crate) fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 write_view(&args.out, view, r)?;
                 written += 5;
             }
-            let rgbs = views.map(|v| v.rgb);
-            let panorama = tile_panorama(&rgbs, PANORAMA_GAP_PX, true)?;
+            let panorama = tile_panorama(views.each_ref().map(|v| &v.rgb), PANORAMA_GAP_PX, true)?;
             output::write(&args.out, "panorama.png", &output::rgb_png(&panorama)?)?;
             written += 1;
         }

@@ -1,0 +1,86 @@
+//! [`EpisodeStats`]: what the agent's own records say about an episode (no ground truth):
+//! claims, verifications, trigger hits, corrections, fallbacks and revisits.
+
+use rememnav_geometry::{Action, Real};
+use serde::{Deserialize, Serialize};
+
+use crate::record::{Fallback, StepRecord};
+
+/// A step revisits when the agent stands within this planar distance of where it stood at an
+/// earlier step (metres).
+pub const REVISIT_RADIUS_M: Real = 1.0;
+
+/// …at least this many steps earlier, so that the short steps of an approach or of sliding
+/// along a wall do not count.
+pub const REVISIT_MIN_GAP_STEPS: u32 = 3;
+
+/// Counts over one episode's step records.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EpisodeStats {
+    /// Decision steps (including a final STOP step).
+    pub steps: u32,
+    /// The agent called STOP.
+    pub stopped: bool,
+    /// Steps whose navigate answer claimed the target visible (f = 1).
+    pub target_claims: u32,
+    /// Claims that verification rejected (v = 0, or not verifiable).
+    pub claims_rejected: u32,
+    /// Steps that approached a verified target (f̃ = 1).
+    pub approach_steps: u32,
+    /// Steps where the trigger found at least one hit.
+    pub trigger_hits: u32,
+    /// Correction queries asked.
+    pub corrections: u32,
+    /// Corrections that changed the direction.
+    pub corrections_changed: u32,
+    /// Fallbacks applied, all kinds.
+    pub fallbacks: u32,
+    /// …of which an unusable answer.
+    pub unusable_answers: u32,
+    /// …of which the chosen view had no candidate.
+    pub no_candidate_views: u32,
+    /// Steps that revisited a place (see [`REVISIT_RADIUS_M`], [`REVISIT_MIN_GAP_STEPS`]).
+    pub revisits: u32,
+}
+
+impl EpisodeStats {
+    /// The counts of `records` (one episode, in step order).
+    pub fn of(records: &[StepRecord]) -> Self {
+        let mut s = Self { steps: records.len() as u32, ..Self::default() };
+        s.stopped = records.last().is_some_and(|r| r.action == Action::Stop);
+        for (i, r) in records.iter().enumerate() {
+            let claimed = r
+                .navigate
+                .as_ref()
+                .and_then(|q| q.answer.as_ref())
+                .is_some_and(|a| a.target_visible);
+            s.target_claims += u32::from(claimed);
+            s.claims_rejected += u32::from(claimed && !r.verified_target);
+            s.approach_steps += u32::from(r.verified_target);
+            s.trigger_hits += u32::from(r.trigger.as_ref().is_some_and(|t| !t.hits.is_empty()));
+            if let Some(c) = &r.correction {
+                s.corrections += 1;
+                let changed = c
+                    .answer
+                    .as_ref()
+                    .is_some_and(|a| Some(a.direction) != r.initial_direction);
+                s.corrections_changed += u32::from(changed);
+            }
+            s.fallbacks += r.fallbacks.len() as u32;
+            for f in &r.fallbacks {
+                match f {
+                    Fallback::UnusableAnswer { .. } => s.unusable_answers += 1,
+                    Fallback::NoCandidateInView { .. } => s.no_candidate_views += 1,
+                    Fallback::TargetNotVerifiable { .. } | Fallback::NoCandidateAnywhere { .. } => {}
+                }
+            }
+            let here = r.pose.position;
+            let revisit = records[..i].iter().any(|earlier| {
+                earlier.step + REVISIT_MIN_GAP_STEPS <= r.step
+                    && (earlier.pose.position - here).xy().norm() < REVISIT_RADIUS_M
+            });
+            s.revisits += u32::from(revisit);
+        }
+        s
+    }
+}
