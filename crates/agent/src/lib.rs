@@ -14,6 +14,7 @@
 mod backend;
 mod config;
 mod error;
+pub mod oracle;
 pub mod sampling;
 
 pub use backend::{

@@ -1,0 +1,172 @@
+//! Stateless, seeded draws: every random number the oracles use is a pure function of
+//! (config seed, episode seed, step, query kind, salt), so answers do not depend on call order.
+
+use rememnav_geometry::Real;
+
+use crate::backend::QueryContext;
+use crate::error::QueryKind;
+
+/// `SplitMix64`'s finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mixer.
+pub(crate) fn mix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// FNV-1a of a string, to salt draws by a category name.
+pub(crate) fn name_salt(name: &str) -> u64 {
+    name.bytes()
+        .fold(0xCBF2_9CE4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01B3))
+}
+
+/// What a draw is for; the code is part of the salt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Purpose {
+    /// Navigate/correct overlooks the target in a view.
+    TargetMiss = 1,
+    /// Navigate/correct claims a look-alike in a view.
+    Lookalike = 2,
+    /// Softmax sampling of a direction.
+    Direction = 3,
+    /// The correction keeps the initial direction.
+    Keep = 4,
+    /// Verification.
+    Verify = 5,
+    /// Arrow-selection bearing noise (two uniforms per index for Box–Muller).
+    Select = 6,
+    /// The tagger drops a category.
+    TagMiss = 7,
+}
+
+/// The draws of one query.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Draws {
+    key: u64,
+}
+
+impl Draws {
+    /// Draws of `kind` at `context` under `seed`.
+    pub(crate) fn new(seed: u64, context: QueryContext, kind: QueryKind) -> Self {
+        let kind_code: u64 = match kind {
+            QueryKind::Navigate => 1,
+            QueryKind::Correct => 2,
+            QueryKind::Verify => 3,
+            QueryKind::SelectAction => 4,
+            QueryKind::Tag => 5,
+        };
+        let key =
+            mix(mix(mix(mix(seed) ^ context.episode_seed) ^ u64::from(context.step)) ^ kind_code);
+        Self { key }
+    }
+
+    /// Uniform in `[0, 1)` for `(purpose, index)`.
+    pub(crate) fn uniform(&self, purpose: Purpose, index: u64) -> Real {
+        let bits = mix(self.key ^ mix((purpose as u64) << 56 ^ mix(index)));
+        (bits >> 11) as Real * (1.0 / (1u64 << 53) as Real)
+    }
+
+    /// True with probability `p`.
+    pub(crate) fn bernoulli(&self, p: Real, purpose: Purpose, index: u64) -> bool {
+        p > 0.0 && self.uniform(purpose, index) < p
+    }
+
+    /// Standard normal (Box–Muller) for `(purpose, index)`.
+    pub(crate) fn normal(&self, purpose: Purpose, index: u64) -> Real {
+        let u1 = 1.0 - self.uniform(purpose, index.wrapping_mul(2));
+        let u2 = self.uniform(purpose, index.wrapping_mul(2).wrapping_add(1));
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Index into `scores` sampled from `softmax(scores / temperature)` (argmax, first on ties,
+    /// when the temperature is 0). `None` when every score is `None` (excluded).
+    pub(crate) fn softmax_choice(
+        &self,
+        scores: &[Option<Real>],
+        temperature: Real,
+        purpose: Purpose,
+    ) -> Option<usize> {
+        let best = scores.iter().enumerate().filter_map(|(i, s)| s.map(|s| (i, s))).fold(
+            None,
+            |acc: Option<(usize, Real)>, (i, s)| match acc {
+                Some((_, b)) if b >= s => acc,
+                _ => Some((i, s)),
+            },
+        )?;
+        if temperature <= 0.0 {
+            return Some(best.0);
+        }
+        let weights: Vec<Real> =
+            scores.iter().map(|s| s.map_or(0.0, |s| ((s - best.1) / temperature).exp())).collect();
+        let total: Real = weights.iter().sum();
+        let mut target = self.uniform(purpose, 0) * total;
+        for (i, w) in weights.iter().enumerate() {
+            if *w > 0.0 {
+                if target < *w {
+                    return Some(i);
+                }
+                target -= w;
+            }
+        }
+        Some(best.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ctx(episode_seed: u64, step: u32) -> QueryContext {
+        QueryContext { episode_seed, step }
+    }
+
+    #[test]
+    fn draws_are_pure_functions_of_their_inputs() {
+        let a = Draws::new(1, ctx(2, 3), QueryKind::Navigate);
+        let b = Draws::new(1, ctx(2, 3), QueryKind::Navigate);
+        assert_eq!(a.uniform(Purpose::Direction, 5), b.uniform(Purpose::Direction, 5));
+        let others = [
+            Draws::new(2, ctx(2, 3), QueryKind::Navigate),
+            Draws::new(1, ctx(3, 3), QueryKind::Navigate),
+            Draws::new(1, ctx(2, 4), QueryKind::Navigate),
+            Draws::new(1, ctx(2, 3), QueryKind::Correct),
+        ];
+        let x = a.uniform(Purpose::Direction, 5);
+        for o in others {
+            assert_ne!(o.uniform(Purpose::Direction, 5), x);
+        }
+        assert_ne!(a.uniform(Purpose::Direction, 6), x);
+        assert_ne!(a.uniform(Purpose::Keep, 5), x);
+    }
+
+    #[test]
+    fn uniforms_and_normals_have_the_right_moments() {
+        let d = Draws::new(9, ctx(0, 0), QueryKind::Tag);
+        let n = 20_000;
+        let u: Vec<Real> = (0..n).map(|i| d.uniform(Purpose::TagMiss, i)).collect();
+        assert!(u.iter().all(|x| (0.0..1.0).contains(x)));
+        let mean = u.iter().sum::<Real>() / n as Real;
+        assert!((mean - 0.5).abs() < 0.01, "{mean}");
+        let z: Vec<Real> = (0..n).map(|i| d.normal(Purpose::Select, i)).collect();
+        let mean = z.iter().sum::<Real>() / n as Real;
+        let var = z.iter().map(|x| (x - mean).powi(2)).sum::<Real>() / n as Real;
+        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+    }
+
+    #[test]
+    fn softmax_choice_respects_exclusions_and_zero_temperature() {
+        let d = Draws::new(0, ctx(0, 0), QueryKind::Navigate);
+        let scores = [Some(1.0), None, Some(3.0), Some(3.0)];
+        assert_eq!(d.softmax_choice(&scores, 0.0, Purpose::Direction), Some(2));
+        assert_eq!(d.softmax_choice(&[None, None], 1.0, Purpose::Direction), None);
+        let mut counts = [0usize; 4];
+        for step in 0..4000 {
+            let d = Draws::new(0, ctx(0, step), QueryKind::Navigate);
+            counts[d.softmax_choice(&scores, 1.0, Purpose::Direction).unwrap()] += 1;
+        }
+        assert_eq!(counts[1], 0);
+        // p(0) = e^-2 / (e^-2 + 2) ≈ 0.0634.
+        let p0 = counts[0] as Real / 4000.0;
+        assert!((p0 - 0.0634).abs() < 0.02, "{counts:?}");
+    }
+}

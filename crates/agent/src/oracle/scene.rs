@@ -1,0 +1,223 @@
+//! What the privileged channel says each view shows: category pixel counts, the floor from the
+//! navigability mask, and the text descriptions built from them.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+
+use rememnav_geometry::{
+    Camera, Observation, PrivilegedObservation, Real, SemanticImage, ViewLabel,
+};
+
+use super::priors::{infer_room, is_structure, words};
+use crate::backend::BackendResult;
+use crate::error::{BackendError, QueryKind};
+use crate::sampling::navigability_mask;
+
+/// Free-space samples per image row and column at most (the floor distance is sampled, not
+/// computed for every pixel).
+const FLOOR_SAMPLES_PER_SIDE: u32 = 96;
+
+/// One view as the oracle sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ViewScene {
+    /// The view.
+    pub(crate) view: ViewLabel,
+    /// Pixels in the image.
+    pub(crate) pixel_count: usize,
+    /// (category, pixels) for every category in the view, most pixels first, ties by name.
+    pub(crate) categories: Vec<(String, usize)>,
+    /// Fraction of the image that is navigable floor (0 until [`add_free_space`] ran).
+    pub(crate) floor_fraction: Real,
+    /// Farthest sampled floor point, planar metres from the agent (0 when no floor).
+    pub(crate) farthest_floor_m: Real,
+}
+
+impl ViewScene {
+    /// Fraction of the image covered by `category`.
+    pub(crate) fn fraction(&self, category: &str) -> Real {
+        self.categories
+            .iter()
+            .find(|(c, _)| c == category)
+            .map_or(0.0, |(_, n)| *n as Real / self.pixel_count.max(1) as Real)
+    }
+
+    /// Categories (not structure) covering at least `min_fraction`, most pixels first.
+    pub(crate) fn objects_at_least(
+        &self,
+        min_fraction: Real,
+    ) -> impl Iterator<Item = &str> + Clone {
+        let min_pixels = min_fraction * self.pixel_count as Real;
+        self.categories
+            .iter()
+            .filter(move |(c, n)| *n as Real >= min_pixels && !is_structure(c))
+            .map(|(c, _)| c.as_str())
+    }
+
+    /// The free-space score in `[0, 1]`: half from the floor fraction (saturating at 30 % of
+    /// the image), half from the farthest floor point (saturating at 5 m).
+    pub(crate) fn free_space_score(&self) -> Real {
+        0.5 * (self.floor_fraction / 0.3).min(1.0) + 0.5 * (self.farthest_floor_m / 5.0).min(1.0)
+    }
+
+    /// "Angle 90: bed, nightstand, lamp (bedroom); open floor to 3.2 m."
+    pub(crate) fn describe(&self, min_fraction: Real) -> String {
+        let objects: Vec<String> = self.objects_at_least(min_fraction).take(6).map(words).collect();
+        let mut text = format!("Angle {}: ", self.view.degrees());
+        if objects.is_empty() {
+            text.push_str("no objects");
+        } else {
+            text.push_str(&objects.join(", "));
+        }
+        let visible: Vec<&str> = self.objects_at_least(min_fraction).collect();
+        if let Some(room) = infer_room(&visible) {
+            let _ = write!(text, " ({})", words(room));
+        }
+        if self.floor_fraction > 0.0 {
+            let _ = write!(text, "; open floor to {:.1} m.", self.farthest_floor_m);
+        } else {
+            text.push_str("; no open floor.");
+        }
+        text
+    }
+}
+
+/// The privileged channel of `observation`, or [`BackendError::Unsupported`] naming `query`.
+pub(crate) fn privileged(
+    observation: &Observation,
+    query: QueryKind,
+) -> BackendResult<&PrivilegedObservation> {
+    observation.privileged.as_ref().ok_or_else(|| BackendError::Unsupported {
+        query,
+        message: "the oracle needs the observation's privileged semantic channel, which this \
+                  environment does not provide"
+            .into(),
+    })
+}
+
+/// The semantic image of `view`, checked against the intrinsics.
+pub(crate) fn semantic_image(
+    observation: &Observation,
+    view: ViewLabel,
+    query: QueryKind,
+) -> BackendResult<(&PrivilegedObservation, &SemanticImage)> {
+    let channel = privileged(observation, query)?;
+    let image = &channel.semantic[view.index()];
+    let k = &observation.intrinsics;
+    if image.width() != k.width() || image.height() != k.height() {
+        return Err(BackendError::Unsupported {
+            query,
+            message: format!(
+                "semantic image of view {view} is {}×{} but the camera is {}×{}",
+                image.width(),
+                image.height(),
+                k.width(),
+                k.height()
+            ),
+        });
+    }
+    Ok((channel, image))
+}
+
+/// Category pixel counts of one view (floor fields zero).
+pub(crate) fn view_semantics(
+    observation: &Observation,
+    view: ViewLabel,
+    query: QueryKind,
+) -> BackendResult<ViewScene> {
+    let (channel, image) = semantic_image(observation, view, query)?;
+    let mut by_instance: HashMap<u32, usize> = HashMap::new();
+    for &id in image.as_slice() {
+        if id != 0 {
+            *by_instance.entry(id).or_default() += 1;
+        }
+    }
+    let mut by_category: BTreeMap<&str, usize> = BTreeMap::new();
+    for (id, n) in by_instance {
+        if let Some(category) = channel.category_of(id) {
+            *by_category.entry(category).or_default() += n;
+        }
+    }
+    let mut categories: Vec<(String, usize)> =
+        by_category.into_iter().map(|(c, n)| (c.to_owned(), n)).collect();
+    // BTreeMap order is by name; the stable sort keeps it for ties.
+    categories.sort_by_key(|c| std::cmp::Reverse(c.1));
+    Ok(ViewScene {
+        view,
+        pixel_count: image.as_slice().len(),
+        categories,
+        floor_fraction: 0.0,
+        farthest_floor_m: 0.0,
+    })
+}
+
+/// Category pixel counts of the six views, in [`ViewLabel::ALL`] order.
+pub(crate) fn semantics(
+    observation: &Observation,
+    query: QueryKind,
+) -> BackendResult<Vec<ViewScene>> {
+    ViewLabel::ALL.into_iter().map(|v| view_semantics(observation, v, query)).collect()
+}
+
+/// Fills the floor fields of `scene` from the view's depth and the navigability mask.
+pub(crate) fn add_free_space(
+    scene: &mut ViewScene,
+    observation: &Observation,
+    floor_tolerance_m: Real,
+    query: QueryKind,
+) -> BackendResult<()> {
+    let view = observation.view(scene.view);
+    let camera =
+        Camera::for_view(observation.intrinsics, &observation.pose, &observation.mount, scene.view);
+    let floor_z = observation.pose.position.z;
+    let mask =
+        navigability_mask(&view.depth, &camera, floor_z, floor_tolerance_m).map_err(|e| {
+            BackendError::Unsupported { query, message: format!("view {}: {e}", scene.view) }
+        })?;
+    scene.floor_fraction = mask.count_set() as Real / scene.pixel_count.max(1) as Real;
+    let (w, h) = (mask.width(), mask.height());
+    let stride_u = (w / FLOOR_SAMPLES_PER_SIDE).max(1);
+    let stride_v = (h / FLOOR_SAMPLES_PER_SIDE).max(1);
+    // World point = c + d·R·((u − cx)/fx, (v − cy)/fy, 1), written out per row and column (as
+    // in the navigability mask) rather than unprojecting every pixel.
+    let k = camera.intrinsics();
+    let world_from_camera = camera.world_from_camera();
+    let r = world_from_camera.rotation.to_rotation_matrix();
+    let r = r.matrix();
+    let offset = world_from_camera.translation.vector - observation.pose.position.coords;
+    let mut farthest: Real = 0.0;
+    for row in (0..h).step_by(stride_v as usize) {
+        let b = (Real::from(row) + 0.5 - k.cy()) / k.fy();
+        let (row_x, row_y) = (r[(0, 1)] * b + r[(0, 2)], r[(1, 1)] * b + r[(1, 2)]);
+        for col in (0..w).step_by(stride_u as usize) {
+            if !mask.get(col, row) {
+                continue;
+            }
+            let Some(&d) = view.depth.get(col, row) else { continue };
+            let a = (Real::from(col) + 0.5 - k.cx()) / k.fx();
+            let d = Real::from(d);
+            let x = offset.x + d * (r[(0, 0)] * a + row_x);
+            let y = offset.y + d * (r[(1, 0)] * a + row_y);
+            farthest = farthest.max(x.hypot(y));
+        }
+    }
+    scene.farthest_floor_m = farthest;
+    Ok(())
+}
+
+/// The six views with their floor: what navigate and correct look at.
+pub(crate) fn panorama(
+    observation: &Observation,
+    floor_tolerance_m: Real,
+    query: QueryKind,
+) -> BackendResult<Vec<ViewScene>> {
+    let mut scenes = semantics(observation, query)?;
+    for scene in &mut scenes {
+        add_free_space(scene, observation, floor_tolerance_m, query)?;
+    }
+    Ok(scenes)
+}
+
+/// The panoramic description d: one sentence per view.
+pub(crate) fn describe_panorama(scenes: &[ViewScene], min_fraction: Real) -> String {
+    scenes.iter().map(|s| s.describe(min_fraction)).collect::<Vec<_>>().join(" ")
+}
