@@ -125,11 +125,21 @@ pub(crate) fn view_semantics(
     query: QueryKind,
 ) -> BackendResult<ViewScene> {
     let (channel, image) = semantic_image(observation, view, query)?;
+    // Instances come in runs along rows: count runs, not pixels, in the map.
     let mut by_instance: HashMap<u32, usize> = HashMap::new();
+    let mut run = (0u32, 0usize);
     for &id in image.as_slice() {
-        if id != 0 {
-            *by_instance.entry(id).or_default() += 1;
+        if id == run.0 {
+            run.1 += 1;
+        } else {
+            if run.0 != 0 {
+                *by_instance.entry(run.0).or_default() += run.1;
+            }
+            run = (id, 1);
         }
+    }
+    if run.0 != 0 {
+        *by_instance.entry(run.0).or_default() += run.1;
     }
     let mut by_category: BTreeMap<&str, usize> = BTreeMap::new();
     for (id, n) in by_instance {
@@ -220,4 +230,67 @@ pub(crate) fn panorama(
 /// The panoramic description d: one sentence per view.
 pub(crate) fn describe_panorama(scenes: &[ViewScene], min_fraction: Real) -> String {
     scenes.iter().map(|s| s.describe(min_fraction)).collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use rememnav_geometry::{
+        AgentPose, CameraIntrinsics, CameraMount, Pixel, Point3, RgbImage, ViewObservation,
+    };
+
+    use super::*;
+    use crate::sampling::test_scenes::floor_and_wall_depth;
+
+    fn observation(wall_m: Real) -> Observation {
+        let intrinsics = CameraIntrinsics::new(40, 30, 79f64.to_radians()).unwrap();
+        let pose = AgentPose::new(Point3::new(1.0, -2.0, 0.0), 0.7).unwrap();
+        let mount = CameraMount::default();
+        let views = ViewLabel::ALL.map(|view| {
+            let camera = Camera::for_view(intrinsics, &pose, &mount, view);
+            ViewObservation {
+                view,
+                rgb: RgbImage::filled(40, 30, [0, 0, 0]).unwrap(),
+                depth: floor_and_wall_depth(&camera, wall_m),
+            }
+        });
+        Observation { step: 0, pose, intrinsics, mount, views, privileged: None }
+    }
+
+    #[test]
+    fn farthest_floor_matches_unprojecting_every_floor_pixel() {
+        let obs = observation(Real::INFINITY);
+        let mut scene = ViewScene {
+            view: ViewLabel::Deg150,
+            pixel_count: 1200,
+            categories: vec![],
+            floor_fraction: 0.0,
+            farthest_floor_m: 0.0,
+        };
+        add_free_space(&mut scene, &obs, 0.2, QueryKind::Navigate).unwrap();
+        let camera = Camera::for_view(obs.intrinsics, &obs.pose, &obs.mount, ViewLabel::Deg150);
+        let depth = &obs.view(ViewLabel::Deg150).depth;
+        let mask = navigability_mask(depth, &camera, 0.0, 0.2).unwrap();
+        let mut expected: Real = 0.0;
+        for row in 0..30 {
+            for col in 0..40 {
+                if mask.get(col, row) {
+                    let d = Real::from(*depth.get(col, row).unwrap());
+                    let p = camera.unproject(Pixel::center_of(col, row), d);
+                    expected = expected.max((p.x - 1.0).hypot(p.y + 2.0));
+                }
+            }
+        }
+        assert!(expected > 5.0, "{expected}");
+        assert!(
+            (scene.farthest_floor_m - expected).abs() < 1e-9,
+            "{} vs {expected}",
+            scene.farthest_floor_m
+        );
+        assert_eq!(scene.floor_fraction, mask.count_set() as Real / 1200.0);
+        // A wall 1.5 m ahead leaves less free space.
+        let walled = observation(1.5);
+        let mut near = ViewScene { farthest_floor_m: 0.0, floor_fraction: 0.0, ..scene.clone() };
+        add_free_space(&mut near, &walled, 0.2, QueryKind::Navigate).unwrap();
+        assert!(near.farthest_floor_m < 2.0 && near.free_space_score() < scene.free_space_score());
+    }
 }

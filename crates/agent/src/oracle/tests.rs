@@ -43,26 +43,33 @@ fn fill(
 /// A 32×24 observation on a flat floor: a wall band at the top of every view, a bed (8×8 px,
 /// right half) and a nightstand (4×6 px) in view 90, a sofa (16×8 px) in view 210.
 fn scene() -> Observation {
-    let intrinsics = CameraIntrinsics::new(W, H, 79f64.to_radians()).unwrap();
+    scene_at(1)
+}
+
+/// [`scene`] rendered `scale` times larger in each direction.
+fn scene_at(scale: u32) -> Observation {
+    let (w, h) = (W * scale, H * scale);
+    let s = |r: std::ops::Range<u32>| r.start * scale..r.end * scale;
+    let intrinsics = CameraIntrinsics::new(w, h, 79f64.to_radians()).unwrap();
     let pose = AgentPose::new(Point3::origin(), 0.3).unwrap();
     let mount = CameraMount::default();
     let views = ViewLabel::ALL.map(|view| {
         let camera = Camera::for_view(intrinsics, &pose, &mount, view);
         ViewObservation {
             view,
-            rgb: RgbImage::filled(W, H, [0, 0, 0]).unwrap(),
+            rgb: RgbImage::filled(w, h, [0, 0, 0]).unwrap(),
             depth: floor_and_wall_depth(&camera, Real::INFINITY),
         }
     });
     let semantic = ViewLabel::ALL.map(|view| {
-        let mut image = SemanticImage::filled(W, H, 0).unwrap();
-        fill(&mut image, 0..W, 0..3, WALL);
+        let mut image = SemanticImage::filled(w, h, 0).unwrap();
+        fill(&mut image, 0..w, s(0..3), WALL);
         match view {
             ViewLabel::Deg90 => {
-                fill(&mut image, 20..28, 14..22, BED);
-                fill(&mut image, 2..6, 14..20, NIGHTSTAND);
+                fill(&mut image, s(20..28), s(14..22), BED);
+                fill(&mut image, s(2..6), s(14..20), NIGHTSTAND);
             }
-            ViewLabel::Deg210 => fill(&mut image, 8..24, 12..20, SOFA),
+            ViewLabel::Deg210 => fill(&mut image, s(8..24), s(12..20), SOFA),
             _ => {}
         }
         image
@@ -521,6 +528,26 @@ async fn errors_name_the_query() {
     let mut config = OracleConfig::default();
     config.noise.lookalike_rate = -0.1;
     assert!(OracleReasoner::new(config).is_err() && OracleTagger::new(config).is_err());
+}
+
+#[tokio::test]
+async fn thresholds_are_fractions_of_the_image() {
+    // 32×24 and 160×120 renders of the same scene get the same answers.
+    let r = reasoner(OracleNoise::default());
+    let t = OracleTagger::new(OracleConfig::with_seed(11)).unwrap();
+    let (small, large) = (scene(), scene_at(5));
+    for step in 0..10 {
+        let c = ctx(8, step);
+        let a = navigate(&r, &small, c, "bed", None).await.unwrap();
+        let b = navigate(&r, &large, c, "bed", None).await.unwrap();
+        assert_eq!((a.direction, a.target_visible), (b.direction, b.target_visible), "step {step}");
+        assert_eq!(tag(&t, &small, c).await, tag(&t, &large, c).await, "step {step}");
+        let (va, vb) = (
+            verify(&r, &small, c, ViewLabel::Deg210, "bed").await,
+            verify(&r, &large, c, ViewLabel::Deg210, "bed").await,
+        );
+        assert_eq!(va, vb, "step {step}");
+    }
 }
 
 #[test]
