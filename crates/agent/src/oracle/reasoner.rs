@@ -113,17 +113,8 @@ impl OracleReasoner {
         allowed: [bool; 6],
     ) -> Choice {
         let n = &self.config.noise;
-        let tag_categories: Vec<Option<Vec<String>>> = ViewLabel::ALL
-            .iter()
-            .map(|view| {
-                tags.map(|all| {
-                    all.iter()
-                        .filter(|t| t.view == *view)
-                        .flat_map(|t| t.tags.iter().map(|tag| category_for_name(tag)))
-                        .collect()
-                })
-            })
-            .collect();
+        let tag_categories: Vec<Option<Vec<String>>> =
+            ViewLabel::ALL.iter().map(|view| tagged_categories(tags, *view)).collect();
         let allowed_scenes = || scenes.iter().enumerate().filter(|(i, _)| allowed[*i]);
 
         // 1. The target, where it is visible and not overlooked.
@@ -250,12 +241,7 @@ impl OracleReasoner {
         let i = initial.index();
         let fraction = scenes[i].fraction(&target);
         if fraction >= self.config.noise.min_target_fraction {
-            let tags: Option<Vec<String>> = navigate.tags.map(|all| {
-                all.iter()
-                    .filter(|t| t.view == initial)
-                    .flat_map(|t| t.tags.iter().map(|tag| category_for_name(tag)))
-                    .collect()
-            });
+            let tags = tagged_categories(navigate.tags, initial);
             let miss = self.miss_rate(&target, tags.as_deref());
             if !draws.bernoulli(miss, Purpose::TargetMiss, i as u64) {
                 return keep(format!(
@@ -301,14 +287,7 @@ impl OracleReasoner {
             };
             return Ok(VerifyAnswer { verified, rationale, raw: None });
         }
-        let alike = lookalikes(&target)
-            .iter()
-            .filter(|(c, _)| scene.fraction(c) >= n.min_target_fraction)
-            .fold(None, |best: Option<(&str, Real)>, (c, w)| match best {
-                Some((_, b)) if b >= *w => best,
-                _ => Some((c, *w)),
-            });
-        let answer = match alike {
+        let answer = match closest_lookalike(&scene, &target, n.min_target_fraction) {
             Some((alike, weight)) => {
                 let verified =
                     draws.bernoulli(n.verify_lookalike_rate * weight, Purpose::Verify, 1);
@@ -344,14 +323,7 @@ impl OracleReasoner {
         let category = if scene.fraction(target) > 0.0 {
             target.to_owned()
         } else {
-            let best = lookalikes(target).iter().filter(|(c, _)| scene.fraction(c) > 0.0).fold(
-                None,
-                |best: Option<(&str, Real)>, (c, w)| match best {
-                    Some((_, b)) if b >= *w => best,
-                    _ => Some((c, *w)),
-                },
-            );
-            match best {
+            match closest_lookalike(&scene, target, Real::MIN_POSITIVE) {
                 Some((c, _)) => c.to_owned(),
                 None => return Ok(None),
             }
@@ -457,6 +429,32 @@ impl OracleReasoner {
         };
         Ok(SelectActionAnswer { number, rationale, raw: None })
     }
+}
+
+/// The categories of the tags of `view`, `None` without tags (semantic grounding off).
+fn tagged_categories(tags: Option<&[ViewTags]>, view: ViewLabel) -> Option<Vec<String>> {
+    tags.map(|all| {
+        all.iter()
+            .filter(|t| t.view == view)
+            .flat_map(|t| t.tags.iter().map(|tag| category_for_name(tag)))
+            .collect()
+    })
+}
+
+/// The look-alike of `target` most similar to it among those covering at least `min_fraction`
+/// of the view, with its weight (the first listed on ties).
+fn closest_lookalike(
+    scene: &ViewScene,
+    target: &str,
+    min_fraction: Real,
+) -> Option<(&'static str, Real)> {
+    lookalikes(target).iter().filter(|(c, _)| scene.fraction(c) >= min_fraction).fold(
+        None,
+        |best, &(c, w)| match best {
+            Some((_, b)) if b >= w => best,
+            _ => Some((c, w)),
+        },
+    )
 }
 
 /// The candidate with the highest score (the lowest number on ties). `candidates` is non-empty.
