@@ -56,6 +56,7 @@ mod backend;
 mod config;
 mod episode;
 mod error;
+pub mod oracle;
 mod record;
 pub mod sampling;
 mod stats;
