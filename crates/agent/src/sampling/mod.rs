@@ -8,11 +8,21 @@
 //!    unexplored directions; approach: unclipped, finer spacing).
 //! 4. Arrows whose ends project inside the image are numbered 1..N left to right and drawn.
 
+mod arrows;
+mod explored;
 mod navigability;
+mod proposer;
+mod rays;
 #[cfg(test)]
 pub(crate) mod test_scenes;
 
+pub use arrows::{
+    ARROW_RED, CIRCLE_WHITE, HIGHLIGHT_GREEN, NUMBER_BLACK, draw_candidates, number_candidates,
+};
+pub use explored::{ExploredMap, MAX_GRID_SIDE_CELLS};
 pub use navigability::navigability_mask;
+pub use proposer::{Proposal, propose};
+pub use rays::{FreeRay, cast_rays};
 
 use rememnav_geometry::{Pixel, PolarAction, Real};
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,213 @@
+//! The top-down explored map (VLMnav § 1.6): where the agent has already looked from close by.
+//!
+//! Choices (compare with `shared/reference/vlm-navigators.md` §§ 1.5–1.6):
+//!
+//! * **Strokes.** Per traced ray, VLMnav paints a 0.6 m thick stroke from the agent to
+//!   `min(0.8·r, 1.7 m)`; we paint the capsule (round ends, as OpenCV's thick lines) of
+//!   half-width `explored_stroke_half_width_m` from the agent's position to
+//!   `min(explored_probe_fraction·r, max_arrow_m)` along the ray: every cell whose centre lies
+//!   within the half-width of that segment. A ray with `r = 0` still marks the disc around the
+//!   agent. We keep VLMnav's 0.8 factor (WMNav drops it). Only the explored map is kept; VLMnav's
+//!   free-space map is visualisation only.
+//! * **Grid.** World cells of `cell_m` (VLMnav: 1 cm pixels on a fixed 50 m raster centred on the
+//!   start; we default to 5 cm), indexed `floor(x / cell_m)`, `floor(y / cell_m)`, stored as a
+//!   dense grid that re-allocates (with a margin, so growth is rare) when a stroke leaves it. The
+//!   grid never exceeds [`MAX_GRID_SIDE_CELLS`] per side; cells of a stroke that would grow it
+//!   beyond that are not marked (at 5 cm that is 204 m, larger than any scene).
+//! * **Probe test.** VLMnav calls a ray unexplored when fewer than 3 of an 8-pixel cross
+//!   (±2 cm at 1 cm per pixel) around its probe point are explored: a cross smaller than one of
+//!   our cells. We test the plus-shaped cross of 5 cells (the probe cell and its 4 edge
+//!   neighbours, ±1 cell) and call the probe explored when at least 2 of them are, the same
+//!   fraction (3/8 ≈ 2/5) over the smallest cross our grid can resolve
+//!   ([`ExploredMap::is_probe_explored`]).
+//! * Nothing is erased within an episode; [`ExploredMap::clear`] starts over.
+
+use rememnav_geometry::{AgentPose, Point3, Real};
+
+use super::rays::FreeRay;
+use crate::config::SamplingConfig;
+
+/// Largest side of the explored grid, in cells (16 M cells, 16 MiB).
+pub const MAX_GRID_SIDE_CELLS: i64 = 4096;
+
+/// Cell size used when [`ExploredMap::new`] is given a non-positive or non-finite one (metres).
+const FALLBACK_CELL_M: Real = 0.05;
+
+/// Smallest cell size accepted (metres): smaller ones are raised to it.
+const MIN_CELL_M: Real = 0.001;
+
+/// Extra cells added on each side when the grid grows.
+const GROWTH_MARGIN_CELLS: i64 = 64;
+
+/// Explored cells of the probe cross needed for the probe to count as explored.
+const PROBE_EXPLORED_CELLS: usize = 2;
+
+/// Top-down explored cells of one episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExploredMap {
+    cell_m: Real,
+    /// Cell index (x, y) of `cells[0]`.
+    origin: (i64, i64),
+    /// Grid size in cells (x, y).
+    size: (i64, i64),
+    /// Row-major (y outer) flags.
+    cells: Vec<bool>,
+    count: usize,
+}
+
+impl ExploredMap {
+    /// An empty map with square cells of `cell_m` metres (non-positive or non-finite sizes fall
+    /// back to 0.05 m, sizes below 1 mm are raised to 1 mm).
+    pub fn new(cell_m: Real) -> Self {
+        let cell_m = if cell_m.is_finite() && cell_m > 0.0 {
+            cell_m.max(MIN_CELL_M)
+        } else {
+            FALLBACK_CELL_M
+        };
+        Self { cell_m, origin: (0, 0), size: (0, 0), cells: Vec::new(), count: 0 }
+    }
+
+    /// The cell size (metres).
+    pub fn cell_m(&self) -> Real {
+        self.cell_m
+    }
+
+    /// Paints one explored stroke per ray from `pose` (see the module docs). Rays with a
+    /// non-finite angle or distance are ignored.
+    pub fn mark_rays(&mut self, pose: &AgentPose, rays: &[FreeRay], config: &SamplingConfig) {
+        let half_width = config.explored_stroke_half_width_m;
+        if !(half_width.is_finite() && half_width >= 0.0) {
+            return;
+        }
+        let (ax, ay) = (pose.position.x, pose.position.y);
+        for ray in rays {
+            let r = ray.free_distance_m;
+            if !(r.is_finite() && ray.theta_rad.is_finite()) {
+                continue;
+            }
+            let length = (config.explored_probe_fraction * r).min(config.max_arrow_m).max(0.0);
+            let length = if length.is_finite() { length } else { 0.0 };
+            let yaw = pose.yaw_rad + ray.theta_rad;
+            self.paint_capsule(
+                (ax, ay),
+                (ax + length * yaw.cos(), ay + length * yaw.sin()),
+                half_width,
+            );
+        }
+    }
+
+    /// Whether the cell containing `point_in_world` (its x and y) is explored.
+    pub fn is_explored(&self, point_in_world: &Point3) -> bool {
+        self.cell_of(point_in_world.x, point_in_world.y).is_some_and(|(i, j)| self.get(i, j))
+    }
+
+    /// The proposer's test: whether at least 2 of the 5 cells of the plus-shaped cross around
+    /// the cell of `point_in_world` are explored (see the module docs).
+    pub fn is_probe_explored(&self, point_in_world: &Point3) -> bool {
+        let Some((i, j)) = self.cell_of(point_in_world.x, point_in_world.y) else {
+            return false;
+        };
+        let cross = [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)];
+        cross.iter().filter(|(di, dj)| self.get(i + di, j + dj)).count() >= PROBE_EXPLORED_CELLS
+    }
+
+    /// How many cells are explored.
+    pub fn explored_cell_count(&self) -> usize {
+        self.count
+    }
+
+    /// Forgets everything (a new episode or sub-goal).
+    pub fn clear(&mut self) {
+        *self = Self::new(self.cell_m);
+    }
+
+    /// Cell index of a world point; `None` when not finite or absurdly far.
+    fn cell_of(&self, x: Real, y: Real) -> Option<(i64, i64)> {
+        let (i, j) = ((x / self.cell_m).floor(), (y / self.cell_m).floor());
+        let limit = 1e15;
+        (i.abs() < limit && j.abs() < limit).then_some((i as i64, j as i64))
+    }
+
+    fn index(&self, i: i64, j: i64) -> Option<usize> {
+        let (x, y) = (i - self.origin.0, j - self.origin.1);
+        ((0..self.size.0).contains(&x) && (0..self.size.1).contains(&y))
+            .then(|| (y * self.size.0 + x) as usize)
+    }
+
+    fn get(&self, i: i64, j: i64) -> bool {
+        self.index(i, j).is_some_and(|k| self.cells[k])
+    }
+
+    /// Makes the grid cover cells `lo..=hi` if that keeps it within the size limit.
+    fn cover(&mut self, lo: (i64, i64), hi: (i64, i64)) {
+        let (old_lo, old_hi) =
+            (self.origin, (self.origin.0 + self.size.0 - 1, self.origin.1 + self.size.1 - 1));
+        let empty = self.size.0 == 0 || self.size.1 == 0;
+        if !empty && lo.0 >= old_lo.0 && lo.1 >= old_lo.1 && hi.0 <= old_hi.0 && hi.1 <= old_hi.1 {
+            return;
+        }
+        let grow = |a_lo: i64, a_hi: i64, b_lo: i64, b_hi: i64| -> (i64, i64) {
+            let (lo, hi) = if empty { (b_lo, b_hi) } else { (a_lo.min(b_lo), a_hi.max(b_hi)) };
+            let margin = GROWTH_MARGIN_CELLS.max((hi - lo + 1) / 2);
+            // Keep within the size limit: the union itself must fit; the margin shrinks to fit.
+            let margin = margin.min((MAX_GRID_SIDE_CELLS - (hi - lo + 1)).max(0) / 2);
+            (lo - margin, hi + margin)
+        };
+        let (x_lo, x_hi) = grow(old_lo.0, old_hi.0, lo.0, hi.0);
+        let (y_lo, y_hi) = grow(old_lo.1, old_hi.1, lo.1, hi.1);
+        let size = (x_hi - x_lo + 1, y_hi - y_lo + 1);
+        if size.0 > MAX_GRID_SIDE_CELLS || size.1 > MAX_GRID_SIDE_CELLS {
+            return;
+        }
+        let mut cells = vec![false; (size.0 * size.1) as usize];
+        if !empty {
+            for y in 0..self.size.1 {
+                let src = (y * self.size.0) as usize;
+                let dst = ((y + old_lo.1 - y_lo) * size.0 + (old_lo.0 - x_lo)) as usize;
+                cells[dst..dst + self.size.0 as usize]
+                    .copy_from_slice(&self.cells[src..src + self.size.0 as usize]);
+            }
+        }
+        self.origin = (x_lo, y_lo);
+        self.size = size;
+        self.cells = cells;
+    }
+
+    /// Marks every cell whose centre is within `half_width` of the segment `a`–`b` (metres).
+    fn paint_capsule(&mut self, a: (Real, Real), b: (Real, Real), half_width: Real) {
+        let c = self.cell_m;
+        let bounds = (
+            self.cell_of(a.0.min(b.0) - half_width, a.1.min(b.1) - half_width),
+            self.cell_of(a.0.max(b.0) + half_width, a.1.max(b.1) + half_width),
+        );
+        let (Some(lo), Some(hi)) = bounds else {
+            return;
+        };
+        if hi.0 - lo.0 >= MAX_GRID_SIDE_CELLS || hi.1 - lo.1 >= MAX_GRID_SIDE_CELLS {
+            return;
+        }
+        self.cover(lo, hi);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        let r2 = half_width * half_width;
+        for j in lo.1..=hi.1 {
+            let py = (j as Real + 0.5) * c;
+            for i in lo.0..=hi.0 {
+                let px = (i as Real + 0.5) * c;
+                let t = if len2 > 0.0 {
+                    (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
+                if qx * qx + qy * qy <= r2
+                    && let Some(k) = self.index(i, j)
+                    && !self.cells[k]
+                {
+                    self.cells[k] = true;
+                    self.count += 1;
+                }
+            }
+        }
+    }
+}

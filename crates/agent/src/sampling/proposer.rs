@@ -1,0 +1,209 @@
+//! From traced rays to spaced candidate moves: VLMnav's action proposer (§ 1.5) for exploration
+//! and WMNav's goal proposer (§ 2.8) for the approach.
+//!
+//! Choices (compare with `shared/reference/vlm-navigators.md` §§ 1.5, 2.8):
+//!
+//! * **Spacing unit.** VLMnav/WMNav compare `HFOV_deg / 360` directly with radians; we take
+//!   `config.spacing_rad` as an explicit radian value (0.2194 rad for the 79° camera), which
+//!   reproduces their effective spacing.
+//! * **Angles.** Rays are grouped by θ (minimum r per θ). Angles are compared on the circle
+//!   (`|wrap(θa − θb)|`) and swept in the order of their offsets from the rays' circular mean
+//!   direction, so that a view whose fan straddles ±π (views 150 and 210) sweeps as one fan.
+//! * **Explore.** `length = clip_fraction · r`, kept when `> min_arrow_m`; nothing kept → empty
+//!   (the loop then falls back to another view). With `explore_bias > 0`, the unexplored ones are
+//!   swept both ways from the longest with spacing `> 0.9 · spacing_rad`; then explored ones, longest
+//!   first (ties: smaller θ), are added when more than `explore_bias · spacing_rad` from every
+//!   chosen angle, **including explored ones added before** (VLMnav inserts a stale variable
+//!   here; the intent, and our behaviour, is to add the new θ). When nothing was chosen that way
+//!   (no unexplored ray, or `explore_bias = 0`), all kept candidates are swept with spacing
+//!   `> spacing_rad`. Lengths are capped at `max_arrow_m`.
+//! * **Approach.** No clipping, no cap, keep `r > 0`, one sweep with spacing
+//!   `> goal_spacing_fraction · spacing_rad`; the explored flag is reported but not used.
+//! * **Explored flag.** The probe point `explored_probe_fraction · r` along the ray, tested with
+//!   [`ExploredMap::is_probe_explored`] on the map after this step's rays were marked (as VLMnav).
+//! * **Sweep start.** The longest candidate; among equal lengths the one with the smallest
+//!   offset from the mean direction (then the smaller θ), so the result does not depend on the
+//!   order of the input.
+//! * **No "turn around".** VLMnav offers action 0 (rotate π) after a cooldown and 4 default
+//!   arrows when nothing projects; our agent sees a 6-view panorama every step, so neither exists:
+//!   an empty result means "try another view".
+//! * **Order.** Proposals come out sorted by decreasing θ around the fan's mean direction, i.e.
+//!   left to right as seen from the agent.
+
+use std::cmp::Ordering;
+
+use rememnav_geometry::{AgentPose, Point3, PolarAction, Real, wrap_angle};
+use serde::{Deserialize, Serialize};
+
+use super::explored::ExploredMap;
+use super::rays::FreeRay;
+use crate::backend::ActionMode;
+use crate::config::SamplingConfig;
+
+/// Factor on `spacing_rad` between unexplored exploration arrows (VLMnav).
+const UNEXPLORED_SPACING_FACTOR: Real = 0.9;
+
+/// A candidate move before numbering.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Proposal {
+    /// The move: turn θ (CCW positive, relative to the agent's heading), then go r (the arrow's
+    /// length: clipped and capped when exploring, the full free distance when approaching).
+    pub action: PolarAction,
+    /// Free distance along the ray (metres).
+    pub free_distance_m: Real,
+    /// Whether the ray's probe point lies in explored space.
+    pub explored: bool,
+}
+
+/// A ray after grouping, with its offset from the fan's mean direction.
+#[derive(Debug, Clone, Copy)]
+struct Item {
+    theta_rad: Real,
+    offset_rad: Real,
+    free_distance_m: Real,
+    length_m: Real,
+    explored: bool,
+}
+
+/// Spaced candidate moves from one view's rays (see the module docs); empty when no ray is long
+/// enough.
+pub fn propose(
+    rays: &[FreeRay],
+    mode: ActionMode,
+    explored: &ExploredMap,
+    pose: &AgentPose,
+    config: &SamplingConfig,
+) -> Vec<Proposal> {
+    let items = group(rays, explored, pose, config);
+    let chosen = match mode {
+        ActionMode::Explore => explore(items, config),
+        ActionMode::Approach => {
+            let kept: Vec<Item> = items
+                .into_iter()
+                .filter(|it| it.free_distance_m > 0.0)
+                .map(|it| Item { length_m: it.free_distance_m, ..it })
+                .collect();
+            sweep(&kept, config.goal_spacing_fraction * config.spacing_rad)
+        }
+    };
+    let mut chosen = chosen;
+    chosen.sort_by(|a, b| b.offset_rad.total_cmp(&a.offset_rad));
+    chosen
+        .into_iter()
+        .map(|it| Proposal {
+            action: PolarAction { r_m: it.length_m, theta_rad: it.theta_rad },
+            free_distance_m: it.free_distance_m,
+            explored: it.explored,
+        })
+        .collect()
+}
+
+/// Minimum r per θ, with offsets from the circular mean direction and explored flags, sorted by
+/// offset.
+fn group(
+    rays: &[FreeRay],
+    explored: &ExploredMap,
+    pose: &AgentPose,
+    config: &SamplingConfig,
+) -> Vec<Item> {
+    let valid: Vec<(Real, Real)> = rays
+        .iter()
+        .filter(|r| {
+            r.theta_rad.is_finite() && r.free_distance_m.is_finite() && r.free_distance_m >= 0.0
+        })
+        .map(|r| (wrap_angle(r.theta_rad), r.free_distance_m))
+        .collect();
+    let (s, c) = valid.iter().fold((0.0, 0.0), |(s, c), (t, _)| (s + t.sin(), c + t.cos()));
+    let mean = if s.hypot(c) > 1e-9 { s.atan2(c) } else { valid.first().map_or(0.0, |v| v.0) };
+    let mut items: Vec<Item> = valid
+        .into_iter()
+        .map(|(theta_rad, r)| Item {
+            theta_rad,
+            offset_rad: wrap_angle(theta_rad - mean),
+            free_distance_m: r,
+            length_m: r,
+            explored: false,
+        })
+        .collect();
+    items.sort_by(|a, b| {
+        a.offset_rad.total_cmp(&b.offset_rad).then(a.free_distance_m.total_cmp(&b.free_distance_m))
+    });
+    // Sorted by offset then r: the first of each equal-θ run has the minimum r.
+    items.dedup_by(|later, first| later.theta_rad == first.theta_rad);
+    for it in &mut items {
+        let yaw = pose.yaw_rad + it.theta_rad;
+        let d = config.explored_probe_fraction * it.free_distance_m;
+        let probe = Point3::new(
+            pose.position.x + d * yaw.cos(),
+            pose.position.y + d * yaw.sin(),
+            pose.position.z,
+        );
+        it.explored = explored.is_probe_explored(&probe);
+    }
+    items
+}
+
+fn explore(items: Vec<Item>, config: &SamplingConfig) -> Vec<Item> {
+    let kept: Vec<Item> = items
+        .into_iter()
+        .map(|it| Item { length_m: config.clip_fraction * it.free_distance_m, ..it })
+        .filter(|it| it.length_m > config.min_arrow_m)
+        .collect();
+    if kept.is_empty() {
+        return Vec::new();
+    }
+    let mut chosen = Vec::new();
+    if config.explore_bias > 0.0 {
+        let unexplored: Vec<Item> = kept.iter().copied().filter(|it| !it.explored).collect();
+        chosen = sweep(&unexplored, UNEXPLORED_SPACING_FACTOR * config.spacing_rad);
+        if !chosen.is_empty() {
+            let mut explored: Vec<Item> = kept.iter().copied().filter(|it| it.explored).collect();
+            explored.sort_by(longest_first);
+            let min_gap = config.explore_bias * config.spacing_rad;
+            for it in explored {
+                if chosen.iter().all(|c| wrap_angle(c.theta_rad - it.theta_rad).abs() > min_gap) {
+                    chosen.push(it);
+                }
+            }
+        }
+    }
+    if chosen.is_empty() {
+        chosen = sweep(&kept, config.spacing_rad);
+    }
+    for it in &mut chosen {
+        it.length_m = it.length_m.min(config.max_arrow_m);
+    }
+    chosen
+}
+
+/// Longest first; ties by smaller |offset|, then smaller θ.
+fn longest_first(a: &Item, b: &Item) -> Ordering {
+    b.length_m
+        .total_cmp(&a.length_m)
+        .then(a.offset_rad.abs().total_cmp(&b.offset_rad.abs()))
+        .then(a.theta_rad.total_cmp(&b.theta_rad))
+}
+
+/// Two-way sweep over `items` (sorted by offset): start at the longest, then add every item
+/// whose offset exceeds the last added one's by more than `spacing_rad`, in each direction.
+fn sweep(items: &[Item], spacing_rad: Real) -> Vec<Item> {
+    let Some(start) = (0..items.len()).min_by(|&a, &b| longest_first(&items[a], &items[b])) else {
+        return Vec::new();
+    };
+    let mut chosen = vec![items[start]];
+    let mut last = items[start].offset_rad;
+    for it in &items[start + 1..] {
+        if it.offset_rad - last > spacing_rad {
+            chosen.push(*it);
+            last = it.offset_rad;
+        }
+    }
+    let mut last = items[start].offset_rad;
+    for it in items[..start].iter().rev() {
+        if last - it.offset_rad > spacing_rad {
+            chosen.push(*it);
+            last = it.offset_rad;
+        }
+    }
+    chosen
+}
