@@ -211,3 +211,96 @@ impl ExploredMap {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ray(theta_rad: Real, free_distance_m: Real) -> FreeRay {
+        FreeRay { theta_rad, free_distance_m, boundary_pixel: None }
+    }
+
+    fn at(x: Real, y: Real) -> Point3 {
+        Point3::new(x, y, 0.0)
+    }
+
+    #[test]
+    fn a_stroke_reaches_the_probe_fraction_with_round_ends() {
+        let config = SamplingConfig::default();
+        let mut map = ExploredMap::new(config.explored_cell_m);
+        let pose = AgentPose::new(Point3::origin(), 0.0).unwrap();
+        // r = 1 m: the stroke runs to 0.8 m, 0.3 m wide on each side, round ends.
+        map.mark_rays(&pose, &[ray(0.0, 1.0)], &config);
+        assert!(map.is_explored(&at(0.5, 0.0)) && map.is_explored(&at(0.5, 0.22)));
+        assert!(!map.is_explored(&at(0.5, 0.36)));
+        assert!(map.is_explored(&at(1.04, 0.0)) && !map.is_explored(&at(1.16, 0.0)));
+        assert!(map.is_explored(&at(-0.24, 0.0)) && !map.is_explored(&at(-0.36, 0.0)));
+        // Capsule area (0.8·0.6 + π·0.3²) in 5 cm cells, within the boundary cells.
+        let expected = (0.8 * 0.6 + std::f64::consts::PI * 0.09) / 0.0025;
+        let count = map.explored_cell_count() as Real;
+        assert!((count - expected).abs() < 0.1 * expected, "{count} vs {expected}");
+    }
+
+    #[test]
+    fn long_rays_are_capped_at_the_max_arrow_and_heading_is_applied() {
+        let config = SamplingConfig::default();
+        let mut map = ExploredMap::new(config.explored_cell_m);
+        // Facing +Y; θ = +90° (left) points along −X.
+        let pose = AgentPose::new(at(2.0, 3.0), std::f64::consts::FRAC_PI_2).unwrap();
+        map.mark_rays(&pose, &[ray(std::f64::consts::FRAC_PI_2, 10.0)], &config);
+        assert!(map.is_explored(&at(2.0 - 1.95, 3.0)));
+        assert!(!map.is_explored(&at(2.0 - 2.1, 3.0)));
+        assert!(!map.is_explored(&at(2.0 + 0.5, 3.0)));
+    }
+
+    #[test]
+    fn grows_keeps_old_cells_and_counts_each_cell_once() {
+        let config = SamplingConfig::default();
+        let mut map = ExploredMap::new(config.explored_cell_m);
+        let rays: Vec<FreeRay> = (0..60).map(|k| ray(-1.0 + k as Real / 30.0, 2.5)).collect();
+        let here = AgentPose::new(Point3::origin(), 0.0).unwrap();
+        map.mark_rays(&here, &rays, &config);
+        let first = map.explored_cell_count();
+        map.mark_rays(&here, &rays, &config);
+        assert_eq!(map.explored_cell_count(), first, "repainting adds nothing");
+        let far = AgentPose::new(at(-40.0, 25.0), 2.0).unwrap();
+        map.mark_rays(&far, &rays, &config);
+        // A far fan (turned, so rasterised slightly differently) adds about as much.
+        let added = map.explored_cell_count() - first;
+        assert!(added.abs_diff(first) * 100 < first, "{added} vs {first}");
+        assert!(map.is_explored(&at(1.0, 0.0)) && map.is_explored(&at(-40.0, 25.0)));
+        map.clear();
+        assert_eq!(map.explored_cell_count(), 0);
+        assert!(!map.is_explored(&at(1.0, 0.0)));
+    }
+
+    #[test]
+    fn probe_needs_two_of_the_five_cross_cells() {
+        let mut map = ExploredMap::new(0.1);
+        map.paint_capsule((0.05, 0.05), (0.05, 0.05), 0.01); // one cell: (0, 0)
+        assert_eq!(map.explored_cell_count(), 1);
+        assert!(map.is_explored(&at(0.05, 0.05)));
+        assert!(!map.is_probe_explored(&at(0.05, 0.05)), "1 of 5");
+        map.paint_capsule((0.15, 0.05), (0.15, 0.05), 0.01); // and (1, 0)
+        assert!(map.is_probe_explored(&at(0.05, 0.05)) && map.is_probe_explored(&at(0.15, 0.05)));
+        assert!(!map.is_probe_explored(&at(0.25, 0.05)), "only (1, 0) of its cross");
+        assert!(!map.is_probe_explored(&at(Real::NAN, 0.0)) && !map.is_explored(&at(1e300, 0.0)));
+    }
+
+    #[test]
+    fn odd_inputs_are_harmless() {
+        let config = SamplingConfig::default();
+        let mut map = ExploredMap::new(-1.0);
+        assert_eq!(map.cell_m(), 0.05);
+        let pose = AgentPose::new(at(1e9, -1e9), 0.0).unwrap();
+        map.mark_rays(
+            &pose,
+            &[ray(Real::NAN, 1.0), ray(0.0, Real::INFINITY), ray(0.0, 1.0)],
+            &config,
+        );
+        assert!(map.is_explored(&at(1e9, -1e9)));
+        let home = AgentPose::new(Point3::origin(), 0.0).unwrap();
+        map.mark_rays(&home, &[ray(0.0, 1.0)], &config);
+        assert!(!map.is_explored(&at(0.0, 0.0)), "beyond the grid limit: not marked");
+    }
+}

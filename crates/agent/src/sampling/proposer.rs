@@ -207,3 +207,162 @@ fn sweep(items: &[Item], spacing_rad: Real) -> Vec<Item> {
     }
     chosen
 }
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    use super::*;
+
+    fn ray(theta_rad: Real, free_distance_m: Real) -> FreeRay {
+        FreeRay { theta_rad, free_distance_m, boundary_pixel: None }
+    }
+
+    fn origin() -> AgentPose {
+        AgentPose::new(Point3::origin(), 0.0).unwrap()
+    }
+
+    fn thetas(proposals: &[Proposal]) -> Vec<Real> {
+        proposals.iter().map(|p| p.action.theta_rad).collect()
+    }
+
+    fn close(a: &[Real], b: &[Real]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9)
+    }
+
+    /// Rays every 0.05 rad over [−1, 1], r = 3, with the longest (r = 4) at θ = 0.2.
+    fn fan() -> Vec<FreeRay> {
+        (0..=40)
+            .map(|k| {
+                let theta = -1.0 + 0.05 * Real::from(k);
+                ray(theta, if k == 24 { 4.0 } else { 3.0 })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn explore_clips_caps_and_drops_short_arrows() {
+        let config = SamplingConfig::default();
+        let map = ExploredMap::new(config.explored_cell_m);
+        // 0.66·1 = 0.66 ≤ 0.75 dropped; 0.66·2 = 1.32 kept; 0.66·5 = 3.3 capped at 1.7.
+        let rays = [ray(0.0, 1.0), ray(0.5, 2.0), ray(-0.5, 5.0)];
+        let out = propose(&rays, ActionMode::Explore, &map, &origin(), &config);
+        assert!(close(&thetas(&out), &[0.5, -0.5]), "{out:?}");
+        assert!((out[0].action.r_m - 1.32).abs() < 1e-12 && out[0].free_distance_m == 2.0);
+        assert!((out[1].action.r_m - 1.7).abs() < 1e-12 && out[1].free_distance_m == 5.0);
+        assert!(out.iter().all(|p| !p.explored));
+        // Nothing long enough: empty (the loop tries another view).
+        let short = [ray(0.0, 1.1), ray(0.3, 0.0)];
+        assert!(propose(&short, ActionMode::Explore, &map, &origin(), &config).is_empty());
+        assert!(propose(&[], ActionMode::Explore, &map, &origin(), &config).is_empty());
+    }
+
+    #[test]
+    fn explore_sweeps_both_ways_from_the_longest() {
+        let config = SamplingConfig::default();
+        let map = ExploredMap::new(config.explored_cell_m);
+        // All unexplored: spacing > 0.9·0.2194 = 0.1975, so every 0.2 rad from 0.2.
+        let out = propose(&fan(), ActionMode::Explore, &map, &origin(), &config);
+        let expected: Vec<Real> = (0..=10).map(|k| 1.0 - 0.2 * Real::from(k)).collect();
+        assert!(close(&thetas(&out), &expected), "{:?}", thetas(&out));
+        // explore_bias = 0: one sweep with spacing > 0.2194, i.e. every 0.25 rad from 0.2.
+        let unbiased = SamplingConfig { explore_bias: 0.0, ..config };
+        let out = propose(&fan(), ActionMode::Explore, &map, &origin(), &unbiased);
+        assert!(close(&thetas(&out), &[0.95, 0.7, 0.45, 0.2, -0.05, -0.3, -0.55, -0.8]));
+        assert!(out.iter().all(|p| (p.action.r_m - 1.7).abs() < 1e-12), "capped");
+    }
+
+    #[test]
+    fn minimum_distance_per_theta_is_used() {
+        let config = SamplingConfig::default();
+        let map = ExploredMap::new(config.explored_cell_m);
+        let rays = [ray(0.1, 3.0), ray(0.1, 1.5), ray(-0.4, 2.0)];
+        let out = propose(&rays, ActionMode::Explore, &map, &origin(), &config);
+        assert_eq!(out.len(), 2);
+        assert_eq!(out[0].free_distance_m, 1.5);
+    }
+
+    #[test]
+    fn explored_arrows_join_only_far_from_every_chosen_one() {
+        let config = SamplingConfig::default();
+        let mut map = ExploredMap::new(config.explored_cell_m);
+        // Earlier strokes (1.7 m long) cover the directions θ ∈ [0.6, 1.2].
+        let old: Vec<FreeRay> = (0..=12).map(|k| ray(0.6 + 0.05 * Real::from(k), 10.0)).collect();
+        map.mark_rays(&origin(), &old, &config);
+        // Candidates: r = 2 (probe at 1.6 m) every 0.05 rad over [−1.2, 1.2], longest at −0.5.
+        let rays: Vec<FreeRay> = (0..=48)
+            .map(|k| {
+                let theta = -1.2 + 0.05 * Real::from(k);
+                ray(theta, if k == 14 { 2.2 } else { 2.0 })
+            })
+            .collect();
+        let out = propose(&rays, ActionMode::Explore, &map, &origin(), &config);
+        let explored: Vec<&Proposal> = out.iter().filter(|p| p.explored).collect();
+        // Unexplored ones sweep up to 0.3 (at 1.6 m, θ ≥ 0.5 is within 0.3 m of a stroke); an
+        // explored one must be > 4·0.2194 = 0.878 rad from all of them: only θ = 1.2.
+        assert_eq!(explored.len(), 1, "{out:?}");
+        assert!((explored[0].action.theta_rad - 1.2).abs() < 1e-9);
+        let unexplored: Vec<Real> =
+            out.iter().filter(|p| !p.explored).map(|p| p.action.theta_rad).collect();
+        assert!(
+            close(&unexplored, &[0.3, 0.1, -0.1, -0.3, -0.5, -0.7, -0.9, -1.1]),
+            "{unexplored:?}"
+        );
+        // Everything explored: the plain sweep over all (spacing > 0.2194).
+        let all_old: Vec<FreeRay> =
+            (0..=48).map(|k| ray(-1.2 + 0.05 * Real::from(k), 10.0)).collect();
+        map.mark_rays(&origin(), &all_old, &config);
+        let out = propose(&rays, ActionMode::Explore, &map, &origin(), &config);
+        assert!(out.iter().all(|p| p.explored));
+        assert!(out.len() > 5);
+        for pair in out.windows(2) {
+            assert!(pair[0].action.theta_rad - pair[1].action.theta_rad > config.spacing_rad);
+        }
+    }
+
+    #[test]
+    fn approach_keeps_unclipped_lengths_and_finer_spacing() {
+        let config = SamplingConfig::default();
+        let map = ExploredMap::new(config.explored_cell_m);
+        // Every 0.05 rad; spacing > 0.45·0.2194 = 0.0987 keeps every other ray.
+        let rays: Vec<FreeRay> = (0..=10)
+            .map(|k| {
+                let r = [0.5, 0.0, 0.4, 9.0, 1.0, 3.0, 0.3, 0.0, 0.6, 0.2, 5.0][k as usize];
+                ray(-0.25 + 0.05 * Real::from(k), r)
+            })
+            .collect();
+        let out = propose(&rays, ActionMode::Approach, &map, &origin(), &config);
+        // From the longest (θ = −0.1, 9 m; 0.3 and 0.2 m rays stay: no minimum length): up
+        // 0.0 (0.1 away), then 0.1 has r = 0 and is dropped so 0.15, then 0.25; down −0.15 is
+        // only 0.05 away and −0.2 has r = 0, so −0.25.
+        let got: Vec<(Real, Real)> =
+            out.iter().map(|p| (p.action.theta_rad, p.action.r_m)).collect();
+        let want = [(0.25, 5.0), (0.15, 0.6), (0.0, 3.0), (-0.1, 9.0), (-0.25, 0.5)];
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for ((t, r), (wt, wr)) in got.iter().zip(want) {
+            assert!((t - wt).abs() < 1e-9 && (r - wr).abs() < 1e-12, "{got:?}");
+        }
+        assert!(out.iter().all(|p| p.action.r_m == p.free_distance_m));
+    }
+
+    #[test]
+    fn a_fan_across_the_back_sweeps_as_one() {
+        let config = SamplingConfig::default();
+        let map = ExploredMap::new(config.explored_cell_m);
+        // View 150 and 210 fans straddle ±π: θ = π − 0.5 … π + 0.5, wrapped.
+        let rays: Vec<FreeRay> =
+            (0..=20).map(|k| ray(wrap_angle(PI - 0.5 + 0.05 * Real::from(k)), 3.0)).collect();
+        let out = propose(&rays, ActionMode::Explore, &map, &origin(), &config);
+        assert!(out.len() >= 4, "{out:?}");
+        for (i, a) in out.iter().enumerate() {
+            for b in &out[i + 1..] {
+                let gap = wrap_angle(a.action.theta_rad - b.action.theta_rad).abs();
+                assert!(gap > 0.9 * config.spacing_rad, "{gap}");
+            }
+        }
+        // Left to right: each next one is clockwise (θ decreasing through the wrap).
+        for pair in out.windows(2) {
+            assert!(wrap_angle(pair[1].action.theta_rad - pair[0].action.theta_rad) < 0.0);
+        }
+    }
+}
