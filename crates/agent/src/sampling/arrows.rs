@@ -158,3 +158,165 @@ fn clip_segment(
     let at = |t: Real| Pixel::new(a.u + t * du, a.v + t * dv);
     (t0 <= t1 && t0.is_finite() && t1.is_finite()).then(|| (at(t0), at(t1)))
 }
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+    use rememnav_geometry::{CameraIntrinsics, CameraMount, Point3, PolarAction, ViewLabel};
+
+    use super::*;
+
+    fn setup() -> (Camera, AgentPose) {
+        let pose = AgentPose::new(Point3::new(1.0, 2.0, 0.0), 0.4).unwrap();
+        let intrinsics = CameraIntrinsics::new(160, 120, 79f64.to_radians()).unwrap();
+        let camera = Camera::for_view(intrinsics, &pose, &CameraMount::default(), ViewLabel::Deg30);
+        (camera, pose)
+    }
+
+    fn proposal(r_m: Real, theta_rad: Real) -> Proposal {
+        Proposal { action: PolarAction { r_m, theta_rad }, free_distance_m: r_m, explored: false }
+    }
+
+    /// θ (relative to the agent) whose 1.5 m end point projects at column `u`, by bisection.
+    fn theta_at_column(camera: &Camera, pose: &AgentPose, u: Real) -> Real {
+        let column = |theta: Real| {
+            let end = endpoint_in_world(pose, &PolarAction { r_m: 1.5, theta_rad: theta });
+            camera.project(&end).unwrap().pixel.u
+        };
+        let centre = -30f64.to_radians();
+        let (mut left, mut right) = (centre + 1.2, centre - 1.2); // u grows to the right
+        for _ in 0..60 {
+            let mid = 0.5 * (left + right);
+            if column(mid) < u { left = mid } else { right = mid }
+        }
+        0.5 * (left + right)
+    }
+
+    #[test]
+    fn numbers_run_left_to_right_and_skip_what_does_not_show() {
+        let (camera, pose) = setup();
+        let config = SamplingConfig::default();
+        let c = -30f64.to_radians();
+        // Given in arbitrary order; one behind the agent, one far outside the view.
+        let proposals = [
+            proposal(1.5, c - 0.3),
+            proposal(1.5, c + 2.5),
+            proposal(1.2, c + 0.3),
+            proposal(1.5, c + std::f64::consts::PI),
+            proposal(1.7, c),
+        ];
+        let out = number_candidates(&proposals, &camera, &pose, &config);
+        assert_eq!(out.iter().map(|c| c.number).collect::<Vec<_>>(), [1, 2, 3]);
+        let thetas: Vec<Real> = out.iter().map(|c| c.action.theta_rad).collect();
+        assert_eq!(thetas, [c + 0.3, c, c - 0.3]);
+        assert!(out.windows(2).all(|p| p[0].end_pixel.u < p[1].end_pixel.u));
+        let end = endpoint_in_world(&pose, &out[1].action);
+        assert_eq!(out[1].end_pixel, camera.project(&end).unwrap().pixel);
+        assert_eq!(out[0].free_distance_m, 1.2);
+    }
+
+    #[test]
+    fn ends_inside_the_edge_margin_are_dropped() {
+        let (camera, pose) = setup();
+        let config = SamplingConfig::default(); // 4 % of 160 px = 6.4 px
+        let proposals = [
+            proposal(1.5, theta_at_column(&camera, &pose, 5.0)),
+            proposal(1.5, theta_at_column(&camera, &pose, 8.0)),
+            proposal(1.5, theta_at_column(&camera, &pose, 152.0)),
+            proposal(1.5, theta_at_column(&camera, &pose, 155.0)),
+        ];
+        let out = number_candidates(&proposals, &camera, &pose, &config);
+        let columns: Vec<Real> = out.iter().map(|c| c.end_pixel.u.round()).collect();
+        assert_eq!(columns, [8.0, 152.0]);
+        let none = SamplingConfig { edge_margin_fraction: 0.0, ..config };
+        assert_eq!(number_candidates(&proposals, &camera, &pose, &none).len(), 4);
+    }
+
+    #[test]
+    fn drawing_puts_lines_circles_and_numbers_where_expected() {
+        let (camera, pose) = setup();
+        let black = RgbImage::filled(160, 120, [0, 0, 0]).unwrap();
+        let proposals = [proposal(1.5, -30f64.to_radians()), proposal(1.5, -0.2)];
+        let candidates = number_candidates(&proposals, &camera, &pose, &SamplingConfig::default());
+        assert_eq!(candidates.len(), 2);
+        let drawn = draw_candidates(&black, &camera, &pose, &candidates, None);
+        assert_eq!(black.get(0, 0), Some(&[0, 0, 0]), "the input is untouched");
+        // Candidate 2 is the centre ray: its end is on the middle column, its line vertical.
+        let centre = candidates.iter().find(|c| c.number == 2).unwrap();
+        let (u, v) = (centre.end_pixel.u, centre.end_pixel.v);
+        assert!((u - 80.0).abs() < 1e-6, "{u}");
+        // H = 120: s = 1/9, text "2" at scale 1 is 6×8 → radius 8/2 + ⌈15/9⌉ = 6, outline 1.
+        let px = |x: Real, y: Real| *drawn.get(x.floor() as u32, y.floor() as u32).unwrap();
+        assert_eq!(px(u + 4.5, v), CIRCLE_WHITE);
+        assert_eq!(px(u - 4.5, v), CIRCLE_WHITE);
+        assert_eq!(px(u + 6.4, v), ARROW_RED, "outline");
+        assert_eq!(px(u + 8.5, v), [0, 0, 0], "outside");
+        assert_eq!(px(u, v + 15.0), ARROW_RED, "the line below the circle");
+        assert_eq!(px(u + 3.0, v + 15.0), [0, 0, 0], "the line is 2 px wide");
+        let ink = (-3..3).flat_map(|dx| (-4..4).map(move |dy| (dx, dy)));
+        let black_ink = ink
+            .filter(|&(dx, dy)| px(u + Real::from(dx), v + Real::from(dy)) == NUMBER_BLACK)
+            .count();
+        assert!(black_ink >= 8, "the number is drawn inside the circle ({black_ink} px)");
+        // Highlight fills circle 2 green and leaves circle 1 white.
+        let lit = draw_candidates(&black, &camera, &pose, &candidates, Some(2));
+        let litpx = |x: Real, y: Real| *lit.get(x.floor() as u32, y.floor() as u32).unwrap();
+        assert_eq!(litpx(u + 4.5, v), HIGHLIGHT_GREEN);
+        let other = candidates[0].end_pixel;
+        assert_eq!(litpx(other.u + 4.5, other.v), CIRCLE_WHITE);
+    }
+
+    #[test]
+    fn circles_cover_lines_of_other_candidates() {
+        // Two arrows along the same direction: the long one's line passes under the short one's
+        // circle, which must stay white.
+        let (camera, pose) = setup();
+        let c = -30f64.to_radians();
+        let proposals = [proposal(1.0, c), proposal(2.5, c + 1e-4)];
+        let candidates = number_candidates(&proposals, &camera, &pose, &SamplingConfig::default());
+        let black = RgbImage::filled(160, 120, [0, 0, 0]).unwrap();
+        let drawn = draw_candidates(&black, &camera, &pose, &candidates, None);
+        let short = candidates.iter().find(|k| k.action.r_m == 1.0).unwrap().end_pixel;
+        let p = *drawn.get((short.u + 4.5) as u32, short.v as u32).unwrap();
+        assert_eq!(p, CIRCLE_WHITE);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn numbering_and_drawing_never_panic(
+            w in 1u32..64, h in 1u32..48, tilt in -1.5..1.5f64, yaw in -4.0..4.0f64,
+            view in 0usize..6,
+            raw in proptest::collection::vec((-1e6..1e6f64, -1e6..1e6f64, any::<u32>()), 0..40),
+            rs in proptest::collection::vec((0.0..50.0f64, -7.0..7.0f64), 0..40),
+            highlight in proptest::option::of(any::<u32>()),
+        ) {
+            let pose = AgentPose::new(Point3::new(3.0, -1.0, 0.0), yaw).unwrap();
+            let intrinsics = CameraIntrinsics::new(w, h, 79f64.to_radians()).unwrap();
+            let mount = CameraMount::new(0.88, tilt).unwrap();
+            let camera = Camera::for_view(intrinsics, &pose, &mount, ViewLabel::ALL[view]);
+            let proposals: Vec<Proposal> = rs.iter().map(|&(r, t)| proposal(r, t)).collect();
+            let numbered = number_candidates(&proposals, &camera, &pose, &SamplingConfig::default());
+            for (k, c) in numbered.iter().enumerate() {
+                prop_assert_eq!(c.number as usize, k + 1);
+            }
+            let mut candidates: Vec<Candidate> = raw
+                .iter()
+                .map(|&(u, v, number)| Candidate {
+                    number,
+                    action: PolarAction { r_m: 1.0, theta_rad: 0.0 },
+                    free_distance_m: 1.0,
+                    explored: false,
+                    end_pixel: Pixel::new(u, v),
+                })
+                .collect();
+            candidates.push(Candidate { end_pixel: Pixel::new(Real::NAN, 1.0), ..Candidate {
+                number: 1, action: PolarAction { r_m: 1.0, theta_rad: 0.0 }, free_distance_m: 1.0,
+                explored: true, end_pixel: Pixel::new(0.0, 0.0) } });
+            candidates.extend(numbered);
+            let rgb = RgbImage::filled(w, h, [10, 20, 30]).unwrap();
+            let out = draw_candidates(&rgb, &camera, &pose, &candidates, highlight);
+            prop_assert_eq!((out.width(), out.height()), (w, h));
+        }
+    }
+}
