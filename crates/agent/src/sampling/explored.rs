@@ -3,7 +3,7 @@
 //! Choices (compare with `shared/reference/vlm-navigators.md` §§ 1.5–1.6):
 //!
 //! * **Strokes.** Per traced ray, VLMnav paints a 0.6 m thick stroke from the agent to
-//!   `min(0.8·r, 1.7 m)`; we paint the capsule (round ends, as OpenCV's thick lines) of
+//!   `min(0.8·r, 1.7 m)`; we paint the capsule (round ends, as `OpenCV`'s thick lines) of
 //!   half-width `explored_stroke_half_width_m` from the agent's position to
 //!   `min(explored_probe_fraction·r, max_arrow_m)` along the ray: every cell whose centre lies
 //!   within the half-width of that segment. A ray with `r = 0` still marks the disc around the
@@ -257,7 +257,7 @@ mod tests {
     fn grows_keeps_old_cells_and_counts_each_cell_once() {
         let config = SamplingConfig::default();
         let mut map = ExploredMap::new(config.explored_cell_m);
-        let rays: Vec<FreeRay> = (0..60).map(|k| ray(-1.0 + k as Real / 30.0, 2.5)).collect();
+        let rays: Vec<FreeRay> = (0..60).map(|k| ray(-1.0 + Real::from(k) / 30.0, 2.5)).collect();
         let here = AgentPose::new(Point3::origin(), 0.0).unwrap();
         map.mark_rays(&here, &rays, &config);
         let first = map.explored_cell_count();

@@ -107,7 +107,7 @@ pub fn cast_rays(
 pub(crate) fn ray_start_pixel(camera: &Camera, origin: &Point3, far: &Point3) -> Option<Pixel> {
     let near = camera.camera_from_world() * origin;
     let far = camera.camera_from_world() * far;
-    if !(far.z > 0.0) {
+    if far.z.is_nan() || far.z <= 0.0 {
         return None;
     }
     let target = NEAR_DEPTH_FRACTION * far.z;
