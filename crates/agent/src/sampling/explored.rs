@@ -146,12 +146,21 @@ impl ExploredMap {
         if !empty && lo.0 >= old_lo.0 && lo.1 >= old_lo.1 && hi.0 <= old_hi.0 && hi.1 <= old_hi.1 {
             return;
         }
+        // Grow only the sides that must grow, by a margin of half the new extent (amortised
+        // doubling), shrunk so that the side stays within the limit.
         let grow = |a_lo: i64, a_hi: i64, b_lo: i64, b_hi: i64| -> (i64, i64) {
-            let (lo, hi) = if empty { (b_lo, b_hi) } else { (a_lo.min(b_lo), a_hi.max(b_hi)) };
+            if empty {
+                let margin =
+                    GROWTH_MARGIN_CELLS.min((MAX_GRID_SIDE_CELLS - (b_hi - b_lo + 1)).max(0) / 2);
+                return (b_lo - margin, b_hi + margin);
+            }
+            let (lo, hi) = (a_lo.min(b_lo), a_hi.max(b_hi));
             let margin = GROWTH_MARGIN_CELLS.max((hi - lo + 1) / 2);
-            // Keep within the size limit: the union itself must fit; the margin shrinks to fit.
             let margin = margin.min((MAX_GRID_SIDE_CELLS - (hi - lo + 1)).max(0) / 2);
-            (lo - margin, hi + margin)
+            (
+                if b_lo < a_lo { lo - margin } else { a_lo },
+                if b_hi > a_hi { hi + margin } else { a_hi },
+            )
         };
         let (x_lo, x_hi) = grow(old_lo.0, old_hi.0, lo.0, hi.0);
         let (y_lo, y_hi) = grow(old_lo.1, old_hi.1, lo.1, hi.1);
@@ -174,6 +183,9 @@ impl ExploredMap {
     }
 
     /// Marks every cell whose centre is within `half_width` of the segment `a`–`b` (metres).
+    ///
+    /// The capsule is convex, so each row of cells meets it in one run: the union of the row's
+    /// intersections with the two end discs and the rectangle between them.
     fn paint_capsule(&mut self, a: (Real, Real), b: (Real, Real), half_width: Real) {
         let c = self.cell_m;
         let bounds = (
@@ -187,28 +199,79 @@ impl ExploredMap {
             return;
         }
         self.cover(lo, hi);
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let len2 = dx * dx + dy * dy;
-        let r2 = half_width * half_width;
+        let capsule = Capsule::new(a, b, half_width);
         for j in lo.1..=hi.1 {
-            let py = (j as Real + 0.5) * c;
-            for i in lo.0..=hi.0 {
-                let px = (i as Real + 0.5) * c;
-                let t = if len2 > 0.0 {
-                    (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
-                if qx * qx + qy * qy <= r2
-                    && let Some(k) = self.index(i, j)
-                    && !self.cells[k]
-                {
-                    self.cells[k] = true;
-                    self.count += 1;
+            let y = (j as Real + 0.5) * c;
+            let Some((x_lo, x_hi)) = capsule.row(y) else {
+                continue;
+            };
+            // Cells whose centre (i + 0.5)·c lies in [x_lo, x_hi].
+            let i_lo = ((x_lo / c - 0.5).ceil() as i64).max(lo.0);
+            let i_hi = ((x_hi / c - 0.5).floor() as i64).min(hi.0);
+            if i_lo > i_hi {
+                continue;
+            }
+            let (Some(k_lo), Some(k_hi)) = (self.index(i_lo, j), self.index(i_hi, j)) else {
+                continue;
+            };
+            let run = &mut self.cells[k_lo..=k_hi];
+            self.count += run.iter().filter(|&&set| !set).count();
+            run.fill(true);
+        }
+    }
+}
+
+/// A stroke: the points within `r` of the segment `a`–`b`, with the segment's direction
+/// precomputed for the per-row intersections.
+struct Capsule {
+    a: (Real, Real),
+    b: (Real, Real),
+    r: Real,
+    /// Unit direction `a → b` and length; `None` for a point.
+    direction: Option<((Real, Real), Real)>,
+}
+
+impl Capsule {
+    fn new(a: (Real, Real), b: (Real, Real), r: Real) -> Self {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let length = (dx * dx + dy * dy).sqrt();
+        let direction = (length > 0.0).then(|| ((dx / length, dy / length), length));
+        Self { a, b, r, direction }
+    }
+
+    /// The x-interval of the row at height `y` inside the capsule, if any.
+    fn row(&self, y: Real) -> Option<(Real, Real)> {
+        let r = self.r;
+        let disc = |centre: (Real, Real)| {
+            let dy = y - centre.1;
+            let h2 = r * r - dy * dy;
+            (h2 >= 0.0).then(|| (centre.0 - h2.sqrt(), centre.0 + h2.sqrt()))
+        };
+        let mut run: Option<(Real, Real)> = None;
+        let mut join = |part: Option<(Real, Real)>| {
+            if let Some((l, h)) = part {
+                run = Some(run.map_or((l, h), |(rl, rh)| (rl.min(l), rh.max(h))));
+            }
+        };
+        join(disc(self.a));
+        join(disc(self.b));
+        if let Some(((ux, uy), length)) = self.direction {
+            // The rectangle: 0 ≤ along ≤ length and |across| ≤ r, each `k·x + m` on this row.
+            let along = (ux, uy * (y - self.a.1) - ux * self.a.0);
+            let across = (-uy, ux * (y - self.a.1) + uy * self.a.0);
+            let slab = |(k, m): (Real, Real), lo: Real, hi: Real| -> Option<(Real, Real)> {
+                if k.abs() < 1e-12 {
+                    return (lo..=hi).contains(&m).then_some((Real::NEG_INFINITY, Real::INFINITY));
                 }
+                let (p, q) = ((lo - m) / k, (hi - m) / k);
+                Some((p.min(q), p.max(q)))
+            };
+            if let (Some(s1), Some(s2)) = (slab(along, 0.0, length), slab(across, -r, r)) {
+                let (l, h) = (s1.0.max(s2.0), s1.1.min(s2.1));
+                join((l <= h && l.is_finite() && h.is_finite()).then_some((l, h)));
             }
         }
+        run
     }
 }
 
@@ -285,6 +348,48 @@ mod tests {
         assert!(map.is_probe_explored(&at(0.05, 0.05)) && map.is_probe_explored(&at(0.15, 0.05)));
         assert!(!map.is_probe_explored(&at(0.25, 0.05)), "only (1, 0) of its cross");
         assert!(!map.is_probe_explored(&at(Real::NAN, 0.0)) && !map.is_explored(&at(1e300, 0.0)));
+    }
+
+    /// The per-row runs mark exactly the cells whose centres are within the half-width.
+    #[test]
+    fn rows_match_the_brute_force_capsule() {
+        let cases = [
+            ((0.0, 0.0), (1.7, 0.0)),
+            ((0.0, 0.0), (0.0, -1.3)),
+            ((0.13, -0.4), (1.1, 0.97)),
+            ((2.0, 3.0), (2.0, 3.0)),
+            ((-1.0, 0.5), (-2.61, -0.2)),
+        ];
+        for (a, b) in cases {
+            let mut map = ExploredMap::new(0.05);
+            map.paint_capsule(a, b, 0.3);
+            let mut brute = 0;
+            for j in -100..100 {
+                for i in -100..100 {
+                    let (px, py) = ((Real::from(i) + 0.5) * 0.05, (Real::from(j) + 0.5) * 0.05);
+                    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+                    let len2 = dx * dx + dy * dy;
+                    let t = if len2 > 0.0 {
+                        (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
+                    let inside = qx * qx + qy * qy <= 0.09;
+                    // Cells right on the edge may go either way by rounding.
+                    let margin = (qx * qx + qy * qy).sqrt() - 0.3;
+                    if margin.abs() > 1e-9 {
+                        assert_eq!(
+                            map.is_explored(&at(px, py)),
+                            inside,
+                            "{a:?}–{b:?} at ({px}, {py})"
+                        );
+                    }
+                    brute += usize::from(inside);
+                }
+            }
+            assert!(map.explored_cell_count().abs_diff(brute) <= 2, "{a:?}–{b:?}");
+        }
     }
 
     #[test]
