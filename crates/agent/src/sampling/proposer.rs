@@ -12,7 +12,7 @@
 //! * **Explore.** `length = clip_fraction · r`, kept when `> min_arrow_m`; nothing kept → empty
 //!   (the loop then falls back to another view). With `explore_bias > 0`, the unexplored ones are
 //!   swept both ways from the longest with spacing `> 0.9 · spacing_rad`; then explored ones, longest
-//!   first (ties: smaller θ), are added when more than `explore_bias · spacing_rad` from every
+//!   first (ties as for the sweep start), are added when more than `explore_bias · spacing_rad` from every
 //!   chosen angle, **including explored ones added before** (VLMnav inserts a stale variable
 //!   here; the intent, and our behaviour, is to add the new θ). When nothing was chosen that way
 //!   (no unexplored ray, or `explore_bias = 0`), all kept candidates are swept with spacing
