@@ -296,7 +296,8 @@ mod tests {
             let mount = CameraMount::new(0.88, tilt).unwrap();
             let camera = Camera::for_view(intrinsics, &pose, &mount, ViewLabel::ALL[view]);
             let proposals: Vec<Proposal> = rs.iter().map(|&(r, t)| proposal(r, t)).collect();
-            let numbered = number_candidates(&proposals, &camera, &pose, &SamplingConfig::default());
+            let config = SamplingConfig::default();
+            let numbered = number_candidates(&proposals, &camera, &pose, &config);
             for (k, c) in numbered.iter().enumerate() {
                 prop_assert_eq!(c.number as usize, k + 1);
             }

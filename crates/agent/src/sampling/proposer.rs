@@ -13,8 +13,9 @@
 //!   (the loop then falls back to another view). With `explore_bias > 0`, the unexplored ones are
 //!   swept both ways from the longest with spacing `> 0.9 · spacing_rad`; then explored ones,
 //!   longest first (ties as for the sweep start), are added when more than
-//!   `explore_bias · spacing_rad` from every chosen angle, **including explored ones added before** (VLMnav inserts a stale variable
-//!   here; the intent, and our behaviour, is to add the new θ). When nothing was chosen that way
+//!   `explore_bias · spacing_rad` from every chosen angle, **including explored ones added
+//!   before** (VLMnav inserts a stale variable here; the intent, and our behaviour, is to add
+//!   the new θ). When nothing was chosen that way
 //!   (no unexplored ray, or `explore_bias = 0`), all kept candidates are swept with spacing
 //!   `> spacing_rad`. Lengths are capped at `max_arrow_m`.
 //! * **Approach.** No clipping, no cap, keep `r > 0`, one sweep with spacing

@@ -404,7 +404,8 @@ mod tests {
             let intrinsics = CameraIntrinsics::new(w, h, hfov_deg.to_radians()).unwrap();
             let pose = AgentPose::new(Point3::new(x, y, 0.0), yaw).unwrap();
             let view = ViewLabel::ALL[view];
-            let camera = Camera::for_view(intrinsics, &pose, &CameraMount::new(height, tilt).unwrap(), view);
+            let mount = CameraMount::new(height, tilt).unwrap();
+            let camera = Camera::for_view(intrinsics, &pose, &mount, view);
             let depth = floor_and_wall_depth(&camera, wall);
             let mut mask = navigability_mask(&depth, &camera, 0.0, 0.2).unwrap();
             for (k, flag) in mask.as_mut_slice().iter_mut().enumerate() {
@@ -415,7 +416,8 @@ mod tests {
             prop_assert!(out.len() <= rays);
             for ray in out {
                 prop_assert!(ray.free_distance_m.is_finite() && ray.free_distance_m >= 0.0);
-                prop_assert!(ray.theta_rad > -std::f64::consts::PI && ray.theta_rad <= std::f64::consts::PI);
+                let pi = std::f64::consts::PI;
+                prop_assert!(ray.theta_rad > -pi && ray.theta_rad <= pi);
             }
         }
     }
