@@ -123,7 +123,7 @@ fn observation(step: u32, pose: AgentPose, walls: [Real; 6]) -> Observation {
 
 const OPEN: [Real; 6] = [Real::INFINITY; 6];
 
-fn agent(script: &Arc<Script>, config: AgentConfig) -> Agent {
+fn new_agent(script: &Arc<Script>, config: AgentConfig) -> Agent {
     let reasoner: Arc<dyn Reasoner> = Arc::clone(script) as Arc<dyn Reasoner>;
     let mut agent = Agent::new(config, reasoner, Some(Arc::new(NoTags))).unwrap();
     agent.reset("bed", 7).unwrap();
@@ -141,7 +141,7 @@ fn origin(yaw_deg: Real) -> AgentPose {
 #[test]
 fn an_exploration_step_asks_navigate_then_select_and_stores_the_description() {
     let script = Arc::new(Script::default());
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();
     assert_eq!(
         script.calls(),
@@ -173,7 +173,7 @@ fn an_exploration_step_asks_navigate_then_select_and_stores_the_description() {
 fn a_verified_target_is_approached_and_its_arrow_end_becomes_a_goal_estimate() {
     let script = Arc::new(Script::default());
     script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg90, true, "a bed")));
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     // A wall (the "bed") 2.5 m away in view 90.
     let mut walls = OPEN;
     walls[ViewLabel::Deg90.index()] = 2.5;
@@ -208,7 +208,7 @@ fn a_rejected_claim_explores_and_without_verification_the_claim_is_approached() 
         rationale: "a sofa, not a bed".into(),
         raw: None,
     }));
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();
     assert!(!record.verified_target && record.trigger.is_some());
     assert_eq!(record.mode, Some(ActionMode::Explore));
@@ -218,7 +218,7 @@ fn a_rejected_claim_explores_and_without_verification_the_claim_is_approached() 
     config.modules.target_verification = false;
     let script = Arc::new(Script::default());
     script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg90, true, "a sofa")));
-    let mut agent = agent(&script, config);
+    let mut agent = new_agent(&script, config);
     let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();
     let calls = script.calls();
     assert!(!calls.iter().any(|c| c.starts_with("verify")), "{calls:?}");
@@ -239,7 +239,7 @@ fn a_direction_leading_back_to_a_stored_node_triggers_the_correction() {
         rationale: "been there".into(),
         raw: None,
     }));
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     // Step 0 at (2, 0); step 1 at the origin with heading 30°: view 30 looks along +X, at the
     // step-0 node 2 m ahead on open floor.
     let first = AgentPose::new(Point3::new(2.0, 0.0, 0.0), 0.0).unwrap();
@@ -261,7 +261,7 @@ fn a_direction_leading_back_to_a_stored_node_triggers_the_correction() {
     let mut config = AgentConfig::default();
     config.modules.memory_correction = false;
     let script = Arc::new(Script::default());
-    let mut agent = agent(&script, config);
+    let mut agent = new_agent(&script, config);
     block_on(agent.step(&observation(0, first, OPEN))).unwrap();
     let record = block_on(agent.step(&observation(1, origin(30.0), OPEN))).unwrap();
     assert!(record.trigger.is_none() && record.correction.is_none());
@@ -273,7 +273,7 @@ fn unusable_answers_fall_back_as_documented_and_are_counted() {
     let script = Arc::new(Script::default());
     script.navigate.lock().unwrap().push_back(Err(unusable(QueryKind::Navigate)));
     script.select.lock().unwrap().push_back(Err(unusable(QueryKind::SelectAction)));
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     // Every view but 270 has a wall 0.5 m away: the longest free ray is in view 270.
     let mut walls = [0.5; 6];
     walls[ViewLabel::Deg270.index()] = Real::INFINITY;
@@ -309,7 +309,7 @@ fn unusable_answers_fall_back_as_documented_and_are_counted() {
 fn a_view_without_candidates_falls_back_to_the_most_open_view() {
     let script = Arc::new(Script::default());
     script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg30, false, "a wall")));
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     let mut walls = [0.6; 6];
     walls[ViewLabel::Deg150.index()] = 4.0;
     let record = block_on(agent.step(&observation(0, origin(0.0), walls))).unwrap();
@@ -331,7 +331,7 @@ fn a_view_without_candidates_falls_back_to_the_most_open_view() {
 #[test]
 fn bad_observations_and_targets_are_refused_with_the_reason() {
     let script = Arc::new(Script::default());
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     let mut obs = observation(3, origin(0.0), OPEN);
     obs.views[2].depth = rememnav_geometry::DepthImage::filled(10, 10, 1.0).unwrap();
     let err = block_on(agent.step(&obs)).unwrap_err().to_string();
@@ -351,7 +351,7 @@ fn transport_errors_end_the_step() {
         message: "timed out after 60 s".into(),
         retry_after: None,
     }));
-    let mut agent = agent(&script, AgentConfig::default());
+    let mut agent = new_agent(&script, AgentConfig::default());
     let err = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap_err();
     assert!(err.to_string().contains("timed out"), "{err}");
 }

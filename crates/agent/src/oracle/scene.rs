@@ -287,10 +287,17 @@ mod tests {
             scene.farthest_floor_m
         );
         assert_eq!(scene.floor_fraction, mask.count_set() as Real / 1200.0);
-        // A wall 1.5 m ahead leaves less free space.
+        // A wall 1.5 m ahead leaves less free space: the floor ends at 1.5 m / cos(bearing), about
+        // 2 m in the lower corners of the tilted camera.
         let walled = observation(1.5);
         let mut near = ViewScene { farthest_floor_m: 0.0, floor_fraction: 0.0, ..scene.clone() };
         add_free_space(&mut near, &walled, 0.2, QueryKind::Navigate).unwrap();
-        assert!(near.farthest_floor_m < 2.0 && near.free_space_score() < scene.free_space_score());
+        assert!(
+            near.farthest_floor_m < 2.2 && near.free_space_score() < scene.free_space_score(),
+            "{} {} {}",
+            near.farthest_floor_m,
+            near.free_space_score(),
+            scene.free_space_score()
+        );
     }
 }

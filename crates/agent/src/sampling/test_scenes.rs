@@ -28,7 +28,7 @@ pub(crate) fn floor_and_wall_depth(camera: &Camera, wall_m: Real) -> DepthImage 
             let floor_t = if ray.z < 0.0 { -centre.z / ray.z } else { Real::INFINITY };
             let along = heading.dot(&ray);
             let wall_t = if along > 0.0 && wall_m.is_finite() {
-                (wall_m - heading.dot(&centre.coords)) / along
+                wall_m / along
             } else {
                 Real::INFINITY
             };
