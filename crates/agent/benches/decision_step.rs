@@ -21,7 +21,7 @@ const MAX_OBSERVATIONS: usize = 12;
 
 fn agent() -> Agent {
     let oracle = OracleConfig::default();
-    let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(oracle.clone()).unwrap());
+    let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(oracle).unwrap());
     let tagger: Arc<dyn Tagger> = Arc::new(OracleTagger::new(oracle).unwrap());
     Agent::new(AgentConfig::default(), reasoner, Some(tagger)).unwrap()
 }

@@ -17,12 +17,12 @@ use crate::backend::{
 use crate::config::AgentConfig;
 use crate::error::{AgentError, BackendError, QueryKind};
 use crate::record::{
-    Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode, StepImages, StepRecord,
-    TriggerRecord, secs,
+    ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
+    StepImages, StepRecord, TriggerRecord, secs,
 };
 use crate::sampling::{
-    Candidate, ExploredMap, FreeRay, cast_rays, draw_candidates, navigability_mask,
-    number_candidates, propose,
+    Candidate, ExploredMap, FreeRay, cast_rays, clip_rays_to_obstacles, draw_candidates,
+    navigability_mask, number_candidates, propose,
 };
 
 /// The ReMemNav agent: configuration, backends and the per-episode state (memory 𝓜, goal
@@ -233,14 +233,12 @@ impl Agent {
             Some(pair) => pair,
             None => self.mask(obs, view)?,
         };
-        let rays = cast_rays(
-            &obs.view(view).depth,
-            &mask,
-            &camera,
-            &obs.pose,
-            view,
-            &self.config.sampling,
-        );
+        let sampling = &self.config.sampling;
+        let depth = &obs.view(view).depth;
+        let mut rays = cast_rays(depth, &mask, &camera, &obs.pose, view, sampling);
+        if sampling.clip_to_obstacles {
+            clip_rays_to_obstacles(&mut rays, depth, &camera, &obs.pose, sampling);
+        }
         Ok(ViewSample { view, camera, rays })
     }
 
@@ -269,6 +267,44 @@ impl Agent {
             let db = wrap_angle(b.action.theta_rad - centre).abs();
             da.total_cmp(&db).then(b.action.r_m.total_cmp(&a.action.r_m))
         })
+    }
+
+    /// The numbered candidates of `sample` in `mode`; when there are none, the other views by
+    /// decreasing longest free ray, exploring (recorded as [`Fallback::NoCandidateInView`]).
+    /// Returns the view actually used and its candidates (empty when no view has any).
+    fn candidates_with_fallback(
+        &mut self,
+        obs: &Observation,
+        sample: ViewSample,
+        mode: ActionMode,
+        fallbacks: &mut Vec<Fallback>,
+        timings: &mut ModuleTimings,
+    ) -> Result<(ViewSample, Vec<Candidate>), AgentError> {
+        let begin = Instant::now();
+        let sampling = self.config.sampling;
+        let proposals = propose(&sample.rays, mode, &self.explored, &obs.pose, &sampling);
+        let candidates = number_candidates(&proposals, &sample.camera, &obs.pose, &sampling);
+        if !candidates.is_empty() {
+            timings.sampling_s += secs(begin.elapsed());
+            return Ok((sample, candidates));
+        }
+        let chosen = sample.view;
+        let mut found = None;
+        for other in self.views_by_free_space(obs, Some(chosen))? {
+            let p = propose(&other.rays, ActionMode::Explore, &self.explored, &obs.pose, &sampling);
+            let c = number_candidates(&p, &other.camera, &obs.pose, &sampling);
+            if !c.is_empty() {
+                self.explored.mark_rays(&obs.pose, &other.rays, &sampling);
+                found = Some((other, c));
+                break;
+            }
+        }
+        fallbacks.push(Fallback::NoCandidateInView {
+            view: chosen,
+            used: found.as_ref().map(|(s, _)| s.view),
+        });
+        timings.sampling_s += secs(begin.elapsed());
+        Ok(found.unwrap_or((sample, Vec::new())))
     }
 
     /// One decision step on `obs`: returns the record, whose `action` the caller executes.
@@ -303,6 +339,7 @@ impl Agent {
             mode: None,
             candidates: Vec::new(),
             selection: None,
+            approach: None,
             action: Action::Stop,
             goal_estimate: None,
             goal_buffer: GoalBufferRecord {
@@ -467,56 +504,28 @@ impl Agent {
             step: t,
         })?;
 
-        // 8. Action sampling in the final view (Eq. 10).
-        let mode = if verified { ActionMode::Approach } else { ActionMode::Explore };
+        // 8. Action sampling in the final view (Eq. 10) and selection (Eq. 11).
         let begin = Instant::now();
         let cached = initial_mask.filter(|_| final_direction == a_dir);
-        let mut sample = self.sample_view(obs, final_direction, cached)?;
+        let sample = self.sample_view(obs, final_direction, cached)?;
         self.explored.mark_rays(&obs.pose, &sample.rays, &self.config.sampling);
-        let proposals =
-            propose(&sample.rays, mode, &self.explored, &obs.pose, &self.config.sampling);
-        let mut candidates =
-            number_candidates(&proposals, &sample.camera, &obs.pose, &self.config.sampling);
-        let mut mode = mode;
-        if candidates.is_empty() {
-            // Fallback: the other views by longest free ray, exploring.
-            let chosen = sample.view;
-            let mut used = None;
-            for other in self.views_by_free_space(obs, Some(chosen))? {
-                let p = propose(
-                    &other.rays,
-                    ActionMode::Explore,
-                    &self.explored,
-                    &obs.pose,
-                    &self.config.sampling,
-                );
-                let c = number_candidates(&p, &other.camera, &obs.pose, &self.config.sampling);
-                if !c.is_empty() {
-                    used = Some(other.view);
-                    self.explored.mark_rays(&obs.pose, &other.rays, &self.config.sampling);
-                    (sample, candidates, mode) = (other, c, ActionMode::Explore);
-                    break;
-                }
-            }
-            fallbacks.push(Fallback::NoCandidateInView { view: chosen, used });
-        }
         timings.sampling_s += secs(begin.elapsed());
-        record.final_direction = Some(sample.view);
-        record.mode = Some(mode);
-
-        let action = if candidates.is_empty() {
-            // Nowhere to go with an arrow: a short move along the longest free ray seen.
-            let best = self
-                .views_by_free_space(obs, None)?
-                .into_iter()
-                .flat_map(|s| s.rays)
-                .max_by(|a, b| a.free_distance_m.total_cmp(&b.free_distance_m));
-            let theta = best.map_or(0.0, |r| r.theta_rad);
-            let r_m = self.config.sampling.fallback_move_m;
-            fallbacks.push(Fallback::NoCandidateAnywhere { r_m, theta_rad: theta });
-            PolarAction::new(r_m, theta)?
-        } else {
-            // Numbered arrows on the final view, then the selection query (Eq. 11).
+        let mut mode = if verified { ActionMode::Approach } else { ActionMode::Explore };
+        let (mut sample, mut candidates) =
+            self.candidates_with_fallback(obs, sample, mode, &mut fallbacks, &mut timings)?;
+        let action = loop {
+            if candidates.is_empty() {
+                // Nowhere to go with an arrow: a short move along the longest free ray seen.
+                let best = self
+                    .views_by_free_space(obs, None)?
+                    .into_iter()
+                    .flat_map(|s| s.rays)
+                    .max_by(|a, b| a.free_distance_m.total_cmp(&b.free_distance_m));
+                let theta = best.map_or(0.0, |r| r.theta_rad);
+                let r_m = self.config.sampling.fallback_move_m;
+                fallbacks.push(Fallback::NoCandidateAnywhere { r_m, theta_rad: theta });
+                break PolarAction::new(r_m, theta)?;
+            }
             let begin = Instant::now();
             let annotated = Arc::new(draw_candidates(
                 &obs.view(sample.view).rgb,
@@ -525,7 +534,7 @@ impl Agent {
                 &candidates,
                 None,
             ));
-            timings.drawing_s = secs(begin.elapsed());
+            timings.drawing_s += secs(begin.elapsed());
             let request = SelectActionRequest {
                 context,
                 observation: obs,
@@ -537,33 +546,52 @@ impl Agent {
             };
             let begin = Instant::now();
             let result = self.reasoner.select_action(&request).await;
-            timings.selection_s = secs(begin.elapsed());
-            let (answer, selection_record) = settle(result)?;
-            record.selection = Some(selection_record);
-            record.images.annotated = Some(annotated);
+            timings.selection_s += secs(begin.elapsed());
+            let (answer, mut selection) = settle(result)?;
+            if mode == ActionMode::Approach && answer.as_ref().is_some_and(|a| a.number == 0) {
+                // No arrow reaches the target (WMNav's GoalVLM answers 0): explore towards it.
+                record.approach = Some(ApproachRecord {
+                    view: sample.view,
+                    candidates: std::mem::take(&mut candidates),
+                    selection,
+                    annotated: Some(annotated),
+                });
+                mode = ActionMode::Explore;
+                (sample, candidates) =
+                    self.candidates_with_fallback(obs, sample, mode, &mut fallbacks, &mut timings)?;
+                continue;
+            }
             let chosen = answer.as_ref().and_then(|a| a.action_in(&candidates));
-            match chosen {
+            let action = match chosen {
                 Some(action) => action,
                 None => {
                     let fallback = Self::default_candidate(&candidates, sample.view);
                     let number = fallback.map_or(0, |c| c.number);
                     let reason = match &answer {
                         Some(a) => {
-                            format!("number {} is not among 1..={}", a.number, candidates.len())
+                            let reason = format!(
+                                "number {} is not among 1..={}",
+                                a.number,
+                                candidates.len()
+                            );
+                            selection.unusable = Some(reason.clone());
+                            reason
                         }
                         None => "unusable answer".into(),
                     };
-                    if let (Some(selection), Some(_)) = (&mut record.selection, &answer) {
-                        selection.unusable = Some(reason.clone());
-                    }
                     fallbacks.push(Fallback::UnusableAnswer {
                         query: QueryKind::SelectAction,
                         applied: format!("{reason}: arrow {number}, closest to the view's centre"),
                     });
                     fallback.map_or(PolarAction { r_m: 0.0, theta_rad: 0.0 }, |c| c.action)
                 }
-            }
+            };
+            record.selection = Some(selection);
+            record.images.annotated = Some(annotated);
+            break action;
         };
+        record.final_direction = Some(sample.view);
+        record.mode = Some(mode);
         record.candidates = candidates;
 
         // Goal estimate while approaching a verified target (Eq. 12–13).

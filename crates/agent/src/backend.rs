@@ -194,7 +194,9 @@ pub struct SelectActionRequest<'a> {
 /// m* (Eq. 11).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SelectActionAnswer {
-    /// The chosen arrow's number, 1..=N.
+    /// The chosen arrow's number, 1..=N. In [`ActionMode::Approach`], 0 means that no arrow
+    /// ends at the target (WMNav's `GoalVLM` answer 0): the agent then explores in the same view
+    /// and adds no goal estimate. In [`ActionMode::Explore`], 0 is not a valid answer.
     pub number: u32,
     /// Why.
     pub rationale: String,

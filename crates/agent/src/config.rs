@@ -65,6 +65,14 @@ pub struct SamplingConfig {
     pub goal_spacing_fraction: Real,
     /// Forward move (metres) when no candidate exists in any view. VLMnav's default: 0.2 m.
     pub fallback_move_m: Real,
+    /// Shorten rays at obstacles lower than the body that the floor mask sees under (tables,
+    /// chairs): see [`crate::sampling::clip_rays_to_obstacles`]. Not in the reference; `false`
+    /// reproduces it.
+    pub clip_to_obstacles: bool,
+    /// Radius of the agent's body for that clipping (metres). The paper's agent: 0.18 m.
+    pub body_radius_m: Real,
+    /// Height of the agent's body for that clipping (metres). The paper's agent: 0.88 m.
+    pub body_height_m: Real,
 }
 
 impl Default for SamplingConfig {
@@ -84,6 +92,9 @@ impl Default for SamplingConfig {
             edge_margin_fraction: 0.04,
             goal_spacing_fraction: 0.45,
             fallback_move_m: 0.2,
+            clip_to_obstacles: true,
+            body_radius_m: 0.18,
+            body_height_m: 0.88,
         }
     }
 }
@@ -197,6 +208,14 @@ impl AgentConfig {
         }
         fraction("sampling.goal_spacing_fraction", s.goal_spacing_fraction)?;
         positive("sampling.fallback_move_m", s.fallback_move_m)?;
+        positive("sampling.body_radius_m", s.body_radius_m)?;
+        if !(s.body_height_m.is_finite() && s.body_height_m > s.floor_tolerance_m) {
+            return bad(
+                "sampling.body_height_m",
+                "a number above sampling.floor_tolerance_m",
+                format!("{:?}", s.body_height_m),
+            );
+        }
         Ok(())
     }
 }

@@ -32,7 +32,10 @@
 //! 7. **Action sampling** (Eq. 10–11) in the final view ā: mask, rays, explored map, proposer
 //!    (explore, or approach when f̃ = 1), numbered arrows, select-action.
 //! 8. **Goal estimate** (Eq. 12–13) when approaching: the chosen arrow's end point, whether or
-//!    not the move will reach it (the motion stops at the obstacle, which is the point).
+//!    not the move will reach it (the motion stops at the obstacle, which is the point). When
+//!    the reasoner answers 0 to the approach query (no arrow ends at the target, as WMNav's
+//!    `GoalVLM` may), the step explores in the same view instead and adds no estimate
+//!    ([`ApproachRecord`]).
 //!
 //! # Fallbacks (each recorded as a [`Fallback`] in the step record)
 //!
@@ -71,7 +74,7 @@ pub use config::{AgentConfig, ModuleSwitches, SamplingConfig};
 pub use episode::{EpisodeEnd, EpisodeRun, run_episode};
 pub use error::{AgentError, BackendError, QueryKind};
 pub use record::{
-    Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode, StepImages, StepRecord,
-    TriggerRecord,
+    ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
+    StepImages, StepRecord, TriggerRecord,
 };
 pub use stats::{EpisodeStats, REVISIT_MIN_GAP_STEPS, REVISIT_RADIUS_M};

@@ -156,6 +156,21 @@ pub(crate) fn secs(d: Duration) -> f64 {
     d.as_secs_f64()
 }
 
+/// An approach query that found no arrow reaching the target (answer 0); the step then
+/// explored in the same view.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ApproachRecord {
+    /// The view.
+    pub view: ViewLabel,
+    /// The approach candidates offered.
+    pub candidates: Vec<Candidate>,
+    /// The select-action query and its answer (number 0).
+    pub selection: QueryRecord<SelectActionAnswer>,
+    /// The view with the approach arrows, as sent (not serialised).
+    #[serde(skip)]
+    pub annotated: Option<Arc<RgbImage>>,
+}
+
 /// The goal buffer after the step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GoalBufferRecord {
@@ -207,8 +222,10 @@ pub struct StepRecord {
     pub mode: Option<ActionMode>,
     /// The numbered candidates offered.
     pub candidates: Vec<Candidate>,
-    /// The select-action query.
+    /// The select-action query whose answer was executed.
     pub selection: Option<QueryRecord<SelectActionAnswer>>,
+    /// A declined approach (no arrow reached the target) before `selection`, when there was one.
+    pub approach: Option<ApproachRecord>,
     /// The action executed.
     pub action: Action,
     /// The goal estimate added this step (Eq. 12), when approaching.
@@ -229,6 +246,7 @@ pub struct StepRecord {
 impl StepRecord {
     /// The record with every timing set to zero: what must be identical across runs with the
     /// same seed.
+    #[must_use]
     pub fn without_timings(&self) -> Self {
         Self { timings: ModuleTimings::default(), ..self.clone() }
     }

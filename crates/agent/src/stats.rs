@@ -60,10 +60,8 @@ impl EpisodeStats {
             s.trigger_hits += u32::from(r.trigger.as_ref().is_some_and(|t| !t.hits.is_empty()));
             if let Some(c) = &r.correction {
                 s.corrections += 1;
-                let changed = c
-                    .answer
-                    .as_ref()
-                    .is_some_and(|a| Some(a.direction) != r.initial_direction);
+                let changed =
+                    c.answer.as_ref().is_some_and(|a| Some(a.direction) != r.initial_direction);
                 s.corrections_changed += u32::from(changed);
             }
             s.fallbacks += r.fallbacks.len() as u32;
@@ -71,7 +69,8 @@ impl EpisodeStats {
                 match f {
                     Fallback::UnusableAnswer { .. } => s.unusable_answers += 1,
                     Fallback::NoCandidateInView { .. } => s.no_candidate_views += 1,
-                    Fallback::TargetNotVerifiable { .. } | Fallback::NoCandidateAnywhere { .. } => {}
+                    Fallback::TargetNotVerifiable { .. } | Fallback::NoCandidateAnywhere { .. } => {
+                    }
                 }
             }
             let here = r.pose.position;

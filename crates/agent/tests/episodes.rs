@@ -111,11 +111,11 @@ impl Totals {
 }
 
 fn run(config: AgentConfig, oracle: &OracleConfig, cases: &[&Case]) -> Vec<Outcome> {
-    let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(oracle.clone()).unwrap());
+    let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(*oracle).unwrap());
     let tagger: Option<Arc<dyn Tagger>> = config
         .modules
         .semantic_grounding
-        .then(|| Arc::new(OracleTagger::new(oracle.clone()).unwrap()) as Arc<dyn Tagger>);
+        .then(|| Arc::new(OracleTagger::new(*oracle).unwrap()) as Arc<dyn Tagger>);
     let mut agent = Agent::new(config, reasoner, tagger).unwrap();
     let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
     cases
@@ -150,7 +150,7 @@ fn with_noise_off_the_agent_succeeds_on_most_episodes() {
     let oracle = OracleConfig { noise: OracleNoise::none(), ..OracleConfig::default() };
     let totals = Totals::of(&run(AgentConfig::default(), &oracle, &cases));
     println!("{}", totals.line("noise off, full agent"));
-    assert!(totals.sr() >= 0.6, "{}", totals.line("noise off"));
+    assert!(totals.sr() >= 0.8, "{}", totals.line("noise off"));
 }
 
 #[test]
@@ -186,8 +186,8 @@ fn the_same_seed_gives_identical_step_records() {
     let case = cases(1, 1)[0];
     let oracle = OracleConfig::default();
     let records = || {
-        let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(oracle.clone()).unwrap());
-        let tagger: Arc<dyn Tagger> = Arc::new(OracleTagger::new(oracle.clone()).unwrap());
+        let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(oracle).unwrap());
+        let tagger: Arc<dyn Tagger> = Arc::new(OracleTagger::new(oracle).unwrap());
         let mut agent = Agent::new(AgentConfig::default(), reasoner, Some(tagger)).unwrap();
         let mut env = SimEnvironment::new(
             Arc::clone(&case.runtime),

@@ -60,7 +60,10 @@ impl Reasoner for Script {
         let next = self.navigate.lock().unwrap().pop_front();
         Box::pin(async move { next.unwrap_or_else(|| Ok(nav(ViewLabel::Deg30, false, "room"))) })
     }
-    fn correct<'a>(&'a self, r: &'a CorrectRequest<'a>) -> BoxFuture<'a, BackendResult<CorrectAnswer>> {
+    fn correct<'a>(
+        &'a self,
+        r: &'a CorrectRequest<'a>,
+    ) -> BoxFuture<'a, BackendResult<CorrectAnswer>> {
         self.log(format!("correct {}", r.historical_description));
         let next = self.correct.lock().unwrap().pop_front();
         let keep = r.initial.direction;
@@ -70,7 +73,10 @@ impl Reasoner for Script {
             })
         })
     }
-    fn verify<'a>(&'a self, r: &'a VerifyRequest<'a>) -> BoxFuture<'a, BackendResult<VerifyAnswer>> {
+    fn verify<'a>(
+        &'a self,
+        r: &'a VerifyRequest<'a>,
+    ) -> BoxFuture<'a, BackendResult<VerifyAnswer>> {
         self.log(format!("verify {}", r.view));
         let next = self.verify.lock().unwrap().pop_front();
         Box::pin(async move {
@@ -145,7 +151,10 @@ fn an_exploration_step_asks_navigate_then_select_and_stores_the_description() {
     let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();
     assert_eq!(
         script.calls(),
-        ["navigate tags=true".to_owned(), format!("select 30 Explore n={}", record.candidates.len())]
+        [
+            "navigate tags=true".to_owned(),
+            format!("select 30 Explore n={}", record.candidates.len())
+        ]
     );
     assert!(!record.candidates.is_empty());
     assert_eq!(record.final_direction, Some(ViewLabel::Deg30));
@@ -156,7 +165,9 @@ fn an_exploration_step_asks_navigate_then_select_and_stores_the_description() {
     // Exploration arrows follow the view: θ within the ray span around −30°.
     for c in &record.candidates {
         assert!(c.action.r_m > 0.75 && c.action.r_m <= 1.7 + 1e-9, "{c:?}");
-        assert!((c.action.theta_rad + 30f64.to_radians()).abs() <= 1.5 * 39.5f64.to_radians() + 1e-9);
+        assert!(
+            (c.action.theta_rad + 30f64.to_radians()).abs() <= 1.5 * 39.5f64.to_radians() + 1e-9
+        );
     }
     assert_eq!(agent.memory().len(), 1);
     assert_eq!(agent.memory().latest().unwrap().description, "room");
@@ -280,7 +291,10 @@ fn unusable_answers_fall_back_as_documented_and_are_counted() {
     let record = block_on(agent.step(&observation(0, origin(0.0), walls))).unwrap();
     assert_eq!(record.initial_direction, Some(ViewLabel::Deg270));
     let navigate = record.navigate.as_ref().unwrap();
-    assert_eq!((navigate.unusable.as_deref(), navigate.raw.as_deref()), (Some("not json"), Some("hmm")));
+    assert_eq!(
+        (navigate.unusable.as_deref(), navigate.raw.as_deref()),
+        (Some("not json"), Some("hmm"))
+    );
     assert_eq!(record.fallbacks.len(), 2, "{:?}", record.fallbacks);
     assert!(matches!(
         record.fallbacks[1],
@@ -301,7 +315,11 @@ fn unusable_answers_fall_back_as_documented_and_are_counted() {
         raw: None,
     }));
     let record = block_on(agent.step(&observation(1, origin(0.0), OPEN))).unwrap();
-    assert!(record.fallbacks.iter().any(|f| matches!(f, Fallback::UnusableAnswer { applied, .. } if applied.contains("99"))));
+    assert!(
+        record.fallbacks.iter().any(
+            |f| matches!(f, Fallback::UnusableAnswer { applied, .. } if applied.contains("99"))
+        )
+    );
     assert!(record.selection.as_ref().unwrap().unusable.is_some());
 }
 
@@ -354,4 +372,31 @@ fn transport_errors_end_the_step() {
     let mut agent = new_agent(&script, AgentConfig::default());
     let err = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap_err();
     assert!(err.to_string().contains("timed out"), "{err}");
+}
+
+#[test]
+fn an_approach_answered_with_zero_explores_the_same_view_without_a_goal_estimate() {
+    let script = Arc::new(Script::default());
+    script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg90, true, "a bed far away")));
+    script.select.lock().unwrap().push_back(Ok(SelectActionAnswer {
+        number: 0,
+        rationale: "no arrow ends at the bed".into(),
+        raw: None,
+    }));
+    let mut agent = new_agent(&script, AgentConfig::default());
+    let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();
+    let calls = script.calls();
+    assert!(calls[2].starts_with("select 90 Approach"), "{calls:?}");
+    assert!(calls[3].starts_with("select 90 Explore"), "{calls:?}");
+    assert!(record.verified_target);
+    let approach = record.approach.as_ref().unwrap();
+    assert_eq!(approach.view, ViewLabel::Deg90);
+    assert!(!approach.candidates.is_empty() && approach.annotated.is_some());
+    assert_eq!(approach.selection.answer.as_ref().unwrap().number, 0);
+    assert_eq!(record.mode, Some(ActionMode::Explore));
+    assert!(record.goal_estimate.is_none() && agent.goal_buffer().is_empty());
+    assert_eq!(record.action, Action::Move(record.candidates[0].action));
+    // Exploration arrows are clipped and capped, unlike the approach ones.
+    assert!(record.candidates.iter().all(|c| c.action.r_m <= 1.7 + 1e-9));
+    assert!(record.fallbacks.is_empty());
 }

@@ -1,6 +1,8 @@
 //! [`OracleReasoner`]: the four VLM queries answered from the privileged semantic channel.
 
-use rememnav_geometry::{Camera, Observation, Pixel, Point3, Real, Vec3, ViewLabel, wrap_angle};
+use rememnav_geometry::{
+    Camera, Observation, Pixel, Point3, Real, Vec3, ViewLabel, endpoint_in_world, wrap_angle,
+};
 
 use super::config::OracleConfig;
 use super::noise::{Draws, Purpose};
@@ -310,18 +312,22 @@ impl OracleReasoner {
         Ok(answer)
     }
 
-    /// Bearing (radians, counter-clockwise from the heading) of what the oracle takes for the
-    /// target in `view`, with its category: the target's pixels, else the most similar
-    /// look-alike's.
-    fn object_bearing(
+    /// What the oracle takes for the target in `view` (the target's pixels, else the most
+    /// similar look-alike's): its bearing (radians, counter-clockwise from the heading), its
+    /// category and the world points of its pixels that have depth (at most
+    /// [`MAX_OBJECT_POINTS`], evenly subsampled).
+    fn object_in_view(
         observation: &Observation,
         view: ViewLabel,
         target: &str,
-    ) -> BackendResult<Option<(Real, String)>> {
+        lookalikes: bool,
+    ) -> BackendResult<Option<SeenObject>> {
         let (channel, image) = semantic_image(observation, view, QueryKind::SelectAction)?;
         let scene = view_semantics(observation, view, QueryKind::SelectAction)?;
         let category = if scene.fraction(target) > 0.0 {
             target.to_owned()
+        } else if !lookalikes {
+            return Ok(None);
         } else {
             match closest_lookalike(&scene, target, Real::MIN_POSITIVE) {
                 Some((c, _)) => c.to_owned(),
@@ -332,7 +338,7 @@ impl OracleReasoner {
             Camera::for_view(observation.intrinsics, &observation.pose, &observation.mount, view);
         let depth = &observation.view(view).depth;
         let width = image.width();
-        let (mut sum, mut hits) = (Vec3::zeros(), 0usize);
+        let mut points = Vec::new();
         let (mut column_sum, mut pixels) = (0.0, 0usize);
         for (i, &id) in image.as_slice().iter().enumerate() {
             if id == 0 || channel.category_of(id) != Some(category.as_str()) {
@@ -345,26 +351,37 @@ impl OracleReasoner {
                 && d > 0.0
                 && d.is_finite()
             {
-                sum += camera.unproject(Pixel::center_of(col, row), Real::from(d)).coords;
-                hits += 1;
+                points.push(camera.unproject(Pixel::center_of(col, row), Real::from(d)));
             }
         }
-        let bearing = if hits > 0 {
-            let centre = Point3::from(sum / hits as Real);
-            let rel = centre - observation.pose.position;
-            wrap_angle(rel.y.atan2(rel.x) - observation.pose.yaw_rad)
-        } else {
+        let bearing = if points.is_empty() {
             // No depth on the object: bearing of its mean column (ignores the tilt).
             let k = &observation.intrinsics;
             let u = column_sum / pixels.max(1) as Real;
             wrap_angle(-view.alpha_rad() - ((u - k.cx()) / k.fx()).atan())
+        } else {
+            let sum: Vec3 = points.iter().map(|p| p.coords).sum();
+            let centre = Point3::from(sum / points.len() as Real);
+            let rel = centre - observation.pose.position;
+            wrap_angle(rel.y.atan2(rel.x) - observation.pose.yaw_rad)
         };
-        Ok(Some((bearing, category)))
+        if points.len() > MAX_OBJECT_POINTS {
+            let stride = points.len().div_ceil(MAX_OBJECT_POINTS);
+            points = points.into_iter().step_by(stride).collect();
+        }
+        Ok(Some(SeenObject { bearing, category, points }))
     }
 
-    fn explore_choice(&self, request: &SelectActionRequest<'_>, draws: &Draws) -> (u32, String) {
+    /// Explore mode: the long arrow best aligned with `toward` (the target's bearing when it is
+    /// in view, else the view's centre line θ = −α).
+    fn explore_choice(
+        &self,
+        request: &SelectActionRequest<'_>,
+        draws: &Draws,
+        toward: Option<Real>,
+    ) -> (u32, String) {
         let sigma = self.config.noise.select_noise_rad;
-        let centre = wrap_angle(-request.view.alpha_rad());
+        let centre = toward.unwrap_or_else(|| wrap_angle(-request.view.alpha_rad()));
         let half_fov = request.observation.intrinsics.hfov_rad() / 2.0;
         let longest = request.candidates.iter().map(|c| c.action.r_m).fold(0.0, Real::max);
         let score = |c: &Candidate| {
@@ -401,29 +418,61 @@ impl OracleReasoner {
         let draws = self.draws(request.context, QueryKind::SelectAction);
         let target = category_for_name(request.target);
         let (number, rationale) = match request.mode {
-            ActionMode::Explore => self.explore_choice(request, &draws),
+            ActionMode::Explore => {
+                let seen = Self::object_in_view(request.observation, request.view, &target, false)?;
+                let (number, why) = self.explore_choice(request, &draws, seen.map(|o| o.bearing));
+                (number, why)
+            }
             ActionMode::Approach => {
-                match Self::object_bearing(request.observation, request.view, &target)? {
-                    Some((bearing, category)) => {
-                        let noisy = bearing
+                match Self::object_in_view(request.observation, request.view, &target, true)? {
+                    Some(object) => {
+                        let noisy = object.bearing
                             + self.config.noise.select_noise_rad * draws.normal(Purpose::Select, 0);
-                        let best = best_by(request.candidates, |c| {
-                            -wrap_angle(c.action.theta_rad - noisy).abs()
-                        });
-                        let seen = if category == target {
+                        let seen = if object.category == target {
                             String::new()
                         } else {
-                            format!(" (oracle: a {})", words(&category))
+                            format!(" (oracle: a {})", words(&object.category))
                         };
-                        (
-                            best.number,
-                            format!("arrow {} points at the {}{seen}", best.number, words(&target)),
-                        )
+                        // Only arrows that end within reach of the object localise it (WMNav's
+                        // GoalVLM: "close enough that a person standing there could touch it");
+                        // when none does, answer 0 and let the agent explore towards it.
+                        let reach = |c: &Candidate| {
+                            let end = endpoint_in_world(&request.observation.pose, &c.action);
+                            object
+                                .points
+                                .iter()
+                                .map(|p| (p - end).xy().norm())
+                                .fold(Real::INFINITY, Real::min)
+                        };
+                        let reaching: Vec<Candidate> = request
+                            .candidates
+                            .iter()
+                            .filter(|c| reach(c) <= REACH_M)
+                            .copied()
+                            .collect();
+                        if reaching.is_empty() {
+                            (
+                                0,
+                                format!(
+                                    "no arrow ends next to the {}{seen}; none fits",
+                                    words(&target)
+                                ),
+                            )
+                        } else {
+                            let best = best_by(&reaching, |c| {
+                                -wrap_angle(c.action.theta_rad - noisy).abs()
+                            });
+                            (
+                                best.number,
+                                format!(
+                                    "arrow {} ends next to the {}{seen}",
+                                    best.number,
+                                    words(&target)
+                                ),
+                            )
+                        }
                     }
-                    None => {
-                        let (number, why) = self.explore_choice(request, &draws);
-                        (number, format!("no {} in view; {why}", words(&target)))
-                    }
+                    None => (0, format!("no {} in view; none fits", words(&target))),
                 }
             }
         };
@@ -458,6 +507,20 @@ fn closest_lookalike(
 }
 
 /// The candidate with the highest score (the lowest number on ties). `candidates` is non-empty.
+/// What the oracle sees of an object in one view.
+struct SeenObject {
+    bearing: Real,
+    category: String,
+    points: Vec<Point3>,
+}
+
+/// At most this many object points are kept for the reach test.
+const MAX_OBJECT_POINTS: usize = 512;
+
+/// An approach arrow localises the object when its end lies within this planar distance of one
+/// of the object's points (metres).
+const REACH_M: Real = 1.0;
+
 fn best_by(candidates: &[Candidate], score: impl Fn(&Candidate) -> Real) -> &Candidate {
     let mut best = &candidates[0];
     let mut best_score = score(best);

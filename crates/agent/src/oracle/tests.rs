@@ -455,6 +455,12 @@ async fn approach_picks_the_arrow_pointing_at_the_target() {
         select(&r, &obs, ctx(0, 0), ViewLabel::Deg90, &candidates, "bed", ActionMode::Approach)
             .await;
     assert_eq!(number.unwrap(), 3);
+    // Arrows that end away from the bed (to the agent's left, the bed is to its right) do not
+    // localise it: the oracle answers 0.
+    let short = [candidate(1, 90.0, 1.0, false), candidate(2, 60.0, 1.0, false)];
+    let number =
+        select(&r, &obs, ctx(0, 0), ViewLabel::Deg90, &short, "bed", ActionMode::Approach).await;
+    assert_eq!(number.unwrap(), 0);
     // A verified look-alike is approached as the target: the sofa spans columns 8..24 of view
     // 210, centred on its axis (bearing −210° = +150°).
     let candidates = [
@@ -482,10 +488,17 @@ async fn explore_prefers_the_aligned_long_unexplored_arrow() {
         select(&r, &obs, ctx(0, 0), ViewLabel::Deg30, &candidates, "bed", ActionMode::Explore)
             .await;
     assert_eq!(number.unwrap(), 1);
+    // No toilet in view 90: the arrow best aligned with the view's centre (−90°) wins.
+    let number =
+        select(&r, &obs, ctx(0, 0), ViewLabel::Deg90, &candidates, "toilet", ActionMode::Explore)
+            .await;
+    assert_eq!(number.unwrap(), 2);
+    // The bed in view 90 (bearing ≈ −112°) pulls the choice to arrow 4 (−130°, 18° off) over
+    // arrow 2 (−88°, 24° off).
     let number =
         select(&r, &obs, ctx(0, 0), ViewLabel::Deg90, &candidates, "bed", ActionMode::Explore)
             .await;
-    assert_eq!(number.unwrap(), 2);
+    assert_eq!(number.unwrap(), 4);
 }
 
 #[tokio::test]

@@ -4,11 +4,13 @@
 //! 1. [`navigability_mask`]: floor pixels from depth.
 //! 2. Rays over ±1.5·HFOV/2, traced in image space from the agent's floor point to the
 //!    obstacle boundary, give each direction's free distance.
+//!    [`clip_rays_to_obstacles`] then shortens rays that run under furniture (our addition).
 //! 3. The proposer keeps spaced arrows (explore: 0.66·free, ≤ 1.7 m, > 0.75 m, biased towards
 //!    unexplored directions; approach: unclipped, finer spacing).
 //! 4. Arrows whose ends project inside the image are numbered 1..N left to right and drawn.
 
 mod arrows;
+mod clearance;
 mod explored;
 mod navigability;
 mod proposer;
@@ -19,6 +21,7 @@ pub(crate) mod test_scenes;
 pub use arrows::{
     ARROW_RED, CIRCLE_WHITE, HIGHLIGHT_GREEN, NUMBER_BLACK, draw_candidates, number_candidates,
 };
+pub use clearance::clip_rays_to_obstacles;
 pub use explored::{ExploredMap, MAX_GRID_SIDE_CELLS};
 pub use navigability::navigability_mask;
 pub use proposer::{Proposal, propose};

@@ -27,11 +27,8 @@ pub(crate) fn floor_and_wall_depth(camera: &Camera, wall_m: Real) -> DepthImage 
             let ray = world_from_camera.rotation * ray_in_camera;
             let floor_t = if ray.z < 0.0 { -centre.z / ray.z } else { Real::INFINITY };
             let along = heading.dot(&ray);
-            let wall_t = if along > 0.0 && wall_m.is_finite() {
-                wall_m / along
-            } else {
-                Real::INFINITY
-            };
+            let wall_t =
+                if along > 0.0 && wall_m.is_finite() { wall_m / along } else { Real::INFINITY };
             let t = floor_t.min(wall_t);
             data.push(if t.is_finite() && t > 0.0 && t <= MAX_DEPTH_M { t as f32 } else { 0.0 });
         }
