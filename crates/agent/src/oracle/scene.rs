@@ -1,7 +1,7 @@
 //! What the privileged channel says each view shows: category pixel counts, the floor from the
 //! navigability mask, and the text descriptions built from them.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use rememnav_geometry::{
@@ -11,7 +11,6 @@ use rememnav_geometry::{
 use super::priors::{infer_room, is_structure, words};
 use crate::backend::BackendResult;
 use crate::error::{BackendError, QueryKind};
-use crate::sampling::navigability_mask;
 
 /// Free-space samples per image row and column at most (the floor distance is sampled, not
 /// computed for every pixel).
@@ -125,22 +124,31 @@ pub(crate) fn view_semantics(
     query: QueryKind,
 ) -> BackendResult<ViewScene> {
     let (channel, image) = semantic_image(observation, view, query)?;
-    // Instances come in runs along rows: count runs, not pixels, in the map.
-    let mut by_instance: HashMap<u32, usize> = HashMap::new();
+    // Instances come in runs along rows: count runs, not pixels. Ids index the category table,
+    // so a dense histogram serves (ids beyond it have no category and are skipped).
+    let known = channel.instance_categories.len();
+    let mut histogram = vec![0usize; known];
+    let mut add = |id: u32, n: usize| {
+        if let Some(slot) = histogram.get_mut(id as usize) {
+            *slot += n;
+        }
+    };
     let mut run = (0u32, 0usize);
     for &id in image.as_slice() {
         if id == run.0 {
             run.1 += 1;
         } else {
             if run.0 != 0 {
-                *by_instance.entry(run.0).or_default() += run.1;
+                add(run.0, run.1);
             }
             run = (id, 1);
         }
     }
     if run.0 != 0 {
-        *by_instance.entry(run.0).or_default() += run.1;
+        add(run.0, run.1);
     }
+    let by_instance =
+        histogram.iter().enumerate().filter(|&(_, &n)| n > 0).map(|(id, &n)| (id as u32, n));
     let mut by_category: BTreeMap<&str, usize> = BTreeMap::new();
     for (id, n) in by_instance {
         if let Some(category) = channel.category_of(id) {
@@ -179,37 +187,57 @@ pub(crate) fn add_free_space(
     let camera =
         Camera::for_view(observation.intrinsics, &observation.pose, &observation.mount, scene.view);
     let floor_z = observation.pose.position.z;
-    let mask =
-        navigability_mask(&view.depth, &camera, floor_z, floor_tolerance_m).map_err(|e| {
-            BackendError::Unsupported { query, message: format!("view {}: {e}", scene.view) }
-        })?;
-    scene.floor_fraction = mask.count_set() as Real / scene.pixel_count.max(1) as Real;
-    let (w, h) = (mask.width(), mask.height());
+    let k = camera.intrinsics();
+    let (w, h) = (k.width(), k.height());
+    if view.depth.width() != w || view.depth.height() != h {
+        return Err(BackendError::Unsupported {
+            query,
+            message: format!(
+                "view {}: depth image is {}×{} but the camera is {w}×{h}",
+                scene.view,
+                view.depth.width(),
+                view.depth.height()
+            ),
+        });
+    }
+    // The navigability test (as [`crate::sampling::navigability_mask`]) on a grid of at most
+    // FLOOR_SAMPLES_PER_SIDE² pixels: the floor fraction and the farthest floor point need no
+    // more, and a full-resolution mask of six views costs most of a decision step.
     let stride_u = (w / FLOOR_SAMPLES_PER_SIDE).max(1);
     let stride_v = (h / FLOOR_SAMPLES_PER_SIDE).max(1);
     // World point = c + d·R·((u − cx)/fx, (v − cy)/fy, 1), written out per row and column (as
     // in the navigability mask) rather than unprojecting every pixel.
-    let k = camera.intrinsics();
     let world_from_camera = camera.world_from_camera();
     let r = world_from_camera.rotation.to_rotation_matrix();
     let r = r.matrix();
+    let centre_z = world_from_camera.translation.vector.z;
     let offset = world_from_camera.translation.vector - observation.pose.position.coords;
     let mut farthest: Real = 0.0;
+    let (mut samples, mut floor) = (0usize, 0usize);
     for row in (0..h).step_by(stride_v as usize) {
         let b = (Real::from(row) + 0.5 - k.cy()) / k.fy();
         let (row_x, row_y) = (r[(0, 1)] * b + r[(0, 2)], r[(1, 1)] * b + r[(1, 2)]);
+        let row_z = r[(2, 1)] * b + r[(2, 2)];
+        let depths = view.depth.row(row);
         for col in (0..w).step_by(stride_u as usize) {
-            if !mask.get(col, row) {
+            samples += 1;
+            let d = depths[col as usize];
+            if !(d > 0.0 && d.is_finite()) {
                 continue;
             }
-            let Some(&d) = view.depth.get(col, row) else { continue };
             let a = (Real::from(col) + 0.5 - k.cx()) / k.fx();
             let d = Real::from(d);
+            let height = centre_z + d * (r[(2, 0)] * a + row_z);
+            if (height - floor_z).abs() >= floor_tolerance_m {
+                continue;
+            }
+            floor += 1;
             let x = offset.x + d * (r[(0, 0)] * a + row_x);
             let y = offset.y + d * (r[(1, 0)] * a + row_y);
             farthest = farthest.max(x.hypot(y));
         }
     }
+    scene.floor_fraction = floor as Real / samples.max(1) as Real;
     scene.farthest_floor_m = farthest;
     Ok(())
 }
@@ -239,6 +267,7 @@ mod tests {
     };
 
     use super::*;
+    use crate::sampling::navigability_mask;
     use crate::sampling::test_scenes::floor_and_wall_depth;
 
     fn observation(wall_m: Real) -> Observation {

@@ -19,7 +19,7 @@ use crate::sampling::FreeRay;
 const BINS: usize = 720;
 
 /// Pixels are sampled on a grid with this stride in both directions.
-const STRIDE: usize = 2;
+const STRIDE: usize = 3;
 
 /// Shortens each ray of `rays` (traced in the view of `camera`) to the nearest obstacle point in
 /// its body corridor, when that is nearer than its floor boundary.
@@ -155,7 +155,7 @@ mod tests {
         let before = rays.clone();
         clip_rays_to_obstacles(&mut rays, &depth, &camera, &pose, &config);
         // Clipped where the body's front touches the top's near edge, 2 m − 0.18 m = 1.82 m.
-        // The top is seen almost edge-on (1 px ≈ 0.23 m of depth at 2 m) and sampled every 2
+        // The top is seen almost edge-on (1 px ≈ 0.23 m of depth at 2 m) and sampled every 3
         // rows, so the nearest sampled point may lie up to ~0.5 m behind the edge.
         let free = rays[centre].free_distance_m;
         assert!((1.75..2.35).contains(&free), "{free}");
