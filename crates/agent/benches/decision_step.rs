@@ -17,7 +17,7 @@ use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment, builtin};
 
 /// Observations at most this many per episode are kept (each holds six 640×480 RGB-D-semantic
 /// views, about 20 MB).
-const MAX_OBSERVATIONS: usize = 12;
+const MAX_OBSERVATIONS: usize = 8;
 
 fn agent() -> Agent {
     let oracle = OracleConfig::default();
@@ -26,7 +26,7 @@ fn agent() -> Agent {
     Agent::new(AgentConfig::default(), reasoner, Some(tagger)).unwrap()
 }
 
-/// The observation sequences of two episodes of built-in house 1 at the paper's 640×480.
+/// The observation sequences of four episodes of built-in house 1 at the paper's 640×480.
 fn sequences(rt: &tokio::runtime::Runtime) -> Vec<(String, Vec<Observation>)> {
     let seed = builtin::SCENE_SEEDS[0];
     let scene = Arc::new(builtin::scene(seed).unwrap());
@@ -34,7 +34,7 @@ fn sequences(rt: &tokio::runtime::Runtime) -> Vec<(String, Vec<Observation>)> {
     let sim = SimConfig::default();
     let runtime = Arc::new(SceneRuntime::new(scene, &sim).unwrap());
     let mut agent = agent();
-    episodes.episodes[..2]
+    episodes.episodes[..4]
         .iter()
         .map(|episode| {
             let goals = &episodes.goals[&episode.object_category];

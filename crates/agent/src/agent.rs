@@ -71,7 +71,11 @@ fn settle<A: Clone>(
     }
 }
 
+/// The views sampled so far in a step, by [`ViewLabel::index`].
+type SampleCache = [Option<ViewSample>; 6];
+
 /// A view's sampling result.
+#[derive(Clone)]
 struct ViewSample {
     view: ViewLabel,
     camera: Camera,
@@ -242,17 +246,25 @@ impl Agent {
         Ok(ViewSample { view, camera, rays })
     }
 
-    /// The views other than `except`, by decreasing longest free ray (ties: view order).
+    /// The views other than `except`, by decreasing longest free ray (ties: view order). Views
+    /// are sampled once per step: `cache` holds what this step already computed.
     fn views_by_free_space(
         &self,
         obs: &Observation,
         except: Option<ViewLabel>,
+        cache: &mut SampleCache,
     ) -> Result<Vec<ViewSample>, AgentError> {
         let mut samples = Vec::with_capacity(6);
         for view in ViewLabel::ALL {
-            if Some(view) != except {
-                samples.push(self.sample_view(obs, view, None)?);
+            if Some(view) == except {
+                continue;
             }
+            let slot = &mut cache[view.index()];
+            let sample = match slot {
+                Some(sample) => sample.clone(),
+                None => slot.insert(self.sample_view(obs, view, None)?).clone(),
+            };
+            samples.push(sample);
         }
         samples.sort_by(|a, b| b.longest_free_m().total_cmp(&a.longest_free_m()));
         Ok(samples)
@@ -279,6 +291,7 @@ impl Agent {
         mode: ActionMode,
         fallbacks: &mut Vec<Fallback>,
         timings: &mut ModuleTimings,
+        cache: &mut SampleCache,
     ) -> Result<(ViewSample, Vec<Candidate>), AgentError> {
         let begin = Instant::now();
         let sampling = self.config.sampling;
@@ -290,7 +303,7 @@ impl Agent {
         }
         let chosen = sample.view;
         let mut found = None;
-        for other in self.views_by_free_space(obs, Some(chosen))? {
+        for other in self.views_by_free_space(obs, Some(chosen), cache)? {
             let p = propose(&other.rays, ActionMode::Explore, &self.explored, &obs.pose, &sampling);
             let c = number_candidates(&p, &other.camera, &obs.pose, &sampling);
             if !c.is_empty() {
@@ -322,6 +335,7 @@ impl Agent {
         let context = QueryContext { episode_seed: self.episode_seed, step: t };
         let mut timings = ModuleTimings::default();
         let mut fallbacks = Vec::new();
+        let mut cache: SampleCache = Default::default();
         let goal_distance = self.goals.planar_distance(&position);
         let mut record = StepRecord {
             step: t,
@@ -403,7 +417,7 @@ impl Agent {
             None => {
                 // Documented default: the view with the longest free ray, target not visible.
                 let begin = Instant::now();
-                let best = self.views_by_free_space(obs, None)?;
+                let best = self.views_by_free_space(obs, None, &mut cache)?;
                 timings.sampling_s += secs(begin.elapsed());
                 let direction = best.first().map_or(ViewLabel::Deg30, |s| s.view);
                 fallbacks.push(Fallback::UnusableAnswer {
@@ -507,17 +521,27 @@ impl Agent {
         // 8. Action sampling in the final view (Eq. 10) and selection (Eq. 11).
         let begin = Instant::now();
         let cached = initial_mask.filter(|_| final_direction == a_dir);
-        let sample = self.sample_view(obs, final_direction, cached)?;
+        let sample = match &cache[final_direction.index()] {
+            Some(sample) => sample.clone(),
+            None => self.sample_view(obs, final_direction, cached)?,
+        };
+        cache[final_direction.index()] = Some(sample.clone());
         self.explored.mark_rays(&obs.pose, &sample.rays, &self.config.sampling);
         timings.sampling_s += secs(begin.elapsed());
         let mut mode = if verified { ActionMode::Approach } else { ActionMode::Explore };
-        let (mut sample, mut candidates) =
-            self.candidates_with_fallback(obs, sample, mode, &mut fallbacks, &mut timings)?;
+        let (mut sample, mut candidates) = self.candidates_with_fallback(
+            obs,
+            sample,
+            mode,
+            &mut fallbacks,
+            &mut timings,
+            &mut cache,
+        )?;
         let action = loop {
             if candidates.is_empty() {
                 // Nowhere to go with an arrow: a short move along the longest free ray seen.
                 let best = self
-                    .views_by_free_space(obs, None)?
+                    .views_by_free_space(obs, None, &mut cache)?
                     .into_iter()
                     .flat_map(|s| s.rays)
                     .max_by(|a, b| a.free_distance_m.total_cmp(&b.free_distance_m));
@@ -557,8 +581,14 @@ impl Agent {
                     annotated: Some(annotated),
                 });
                 mode = ActionMode::Explore;
-                (sample, candidates) =
-                    self.candidates_with_fallback(obs, sample, mode, &mut fallbacks, &mut timings)?;
+                (sample, candidates) = self.candidates_with_fallback(
+                    obs,
+                    sample,
+                    mode,
+                    &mut fallbacks,
+                    &mut timings,
+                    &mut cache,
+                )?;
                 continue;
             }
             let chosen = answer.as_ref().and_then(|a| a.action_in(&candidates));

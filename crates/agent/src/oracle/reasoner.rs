@@ -314,8 +314,8 @@ impl OracleReasoner {
 
     /// What the oracle takes for the target in `view` (the target's pixels, else the most
     /// similar look-alike's): its bearing (radians, counter-clockwise from the heading), its
-    /// category and the world points of its pixels that have depth (at most
-    /// [`MAX_OBJECT_POINTS`], evenly subsampled).
+    /// category and the world points of its pixels that have depth (about
+    /// [`MAX_OBJECT_POINTS`], evenly subsampled; the bearing is the mean of those points).
     fn object_in_view(
         observation: &Observation,
         view: ViewLabel,
@@ -338,15 +338,28 @@ impl OracleReasoner {
             Camera::for_view(observation.intrinsics, &observation.pose, &observation.mount, view);
         let depth = &observation.view(view).depth;
         let width = image.width();
-        let mut points = Vec::new();
+        // Unproject about MAX_OBJECT_POINTS of the object's pixels, evenly spread: every
+        // `stride`-th one, from the category's pixel count.
+        let total = scene.categories.iter().find(|(c, _)| *c == category).map_or(0, |(_, n)| *n);
+        let stride = total.div_ceil(MAX_OBJECT_POINTS).max(1);
+        let mut points = Vec::with_capacity(total.min(MAX_OBJECT_POINTS) + 1);
         let (mut column_sum, mut pixels) = (0.0, 0usize);
+        let mut matches = 0usize;
+        let mut last = (0u32, false);
         for (i, &id) in image.as_slice().iter().enumerate() {
-            if id == 0 || channel.category_of(id) != Some(category.as_str()) {
+            if id != last.0 {
+                last = (id, id != 0 && channel.category_of(id) == Some(category.as_str()));
+            }
+            if !last.1 {
                 continue;
             }
             let (col, row) = ((i % width as usize) as u32, (i / width as usize) as u32);
             column_sum += Real::from(col) + 0.5;
             pixels += 1;
+            matches += 1;
+            if !(matches - 1).is_multiple_of(stride) {
+                continue;
+            }
             if let Some(&d) = depth.get(col, row)
                 && d > 0.0
                 && d.is_finite()
@@ -365,10 +378,6 @@ impl OracleReasoner {
             let rel = centre - observation.pose.position;
             wrap_angle(rel.y.atan2(rel.x) - observation.pose.yaw_rad)
         };
-        if points.len() > MAX_OBJECT_POINTS {
-            let stride = points.len().div_ceil(MAX_OBJECT_POINTS);
-            points = points.into_iter().step_by(stride).collect();
-        }
         Ok(Some(SeenObject { bearing, category, points }))
     }
 

@@ -16,6 +16,10 @@ use crate::error::{BackendError, QueryKind};
 /// computed for every pixel).
 const FLOOR_SAMPLES_PER_SIDE: u32 = 96;
 
+/// Category counts of images wider than this many pixels are taken on a sampling grid about
+/// this many columns wide (160 at 640×480: a 4×4 stride).
+const SEMANTIC_SAMPLES_PER_SIDE: u32 = 160;
+
 /// One view as the oracle sees it.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ViewScene {
@@ -133,19 +137,26 @@ pub(crate) fn view_semantics(
             *slot += n;
         }
     };
-    let mut run = (0u32, 0usize);
-    for &id in image.as_slice() {
-        if id == run.0 {
-            run.1 += 1;
-        } else {
-            if run.0 != 0 {
-                add(run.0, run.1);
+    // Large images are counted on a grid of about SEMANTIC_SAMPLES_PER_SIDE columns (each sample
+    // standing for stride² pixels): fractions are what the noise model compares, and a full
+    // count of every view for every query costs a third of a decision step at 640×480.
+    let stride = (image.width() / SEMANTIC_SAMPLES_PER_SIDE).max(1) as usize;
+    let weight = stride * stride;
+    for row in (0..image.height()).step_by(stride) {
+        let mut run = (0u32, 0usize);
+        for &id in image.row(row).iter().step_by(stride) {
+            if id == run.0 {
+                run.1 += weight;
+            } else {
+                if run.0 != 0 {
+                    add(run.0, run.1);
+                }
+                run = (id, weight);
             }
-            run = (id, 1);
         }
-    }
-    if run.0 != 0 {
-        add(run.0, run.1);
+        if run.0 != 0 {
+            add(run.0, run.1);
+        }
     }
     let by_instance =
         histogram.iter().enumerate().filter(|&(_, &n)| n > 0).map(|(id, &n)| (id as u32, n));
