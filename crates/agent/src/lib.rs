@@ -61,6 +61,7 @@ mod episode;
 mod error;
 pub mod oracle;
 mod record;
+pub mod recording;
 pub mod sampling;
 mod stats;
 
@@ -76,5 +77,8 @@ pub use error::{AgentError, BackendError, QueryKind};
 pub use record::{
     ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
     StepImages, StepRecord, TriggerRecord,
+};
+pub use recording::{
+    EpisodeRecorder, RecordingError, RecordingMeta, RecordingOptions, RecordingStats,
 };
 pub use stats::{EpisodeStats, REVISIT_MIN_GAP_STEPS, REVISIT_RADIUS_M};

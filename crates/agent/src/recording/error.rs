@@ -1,0 +1,58 @@
+//! [`RecordingError`].
+
+use std::path::PathBuf;
+
+/// Why a recording could not be written. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// Creating, writing or renaming the file failed.
+    #[error("cannot write recording: {}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed.
+    #[error("mcap writer failed for recording: {}", path.display())]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The writer's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// An image could not be encoded.
+    #[error("cannot encode the {what} image for recording: {}", path.display())]
+    Image {
+        /// Which image (e.g. `"view 90"`).
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// The encoder's error.
+        #[source]
+        source: image::ImageError,
+    },
+    /// A message could not be serialised.
+    #[error("cannot serialise the {what:?} message for recording: {}", path.display())]
+    Json {
+        /// Which message.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// The serialiser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Steps must be recorded in order (log times may not decrease).
+    #[error("step {step} recorded after step {previous} in recording: {}", path.display())]
+    StepOrder {
+        /// The step given.
+        step: u32,
+        /// The last step recorded.
+        previous: u32,
+        /// The file.
+        path: PathBuf,
+    },
+}

@@ -1,0 +1,570 @@
+//! [`EpisodeRecorder`]: one MCAP file per episode.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use image::ExtendedColorType;
+use image::codecs::jpeg::JpegEncoder;
+use rememnav_geometry::{Action, Camera, Observation, Point3, RgbImage, ViewLabel};
+use serde::Serialize;
+use serde_json::Value;
+
+use super::error::RecordingError;
+use super::messages::{self, Entity, NS_PER_S, Rgba};
+use super::schemas::{self, Schema};
+use crate::backend::BackendInfo;
+use crate::record::{Fallback, StepRecord};
+use crate::sampling::draw_candidates;
+
+/// What a recording holds besides the always-recorded topics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RecordingOptions {
+    /// Record each view's depth as `foxglove.RawImage` `32FC1` (metres) on `/views/<α>/depth`.
+    /// Depth is incompressible floats: about 1.2 MB per view at 640×480 before zstd.
+    pub depth: bool,
+    /// JPEG quality (1..=100) of every recorded image.
+    pub jpeg_quality: u8,
+}
+
+impl Default for RecordingOptions {
+    /// No depth, JPEG quality 85.
+    fn default() -> Self {
+        Self { depth: false, jpeg_quality: 85 }
+    }
+}
+
+/// What the `episode` metadata record says about the episode and the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordingMeta {
+    /// The episode's id.
+    pub episode_id: String,
+    /// The scene's id.
+    pub scene_id: String,
+    /// The target category.
+    pub target: String,
+    /// The reasoner backend.
+    pub reasoner: BackendInfo,
+    /// The tagger backend, when semantic grounding runs.
+    pub tagger: Option<BackendInfo>,
+    /// The resolved run configuration (never secrets).
+    pub config: Value,
+}
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct RecordingStats {
+    /// Messages written per topic.
+    pub messages_by_topic: BTreeMap<String, u64>,
+    /// Size of the file (bytes).
+    pub bytes: u64,
+}
+
+type McapWriter = mcap::Writer<BufWriter<File>>;
+
+/// Writes one episode to an MCAP file, step by step.
+///
+/// The data goes to `<path>.partial`; [`EpisodeRecorder::finish`] writes the summary and renames
+/// it to `<path>`. A recorder dropped without `finish` (an error, a panic) deletes the partial
+/// file, so no half-written file is ever found under the final name.
+pub struct EpisodeRecorder {
+    writer: Option<McapWriter>,
+    path: PathBuf,
+    partial_path: PathBuf,
+    options: RecordingOptions,
+    channels: BTreeMap<String, u16>,
+    counts: BTreeMap<String, u64>,
+    last_step: Option<u32>,
+    trajectory: Vec<Point3>,
+    memory: Vec<MemoryMarker>,
+}
+
+impl std::fmt::Debug for EpisodeRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EpisodeRecorder")
+            .field("path", &self.path)
+            .field("open", &self.writer.is_some())
+            .field("options", &self.options)
+            .field("counts", &self.counts)
+            .field("last_step", &self.last_step)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A memory node as the recording reconstructs it from the step records (Eq. 3: the pose at
+/// the start of each non-stop step with the navigate description).
+#[derive(Debug, Clone)]
+struct MemoryMarker {
+    step: u32,
+    position: Point3,
+    description: String,
+}
+
+const GREY: Rgba = Rgba(0.8, 0.8, 0.8, 1.0);
+const BLUE: Rgba = Rgba(0.2, 0.5, 1.0, 0.9);
+const RED: Rgba = Rgba(1.0, 0.15, 0.1, 0.9);
+const ORANGE: Rgba = Rgba(1.0, 0.6, 0.0, 0.8);
+const GREEN: Rgba = Rgba(0.1, 0.9, 0.2, 0.9);
+const WHITE: Rgba = Rgba(1.0, 1.0, 1.0, 1.0);
+
+/// Longest memory description shown as a 3D label (the full text is in the entity metadata).
+const LABEL_CHARS: usize = 48;
+
+fn view_frame(view: ViewLabel) -> String {
+    format!("camera_{}", view.degrees())
+}
+
+pub(super) fn partial_path_of(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+impl EpisodeRecorder {
+    /// Creates `<path>.partial`, declares every channel and writes the `episode` metadata.
+    ///
+    /// # Errors
+    /// [`RecordingError::Io`] when the file cannot be created; [`RecordingError::Mcap`] or
+    /// [`RecordingError::Json`] when the header records cannot be written.
+    pub fn create(
+        path: &Path,
+        meta: &RecordingMeta,
+        options: RecordingOptions,
+    ) -> Result<Self, RecordingError> {
+        let partial_path = partial_path_of(path);
+        let file = File::create(&partial_path)
+            .map_err(|source| RecordingError::Io { path: partial_path.clone(), source })?;
+        let mut recorder = Self {
+            writer: None,
+            path: path.to_owned(),
+            partial_path,
+            options,
+            channels: BTreeMap::new(),
+            counts: BTreeMap::new(),
+            last_step: None,
+            trajectory: Vec::new(),
+            memory: Vec::new(),
+        };
+        // Deterministic: one compression thread, a fixed library string.
+        let writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .profile("")
+            .library(format!("rememnav-agent {}", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(|source| recorder.mcap_error(source))?;
+        recorder.writer = Some(writer);
+
+        // Metadata first: written later, it would close a chunk holding only schemas and
+        // channels (a chunk without messages).
+        let mut metadata = BTreeMap::new();
+        metadata.insert("episode_id".to_owned(), meta.episode_id.clone());
+        metadata.insert("scene_id".to_owned(), meta.scene_id.clone());
+        metadata.insert("target".to_owned(), meta.target.clone());
+        metadata
+            .insert("reasoner".to_owned(), recorder.to_json_string("reasoner", &meta.reasoner)?);
+        metadata.insert("tagger".to_owned(), recorder.to_json_string("tagger", &meta.tagger)?);
+        metadata.insert("config".to_owned(), recorder.to_json_string("config", &meta.config)?);
+        metadata.insert("recording_depth".to_owned(), options.depth.to_string());
+        metadata.insert("recording_jpeg_quality".to_owned(), options.jpeg_quality.to_string());
+        recorder.write_metadata("episode", metadata)?;
+
+        let mut topics: Vec<(String, Schema)> = Vec::new();
+        for view in ViewLabel::ALL {
+            topics.push((format!("/views/{}/image", view.degrees()), schemas::COMPRESSED_IMAGE));
+        }
+        if options.depth {
+            for view in ViewLabel::ALL {
+                topics.push((format!("/views/{}/depth", view.degrees()), schemas::RAW_IMAGE));
+            }
+        }
+        for topic in ["/panorama", "/action/annotated", "/action/approach"] {
+            topics.push((topic.to_owned(), schemas::COMPRESSED_IMAGE));
+        }
+        topics.push(("/tf".to_owned(), schemas::FRAME_TRANSFORMS));
+        topics.push(("/scene".to_owned(), schemas::SCENE_UPDATE));
+        topics.push(("/decision".to_owned(), schemas::DECISION));
+        topics.push(("/log".to_owned(), schemas::LOG));
+
+        let mut schema_ids: BTreeMap<&'static str, u16> = BTreeMap::new();
+        for (topic, schema) in topics {
+            let schema_id = match schema_ids.get(schema.name) {
+                Some(&id) => id,
+                None => {
+                    let id = recorder
+                        .writer()
+                        .add_schema(schema.name, "jsonschema", schema.data.as_bytes())
+                        .map_err(|source| recorder.mcap_error(source))?;
+                    schema_ids.insert(schema.name, id);
+                    id
+                }
+            };
+            let channel_id = recorder
+                .writer()
+                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
+                .map_err(|source| recorder.mcap_error(source))?;
+            recorder.channels.insert(topic, channel_id);
+        }
+
+        Ok(recorder)
+    }
+
+    /// Records one decision step: `observation` is what the agent saw, `record` what it did
+    /// (as [`crate::run_episode`]'s `on_step` gets them). Steps must come in order.
+    ///
+    /// # Errors
+    /// [`RecordingError::StepOrder`] for a step before the last one; image, JSON and writer
+    /// errors as their variants.
+    pub fn record_step(
+        &mut self,
+        observation: &Observation,
+        record: &StepRecord,
+    ) -> Result<(), RecordingError> {
+        if let Some(previous) = self.last_step
+            && record.step < previous
+        {
+            return Err(RecordingError::StepOrder {
+                step: record.step,
+                previous,
+                path: self.path.clone(),
+            });
+        }
+        self.last_step = Some(record.step);
+        let sec = u64::from(record.step);
+        let pose = &record.pose;
+
+        // Camera views (and depth).
+        for view_obs in &observation.views {
+            let view = view_obs.view;
+            let frame = view_frame(view);
+            let jpeg = self.jpeg(&view_obs.rgb, &format!("view {}", view.degrees()))?;
+            let msg = messages::compressed_image(sec, &frame, "jpeg", &jpeg);
+            self.write(&format!("/views/{}/image", view.degrees()), sec, &msg)?;
+            if self.options.depth {
+                let d = &view_obs.depth;
+                let msg = messages::depth_image(sec, &frame, d.width(), d.height(), d.as_slice());
+                self.write(&format!("/views/{}/depth", view.degrees()), sec, &msg)?;
+            }
+        }
+
+        // Panorama as sent.
+        if let Some(panorama) = &record.images.panorama {
+            let jpeg = self.jpeg(panorama, "panorama")?;
+            let msg = messages::compressed_image(sec, "panorama", "jpeg", &jpeg);
+            self.write("/panorama", sec, &msg)?;
+        }
+
+        // The final view with the arrows, the executed one highlighted.
+        if let Some(view) = record.final_direction {
+            let camera = Camera::for_view(observation.intrinsics, pose, &observation.mount, view);
+            let chosen = record
+                .candidates
+                .iter()
+                .find(|c| record.action == Action::Move(c.action))
+                .map(|c| c.number);
+            let annotated = draw_candidates(
+                &observation.view(view).rgb,
+                &camera,
+                pose,
+                &record.candidates,
+                chosen,
+            );
+            let jpeg = self.jpeg(&annotated, "annotated")?;
+            let msg = messages::compressed_image(sec, &view_frame(view), "jpeg", &jpeg);
+            self.write("/action/annotated", sec, &msg)?;
+        }
+        if let Some(approach) = &record.approach {
+            let camera =
+                Camera::for_view(observation.intrinsics, pose, &observation.mount, approach.view);
+            let image = draw_candidates(
+                &observation.view(approach.view).rgb,
+                &camera,
+                pose,
+                &approach.candidates,
+                None,
+            );
+            let jpeg = self.jpeg(&image, "approach")?;
+            let msg = messages::compressed_image(sec, &view_frame(approach.view), "jpeg", &jpeg);
+            self.write("/action/approach", sec, &msg)?;
+        }
+
+        // Transforms.
+        let mut transforms =
+            vec![messages::frame_transform(sec, "world", "base", &pose.world_from_body())];
+        for view in ViewLabel::ALL {
+            let base_from_camera = observation.mount.body_from_camera(view);
+            transforms.push(messages::frame_transform(
+                sec,
+                "base",
+                &view_frame(view),
+                &base_from_camera,
+            ));
+        }
+        self.write("/tf", sec, &serde_json::json!({ "transforms": transforms }))?;
+
+        // Scene.
+        self.trajectory.push(pose.position);
+        if !record.stop_check && record.navigate.is_some() {
+            let description = record
+                .navigate
+                .as_ref()
+                .and_then(|q| q.answer.as_ref())
+                .map(|a| a.description.clone())
+                .unwrap_or_default();
+            self.memory.push(MemoryMarker {
+                step: record.step,
+                position: pose.position,
+                description,
+            });
+        }
+        let scene = self.scene(sec, record);
+        self.write("/scene", sec, &scene)?;
+
+        // Decision and log.
+        let decision = serde_json::to_value(record).map_err(|source| RecordingError::Json {
+            what: "decision".to_owned(),
+            path: self.path.clone(),
+            source,
+        })?;
+        self.write("/decision", sec, &decision)?;
+        let line = summary_line(record);
+        self.write("/log", sec, &messages::log(sec, messages::LOG_INFO, &line))?;
+        for fallback in &record.fallbacks {
+            let text = format!("step {}: fallback {}", record.step, fallback_text(fallback));
+            self.write("/log", sec, &messages::log(sec, messages::LOG_WARNING, &text))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the `outcome` metadata (each top-level key of an object as its own entry, strings
+    /// unquoted, plus the whole value under `json`), the summary and the footer, and renames the
+    /// file to its final name.
+    ///
+    /// # Errors
+    /// Writer errors; [`RecordingError::Io`] when the rename fails.
+    pub fn finish(mut self, outcome: Value) -> Result<RecordingStats, RecordingError> {
+        let mut metadata = BTreeMap::new();
+        if let Value::Object(map) = &outcome {
+            for (key, value) in map {
+                let text = match value {
+                    Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                };
+                metadata.insert(key.clone(), text);
+            }
+        }
+        metadata.insert("json".to_owned(), outcome.to_string());
+        self.write_metadata("outcome", metadata)?;
+        let Some(mut writer) = self.writer.take() else {
+            unreachable!("the writer is only taken by finish, which consumes the recorder")
+        };
+        writer.finish().map_err(|source| self.mcap_error(source))?;
+        let file = writer.into_inner().into_inner().map_err(|e| RecordingError::Io {
+            path: self.partial_path.clone(),
+            source: e.into_error(),
+        })?;
+        file.sync_all()
+            .map_err(|source| RecordingError::Io { path: self.partial_path.clone(), source })?;
+        drop(file);
+        std::fs::rename(&self.partial_path, &self.path)
+            .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?;
+        let bytes = std::fs::metadata(&self.path)
+            .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?
+            .len();
+        Ok(RecordingStats { messages_by_topic: std::mem::take(&mut self.counts), bytes })
+    }
+
+    fn writer(&mut self) -> &mut McapWriter {
+        match self.writer.as_mut() {
+            Some(w) => w,
+            None => unreachable!("the writer is only taken by finish, which consumes the recorder"),
+        }
+    }
+
+    fn mcap_error(&self, source: mcap::McapError) -> RecordingError {
+        RecordingError::Mcap { path: self.partial_path.clone(), source }
+    }
+
+    fn to_json_string<T: Serialize>(
+        &self,
+        what: &str,
+        value: &T,
+    ) -> Result<String, RecordingError> {
+        serde_json::to_string(value).map_err(|source| RecordingError::Json {
+            what: what.to_owned(),
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), RecordingError> {
+        let record = mcap::records::Metadata { name: name.to_owned(), metadata };
+        self.writer().write_metadata(&record).map_err(|source| self.mcap_error(source))
+    }
+
+    fn write(&mut self, topic: &str, sec: u64, message: &Value) -> Result<(), RecordingError> {
+        let Some(&channel_id) = self.channels.get(topic) else {
+            unreachable!("every topic written is declared in create: {topic:?}")
+        };
+        let data = serde_json::to_vec(message).map_err(|source| RecordingError::Json {
+            what: topic.to_owned(),
+            path: self.path.clone(),
+            source,
+        })?;
+        let count = self.counts.entry(topic.to_owned()).or_insert(0);
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: *count as u32,
+            log_time: sec * NS_PER_S,
+            publish_time: sec * NS_PER_S,
+        };
+        *count += 1;
+        self.writer()
+            .write_to_known_channel(&header, &data)
+            .map_err(|source| self.mcap_error(source))
+    }
+
+    fn jpeg(&self, rgb: &RgbImage, what: &str) -> Result<Vec<u8>, RecordingError> {
+        let mut out = Vec::new();
+        let quality = self.options.jpeg_quality.clamp(1, 100);
+        JpegEncoder::new_with_quality(&mut out, quality)
+            .encode(
+                rgb.as_slice().as_flattened(),
+                rgb.width(),
+                rgb.height(),
+                ExtendedColorType::Rgb8,
+            )
+            .map_err(|source| RecordingError::Image {
+                what: what.to_owned(),
+                path: self.path.clone(),
+                source,
+            })?;
+        Ok(out)
+    }
+
+    /// The scene after this step: trajectory, memory nodes, this step's trigger hits and the
+    /// goal buffer. Entities keep fixed ids and are all re-sent each step, so that any message
+    /// alone shows the whole state (seeking in Foxglove shows the latest message).
+    fn scene(&self, sec: u64, record: &StepRecord) -> Value {
+        let lift = |p: &Point3, dz: f64| Point3::new(p.x, p.y, p.z + dz);
+        let mut entities = Vec::new();
+
+        let mut trajectory = Entity::new(sec, "trajectory");
+        let points: Vec<Point3> = self.trajectory.iter().map(|p| lift(p, 0.05)).collect();
+        trajectory.line_strip(&points, 0.04, GREY);
+        if let Some(last) = points.last() {
+            trajectory.sphere(last, 0.25, WHITE);
+        }
+        entities.push(trajectory);
+
+        let mut memory = Entity::new(sec, "memory");
+        for node in &self.memory {
+            let at = lift(&node.position, 0.3);
+            memory.sphere(&at, 0.2, BLUE);
+            let label: String = node.description.chars().take(LABEL_CHARS).collect();
+            let ellipsis = if node.description.chars().count() > LABEL_CHARS { "…" } else { "" };
+            memory.text(&lift(&at, 0.25), &format!("t={} {label}{ellipsis}", node.step), WHITE);
+            memory.metadata(&format!("node_{}", node.step), &node.description);
+        }
+        entities.push(memory);
+
+        let mut trigger = Entity::new(sec, "trigger");
+        if let Some(t) = &record.trigger {
+            trigger.metadata("view", &t.view.degrees().to_string());
+            trigger.metadata("history_len", &t.history_len.to_string());
+            for hit in &t.hits {
+                if let Some(node) = self.memory.iter().find(|n| n.step == hit.step) {
+                    trigger.sphere(&lift(&node.position, 0.3), 0.35, ORANGE);
+                }
+            }
+            if let Some(retrieved) = &t.retrieved {
+                let at = lift(&retrieved.position, 0.3);
+                trigger.sphere(&at, 0.45, RED);
+                trigger.line_strip(&[lift(&record.pose.position, 0.3), at], 0.03, RED);
+                trigger.metadata("retrieved", &retrieved.description);
+            }
+        }
+        entities.push(trigger);
+
+        let mut goal = Entity::new(sec, "goal");
+        for estimate in &record.goal_buffer.estimates {
+            goal.cube(estimate, 0.15, ORANGE);
+        }
+        if let Some(mean) = &record.goal_buffer.mean {
+            goal.cube(mean, 0.3, GREEN);
+            goal.text(&lift(mean, 0.4), "goal mean", GREEN);
+        }
+        entities.push(goal);
+
+        messages::scene_update(entities)
+    }
+}
+
+impl Drop for EpisodeRecorder {
+    /// An unfinished recording is deleted (the final name never appears).
+    fn drop(&mut self) {
+        if let Some(writer) = self.writer.take() {
+            drop(writer);
+            // Nothing to report to: the recording is being abandoned anyway.
+            let _ = std::fs::remove_file(&self.partial_path);
+        }
+    }
+}
+
+/// The INFO line of a step.
+fn summary_line(record: &StepRecord) -> String {
+    use std::fmt::Write as _;
+    let mut line = format!("step {} target {:?}:", record.step, record.target);
+    if record.stop_check {
+        line.push_str(" STOP (goal mean within d_stop)");
+        return line;
+    }
+    if let Some(dir) = record.initial_direction {
+        let _ = write!(line, " initial {}", dir.degrees());
+    }
+    if let Some(nav) = record.navigate.as_ref().and_then(|q| q.answer.as_ref()) {
+        let _ = write!(line, " (target visible: {})", nav.target_visible);
+    }
+    if record.verification.is_some() {
+        let _ = write!(line, " verified {}", record.verified_target);
+    }
+    if let Some(t) = &record.trigger {
+        let _ = write!(line, " trigger {} hits of {}", t.hits.len(), t.history_len);
+        if let Some(r) = &t.retrieved {
+            let _ = write!(line, " (retrieved step {})", r.hit.step);
+        }
+    }
+    if let Some(dir) = record.final_direction {
+        let _ = write!(line, " final {}", dir.degrees());
+    }
+    if let Some(mode) = record.mode {
+        let _ = write!(line, " {mode:?}");
+    }
+    match &record.action {
+        Action::Stop => line.push_str(" STOP"),
+        Action::Move(a) => {
+            let chosen = record.candidates.iter().find(|c| c.action == *a).map(|c| c.number);
+            match chosen {
+                Some(n) => {
+                    let _ = write!(line, " arrow {n} of {}", record.candidates.len());
+                }
+                None => line.push_str(" fallback move"),
+            }
+            let _ = write!(line, " r {:.2} m θ {:.0}°", a.r_m, a.theta_rad.to_degrees());
+        }
+    }
+    let _ = write!(line, "; memory {}", record.memory_len);
+    if let Some(d) = record.goal_buffer.planar_distance_m {
+        let _ = write!(line, "; goal mean {d:.2} m away");
+    }
+    line
+}
+
+fn fallback_text(fallback: &Fallback) -> String {
+    serde_json::to_string(fallback).unwrap_or_else(|_| format!("{fallback:?}"))
+}
