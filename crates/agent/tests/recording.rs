@@ -256,6 +256,10 @@ fn add_schema(
 }
 
 /// The checks of the Rust `mcap doctor` (conventions.md § 5.3), on the raw records.
+#[allow(
+    clippy::too_many_lines,
+    reason = "one pass over the records, one check after another, as mcap doctor"
+)]
 fn doctor(bytes: &[u8]) -> Vec<String> {
     use mcap::records::Record;
     let mut problems = Vec::new();
@@ -460,20 +464,20 @@ fn validate(schema: &Value, value: &Value, at: &str, problems: &mut Vec<String>)
             problems.push(format!("{at}: {value} not one of {consts:?}"));
         }
     }
-    if let (Some(min), Some(v)) = (schema.get("minimum").and_then(Value::as_f64), value.as_f64()) {
-        if v < min {
-            problems.push(format!("{at}: {v} < {min}"));
-        }
+    if let (Some(min), Some(v)) = (schema.get("minimum").and_then(Value::as_f64), value.as_f64())
+        && v < min
+    {
+        problems.push(format!("{at}: {v} < {min}"));
     }
-    if let (Some(max), Some(v)) = (schema.get("maximum").and_then(Value::as_f64), value.as_f64()) {
-        if v > max {
-            problems.push(format!("{at}: {v} > {max}"));
-        }
+    if let (Some(max), Some(v)) = (schema.get("maximum").and_then(Value::as_f64), value.as_f64())
+        && v > max
+    {
+        problems.push(format!("{at}: {v} > {max}"));
     }
-    if schema.get("contentEncoding").and_then(Value::as_str) == Some("base64") {
-        if BASE64.decode(value.as_str().unwrap_or("")).is_err() {
-            problems.push(format!("{at}: not base64"));
-        }
+    if schema.get("contentEncoding").and_then(Value::as_str) == Some("base64")
+        && BASE64.decode(value.as_str().unwrap_or("")).is_err()
+    {
+        problems.push(format!("{at}: not base64"));
     }
     if let Value::Object(map) = value {
         for key in schema.get("required").and_then(Value::as_array).into_iter().flatten() {

@@ -289,6 +289,18 @@ impl EpisodeRecorder {
             self.write("/action/approach", sec, &msg)?;
         }
 
+        self.record_state(observation, record)
+    }
+
+    /// `/tf`, `/scene`, `/decision` and `/log` of a step.
+    fn record_state(
+        &mut self,
+        observation: &Observation,
+        record: &StepRecord,
+    ) -> Result<(), RecordingError> {
+        let sec = u64::from(record.step);
+        let pose = &record.pose;
+
         // Transforms.
         let mut transforms =
             vec![messages::frame_transform(sec, "world", "base", &pose.world_from_body())];
@@ -344,17 +356,18 @@ impl EpisodeRecorder {
     /// # Errors
     /// Writer errors; [`RecordingError::Io`] when the rename fails.
     pub fn finish(mut self, outcome: Value) -> Result<RecordingStats, RecordingError> {
+        let json = outcome.to_string();
         let mut metadata = BTreeMap::new();
-        if let Value::Object(map) = &outcome {
+        if let Value::Object(map) = outcome {
             for (key, value) in map {
                 let text = match value {
-                    Value::String(s) => s.clone(),
+                    Value::String(s) => s,
                     other => other.to_string(),
                 };
-                metadata.insert(key.clone(), text);
+                metadata.insert(key, text);
             }
         }
-        metadata.insert("json".to_owned(), outcome.to_string());
+        metadata.insert("json".to_owned(), json);
         self.write_metadata("outcome", metadata)?;
         let Some(mut writer) = self.writer.take() else {
             unreachable!("the writer is only taken by finish, which consumes the recorder")
