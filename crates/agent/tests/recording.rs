@@ -35,9 +35,14 @@ struct Recorded {
 
 fn episode() -> &'static Recorded {
     static EPISODE: OnceLock<Recorded> = OnceLock::new();
-    EPISODE.get_or_init(|| {
+    EPISODE.get_or_init(|| run_short_episode(WIDTH, HEIGHT))
+}
+
+/// Six decision steps of the first built-in episode at `width`×`height`.
+fn run_short_episode(width: u32, height: u32) -> Recorded {
+    {
         let sim_config = SimConfig {
-            intrinsics: CameraIntrinsics::new(WIDTH, HEIGHT, 79f64.to_radians()).unwrap(),
+            intrinsics: CameraIntrinsics::new(width, height, 79f64.to_radians()).unwrap(),
             ..SimConfig::default()
         };
         let seed = builtin::SCENE_SEEDS[0];
@@ -60,7 +65,7 @@ fn episode() -> &'static Recorded {
             target: episode.object_category.as_str().to_owned(),
             reasoner: reasoner.info(),
             tagger: Some(tagger.info()),
-            config: json!({ "max_steps": 6, "width": WIDTH, "height": HEIGHT }),
+            config: json!({ "max_steps": 6, "width": width, "height": height }),
         };
         let agent_config = AgentConfig { max_steps: 6, ..AgentConfig::default() };
         let mut agent = Agent::new(agent_config, reasoner, Some(tagger)).unwrap();
@@ -73,7 +78,7 @@ fn episode() -> &'static Recorded {
         .unwrap();
         assert!(!steps.is_empty());
         Recorded { steps, meta }
-    })
+    }
 }
 
 fn record_to(path: &Path, options: RecordingOptions) -> RecordingStats {
@@ -619,4 +624,30 @@ fn steps_out_of_order_are_refused() {
     recorder.record_step(&ep.steps[1].0, &ep.steps[1].1).unwrap();
     let err = recorder.record_step(&ep.steps[0].0, &ep.steps[0].1).unwrap_err();
     assert!(err.to_string().contains("order.mcap"), "{err}");
+}
+
+/// The file size per step at 640×480 (run with `--ignored`, ideally `--release`).
+#[test]
+#[ignore = "renders 640x480; a measurement, not a check"]
+fn size_per_step_at_640x480() {
+    let ep = run_short_episode(640, 480);
+    let dir = tempfile::tempdir().unwrap();
+    for depth in [false, true] {
+        let path = dir.path().join(format!("depth-{depth}.mcap"));
+        let options = RecordingOptions { depth, ..RecordingOptions::default() };
+        let begin = std::time::Instant::now();
+        let mut recorder = EpisodeRecorder::create(&path, &ep.meta, options).unwrap();
+        for (obs, record) in &ep.steps {
+            recorder.record_step(obs, record).unwrap();
+        }
+        let stats = recorder.finish(json!({})).unwrap();
+        println!(
+            "640x480 depth {depth}: {} steps, {} bytes, {} bytes/step, {:.3} s/step to record",
+            ep.steps.len(),
+            stats.bytes,
+            stats.bytes / ep.steps.len() as u64,
+            begin.elapsed().as_secs_f64() / ep.steps.len() as f64
+        );
+        assert!(doctor(&std::fs::read(&path).unwrap()).is_empty());
+    }
 }
