@@ -34,6 +34,118 @@ pub(crate) enum Command {
     /// Measure hot paths and print their figures.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Evaluate the agent on an episode set: per-episode results, a summary, maps.
+    Eval(Box<EvalArgs>),
+}
+
+/// The reasoner behind the four queries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum ReasonerChoice {
+    /// Answers from the simulator's privileged semantic channel with a seeded noise model.
+    Oracle,
+}
+
+/// The per-view tagger used for semantic grounding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum TaggerChoice {
+    /// RAM-like tags from the privileged semantic channel.
+    Oracle,
+    /// No tagger (switches semantic grounding off).
+    None,
+}
+
+/// The oracle's noise model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum NoiseChoice {
+    /// The documented "look-alike" noise model.
+    Default,
+    /// A perfect oracle.
+    None,
+}
+
+/// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
+#[derive(Debug, Args)]
+pub(crate) struct EvalArgs {
+    /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Episode file (`.json` / `.json.gz`) or `builtin` (20 built-in houses × 50 episodes)
+    /// [default: builtin].
+    #[arg(long, value_name = "FILE|builtin")]
+    pub episodes: Option<String>,
+    /// Directory holding the `<scene_id>.rvox` scenes of an episode file (`builtin-NN` ids are
+    /// the built-in houses) [default: the episode file's directory].
+    #[arg(long, value_name = "DIR")]
+    pub scene_dir: Option<PathBuf>,
+    /// Only the first N episodes (after the category and scene filters).
+    #[arg(long, value_name = "N")]
+    pub limit: Option<usize>,
+    /// Only these target categories (comma-separated, e.g. `chair,bed`).
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub categories: Option<Vec<String>>,
+    /// Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`).
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub scenes: Option<Vec<String>>,
+    /// Reasoner backend [default: oracle].
+    #[arg(long, value_enum)]
+    pub reasoner: Option<ReasonerChoice>,
+    /// Tagger backend; `none` switches semantic grounding off [default: oracle].
+    #[arg(long, value_enum)]
+    pub tagger: Option<TaggerChoice>,
+    /// Noise model of the oracle backends [default: default].
+    #[arg(long, value_enum)]
+    pub oracle_noise: Option<NoiseChoice>,
+    /// Ablation: no semantic grounding (no tag lines with the panorama).
+    #[arg(long)]
+    pub no_grounding: bool,
+    /// Ablation: no memory trigger and correction.
+    #[arg(long)]
+    pub no_memory: bool,
+    /// Ablation: no target verification (a claim starts the approach).
+    #[arg(long)]
+    pub no_verification: bool,
+    /// Memory capacity K [default: 10].
+    #[arg(long, value_name = "K")]
+    pub memory_capacity: Option<usize>,
+    /// Trigger threshold τθ in degrees [default: 40].
+    #[arg(long, value_name = "DEG")]
+    pub tau_theta_deg: Option<f64>,
+    /// Decision steps per episode (and the simulator's step limit) [default: 40].
+    #[arg(long, value_name = "N")]
+    pub max_steps: Option<u32>,
+    /// Success distance in metres [default: 1.0].
+    #[arg(long, value_name = "M")]
+    pub success_distance: Option<f64>,
+    /// Episodes in flight, one worker thread each [default: available cores].
+    #[arg(long, value_name = "N")]
+    pub concurrency: Option<usize>,
+    /// Run seed: the oracle's seed and, with each episode id, each episode's seed [default: 0].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Run directory; an existing one is resumed [default: runs/eval-<UTC time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// No MCAP recordings (default: on for runs of up to 100 episodes).
+    #[arg(long, conflicts_with = "record")]
+    pub no_record: bool,
+    /// MCAP recordings even for runs of more than 100 episodes.
+    #[arg(long)]
+    pub record: bool,
+    /// No maps (default: on for runs of up to 100 episodes).
+    #[arg(long, conflicts_with = "maps")]
+    pub no_maps: bool,
+    /// Maps even for runs of more than 100 episodes.
+    #[arg(long)]
+    pub maps: bool,
+    /// Image size of each view, WIDTHxHEIGHT [default: 640x480].
+    #[arg(long, value_name = "WxH")]
+    pub resolution: Option<String>,
+    /// Print only the summary JSON on stdout (no table).
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Subcommand)]

@@ -26,7 +26,7 @@ fn main() -> ExitCode {
                 && std::io::IsTerminal::is_terminal(&std::io::stderr()),
         )
         .init();
-    match commands::run(args.command) {
+    match commands::run(args.command, args.quiet) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err:#}");

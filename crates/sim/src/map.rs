@@ -24,6 +24,8 @@ pub struct MapLayers<'a> {
     pub goal_estimates: &'a [Point3],
     /// Memory nodes (squares).
     pub memory_nodes: &'a [Point3],
+    /// Memory nodes the geometric trigger hit (rings).
+    pub trigger_hits: &'a [Point3],
 }
 
 const NAV_TINT: [u8; 3] = [90, 200, 120];
@@ -33,6 +35,7 @@ const START: [u8; 3] = [30, 90, 240];
 const PATH: [u8; 3] = [20, 20, 160];
 const GOAL_ESTIMATE: [u8; 3] = [200, 0, 200];
 const MEMORY: [u8; 3] = [0, 160, 160];
+const TRIGGER_HIT: [u8; 3] = [255, 200, 0];
 
 /// Draws the map at `pixels_per_m`.
 pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> RgbImage {
@@ -92,6 +95,18 @@ pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> Rgb
             }
         }
     }
+    for hit in layers.trigger_hits {
+        let (x, y) = px(hit);
+        let r = (ppm * 0.22).max(4.0);
+        let segments = 16;
+        for i in 0..segments {
+            let a0 = std::f64::consts::TAU * f64::from(i) / f64::from(segments);
+            let a1 = std::f64::consts::TAU * f64::from(i + 1) / f64::from(segments);
+            let p0 = (x + r * a0.cos(), y + r * a0.sin());
+            let p1 = (x + r * a1.cos(), y + r * a1.sin());
+            draw_line(&mut img, p0, p1, (ppm * 0.04).max(1.5), TRIGGER_HIT, 1.0);
+        }
+    }
     let width = (ppm * 0.05).max(1.5);
     for pair in layers.trajectory.windows(2) {
         draw_line(&mut img, px(&pair[0]), px(&pair[1]), width, PATH, 1.0);
@@ -148,7 +163,9 @@ mod tests {
             [Point3::new(0.5, 0.5, 0.0), Point3::new(2.0, 0.5, 0.0), Point3::new(2.0, 2.0, 0.0)];
         let estimates = [Point3::new(3.5, 2.5, 0.0)];
         let memory = [Point3::new(0.5, 2.5, 0.0)];
+        let hits = [Point3::new(1.0, 1.5, 0.0)];
         let layers = MapLayers {
+            trigger_hits: &hits,
             trajectory: &trajectory,
             goal_estimates: &estimates,
             memory_nodes: &memory,
@@ -161,6 +178,8 @@ mod tests {
         assert_eq!(at(&img, Point3::new(2.0, 2.0, 0.0)), [0, 0, 0], "final position");
         assert_eq!(at(&img, estimates[0]), GOAL_ESTIMATE);
         assert_ne!(at(&img, memory[0]), at(&plain, memory[0]));
+        let ring = Point3::new(hits[0].x + 0.22, hits[0].y, 0.0);
+        assert_eq!(at(&img, ring), TRIGGER_HIT, "on the ring of a trigger hit");
         assert_eq!(at(&img, Point3::new(3.0, 1.0, 0.0)), START);
         // Away from every layer the map is unchanged.
         assert_eq!(at(&img, Point3::new(3.5, 0.3, 0.0)), at(&plain, Point3::new(3.5, 0.3, 0.0)));

@@ -2,6 +2,7 @@
 
 mod bench;
 mod episodes;
+mod eval;
 mod map;
 mod render;
 mod scenes;
@@ -10,7 +11,7 @@ mod sources;
 use crate::cli::{BenchCommand, Command, EpisodesCommand, ScenesCommand};
 
 /// Runs a parsed command.
-pub(crate) fn run(command: Command) -> anyhow::Result<()> {
+pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
     match command {
         Command::Scenes(ScenesCommand::Generate(args)) => scenes::generate(&args),
         Command::Scenes(ScenesCommand::Info(args)) => scenes::info(&args),
@@ -21,5 +22,6 @@ pub(crate) fn run(command: Command) -> anyhow::Result<()> {
         Command::Render(args) => render::run(&args),
         Command::Bench(BenchCommand::Render(args)) => bench::render(&args),
         Command::Bench(BenchCommand::Navigation(args)) => bench::navigation(&args),
+        Command::Eval(args) => eval::run(&args, quiet),
     }
 }

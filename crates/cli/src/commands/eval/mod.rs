@@ -1,0 +1,232 @@
+//! `rememnav eval`: the agent on an episode set, with resumable per-episode results, a summary
+//! and maps in a run directory.
+
+mod hook;
+mod maps;
+mod progress;
+mod results;
+mod runner;
+mod settings;
+mod source;
+
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use anyhow::{Context, bail};
+use rememnav_agent::oracle::{OracleReasoner, OracleTagger};
+use rememnav_agent::{Agent, Reasoner, Tagger};
+
+use crate::cli::{EvalArgs, ReasonerChoice, TaggerChoice};
+use results::{EpisodeLine, LineWriter, read_lines, summarize, table};
+use settings::{EvalSettings, differing_keys};
+
+/// The run directory's files.
+const CONFIG_FILE: &str = "config.json";
+const EPISODES_FILE: &str = "episodes.jsonl";
+const SUMMARY_FILE: &str = "summary.json";
+
+/// `runs/eval-<UTC time>`, made unique with a suffix if it exists.
+fn fresh_run_dir() -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    let stamp = format!(
+        "eval-{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    );
+    let base = Path::new("runs").join(&stamp);
+    let mut dir = base.clone();
+    let mut n = 2;
+    while dir.exists() {
+        dir = Path::new("runs").join(format!("{stamp}-{n}"));
+        n += 1;
+    }
+    dir
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+    let mut bytes = serde_json::to_vec_pretty(value)?;
+    bytes.push(b'\n');
+    rememnav_sim::format::write_atomically(path, &bytes)?;
+    Ok(())
+}
+
+/// Writes `config.json` for a fresh run, or checks that a resumed run's matches.
+fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<bool> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the run directory {}", out.display()))?;
+    let config_path = out.join(CONFIG_FILE);
+    if config_path.exists() {
+        let text = std::fs::read_to_string(&config_path)
+            .with_context(|| format!("reading {}", config_path.display()))?;
+        let old: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not JSON", config_path.display()))?;
+        let differing = differing_keys(&old, config);
+        if !differing.is_empty() {
+            bail!(
+                "the run directory holds a run with a different configuration (differing keys: \
+                 {}); use another --out or the same options as that run: {}",
+                differing.join(", "),
+                config_path.display()
+            );
+        }
+        // Keep the old file, but record this invocation's run settings next to it.
+        return Ok(true);
+    }
+    if out.join(EPISODES_FILE).exists() {
+        bail!(
+            "{} has episode results but no {CONFIG_FILE}; refusing to mix runs: {}",
+            EPISODES_FILE,
+            out.display()
+        );
+    }
+    write_json(&config_path, config)?;
+    Ok(false)
+}
+
+fn print_stdout(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes()).context("writing to stdout")?;
+    out.flush().context("writing to stdout")?;
+    Ok(())
+}
+
+pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
+    let settings = EvalSettings::resolve(args, quiet)?;
+    let reasoner: Arc<dyn Reasoner> = match settings.reasoner {
+        ReasonerChoice::Oracle => Arc::new(OracleReasoner::new(settings.oracle)?),
+    };
+    let tagger: Option<Arc<dyn Tagger>> = match settings.tagger {
+        _ if !settings.agent.modules.semantic_grounding => None,
+        TaggerChoice::Oracle => Some(Arc::new(OracleTagger::new(settings.oracle)?)),
+        TaggerChoice::None => None,
+    };
+    // Every worker makes its own agent; one here checks the configuration before any work.
+    Agent::new(settings.agent, Arc::clone(&reasoner), tagger.clone())?;
+
+    let selection = source::select(&settings)?;
+    let total = selection.episodes.len();
+    let tagger_info = tagger.as_ref().map(|t| t.info());
+    let config = settings.resolved(total, &reasoner.info(), tagger_info.as_ref());
+    let out = settings.out.clone().unwrap_or_else(fresh_run_dir);
+    let resumed = prepare_run_dir(&out, &config)?;
+
+    let lines_path = out.join(EPISODES_FILE);
+    let mut lines: Vec<EpisodeLine> = read_lines(&lines_path)?;
+    let selected: BTreeSet<&str> =
+        selection.episodes.iter().map(|e| e.episode.episode_id.as_str()).collect();
+    let mut done: BTreeSet<String> = BTreeSet::new();
+    let mut unique = Vec::with_capacity(lines.len());
+    for line in lines {
+        if !selected.contains(line.episode_id.as_str()) {
+            bail!(
+                "{} has episode {:?}, which this run does not select: {}",
+                EPISODES_FILE,
+                line.episode_id,
+                lines_path.display()
+            );
+        }
+        if done.insert(line.episode_id.clone()) {
+            unique.push(line);
+        }
+    }
+    lines = unique;
+    let todo: Vec<&source::EvalEpisode> =
+        selection.episodes.iter().filter(|e| !done.contains(&e.episode.episode_id)).collect();
+
+    let maps_dir = settings.maps_on(total).then(|| out.join("maps"));
+    if let Some(dir) = &maps_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let recordings_dir = settings.record_on(total).then(|| out.join("recordings"));
+    if recordings_dir.is_some() {
+        tracing::info!(
+            "MCAP recordings are not wired in yet (the recorder lands separately); none are written"
+        );
+    }
+    if resumed {
+        tracing::info!(
+            "resuming {}: {} of {total} episodes done, {} to run",
+            out.display(),
+            lines.len(),
+            todo.len()
+        );
+    } else {
+        tracing::info!("run directory: {}", out.display());
+    }
+
+    let stop = progress::interrupt_flag();
+    let successes = lines.iter().filter(|l| l.success).count();
+    let mut progress = progress::Progress::new(total, lines.len(), successes, !settings.quiet);
+    let shared = runner::Shared {
+        agent: settings.agent,
+        sim: settings.sim.clone(),
+        seed: settings.seed,
+        reasoner,
+        tagger,
+        scenes: &selection.scenes,
+        maps_dir,
+        recordings_dir,
+        stop: &stop,
+    };
+    let mut writer = LineWriter::open(&lines_path)?;
+    let mut write_error = None;
+    if !todo.is_empty() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::scope(|scope| {
+            let (shared, todo) = (&shared, &todo);
+            scope.spawn(move || runner::run_workers(shared, todo, settings.concurrency, &tx));
+            for line in rx {
+                if let Some(err) = &line.error {
+                    tracing::warn!("{}: {err}", line.episode_id);
+                }
+                if let Err(e) = writer.append(&line) {
+                    stop.store(true, Ordering::SeqCst);
+                    write_error.get_or_insert(e);
+                    continue;
+                }
+                progress.advance(line.success);
+                lines.push(line);
+            }
+        });
+        progress.finish();
+    }
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+
+    let summary = summarize(&lines, total);
+    write_json(&out.join(SUMMARY_FILE), &summary)?;
+    if settings.json {
+        print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
+    } else {
+        print_stdout(&table(&summary))?;
+    }
+    if !summary.complete {
+        bail!(
+            "interrupted after {} of {total} episodes (results so far are in {}); resume with \
+             the same options and --out {}",
+            summary.episodes,
+            out.display(),
+            out.display()
+        );
+    }
+    tracing::info!("wrote {}", out.join(SUMMARY_FILE).display());
+    Ok(())
+}

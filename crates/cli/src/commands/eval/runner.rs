@@ -1,0 +1,260 @@
+//! Worker threads: each owns a current-thread Tokio runtime and an [`Agent`], takes the next
+//! episode, runs it and sends its line to the writer. Backends and scene runtimes are shared.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::Sender;
+use std::time::Instant;
+
+use rememnav_agent::{
+    Agent, AgentConfig, EpisodeEnd, EpisodeRun, EpisodeStats, Reasoner, StepRecord, Tagger,
+    run_episode,
+};
+use rememnav_geometry::Point3;
+use rememnav_sim::{SimConfig, SimEnvironment};
+
+use super::hook::EpisodeHook;
+use super::maps::write_map;
+use super::results::{EpisodeLine, StopReason};
+use super::source::{EvalEpisode, SceneTable};
+
+/// An episode that timed out is `stuck` when its last this-many steps…
+pub(super) const STUCK_WINDOW_STEPS: usize = 5;
+/// …moved less than this in all (planar metres).
+pub(super) const STUCK_DISTANCE_M: f64 = 0.1;
+
+/// What every worker shares.
+pub(super) struct Shared<'a> {
+    pub agent: AgentConfig,
+    pub sim: SimConfig,
+    pub seed: u64,
+    pub reasoner: Arc<dyn Reasoner>,
+    pub tagger: Option<Arc<dyn Tagger>>,
+    pub scenes: &'a SceneTable,
+    pub maps_dir: Option<PathBuf>,
+    pub recordings_dir: Option<PathBuf>,
+    pub stop: &'a AtomicBool,
+}
+
+/// The seed of an episode: a function of the run seed and the episode id only, so that results
+/// do not depend on which worker ran it or when.
+pub(super) fn episode_seed(run_seed: u64, episode_id: &str) -> u64 {
+    // FNV-1a over the id, then a splitmix64 finaliser over (run seed, hash).
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in episode_id.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    let mut z = run_seed.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_mul(0xbf58_476d_1ce4_e5b9) ^ h;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Runs `todo` on `threads` workers, sending each finished line on `tx`. Workers stop taking
+/// episodes once `shared.stop` is set.
+pub(super) fn run_workers(
+    shared: &Shared<'_>,
+    todo: &[&EvalEpisode],
+    threads: usize,
+    tx: &Sender<EpisodeLine>,
+) {
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(todo.len()).max(1) {
+            let tx = tx.clone();
+            let next = &next;
+            scope.spawn(move || worker(shared, todo, next, &tx));
+        }
+    });
+}
+
+fn worker(
+    shared: &Shared<'_>,
+    todo: &[&EvalEpisode],
+    next: &AtomicUsize,
+    tx: &Sender<EpisodeLine>,
+) {
+    let setup = tokio::runtime::Builder::new_current_thread()
+        .build()
+        .map_err(|e| format!("starting a Tokio runtime: {e}"))
+        .and_then(|rt| {
+            Agent::new(shared.agent, Arc::clone(&shared.reasoner), shared.tagger.clone())
+                .map(|agent| (rt, agent))
+                .map_err(|e| format!("creating the agent: {e}"))
+        });
+    let mut setup = setup;
+    loop {
+        if shared.stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let i = next.fetch_add(1, Ordering::SeqCst);
+        let Some(item) = todo.get(i) else { break };
+        let line = match &mut setup {
+            Ok((rt, agent)) => run_one(shared, rt, agent, item),
+            Err(e) => error_line(shared, item, e.clone(), 0.0),
+        };
+        if tx.send(line).is_err() {
+            break;
+        }
+    }
+}
+
+fn error_line(shared: &Shared<'_>, item: &EvalEpisode, error: String, wall_s: f64) -> EpisodeLine {
+    let e = &item.episode;
+    EpisodeLine {
+        episode_id: e.episode_id.clone(),
+        scene_id: e.scene_id.clone(),
+        object_category: e.object_category.as_str().to_owned(),
+        success: false,
+        spl: 0.0,
+        soft_spl: 0.0,
+        distance_to_goal: None,
+        path_length: 0.0,
+        geodesic_distance: e.info.geodesic_distance,
+        steps: 0,
+        stop_reason: StopReason::Error,
+        error: Some(error),
+        index: item.index,
+        episode_seed: episode_seed(shared.seed, &e.episode_id),
+        stop_called: false,
+        end: None,
+        collisions: 0,
+        start_distance: None,
+        stats: EpisodeStats::default(),
+        reasoner_queries: 0,
+        tagger_calls: 0,
+        goal_estimates: 0,
+        wall_s,
+        timings_s: BTreeMap::new(),
+        step_timings_ms: BTreeMap::new(),
+    }
+}
+
+/// Whether the trajectory's last steps barely moved.
+fn stuck(records: &[StepRecord], final_position: Point3) -> bool {
+    let mut positions: Vec<Point3> = records.iter().map(|r| r.pose.position).collect();
+    positions.push(final_position);
+    if positions.len() <= STUCK_WINDOW_STEPS {
+        return false;
+    }
+    let tail = &positions[positions.len() - STUCK_WINDOW_STEPS - 1..];
+    let moved: f64 = tail.windows(2).map(|w| (w[1] - w[0]).xy().norm()).sum();
+    moved < STUCK_DISTANCE_M
+}
+
+fn run_one(
+    shared: &Shared<'_>,
+    rt: &tokio::runtime::Runtime,
+    agent: &mut Agent,
+    item: &EvalEpisode,
+) -> EpisodeLine {
+    let began = Instant::now();
+    let e = &item.episode;
+    let seed = episode_seed(shared.seed, &e.episode_id);
+    let runtime = match shared.scenes.runtime(&e.scene_id) {
+        Ok(r) => r,
+        Err(err) => return error_line(shared, item, format!("{err:#}"), 0.0),
+    };
+    let mut env =
+        match SimEnvironment::new(Arc::clone(&runtime), shared.sim.clone(), e.clone(), &item.goals)
+        {
+            Ok(env) => env,
+            Err(err) => return error_line(shared, item, err.to_string(), 0.0),
+        };
+    // RECORDER INTEGRATION POINT (see `hook.rs`): every step goes through `hook.on_step`.
+    let mut hook = EpisodeHook::start(shared.recordings_dir.as_deref(), e);
+    let result = rt.block_on(run_episode(
+        agent,
+        &mut env,
+        e.object_category.as_str(),
+        seed,
+        |observation, record| hook.on_step(observation, record),
+    ));
+    if let Err(err) = hook.finish() {
+        tracing::warn!("{}: the recording failed: {err:#}", e.episode_id);
+    }
+    let run: EpisodeRun = match result {
+        Ok(run) => run,
+        Err(err) => {
+            return error_line(shared, item, err.to_string(), began.elapsed().as_secs_f64());
+        }
+    };
+    let Some(metrics) = env.metrics() else {
+        return error_line(shared, item, "the environment was never reset".into(), 0.0);
+    };
+    let final_position = run.final_observation.pose.position;
+    let stop_reason = if metrics.success {
+        StopReason::Success
+    } else if run.end == EpisodeEnd::Stopped {
+        StopReason::FalsePositiveStop
+    } else if stuck(&run.records, final_position) {
+        StopReason::Stuck
+    } else {
+        StopReason::Timeout
+    };
+    if let Some(dir) = &shared.maps_dir {
+        let path = dir.join(format!("{}.png", e.episode_id));
+        if let Err(err) = write_map(&path, &runtime, &item.goals, &run.records, Some(final_position))
+        {
+            tracing::warn!("{}: drawing the map failed: {err:#}", e.episode_id);
+        }
+    }
+    let mut timings_s: BTreeMap<String, f64> = BTreeMap::new();
+    let mut step_timings_ms: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let (mut queries, mut tagger_calls) = (0u32, 0u32);
+    for r in &run.records {
+        for (module, s) in r.timings.entries() {
+            *timings_s.entry(module.to_owned()).or_default() += s;
+            step_timings_ms.entry(module.to_owned()).or_default().push((s * 1e6).round() / 1e3);
+        }
+        queries += u32::from(r.navigate.is_some())
+            + u32::from(r.verification.is_some())
+            + u32::from(r.correction.is_some())
+            + u32::from(r.selection.is_some())
+            + u32::from(r.approach.is_some());
+        tagger_calls += u32::from(r.tags.is_some());
+    }
+    let stats = EpisodeStats::of(&run.records);
+    EpisodeLine {
+        episode_id: e.episode_id.clone(),
+        scene_id: e.scene_id.clone(),
+        object_category: e.object_category.as_str().to_owned(),
+        success: metrics.success,
+        spl: metrics.spl,
+        soft_spl: metrics.soft_spl,
+        distance_to_goal: metrics.distance_to_goal,
+        path_length: metrics.path_length,
+        geodesic_distance: e.info.geodesic_distance,
+        steps: stats.steps,
+        stop_reason,
+        error: None,
+        index: item.index,
+        episode_seed: seed,
+        stop_called: metrics.stop_called,
+        end: Some(run.end),
+        collisions: env.collisions(),
+        start_distance: metrics.start_distance,
+        stats,
+        reasoner_queries: queries,
+        tagger_calls,
+        goal_estimates: run.records.iter().filter(|r| r.goal_estimate.is_some()).count() as u32,
+        wall_s: began.elapsed().as_secs_f64(),
+        timings_s,
+        step_timings_ms,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn episode_seeds_depend_on_the_run_seed_and_the_id_only() {
+        assert_eq!(episode_seed(0, "a"), episode_seed(0, "a"));
+        assert_ne!(episode_seed(0, "a"), episode_seed(0, "b"));
+        assert_ne!(episode_seed(0, "a"), episode_seed(1, "a"));
+    }
+}

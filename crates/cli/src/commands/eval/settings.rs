@@ -1,0 +1,390 @@
+//! The validated settings of a run: flags merged over the `--config` TOML file, checked before
+//! any work starts, and the resolved configuration written to `config.json`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use rememnav_agent::oracle::{OracleConfig, OracleNoise};
+use rememnav_agent::{AgentConfig, BackendInfo};
+use rememnav_geometry::CameraIntrinsics;
+use rememnav_sim::{Category, SimConfig};
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use crate::cli::{EvalArgs, NoiseChoice, ReasonerChoice, TaggerChoice};
+
+/// Runs with more episodes than this have recordings and maps off unless asked for.
+pub(super) const AUTO_OUTPUT_MAX_EPISODES: usize = 100;
+
+/// The `--config` file: the flags' names as keys (`max-steps = 20`, `no-memory = true`).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+struct FileConfig {
+    episodes: Option<String>,
+    scene_dir: Option<PathBuf>,
+    limit: Option<usize>,
+    categories: Option<Vec<String>>,
+    scenes: Option<Vec<String>>,
+    reasoner: Option<ReasonerChoice>,
+    tagger: Option<TaggerChoice>,
+    oracle_noise: Option<NoiseChoice>,
+    no_grounding: Option<bool>,
+    no_memory: Option<bool>,
+    no_verification: Option<bool>,
+    memory_capacity: Option<usize>,
+    tau_theta_deg: Option<f64>,
+    max_steps: Option<u32>,
+    success_distance: Option<f64>,
+    concurrency: Option<usize>,
+    seed: Option<u64>,
+    out: Option<PathBuf>,
+    no_record: Option<bool>,
+    record: Option<bool>,
+    no_maps: Option<bool>,
+    maps: Option<bool>,
+    resolution: Option<String>,
+}
+
+/// Where the episodes come from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) enum EpisodeSource {
+    /// The built-in houses and episodes.
+    Builtin,
+    /// An episode file and the directory of its scenes.
+    File { path: PathBuf, scene_dir: PathBuf },
+}
+
+/// Which episodes of the source run.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub(super) struct Subset {
+    pub limit: Option<usize>,
+    pub categories: Vec<Category>,
+    pub scenes: Vec<String>,
+}
+
+/// Everything a run needs, validated.
+#[derive(Debug, Clone)]
+pub(super) struct EvalSettings {
+    pub source: EpisodeSource,
+    pub subset: Subset,
+    pub reasoner: ReasonerChoice,
+    pub tagger: TaggerChoice,
+    pub noise: NoiseChoice,
+    pub agent: AgentConfig,
+    pub oracle: OracleConfig,
+    pub sim: SimConfig,
+    pub seed: u64,
+    pub concurrency: usize,
+    /// `None`: the run directory was not given (a fresh one is made).
+    pub out: Option<PathBuf>,
+    /// `None`: on for runs of up to [`AUTO_OUTPUT_MAX_EPISODES`] episodes.
+    pub record: Option<bool>,
+    /// `None`: as `record`.
+    pub maps: Option<bool>,
+    pub json: bool,
+    pub quiet: bool,
+}
+
+fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
+    let parsed = value.split_once(['x', 'X']).and_then(|(w, h)| {
+        Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?))
+    });
+    match parsed {
+        Some((w, h)) if (16..=4096).contains(&w) && (16..=4096).contains(&h) => Ok((w, h)),
+        _ => bail!(
+            "--resolution expects WIDTHxHEIGHT with sides from 16 to 4096 pixels, got {value:?}"
+        ),
+    }
+}
+
+fn pick<T>(flag: Option<T>, file: Option<T>) -> Option<T> {
+    flag.or(file)
+}
+
+/// A boolean switch set by the flag or the file; `--no-x` and `--x` from different places
+/// resolve to the flag's.
+fn switch(flag: bool, file: Option<bool>) -> bool {
+    flag || file.unwrap_or(false)
+}
+
+fn on_off(
+    on_flag: bool,
+    off_flag: bool,
+    on_file: Option<bool>,
+    off_file: Option<bool>,
+    name: &str,
+) -> anyhow::Result<Option<bool>> {
+    if on_flag {
+        return Ok(Some(true));
+    }
+    if off_flag {
+        return Ok(Some(false));
+    }
+    match (on_file.unwrap_or(false), off_file.unwrap_or(false)) {
+        (true, true) => bail!("the config file sets both `{name}` and `no-{name}`"),
+        (true, false) => Ok(Some(true)),
+        (false, true) => Ok(Some(false)),
+        (false, false) => Ok(None),
+    }
+}
+
+fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the config file {}", path.display()))?;
+    toml::from_str(&text).with_context(|| format!("in the config file {}", path.display()))
+}
+
+impl EvalSettings {
+    /// Merges the flags over the config file and checks every value; errors name the flag
+    /// (`--max-steps`, which is also the file's key `max-steps`).
+    pub(super) fn resolve(args: &EvalArgs, quiet: bool) -> anyhow::Result<Self> {
+        let file = match &args.config {
+            Some(path) => load_file(path)?,
+            None => FileConfig::default(),
+        };
+        let episodes = pick(args.episodes.clone(), file.episodes).unwrap_or_else(|| "builtin".into());
+        let scene_dir = pick(args.scene_dir.clone(), file.scene_dir);
+        let source = if episodes == "builtin" {
+            if scene_dir.is_some() {
+                bail!("--scene-dir only applies to an episode file, not to --episodes builtin");
+            }
+            EpisodeSource::Builtin
+        } else {
+            let path = PathBuf::from(&episodes);
+            if !path.is_file() {
+                bail!(
+                    "--episodes expects an episode file or `builtin`; found no file at {}",
+                    path.display()
+                );
+            }
+            let scene_dir = scene_dir.unwrap_or_else(|| {
+                path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+            });
+            EpisodeSource::File { path, scene_dir }
+        };
+
+        let limit = pick(args.limit, file.limit);
+        if limit == Some(0) {
+            bail!("--limit expects at least 1 episode, got 0");
+        }
+        let mut categories = Vec::new();
+        for name in pick(args.categories.clone(), file.categories).unwrap_or_default() {
+            let name = name.trim();
+            if name.is_empty() {
+                continue;
+            }
+            let category: Category = name.parse().map_err(|_| {
+                let known: Vec<&str> =
+                    rememnav_sim::HM3D_GOAL_CATEGORIES.iter().map(|c| c.as_str()).collect();
+                anyhow::anyhow!(
+                    "--categories: unknown category {name:?} (goal categories: {})",
+                    known.join(", ")
+                )
+            })?;
+            if !categories.contains(&category) {
+                categories.push(category);
+            }
+        }
+        let mut scenes = Vec::new();
+        for id in pick(args.scenes.clone(), file.scenes).unwrap_or_default() {
+            let id = id.trim().to_owned();
+            if !id.is_empty() && !scenes.contains(&id) {
+                scenes.push(id);
+            }
+        }
+
+        let reasoner = pick(args.reasoner, file.reasoner).unwrap_or(ReasonerChoice::Oracle);
+        let tagger = pick(args.tagger, file.tagger).unwrap_or(TaggerChoice::Oracle);
+        let noise = pick(args.oracle_noise, file.oracle_noise).unwrap_or(NoiseChoice::Default);
+        let seed = pick(args.seed, file.seed).unwrap_or(0);
+
+        let mut agent = AgentConfig::default();
+        agent.modules.semantic_grounding =
+            !switch(args.no_grounding, file.no_grounding) && tagger != TaggerChoice::None;
+        agent.modules.memory_correction = !switch(args.no_memory, file.no_memory);
+        agent.modules.target_verification = !switch(args.no_verification, file.no_verification);
+        if let Some(k) = pick(args.memory_capacity, file.memory_capacity) {
+            if k == 0 || k > 10_000 {
+                bail!("--memory-capacity expects 1 to 10000 nodes, got {k}");
+            }
+            agent.memory_capacity = k;
+        }
+        if let Some(deg) = pick(args.tau_theta_deg, file.tau_theta_deg) {
+            if !(deg.is_finite() && deg > 0.0 && deg <= 180.0) {
+                bail!("--tau-theta-deg expects an angle in (0, 180] degrees, got {deg:?}");
+            }
+            agent.tau_theta_rad = deg.to_radians();
+        }
+        if let Some(n) = pick(args.max_steps, file.max_steps) {
+            if n == 0 || n > 100_000 {
+                bail!("--max-steps expects 1 to 100000 steps, got {n}");
+            }
+            agent.max_steps = n;
+        }
+        agent.validate().context("invalid agent configuration")?;
+
+        let mut sim = SimConfig { max_steps: agent.max_steps, ..SimConfig::default() };
+        if let Some(d) = pick(args.success_distance, file.success_distance) {
+            if !(d.is_finite() && d > 0.0 && d <= 100.0) {
+                bail!("--success-distance expects a distance in (0, 100] metres, got {d:?}");
+            }
+            sim.success_distance_m = d;
+        }
+        if let Some(res) = pick(args.resolution.clone(), file.resolution) {
+            let (w, h) = parse_resolution(&res)?;
+            sim.intrinsics = CameraIntrinsics::new(w, h, sim.intrinsics.hfov_rad())
+                .with_context(|| format!("--resolution {res:?}"))?;
+        }
+
+        let oracle = OracleConfig {
+            noise: match noise {
+                NoiseChoice::Default => OracleNoise::default(),
+                NoiseChoice::None => OracleNoise::none(),
+            },
+            ..OracleConfig::with_seed(seed)
+        };
+        oracle.validate().context("invalid oracle configuration")?;
+
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let concurrency = pick(args.concurrency, file.concurrency).unwrap_or(cores);
+        if concurrency == 0 || concurrency > 1024 {
+            bail!("--concurrency expects 1 to 1024 episodes in flight, got {concurrency}");
+        }
+        let record = on_off(args.record, args.no_record, file.record, file.no_record, "record")?;
+        let maps = on_off(args.maps, args.no_maps, file.maps, file.no_maps, "maps")?;
+
+        Ok(Self {
+            source,
+            subset: Subset { limit, categories, scenes },
+            reasoner,
+            tagger,
+            noise,
+            agent,
+            oracle,
+            sim,
+            seed,
+            concurrency,
+            out: pick(args.out.clone(), file.out),
+            record,
+            maps,
+            json: args.json,
+            quiet,
+        })
+    }
+
+    /// Whether maps are drawn for a run of `episodes` episodes.
+    pub(super) fn maps_on(&self, episodes: usize) -> bool {
+        self.maps.unwrap_or(episodes <= AUTO_OUTPUT_MAX_EPISODES)
+    }
+
+    /// Whether recordings are written for a run of `episodes` episodes.
+    pub(super) fn record_on(&self, episodes: usize) -> bool {
+        self.record.unwrap_or(episodes <= AUTO_OUTPUT_MAX_EPISODES)
+    }
+
+    /// The resolved configuration as written to `config.json`. Everything but `run` must match
+    /// for a run directory to be resumed.
+    pub(super) fn resolved(
+        &self,
+        selected: usize,
+        reasoner: &BackendInfo,
+        tagger: Option<&BackendInfo>,
+    ) -> Value {
+        let source = match &self.source {
+            EpisodeSource::Builtin => json!({ "kind": "builtin" }),
+            EpisodeSource::File { path, scene_dir } => json!({
+                "kind": "file",
+                "path": path.display().to_string(),
+                "scene_dir": scene_dir.display().to_string(),
+            }),
+        };
+        let categories: Vec<&str> = self.subset.categories.iter().map(|c| c.as_str()).collect();
+        json!({
+            "versions": {
+                "rememnav": env!("CARGO_PKG_VERSION"),
+            },
+            "seed": self.seed,
+            "episodes": {
+                "source": source,
+                "limit": self.subset.limit,
+                "categories": categories,
+                "scenes": self.subset.scenes,
+                "selected": selected,
+            },
+            "agent": self.agent,
+            "reasoner": { "choice": self.reasoner, "info": reasoner },
+            "tagger": { "choice": self.tagger, "info": tagger },
+            "oracle": { "noise_model": self.noise, "config": self.oracle },
+            "sim": {
+                "width": self.sim.intrinsics.width(),
+                "height": self.sim.intrinsics.height(),
+                "hfov_rad": self.sim.intrinsics.hfov_rad(),
+                "camera_height_m": self.sim.mount.height_m,
+                "camera_tilt_rad": self.sim.mount.tilt_rad,
+                "success_distance_m": self.sim.success_distance_m,
+                "max_steps": self.sim.max_steps,
+                "privileged": self.sim.privileged,
+            },
+            "run": {
+                "concurrency": self.concurrency,
+                "record": self.record_on(selected),
+                "maps": self.maps_on(selected),
+            },
+        })
+    }
+}
+
+/// The dotted keys whose values differ between two resolved configurations, `run` left out.
+pub(super) fn differing_keys(old: &Value, new: &Value) -> Vec<String> {
+    fn walk(prefix: &str, a: Option<&Value>, b: Option<&Value>, out: &mut Vec<String>) {
+        match (a, b) {
+            (Some(Value::Object(x)), Some(Value::Object(y))) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.sort();
+                keys.dedup();
+                for k in keys {
+                    if prefix.is_empty() && k == "run" {
+                        continue;
+                    }
+                    let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    walk(&path, x.get(k), y.get(k), out);
+                }
+            }
+            (a, b) if a != b => out.push(prefix.to_owned()),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    walk("", Some(old), Some(new), &mut out);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolution_is_width_by_height() {
+        assert_eq!(parse_resolution("96x72").unwrap(), (96, 72));
+        let err = parse_resolution("96").unwrap_err().to_string();
+        assert!(err.contains("--resolution") && err.contains("\"96\""), "{err}");
+        assert!(parse_resolution("0x10").is_err());
+    }
+
+    #[test]
+    fn differing_keys_are_dotted_and_skip_run() {
+        let a = json!({"agent": {"max_steps": 8, "k": 1}, "run": {"concurrency": 1}});
+        let b = json!({"agent": {"max_steps": 9, "k": 1}, "run": {"concurrency": 2}});
+        assert_eq!(differing_keys(&a, &b), vec!["agent.max_steps".to_owned()]);
+        assert!(differing_keys(&a, &a).is_empty());
+    }
+
+    #[test]
+    fn file_keys_are_the_flag_names() {
+        let f: FileConfig = toml::from_str("max-steps = 8\nno-memory = true\n").unwrap();
+        assert_eq!(f.max_steps, Some(8));
+        assert_eq!(f.no_memory, Some(true));
+        let err = toml::from_str::<FileConfig>("max_steps = 8").unwrap_err().to_string();
+        assert!(err.contains("max_steps"), "{err}");
+    }
+}
