@@ -375,8 +375,7 @@ pub(super) fn table(s: &Summary) -> String {
     let _ = writeln!(out, "{:<14} {:>10} {:>10} {:>10}", "latency (ms)", "mean", "p50", "p95");
     for m in MODULES {
         if let Some(l) = s.latency_ms.get(m) {
-            let _ =
-                writeln!(out, "{:<14} {:>10.2} {:>10.2} {:>10.2}", m, l.mean, l.p50, l.p95);
+            let _ = writeln!(out, "{:<14} {:>10.2} {:>10.2} {:>10.2}", m, l.mean, l.p50, l.p95);
         }
     }
     out

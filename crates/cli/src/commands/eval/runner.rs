@@ -47,7 +47,8 @@ pub(super) fn episode_seed(run_seed: u64, episode_id: &str) -> u64 {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
-    let mut z = run_seed.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_mul(0xbf58_476d_1ce4_e5b9) ^ h;
+    let mut z =
+        run_seed.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_mul(0xbf58_476d_1ce4_e5b9) ^ h;
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
@@ -197,7 +198,8 @@ fn run_one(
     };
     if let Some(dir) = &shared.maps_dir {
         let path = dir.join(format!("{}.png", e.episode_id));
-        if let Err(err) = write_map(&path, &runtime, &item.goals, &run.records, Some(final_position))
+        if let Err(err) =
+            write_map(&path, &runtime, &item.goals, &run.records, Some(final_position))
         {
             tracing::warn!("{}: drawing the map failed: {err:#}", e.episode_id);
         }

@@ -86,9 +86,9 @@ pub(super) struct EvalSettings {
 }
 
 fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
-    let parsed = value.split_once(['x', 'X']).and_then(|(w, h)| {
-        Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?))
-    });
+    let parsed = value
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)));
     match parsed {
         Some((w, h)) if (16..=4096).contains(&w) && (16..=4096).contains(&h) => Ok((w, h)),
         _ => bail!(
@@ -142,7 +142,8 @@ impl EvalSettings {
             Some(path) => load_file(path)?,
             None => FileConfig::default(),
         };
-        let episodes = pick(args.episodes.clone(), file.episodes).unwrap_or_else(|| "builtin".into());
+        let episodes =
+            pick(args.episodes.clone(), file.episodes).unwrap_or_else(|| "builtin".into());
         let scene_dir = pick(args.scene_dir.clone(), file.scene_dir);
         let source = if episodes == "builtin" {
             if scene_dir.is_some() {

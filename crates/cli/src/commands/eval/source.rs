@@ -109,9 +109,10 @@ fn select_builtin(settings: &EvalSettings) -> anyhow::Result<Selection> {
                     .iter()
                     .map(|&seed| {
                         scope.spawn(move || {
-                            let scene = Arc::new(builtin::scene(seed).with_context(|| {
-                                format!("generating built-in house {seed}")
-                            })?);
+                            let scene =
+                                Arc::new(builtin::scene(seed).with_context(|| {
+                                    format!("generating built-in house {seed}")
+                                })?);
                             let eps = builtin::episodes_of(seed, &scene).with_context(|| {
                                 format!("generating the episodes of built-in house {seed}")
                             })?;
@@ -164,7 +165,11 @@ fn builtin_seed(scene_id: &str) -> Option<u64> {
     (builtin::scene_id(seed) == scene_id).then_some(seed)
 }
 
-fn select_file(settings: &EvalSettings, path: &Path, scene_dir: &Path) -> anyhow::Result<Selection> {
+fn select_file(
+    settings: &EvalSettings,
+    path: &Path,
+    scene_dir: &Path,
+) -> anyhow::Result<Selection> {
     let subset = &settings.subset;
     let set = EpisodeSet::load(path).with_context(|| format!("--episodes {}", path.display()))?;
     set.validate().with_context(|| format!("--episodes {}", path.display()))?;
@@ -188,7 +193,11 @@ fn select_file(settings: &EvalSettings, path: &Path, scene_dir: &Path) -> anyhow
             Some(g) => Arc::clone(g),
             None => {
                 let g: Arc<[GoalObject]> = Arc::from(set.goals_of(e).with_context(|| {
-                    format!("episode {:?}: no goals for {key:?} in {}", e.episode_id, path.display())
+                    format!(
+                        "episode {:?}: no goals for {key:?} in {}",
+                        e.episode_id,
+                        path.display()
+                    )
                 })?);
                 goal_cache.insert(key, Arc::clone(&g));
                 g
@@ -198,8 +207,11 @@ fn select_file(settings: &EvalSettings, path: &Path, scene_dir: &Path) -> anyhow
             let source = match builtin_seed(&e.scene_id) {
                 Some(seed) => SceneSource::Builtin(seed),
                 None => {
-                    let file = scene_dir
-                        .join(format!("{}.{}", e.scene_id, rememnav_sim::format::EXTENSION));
+                    let file = scene_dir.join(format!(
+                        "{}.{}",
+                        e.scene_id,
+                        rememnav_sim::format::EXTENSION
+                    ));
                     if !file.is_file() {
                         bail!(
                             "episode {:?} is in scene {:?}, which is not a built-in house and has \

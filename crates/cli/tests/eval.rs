@@ -1,0 +1,197 @@
+//! End-to-end runs of `rememnav eval`: files and stable keys, summary against lines, maps,
+//! resume equality, refused configuration changes, flag errors and determinism across
+//! concurrency. Small runs (3–4 episodes at 96×72, 8 steps).
+
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const SMALL: [&str; 7] =
+    ["--resolution", "96x72", "--max-steps", "8", "--no-record", "--quiet", "--json"];
+
+fn eval(out: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .arg("eval")
+        .args(SMALL)
+        .args(["--out", out.to_str().unwrap()])
+        .args(extra)
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) -> Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn lines(dir: &Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
+    text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Lines sorted by episode order, without the wall-clock fields.
+fn comparable(mut lines: Vec<Value>) -> Vec<Value> {
+    for l in &mut lines {
+        let o = l.as_object_mut().unwrap();
+        for k in ["wall_s", "timings_s", "step_timings_ms"] {
+            o.remove(k);
+        }
+    }
+    lines.sort_by_key(|l| l["index"].as_u64().unwrap());
+    lines
+}
+
+fn without_latency(mut summary: Value) -> Value {
+    summary.as_object_mut().unwrap().remove("latency_ms");
+    summary
+}
+
+#[test]
+fn a_small_run_writes_config_lines_summary_and_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let summary = ok(&eval(&out, &["--limit", "3"]));
+
+    let config = read_json(&out.join("config.json"));
+    assert_eq!(config["agent"]["max_steps"], 8);
+    assert_eq!(config["sim"]["width"], 96);
+    assert_eq!(config["reasoner"]["info"]["kind"], "oracle");
+    assert_eq!(config["episodes"]["selected"], 3);
+    assert!(config["versions"]["rememnav"].is_string());
+
+    let lines = lines(&out);
+    assert_eq!(lines.len(), 3);
+    for l in &lines {
+        for key in [
+            "episode_id",
+            "scene_id",
+            "object_category",
+            "success",
+            "spl",
+            "soft_spl",
+            "distance_to_goal",
+            "path_length",
+            "geodesic_distance",
+            "steps",
+            "stop_reason",
+            "stats",
+            "timings_s",
+        ] {
+            assert!(l.get(key).is_some(), "missing {key} in {l}");
+        }
+        assert!(l["steps"].as_u64().unwrap() <= 8);
+        let reason = l["stop_reason"].as_str().unwrap();
+        assert!(
+            ["success", "false_positive_stop", "timeout", "stuck"].contains(&reason),
+            "{reason}"
+        );
+        assert_eq!(l["success"].as_bool().unwrap(), reason == "success");
+        let id = l["episode_id"].as_str().unwrap();
+        assert!(out.join("maps").join(format!("{id}.png")).is_file(), "map of {id}");
+    }
+
+    // The summary on stdout is the file, and its numbers are the lines'.
+    assert_eq!(summary, read_json(&out.join("summary.json")));
+    for key in ["episodes", "sr", "spl", "soft_spl", "dtg", "per_category", "latency_ms"] {
+        assert!(summary.get(key).is_some(), "missing {key} in the summary");
+    }
+    assert_eq!(summary["episodes"], 3);
+    let n = lines.len() as f64;
+    let mean = |k: &str| lines.iter().map(|l| l[k].as_f64().unwrap()).sum::<f64>() / n;
+    let sr = lines.iter().filter(|l| l["success"] == true).count() as f64 / n;
+    assert!((summary["sr"].as_f64().unwrap() - sr).abs() < 1e-12);
+    assert!((summary["spl"].as_f64().unwrap() - mean("spl")).abs() < 1e-12);
+    assert!((summary["soft_spl"].as_f64().unwrap() - mean("soft_spl")).abs() < 1e-12);
+    let rows: u64 = summary["per_category"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["episodes"].as_u64().unwrap())
+        .sum();
+    assert_eq!(rows, 3);
+    let modes: u64 =
+        summary["failure_modes"].as_object().unwrap().values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(modes, 3);
+    assert!(summary["latency_ms"]["decision"]["p95"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn an_interrupted_and_resumed_run_equals_an_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    let summary = ok(&eval(&whole, &["--limit", "4"]));
+
+    let resumed = dir.path().join("resumed");
+    ok(&eval(&resumed, &["--limit", "4"]));
+    // Lose two finished episodes and cut the last kept line short, as a crash would.
+    let text = std::fs::read_to_string(resumed.join("episodes.jsonl")).unwrap();
+    let kept: Vec<&str> = text.lines().take(2).collect();
+    let cut = format!("{}\n{}", kept[0], &kept[1][..kept[1].len() / 2]);
+    std::fs::write(resumed.join("episodes.jsonl"), cut).unwrap();
+    let again = ok(&eval(&resumed, &["--limit", "4", "--concurrency", "1"]));
+
+    assert_eq!(without_latency(again), without_latency(summary));
+    assert_eq!(comparable(lines(&resumed)), comparable(lines(&whole)));
+}
+
+#[test]
+fn a_different_configuration_is_refused_naming_the_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    ok(&eval(&out, &["--limit", "1", "--no-maps"]));
+    let o = eval(&out, &["--limit", "1", "--no-maps", "--memory-capacity", "3", "--seed", "5"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("agent.memory_capacity") && err.contains("seed"), "{err}");
+    // Concurrency and output switches are not part of the configuration.
+    ok(&eval(&out, &["--limit", "1", "--concurrency", "2", "--maps"]));
+}
+
+#[test]
+fn bad_values_name_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let cases: [(&[&str], &str); 5] = [
+        (&["--resolution", "96by72"], "--resolution"),
+        (&["--limit", "0"], "--limit"),
+        (&["--categories", "chair,unicorn"], "\"unicorn\""),
+        (&["--tau-theta-deg", "400"], "--tau-theta-deg"),
+        (&["--reasoner", "gpt"], "--reasoner"),
+    ];
+    for (args, expected) in cases {
+        let o = eval(&out, args);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let config = dir.path().join("eval.toml");
+    std::fs::write(&config, "max_steps = 8\n").unwrap();
+    let o = eval(&out, &["--config", config.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("max_steps"), "{err}");
+}
+
+#[test]
+fn results_do_not_depend_on_concurrency_and_the_config_file_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one");
+    let two = dir.path().join("two");
+    let config = dir.path().join("eval.toml");
+    std::fs::write(&config, "limit = 3\nno-maps = true\n").unwrap();
+    let c = config.to_str().unwrap();
+    let s1 = ok(&eval(&one, &["--config", c, "--concurrency", "1"]));
+    let s2 = ok(&eval(&two, &["--config", c, "--concurrency", "2"]));
+    assert_eq!(s1["episodes"], 3);
+    assert!(!one.join("maps").exists());
+    assert_eq!(without_latency(s1), without_latency(s2));
+    assert_eq!(comparable(lines(&one)), comparable(lines(&two)));
+}
