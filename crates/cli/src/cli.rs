@@ -68,6 +68,7 @@ pub(crate) enum NoiseChoice {
 
 /// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
 #[derive(Debug, Args)]
+#[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
 pub(crate) struct EvalArgs {
     /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
     #[arg(long, value_name = "FILE")]
@@ -140,7 +141,7 @@ pub(crate) struct EvalArgs {
     /// Maps even for runs of more than 100 episodes.
     #[arg(long)]
     pub maps: bool,
-    /// Image size of each view, WIDTHxHEIGHT [default: 640x480].
+    /// Image size of each view, `WIDTHxHEIGHT` [default: 640x480].
     #[arg(long, value_name = "WxH")]
     pub resolution: Option<String>,
     /// Print only the summary JSON on stdout (no table).

@@ -40,6 +40,7 @@ impl EpisodeHook {
     }
 
     /// Called once the episode has ended (also after an error).
+    #[allow(clippy::unnecessary_wraps, reason = "finishing a recording will be fallible")]
     pub(super) fn finish(self) -> anyhow::Result<()> {
         // RECORDER: finish and close the MCAP file at `self.path`.
         let _ = (self.path, self.steps);

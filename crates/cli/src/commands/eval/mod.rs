@@ -107,6 +107,7 @@ fn print_stdout(text: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[allow(clippy::too_many_lines, reason = "the run's steps in order; each is a call")]
 pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     let settings = EvalSettings::resolve(args, quiet)?;
     let reasoner: Arc<dyn Reasoner> = match settings.reasoner {

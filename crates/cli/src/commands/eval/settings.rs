@@ -137,6 +137,7 @@ fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
 impl EvalSettings {
     /// Merges the flags over the config file and checks every value; errors name the flag
     /// (`--max-steps`, which is also the file's key `max-steps`).
+    #[allow(clippy::too_many_lines, reason = "one check per flag, in flag order")]
     pub(super) fn resolve(args: &EvalArgs, quiet: bool) -> anyhow::Result<Self> {
         let file = match &args.config {
             Some(path) => load_file(path)?,
