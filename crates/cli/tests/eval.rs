@@ -195,3 +195,41 @@ fn results_do_not_depend_on_concurrency_and_the_config_file_is_read() {
     assert_eq!(without_latency(s1), without_latency(s2));
     assert_eq!(comparable(lines(&one)), comparable(lines(&two)));
 }
+
+#[test]
+fn recordings_are_valid_mcap_files_with_one_decision_per_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let output = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .args(["eval", "--resolution", "96x72", "--max-steps", "8", "--quiet", "--json"])
+        .args(["--limit", "1", "--record", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let summary = ok(&output);
+    assert_eq!(summary["episodes"], 1);
+    let line = &lines(&out)[0];
+    let id = line["episode_id"].as_str().unwrap();
+    let path = out.join("recordings").join(format!("{id}.mcap"));
+    let bytes = std::fs::read(&path).unwrap();
+    let names: Vec<String> = std::fs::read_dir(out.join("recordings"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec![format!("{id}.mcap")], "no partial file is left");
+    let mut decisions = 0;
+    let mut views = 0;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        match message.channel.topic.as_str() {
+            "/decision" => decisions += 1,
+            t if t.starts_with("/views/") && t.ends_with("/image") => views += 1,
+            _ => {}
+        }
+    }
+    let steps = line["steps"].as_u64().unwrap();
+    assert_eq!(decisions, steps);
+    assert_eq!(views, 6 * steps);
+    // The outcome metadata carries the result line.
+    let summary_record = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(summary_record.stats.is_some());
+}

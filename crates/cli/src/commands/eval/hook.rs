@@ -1,49 +1,65 @@
-//! Per-episode step hook: where MCAP recordings plug in.
+//! Per-episode step hook: the MCAP recording of an episode
+//! (`recordings/<episode_id>.mcap`, see `rememnav_agent::recording`).
 //!
-//! RECORDER INTEGRATION POINT. `rememnav_agent::recording::EpisodeRecorder` is being written
-//! separately; to wire it:
-//! 1. give [`EpisodeHook`] a `recorder: Option<EpisodeRecorder>` field, created in
-//!    [`EpisodeHook::start`] when `recordings_dir` is `Some` (the file is
-//!    `recordings_dir/<episode_id>.mcap`);
-//! 2. forward [`EpisodeHook::on_step`] to the recorder's `on_step(observation, record)`;
-//! 3. finish the file in [`EpisodeHook::finish`] (its error becomes the returned error, which
-//!    the runner logs without failing the episode).
-//!
-//! `--no-record` / `--record` (and the ≤ 100-episode default) decide whether `recordings_dir`
-//! is `Some`; see `runner::run_one`.
+//! `--no-record` / `--record` (and the ≤ 100-episode default) decide whether the runner passes
+//! a recordings directory. A recording that fails is dropped (its partial file is removed) with
+//! a warning; the episode's result does not depend on it.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use anyhow::Context as _;
 use rememnav_agent::StepRecord;
+use rememnav_agent::recording::{EpisodeRecorder, RecordingMeta, RecordingOptions};
 use rememnav_geometry::Observation;
 use rememnav_sim::Episode;
 
 /// Sees every step of one episode.
 pub(super) struct EpisodeHook {
-    /// `recordings/<episode_id>.mcap` when recordings are on.
-    path: Option<PathBuf>,
-    steps: u32,
+    recorder: Option<EpisodeRecorder>,
+    episode_id: String,
 }
 
 impl EpisodeHook {
     /// A hook for `episode`; `recordings_dir` is `Some` when recordings are on.
-    pub(super) fn start(recordings_dir: Option<&Path>, episode: &Episode) -> Self {
-        let path = recordings_dir.map(|d| d.join(format!("{}.mcap", episode.episode_id)));
-        Self { path, steps: 0 }
+    pub(super) fn start(
+        recordings_dir: Option<&Path>,
+        episode: &Episode,
+        meta: impl FnOnce() -> RecordingMeta,
+        options: RecordingOptions,
+    ) -> Self {
+        let episode_id = episode.episode_id.clone();
+        let recorder = recordings_dir.and_then(|dir| {
+            let path = dir.join(format!("{episode_id}.mcap"));
+            let created = std::fs::create_dir_all(dir)
+                .with_context(|| format!("creating {}", dir.display()))
+                .and_then(|()| Ok(EpisodeRecorder::create(&path, &meta(), options)?));
+            match created {
+                Ok(recorder) => Some(recorder),
+                Err(err) => {
+                    tracing::warn!("{episode_id}: no recording: {err:#}");
+                    None
+                }
+            }
+        });
+        Self { recorder, episode_id }
     }
 
     /// Called by `run_episode` after each environment step with the observation the decision
     /// was made on and its record.
-    pub(super) fn on_step(&mut self, _observation: &Observation, _record: &StepRecord) {
-        self.steps += 1;
-        // RECORDER: `if let Some(r) = &mut self.recorder { r.on_step(observation, record) }`
+    pub(super) fn on_step(&mut self, observation: &Observation, record: &StepRecord) {
+        if let Some(recorder) = &mut self.recorder
+            && let Err(err) = recorder.record_step(observation, record)
+        {
+            tracing::warn!("{}: recording dropped: {err}", self.episode_id);
+            self.recorder = None;
+        }
     }
 
-    /// Called once the episode has ended (also after an error).
-    #[allow(clippy::unnecessary_wraps, reason = "finishing a recording will be fallible")]
-    pub(super) fn finish(self) -> anyhow::Result<()> {
-        // RECORDER: finish and close the MCAP file at `self.path`.
-        let _ = (self.path, self.steps);
+    /// Called once the episode has ended, with its result line as the recording's outcome.
+    pub(super) fn finish(self, outcome: serde_json::Value) -> anyhow::Result<()> {
+        if let Some(recorder) = self.recorder {
+            recorder.finish(outcome)?;
+        }
         Ok(())
     }
 }

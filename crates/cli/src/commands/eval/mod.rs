@@ -156,11 +156,6 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let recordings_dir = settings.record_on(total).then(|| out.join("recordings"));
-    if recordings_dir.is_some() {
-        tracing::info!(
-            "MCAP recordings are not wired in yet (the recorder lands separately); none are written"
-        );
-    }
     if resumed {
         tracing::info!(
             "resuming {}: {} of {total} episodes done, {} to run",
@@ -184,6 +179,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         scenes: &selection.scenes,
         maps_dir,
         recordings_dir,
+        run_config: &config,
         stop: &stop,
     };
     let mut writer = LineWriter::open(&lines_path)?;

@@ -19,6 +19,7 @@ use super::hook::EpisodeHook;
 use super::maps::write_map;
 use super::results::{EpisodeLine, StopReason};
 use super::source::{EvalEpisode, SceneTable};
+use rememnav_agent::recording::{RecordingMeta, RecordingOptions};
 
 /// An episode that timed out is `stuck` when its last this-many steps…
 pub(super) const STUCK_WINDOW_STEPS: usize = 5;
@@ -35,6 +36,8 @@ pub(super) struct Shared<'a> {
     pub scenes: &'a SceneTable,
     pub maps_dir: Option<PathBuf>,
     pub recordings_dir: Option<PathBuf>,
+    /// The resolved run configuration (`config.json`), stored in each recording.
+    pub run_config: &'a serde_json::Value,
     pub stop: &'a AtomicBool,
 }
 
@@ -152,21 +155,47 @@ fn run_one(
     agent: &mut Agent,
     item: &EvalEpisode,
 ) -> EpisodeLine {
+    let (line, hook) = run_recorded(shared, rt, agent, item);
+    if let Some(hook) = hook {
+        let outcome = serde_json::to_value(&line).unwrap_or(serde_json::Value::Null);
+        if let Err(err) = hook.finish(outcome) {
+            tracing::warn!("{}: the recording failed: {err:#}", line.episode_id);
+        }
+    }
+    line
+}
+
+/// Runs one episode; returns its line and the hook, to be finished with that line.
+#[allow(clippy::too_many_lines, reason = "one episode, from environment to result line")]
+fn run_recorded(
+    shared: &Shared<'_>,
+    rt: &tokio::runtime::Runtime,
+    agent: &mut Agent,
+    item: &EvalEpisode,
+) -> (EpisodeLine, Option<EpisodeHook>) {
     let began = Instant::now();
     let e = &item.episode;
     let seed = episode_seed(shared.seed, &e.episode_id);
     let runtime = match shared.scenes.runtime(&e.scene_id) {
         Ok(r) => r,
-        Err(err) => return error_line(shared, item, format!("{err:#}"), 0.0),
+        Err(err) => return (error_line(shared, item, format!("{err:#}"), 0.0), None),
     };
     let mut env =
         match SimEnvironment::new(Arc::clone(&runtime), shared.sim.clone(), e.clone(), &item.goals)
         {
             Ok(env) => env,
-            Err(err) => return error_line(shared, item, err.to_string(), 0.0),
+            Err(err) => return (error_line(shared, item, err.to_string(), 0.0), None),
         };
-    // RECORDER INTEGRATION POINT (see `hook.rs`): every step goes through `hook.on_step`.
-    let mut hook = EpisodeHook::start(shared.recordings_dir.as_deref(), e);
+    let meta = || RecordingMeta {
+        episode_id: e.episode_id.clone(),
+        scene_id: e.scene_id.clone(),
+        target: e.object_category.as_str().to_owned(),
+        reasoner: shared.reasoner.info(),
+        tagger: shared.tagger.as_ref().map(|t| t.info()),
+        config: shared.run_config.clone(),
+    };
+    let mut hook =
+        EpisodeHook::start(shared.recordings_dir.as_deref(), e, meta, RecordingOptions::default());
     let result = rt.block_on(run_episode(
         agent,
         &mut env,
@@ -174,17 +203,16 @@ fn run_one(
         seed,
         |observation, record| hook.on_step(observation, record),
     ));
-    if let Err(err) = hook.finish() {
-        tracing::warn!("{}: the recording failed: {err:#}", e.episode_id);
-    }
     let run: EpisodeRun = match result {
         Ok(run) => run,
         Err(err) => {
-            return error_line(shared, item, err.to_string(), began.elapsed().as_secs_f64());
+            let line = error_line(shared, item, err.to_string(), began.elapsed().as_secs_f64());
+            return (line, Some(hook));
         }
     };
     let Some(metrics) = env.metrics() else {
-        return error_line(shared, item, "the environment was never reset".into(), 0.0);
+        let line = error_line(shared, item, "the environment was never reset".into(), 0.0);
+        return (line, Some(hook));
     };
     let final_position = run.final_observation.pose.position;
     let stop_reason = if metrics.success {
@@ -220,7 +248,7 @@ fn run_one(
         tagger_calls += u32::from(r.tags.is_some());
     }
     let stats = EpisodeStats::of(&run.records);
-    EpisodeLine {
+    let line = EpisodeLine {
         episode_id: e.episode_id.clone(),
         scene_id: e.scene_id.clone(),
         object_category: e.object_category.as_str().to_owned(),
@@ -246,7 +274,8 @@ fn run_one(
         wall_s: began.elapsed().as_secs_f64(),
         timings_s,
         step_timings_ms,
-    }
+    };
+    (line, Some(hook))
 }
 
 #[cfg(test)]
