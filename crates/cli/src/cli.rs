@@ -316,6 +316,36 @@ pub(crate) enum BenchCommand {
     Render(BenchRenderArgs),
     /// Polar motion step, geodesic distance field and built-in episode generation times.
     Navigation(BenchNavigationArgs),
+    /// One decision step with the oracle backends, rendering excluded, per module.
+    Decision(BenchDecisionArgs),
+    /// A whole `rememnav eval` on the built-in episodes: wall time and peak memory.
+    Eval(BenchEvalArgs),
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct BenchDecisionArgs {
+    /// Episodes of built-in house 1 whose observations are replayed.
+    #[arg(long, default_value_t = 4)]
+    pub episodes: usize,
+    /// Observations kept per episode (each is about 20 MB at 640×480).
+    #[arg(long, default_value_t = 8)]
+    pub steps_per_episode: usize,
+    /// Replays of the whole set.
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct BenchEvalArgs {
+    /// Built-in episodes to run.
+    #[arg(long, default_value_t = 1000)]
+    pub limit: usize,
+    /// Record MCAP files (and report their size per episode).
+    #[arg(long)]
+    pub record: bool,
+    /// Episodes in flight (default: what `rememnav eval` picks).
+    #[arg(long)]
+    pub concurrency: Option<usize>,
 }
 
 #[derive(Debug, Args)]

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 mod bench;
+mod bench_agent;
 mod episodes;
 mod eval;
 mod map;
@@ -22,6 +23,8 @@ pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
         Command::Render(args) => render::run(&args),
         Command::Bench(BenchCommand::Render(args)) => bench::render(&args),
         Command::Bench(BenchCommand::Navigation(args)) => bench::navigation(&args),
+        Command::Bench(BenchCommand::Decision(args)) => bench_agent::decision(&args),
+        Command::Bench(BenchCommand::Eval(args)) => bench_agent::eval(&args),
         Command::Eval(args) => eval::run(&args, quiet),
     }
 }

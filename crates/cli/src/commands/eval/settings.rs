@@ -252,6 +252,9 @@ impl EvalSettings {
         if concurrency == 0 || concurrency > 1024 {
             bail!("--concurrency expects 1 to 1024 episodes in flight, got {concurrency}");
         }
+        // Episodes in flight each render their panoramas; together they use the cores once
+        // (rendering threads do not change the images).
+        sim.render.threads = (cores / concurrency).max(1);
         let record = on_off(args.record, args.no_record, file.record, file.no_record, "record")?;
         let maps = on_off(args.maps, args.no_maps, file.maps, file.no_maps, "maps")?;
 
