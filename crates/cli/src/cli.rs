@@ -126,7 +126,7 @@ pub(crate) struct EvalArgs {
     /// Run seed: the oracle's seed and, with each episode id, each episode's seed [default: 0].
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
-    /// Run directory; an existing one is resumed [default: runs/eval-<UTC time>].
+    /// Run directory; an existing one is resumed [default: runs/eval-YYYYMMDDTHHMMSSZ].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// No MCAP recordings (default: on for runs of up to 100 episodes).
