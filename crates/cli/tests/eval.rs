@@ -233,3 +233,45 @@ fn recordings_are_valid_mcap_files_with_one_decision_per_step() {
     let summary_record = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert!(summary_record.stats.is_some());
 }
+
+#[test]
+fn ctrl_c_writes_the_finished_episodes_and_the_run_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .arg("eval")
+        .args(SMALL)
+        .args(["--limit", "40", "--concurrency", "1", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first finished episode, then interrupt as a terminal's Ctrl-C would.
+    let results = out.join("episodes.jsonl");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while std::fs::read_to_string(&results).map_or(true, |t| t.lines().count() < 1) {
+        assert!(std::time::Instant::now() < deadline, "no episode finished in time");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // The shell's built-in `kill`: no procps needed.
+    let killed =
+        Command::new("sh").args(["-c", &format!("kill -INT {}", child.id())]).status().unwrap();
+    assert!(killed.success());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("--out"), "the message says how to resume: {stderr}");
+    let done = lines(&out);
+    assert!(!done.is_empty() && done.len() < 40, "{} lines", done.len());
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["complete"], false);
+    assert_eq!(summary["episodes"].as_u64().unwrap() as usize, done.len());
+    // Resuming finishes the rest; every episode appears once.
+    let resumed = ok(&eval(&out, &["--limit", "40", "--concurrency", "1"]));
+    assert_eq!(resumed["episodes"], 40);
+    let mut ids: Vec<String> =
+        lines(&out).iter().map(|l| l["episode_id"].as_str().unwrap().to_owned()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), 40);
+}
