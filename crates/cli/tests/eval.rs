@@ -238,7 +238,7 @@ fn recordings_are_valid_mcap_files_with_one_decision_per_step() {
 fn ctrl_c_writes_the_finished_episodes_and_the_run_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let child = Command::new(env!("CARGO_BIN_EXE_rememnav"))
         .arg("eval")
         .args(SMALL)
         .args(["--limit", "40", "--concurrency", "1", "--out", out.to_str().unwrap()])
@@ -248,7 +248,7 @@ fn ctrl_c_writes_the_finished_episodes_and_the_run_resumes() {
         .unwrap();
     // Wait for the first finished episode, then interrupt as a terminal's Ctrl-C would.
     let results = out.join("episodes.jsonl");
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_mins(2);
     while std::fs::read_to_string(&results).map_or(true, |t| t.lines().count() < 1) {
         assert!(std::time::Instant::now() < deadline, "no episode finished in time");
         std::thread::sleep(std::time::Duration::from_millis(20));
