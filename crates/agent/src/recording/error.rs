@@ -32,7 +32,19 @@ pub enum RecordingError {
         path: PathBuf,
         /// The encoder's error.
         #[source]
-        source: image::ImageError,
+        source: jpeg_encoder::EncodingError,
+    },
+    /// An image is larger than JPEG allows (65535 pixels a side).
+    #[error("the {what} image is {width}×{height}, too large for JPEG: {}", path.display())]
+    ImageSize {
+        /// Which image.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// Its width.
+        width: u32,
+        /// Its height.
+        height: u32,
     },
     /// A message could not be serialised.
     #[error("cannot serialise the {what:?} message for recording: {}", path.display())]

@@ -5,8 +5,6 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use image::ExtendedColorType;
-use image::codecs::jpeg::JpegEncoder;
 use rememnav_geometry::{Action, Camera, Observation, Point3, RgbImage, ViewLabel};
 use serde::Serialize;
 use serde_json::Value;
@@ -445,13 +443,16 @@ impl EpisodeRecorder {
     fn jpeg(&self, rgb: &RgbImage, what: &str) -> Result<Vec<u8>, RecordingError> {
         let mut out = Vec::new();
         let quality = self.options.jpeg_quality.clamp(1, 100);
-        JpegEncoder::new_with_quality(&mut out, quality)
-            .encode(
-                rgb.as_slice().as_flattened(),
-                rgb.width(),
-                rgb.height(),
-                ExtendedColorType::Rgb8,
-            )
+        let too_big = || RecordingError::ImageSize {
+            what: what.to_owned(),
+            path: self.path.clone(),
+            width: rgb.width(),
+            height: rgb.height(),
+        };
+        let width = u16::try_from(rgb.width()).map_err(|_| too_big())?;
+        let height = u16::try_from(rgb.height()).map_err(|_| too_big())?;
+        jpeg_encoder::Encoder::new(&mut out, quality)
+            .encode(rgb.as_slice().as_flattened(), width, height, jpeg_encoder::ColorType::Rgb)
             .map_err(|source| RecordingError::Image {
                 what: what.to_owned(),
                 path: self.path.clone(),
