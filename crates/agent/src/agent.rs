@@ -21,8 +21,8 @@ use crate::record::{
     StepImages, StepRecord, TriggerRecord, secs,
 };
 use crate::sampling::{
-    Candidate, ExploredMap, FreeRay, cast_rays, clip_rays_to_obstacles, draw_candidates,
-    navigability_mask, number_candidates, propose,
+    Candidate, ExploredMap, FloorTest, FreeRay, cast_rays, cast_rays_with, clip_rays_to_obstacles,
+    draw_candidates, navigability_mask, number_candidates, propose,
 };
 
 /// The ReMemNav agent: configuration, backends and the per-episode state (memory 𝓜, goal
@@ -68,6 +68,14 @@ fn settle<A: Clone>(
             Ok((None, QueryRecord { answer: None, unusable: Some(reason), raw }))
         }
         Err(other) => Err(AgentError::Backend(other)),
+    }
+}
+
+/// Puts the observation's step into an observation error raised by code that does not know it.
+fn at_step(step: u32) -> impl Fn(AgentError) -> AgentError {
+    move |e| match e {
+        AgentError::Observation { message, .. } => AgentError::Observation { step, message },
+        other => other,
     }
 }
 
@@ -218,12 +226,7 @@ impl Agent {
             obs.pose.position.z,
             self.config.sampling.floor_tolerance_m,
         )
-        .map_err(|e| match e {
-            AgentError::Observation { message, .. } => {
-                AgentError::Observation { step: obs.step, message }
-            }
-            other => other,
-        })?;
+        .map_err(at_step(obs.step))?;
         Ok((camera, mask))
     }
 
@@ -233,13 +236,27 @@ impl Agent {
         view: ViewLabel,
         cached: Option<(Camera, ImageMask)>,
     ) -> Result<ViewSample, AgentError> {
-        let (camera, mask) = match cached {
-            Some(pair) => pair,
-            None => self.mask(obs, view)?,
-        };
         let sampling = &self.config.sampling;
         let depth = &obs.view(view).depth;
-        let mut rays = cast_rays(depth, &mask, &camera, &obs.pose, view, sampling);
+        let mut rays = match cached {
+            Some((camera, mask)) => cast_rays(depth, &mask, &camera, &obs.pose, view, sampling),
+            None => {
+                // Only the pixels on the rays are tested: no full mask for this view.
+                let camera = Self::camera(obs, view);
+                let test =
+                    FloorTest::new(depth, &camera, obs.pose.position.z, sampling.floor_tolerance_m)
+                        .map_err(at_step(obs.step))?;
+                cast_rays_with(
+                    depth,
+                    |c, r| test.is_floor(c, r),
+                    &camera,
+                    &obs.pose,
+                    view,
+                    sampling,
+                )
+            }
+        };
+        let camera = Self::camera(obs, view);
         if sampling.clip_to_obstacles {
             clip_rays_to_obstacles(&mut rays, depth, &camera, &obs.pose, sampling);
         }

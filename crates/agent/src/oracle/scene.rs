@@ -245,7 +245,7 @@ pub(crate) fn add_free_space(
             floor += 1;
             let x = offset.x + d * (r[(0, 0)] * a + row_x);
             let y = offset.y + d * (r[(1, 0)] * a + row_y);
-            farthest = farthest.max(x.hypot(y));
+            farthest = farthest.max((x * x + y * y).sqrt());
         }
     }
     scene.floor_fraction = floor as Real / samples.max(1) as Real;

@@ -67,7 +67,7 @@ pub fn clip_rays_to_obstacles(
             }
             let x = c.x + d * (r[(0, 0)] * a + r[(0, 1)] * b + r[(0, 2)]) - pose.position.x;
             let y = c.y + d * (r[(1, 0)] * a + r[(1, 1)] * b + r[(1, 2)]) - pose.position.y;
-            let rho = x.hypot(y);
+            let rho = (x * x + y * y).sqrt();
             let bin = bin_of(y.atan2(x) - pose.yaw_rad);
             if rho < nearest[bin] {
                 nearest[bin] = rho;

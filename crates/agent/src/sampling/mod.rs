@@ -23,9 +23,9 @@ pub use arrows::{
 };
 pub use clearance::clip_rays_to_obstacles;
 pub use explored::{ExploredMap, MAX_GRID_SIDE_CELLS};
-pub use navigability::navigability_mask;
+pub use navigability::{FloorTest, navigability_mask};
 pub use proposer::{Proposal, propose};
-pub use rays::{FreeRay, cast_rays};
+pub use rays::{FreeRay, cast_rays, cast_rays_with};
 
 use rememnav_geometry::{Pixel, PolarAction, Real};
 use serde::{Deserialize, Serialize};

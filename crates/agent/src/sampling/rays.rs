@@ -77,9 +77,25 @@ pub fn cast_rays(
     view: ViewLabel,
     config: &SamplingConfig,
 ) -> Vec<FreeRay> {
+    if !mask.matches(camera.intrinsics()) {
+        return Vec::new();
+    }
+    cast_rays_with(depth, |c, r| mask.get(c, r), camera, pose, view, config)
+}
+
+/// As [`cast_rays`], with the navigability of a pixel `(column, row)` given by `is_floor`, so
+/// that only the pixels the rays sample are tested (see [`crate::sampling::FloorTest`]).
+pub fn cast_rays_with(
+    depth: &DepthImage,
+    is_floor: impl Fn(u32, u32) -> bool,
+    camera: &Camera,
+    pose: &AgentPose,
+    view: ViewLabel,
+    config: &SamplingConfig,
+) -> Vec<FreeRay> {
     let intrinsics = camera.intrinsics();
     let (w, h) = (intrinsics.width(), intrinsics.height());
-    if depth.width() != w || depth.height() != h || !mask.matches(intrinsics) {
+    if depth.width() != w || depth.height() != h {
         return Vec::new();
     }
     let view_yaw = view.camera_yaw(pose.yaw_rad);
@@ -95,7 +111,7 @@ pub fn cast_rays(
         let theta_rad = wrap_angle(beta - view.alpha_rad());
         let yaw = view_yaw + beta;
         let direction = Vec3::new(yaw.cos(), yaw.sin(), 0.0);
-        if let Some(ray) = trace(depth, mask, camera, pose, direction, theta_rad) {
+        if let Some(ray) = trace(depth, &is_floor, camera, pose, direction, theta_rad) {
             rays.push(ray);
         }
     }
@@ -152,7 +168,7 @@ fn rectangle_crossings(a: Pixel, b: Pixel, w: Real, h: Real) -> Option<(Real, Re
 
 fn trace(
     depth: &DepthImage,
-    mask: &ImageMask,
+    is_floor: &impl Fn(u32, u32) -> bool,
     camera: &Camera,
     pose: &AgentPose,
     direction: Vec3,
@@ -190,7 +206,7 @@ fn trace(
             (u.floor().clamp(0.0, wf - 1.0) as u32, v.floor().clamp(0.0, hf - 1.0) as u32)
         })
         .collect();
-    let navigable: Vec<bool> = samples.iter().map(|&(c, r)| mask.get(c, r)).collect();
+    let navigable: Vec<bool> = samples.iter().map(|&(c, r)| is_floor(c, r)).collect();
     let blocked = FreeRay { theta_rad, free_distance_m: 0.0, boundary_pixel: None };
     if !navigable[0] {
         return Some(blocked);
