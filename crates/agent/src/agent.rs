@@ -218,45 +218,36 @@ impl Agent {
         Camera::for_view(obs.intrinsics, &obs.pose, &obs.mount, view)
     }
 
-    fn mask(&self, obs: &Observation, view: ViewLabel) -> Result<(Camera, ImageMask), AgentError> {
-        let camera = Self::camera(obs, view);
-        let mask = navigability_mask(
+    fn mask(&self, obs: &Observation, view: ViewLabel) -> Result<ImageMask, AgentError> {
+        navigability_mask(
             &obs.view(view).depth,
-            &camera,
+            &Self::camera(obs, view),
             obs.pose.position.z,
             self.config.sampling.floor_tolerance_m,
         )
-        .map_err(at_step(obs.step))?;
-        Ok((camera, mask))
+        .map_err(at_step(obs.step))
     }
 
     fn sample_view(
         &self,
         obs: &Observation,
         view: ViewLabel,
-        cached: Option<(Camera, ImageMask)>,
+        mask: Option<&ImageMask>,
     ) -> Result<ViewSample, AgentError> {
         let sampling = &self.config.sampling;
         let depth = &obs.view(view).depth;
-        let mut rays = match cached {
-            Some((camera, mask)) => cast_rays(depth, &mask, &camera, &obs.pose, view, sampling),
+        let camera = Self::camera(obs, view);
+        let mut rays = match mask {
+            Some(mask) => cast_rays(depth, mask, &camera, &obs.pose, view, sampling),
             None => {
                 // Only the pixels on the rays are tested: no full mask for this view.
-                let camera = Self::camera(obs, view);
                 let test =
                     FloorTest::new(depth, &camera, obs.pose.position.z, sampling.floor_tolerance_m)
                         .map_err(at_step(obs.step))?;
-                cast_rays_with(
-                    depth,
-                    |c, r| test.is_floor(c, r),
-                    &camera,
-                    &obs.pose,
-                    view,
-                    sampling,
-                )
+                let is_floor = |c, r| test.is_floor(c, r);
+                cast_rays_with(depth, is_floor, &camera, &obs.pose, view, sampling)
             }
         };
-        let camera = Self::camera(obs, view);
         if sampling.clip_to_obstacles {
             clip_rays_to_obstacles(&mut rays, depth, &camera, &obs.pose, sampling);
         }
@@ -482,10 +473,10 @@ impl Agent {
 
         // 6. Memory-based correction when the target is not (verifiedly) visible (Eq. 4–7).
         let mut final_direction = a_dir;
-        let mut initial_mask: Option<(Camera, ImageMask)> = None;
+        let mut initial_mask: Option<ImageMask> = None;
         if !verified && self.config.modules.memory_correction {
             let begin = Instant::now();
-            let (camera, mask) = self.mask(obs, a_dir)?;
+            let mask = self.mask(obs, a_dir)?;
             let query = TriggerQuery::new(obs.pose, &obs.mount, obs.intrinsics, a_dir, &mask)?;
             let history: Vec<&MemoryNode> = self.memory.history_before(t).collect();
             let hits = self.trigger.hits(history.iter().copied(), &query);
@@ -504,7 +495,7 @@ impl Agent {
                 hits,
                 retrieved: retrieved.clone(),
             });
-            initial_mask = Some((camera, mask));
+            initial_mask = Some(mask);
             if let Some(node) = retrieved {
                 let request = CorrectRequest {
                     navigate: navigate_request,
@@ -537,7 +528,7 @@ impl Agent {
 
         // 8. Action sampling in the final view (Eq. 10) and selection (Eq. 11).
         let begin = Instant::now();
-        let cached = initial_mask.filter(|_| final_direction == a_dir);
+        let cached = initial_mask.as_ref().filter(|_| final_direction == a_dir);
         let sample = match &cache[final_direction.index()] {
             Some(sample) => sample.clone(),
             None => self.sample_view(obs, final_direction, cached)?,

@@ -153,14 +153,27 @@ fn with_noise_off_the_agent_succeeds_on_most_episodes() {
     assert!(totals.sr() >= 0.8, "{}", totals.line("noise off"));
 }
 
+/// The ablation set: 48 episodes of six houses, default look-alike noise.
+fn ablation_cases() -> Vec<&'static Case> {
+    cases(6, 8)
+}
+
+/// `config` on the ablation set.
+fn ablation(config: AgentConfig) -> Totals {
+    Totals::of(&run(config, &OracleConfig::default(), &ablation_cases()))
+}
+
+/// The full agent on the ablation set, run once for every ablation test.
+fn full_agent() -> &'static Totals {
+    static FULL: OnceLock<Totals> = OnceLock::new();
+    FULL.get_or_init(|| ablation(AgentConfig::default()))
+}
+
 #[test]
 fn without_target_verification_look_alikes_cause_false_stops() {
-    let cases = cases(6, 8);
-    let oracle = OracleConfig::default();
-    let full = Totals::of(&run(AgentConfig::default(), &oracle, &cases));
     let mut config = AgentConfig::default();
     config.modules.target_verification = false;
-    let ablated = Totals::of(&run(config, &oracle, &cases));
+    let (full, ablated) = (full_agent(), ablation(config));
     println!("{}", full.line("look-alike noise, full"));
     println!("{}", ablated.line("w/o target verification"));
     assert!(ablated.false_stops > full.false_stops, "false stops must rise without verification");
@@ -169,12 +182,9 @@ fn without_target_verification_look_alikes_cause_false_stops() {
 
 #[test]
 fn without_memory_correction_the_agent_revisits_more() {
-    let cases = cases(6, 8);
-    let oracle = OracleConfig::default();
-    let full = Totals::of(&run(AgentConfig::default(), &oracle, &cases));
     let mut config = AgentConfig::default();
     config.modules.memory_correction = false;
-    let ablated = Totals::of(&run(config, &oracle, &cases));
+    let (full, ablated) = (full_agent(), ablation(config));
     println!("{}", full.line("look-alike noise, full"));
     println!("{}", ablated.line("w/o memory correction"));
     assert!(full.corrections > 0, "the trigger must fire in the full agent");

@@ -11,6 +11,7 @@ use rememnav_geometry::{
 use super::priors::{infer_room, is_structure, words};
 use crate::backend::BackendResult;
 use crate::error::{BackendError, QueryKind};
+use crate::sampling::FloorTest;
 
 /// Free-space samples per image row and column at most (the floor distance is sampled, not
 /// computed for every pixel).
@@ -197,58 +198,45 @@ pub(crate) fn add_free_space(
     let view = observation.view(scene.view);
     let camera =
         Camera::for_view(observation.intrinsics, &observation.pose, &observation.mount, scene.view);
-    let floor_z = observation.pose.position.z;
+    let floor =
+        FloorTest::new(&view.depth, &camera, observation.pose.position.z, floor_tolerance_m)
+            .map_err(|e| BackendError::Unsupported {
+                query,
+                message: format!("view {}: {e}", scene.view),
+            })?;
+    // The navigability test on a grid of at most FLOOR_SAMPLES_PER_SIDE² pixels: the floor
+    // fraction and the farthest floor point need no more, and a full-resolution mask of six
+    // views costs most of a decision step.
     let k = camera.intrinsics();
     let (w, h) = (k.width(), k.height());
-    if view.depth.width() != w || view.depth.height() != h {
-        return Err(BackendError::Unsupported {
-            query,
-            message: format!(
-                "view {}: depth image is {}×{} but the camera is {w}×{h}",
-                scene.view,
-                view.depth.width(),
-                view.depth.height()
-            ),
-        });
-    }
-    // The navigability test (as [`crate::sampling::navigability_mask`]) on a grid of at most
-    // FLOOR_SAMPLES_PER_SIDE² pixels: the floor fraction and the farthest floor point need no
-    // more, and a full-resolution mask of six views costs most of a decision step.
     let stride_u = (w / FLOOR_SAMPLES_PER_SIDE).max(1);
     let stride_v = (h / FLOOR_SAMPLES_PER_SIDE).max(1);
-    // World point = c + d·R·((u − cx)/fx, (v − cy)/fy, 1), written out per row and column (as
-    // in the navigability mask) rather than unprojecting every pixel.
+    // Planar offset from the agent = (c − p) + d·R·((u − cx)/fx, (v − cy)/fy, 1), written out
+    // per row and column rather than unprojecting every floor pixel.
     let world_from_camera = camera.world_from_camera();
     let r = world_from_camera.rotation.to_rotation_matrix();
     let r = r.matrix();
-    let centre_z = world_from_camera.translation.vector.z;
     let offset = world_from_camera.translation.vector - observation.pose.position.coords;
     let mut farthest: Real = 0.0;
-    let (mut samples, mut floor) = (0usize, 0usize);
+    let (mut samples, mut floor_samples) = (0usize, 0usize);
     for row in (0..h).step_by(stride_v as usize) {
         let b = (Real::from(row) + 0.5 - k.cy()) / k.fy();
         let (row_x, row_y) = (r[(0, 1)] * b + r[(0, 2)], r[(1, 1)] * b + r[(1, 2)]);
-        let row_z = r[(2, 1)] * b + r[(2, 2)];
         let depths = view.depth.row(row);
         for col in (0..w).step_by(stride_u as usize) {
             samples += 1;
-            let d = depths[col as usize];
-            if !(d > 0.0 && d.is_finite()) {
+            if !floor.is_floor(col, row) {
                 continue;
             }
+            floor_samples += 1;
             let a = (Real::from(col) + 0.5 - k.cx()) / k.fx();
-            let d = Real::from(d);
-            let height = centre_z + d * (r[(2, 0)] * a + row_z);
-            if (height - floor_z).abs() >= floor_tolerance_m {
-                continue;
-            }
-            floor += 1;
+            let d = Real::from(depths[col as usize]);
             let x = offset.x + d * (r[(0, 0)] * a + row_x);
             let y = offset.y + d * (r[(1, 0)] * a + row_y);
             farthest = farthest.max((x * x + y * y).sqrt());
         }
     }
-    scene.floor_fraction = floor as Real / samples.max(1) as Real;
+    scene.floor_fraction = floor_samples as Real / samples.max(1) as Real;
     scene.farthest_floor_m = farthest;
     Ok(())
 }
