@@ -5,8 +5,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use rememnav_geometry::{
-    Action, Camera, ImageMask, Observation, PolarAction, Real, ViewLabel, draw, endpoint_in_world,
-    wrap_angle,
+    Action, Camera, ImageMask, LazyRgbImage, Observation, PolarAction, Real, ViewLabel, draw,
+    endpoint_in_world, wrap_angle,
 };
 use rememnav_memory::{EpisodicMemory, GoalBuffer, MemoryNode, Trigger, TriggerQuery};
 
@@ -401,12 +401,16 @@ impl Agent {
         record.tags.clone_from(&tags);
 
         // 4. Initial decision over the panorama (Eq. 1).
+        // Tiled when first read (by a backend that looks at images, or a recorder): the oracle
+        // never does, so a run without recordings never tiles. `panorama_s` times the set-up
+        // here; a backend's own tiling falls in its query's time.
         let begin = Instant::now();
-        let panorama = Arc::new(draw::tile_panorama(
-            obs.views.each_ref().map(|v| &v.rgb),
-            draw::PANORAMA_GAP_PX,
-            true,
-        )?);
+        let panorama = {
+            let first = &obs.views[0].rgb;
+            let (w, h) = draw::panorama_size(first.width(), first.height(), draw::PANORAMA_GAP_PX)?;
+            let views = obs.views.each_ref().map(|v| v.rgb.clone());
+            LazyRgbImage::deferred(w, h, move || tiled_panorama(&views))
+        };
         timings.panorama_s = secs(begin.elapsed());
         let navigate_request = NavigateRequest {
             context,
@@ -559,13 +563,13 @@ impl Agent {
                 break PolarAction::new(r_m, theta)?;
             }
             let begin = Instant::now();
-            let annotated = Arc::new(draw_candidates(
-                &obs.view(sample.view).rgb,
-                &sample.camera,
-                &obs.pose,
-                &candidates,
-                None,
-            ));
+            let annotated = {
+                let rgb = obs.view(sample.view).rgb.clone();
+                let (camera, pose, arrows) = (sample.camera, obs.pose, candidates.clone());
+                LazyRgbImage::deferred(rgb.width(), rgb.height(), move || {
+                    draw_candidates(rgb.get(), &camera, &pose, &arrows, None)
+                })
+            };
             timings.drawing_s += secs(begin.elapsed());
             let request = SelectActionRequest {
                 context,
@@ -648,6 +652,16 @@ impl Agent {
         record.timings = timings;
         Ok(record)
     }
+}
+
+/// The labelled 2×3 panorama of six views (the recipe of the step's lazy panorama).
+///
+/// # Panics
+/// Never for views whose size [`draw::panorama_size`] accepted, which the step checks before
+/// building the recipe.
+fn tiled_panorama(views: &[LazyRgbImage; 6]) -> rememnav_geometry::RgbImage {
+    draw::tile_panorama(views.each_ref().map(LazyRgbImage::get), draw::PANORAMA_GAP_PX, true)
+        .expect("panorama_size accepted this size, so tiling cannot fail")
 }
 
 #[cfg(test)]

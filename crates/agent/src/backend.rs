@@ -13,7 +13,7 @@
 use std::future::Future;
 use std::pin::Pin;
 
-use rememnav_geometry::{Observation, PolarAction, RgbImage, ViewLabel};
+use rememnav_geometry::{LazyRgbImage, Observation, PolarAction, ViewLabel};
 use serde::{Deserialize, Serialize};
 
 use crate::error::BackendError;
@@ -84,8 +84,9 @@ pub struct NavigateRequest<'a> {
     pub context: QueryContext,
     /// The observation.
     pub observation: &'a Observation,
-    /// The six views tiled 2×3 with "Angle α" labels: `V_t^pan`.
-    pub panorama: &'a RgbImage,
+    /// The six views tiled 2×3 with "Angle α" labels: `V_t^pan`. Tiled on first
+    /// [`get`](LazyRgbImage::get): a backend that does not look at images never pays for it.
+    pub panorama: &'a LazyRgbImage,
     /// The directional semantic prior 𝒮ₜ, `None` when semantic grounding is off.
     pub tags: Option<&'a [ViewTags]>,
     /// The target category c, e.g. `"bed"`.
@@ -144,8 +145,8 @@ pub struct VerifyRequest<'a> {
     pub observation: &'a Observation,
     /// The view `j(a_dir)` to verify.
     pub view: ViewLabel,
-    /// That view's RGB image.
-    pub image: &'a RgbImage,
+    /// That view's RGB image (shaded on first [`get`](LazyRgbImage::get)).
+    pub image: &'a LazyRgbImage,
     /// The target category c.
     pub target: &'a str,
 }
@@ -181,8 +182,8 @@ pub struct SelectActionRequest<'a> {
     pub observation: &'a Observation,
     /// The final view `j(ā_dir)`.
     pub view: ViewLabel,
-    /// Its RGB with the numbered arrows drawn.
-    pub annotated: &'a RgbImage,
+    /// Its RGB with the numbered arrows drawn (drawn on first [`get`](LazyRgbImage::get)).
+    pub annotated: &'a LazyRgbImage,
     /// The candidates, numbered 1..=N left to right (`candidates[k].number == k + 1`).
     pub candidates: &'a [Candidate],
     /// The target category c.

@@ -24,7 +24,8 @@ pub enum EpisodeEnd {
 /// The result of [`run_episode`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeRun {
-    /// One record per decision step.
+    /// One record per decision step, without images ([`StepRecord::drop_images`]; `on_step`
+    /// sees them).
     pub records: Vec<StepRecord>,
     /// How it ended.
     pub end: EpisodeEnd,
@@ -62,6 +63,9 @@ pub async fn run_episode<E: Environment>(
         let result = env.step(&record.action).map_err(|e| AgentError::Environment(Box::new(e)))?;
         record.timings.environment_s = secs(begin.elapsed());
         on_step(&observation, &record);
+        // The images are for `on_step` (a recorder); kept, they would keep every step's render
+        // buffers alive until the episode ends.
+        record.drop_images();
         let stopped = record.action == Action::Stop;
         records.push(record);
         observation = result.observation;

@@ -1,9 +1,8 @@
 //! [`StepRecord`]: everything one decision step did, for recordings, reports and replay.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use rememnav_geometry::{Action, AgentPose, Point3, Real, RgbImage, ViewLabel};
+use rememnav_geometry::{Action, AgentPose, LazyRgbImage, Point3, Real, ViewLabel};
 use rememnav_memory::TriggerHit;
 use serde::{Deserialize, Serialize};
 
@@ -166,9 +165,9 @@ pub struct ApproachRecord {
     pub candidates: Vec<Candidate>,
     /// The select-action query and its answer (number 0).
     pub selection: QueryRecord<SelectActionAnswer>,
-    /// The view with the approach arrows, as sent (not serialised).
+    /// The view with the approach arrows, as sent (not serialised; drawn when first read).
     #[serde(skip)]
-    pub annotated: Option<Arc<RgbImage>>,
+    pub annotated: Option<LazyRgbImage>,
 }
 
 /// The goal buffer after the step.
@@ -182,13 +181,15 @@ pub struct GoalBufferRecord {
     pub planar_distance_m: Option<Real>,
 }
 
-/// The images of a step, shared (not serialised): recordings encode them.
+/// The images of a step, shared (not serialised): recordings encode them. They are drawn when
+/// first read (by a backend that looks at images, or by a recorder), so a run that neither sends
+/// nor records images does not draw them.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepImages {
     /// The panorama sent to navigate/correct.
-    pub panorama: Option<Arc<RgbImage>>,
+    pub panorama: Option<LazyRgbImage>,
     /// The final view with the numbered arrows, as sent to select-action.
-    pub annotated: Option<Arc<RgbImage>>,
+    pub annotated: Option<LazyRgbImage>,
 }
 
 /// Everything one decision step did.
@@ -249,5 +250,15 @@ impl StepRecord {
     #[must_use]
     pub fn without_timings(&self) -> Self {
         Self { timings: ModuleTimings::default(), ..self.clone() }
+    }
+
+    /// Drops the step's images ([`StepRecord::images`] and the approach view's annotated image).
+    /// A pending lazy image holds the views it is drawn from, render buffers included, so a
+    /// record kept after its step should not keep them.
+    pub fn drop_images(&mut self) {
+        self.images = StepImages::default();
+        if let Some(approach) = &mut self.approach {
+            approach.annotated = None;
+        }
     }
 }

@@ -168,6 +168,23 @@ pub fn draw_line(
 /// Gap between panorama tiles, in pixels (WMNav-style tiling as the agent issue specifies).
 pub const PANORAMA_GAP_PX: u32 = 10;
 
+/// The size of [`tile_panorama`]'s image for views of `width × height`: `3W + 2·gap` by
+/// `2H + gap`.
+///
+/// # Errors
+/// [`GeometryError::ImageSize`] when that exceeds the image size limit; [`tile_panorama`]
+/// succeeds whenever this does.
+pub fn panorama_size(width: u32, height: u32, gap_px: u32) -> Result<(u32, u32), GeometryError> {
+    let too_big = || GeometryError::ImageSize { width: u32::MAX, height: u32::MAX };
+    let total_w = width
+        .checked_mul(3)
+        .and_then(|v| v.checked_add(gap_px.checked_mul(2)?))
+        .ok_or_else(too_big)?;
+    let total_h = height.checked_mul(2).and_then(|v| v.checked_add(gap_px)).ok_or_else(too_big)?;
+    crate::image::check_size(total_w, total_h)?;
+    Ok((total_w, total_h))
+}
+
 /// Tiles the six views (in [`ViewLabel::ALL`] order) into one image of `3W + 2·gap` by
 /// `2H + gap` pixels: 30, 90, 150 on the top row and 210, 270, 330 on the bottom row, separated
 /// by `gap_px` of white, each labelled "Angle α" in its top-left corner when `labels` is set.
@@ -182,9 +199,7 @@ pub fn tile_panorama(
     labels: bool,
 ) -> Result<RgbImage, GeometryError> {
     let (w, h) = (views[0].width(), views[0].height());
-    let too_big = || GeometryError::ImageSize { width: u32::MAX, height: u32::MAX };
-    let total_w = w.checked_mul(3).and_then(|v| v.checked_add(2 * gap_px)).ok_or_else(too_big)?;
-    let total_h = h.checked_mul(2).and_then(|v| v.checked_add(gap_px)).ok_or_else(too_big)?;
+    let (total_w, total_h) = panorama_size(w, h, gap_px)?;
     let mut out = RgbImage::filled(total_w, total_h, [255, 255, 255])?;
     for (view, image) in ViewLabel::ALL.iter().zip(views) {
         let (row, col) = view.panorama_tile();

@@ -7,7 +7,8 @@ use std::sync::Arc;
 
 use crate::action::Action;
 use crate::camera::{CameraIntrinsics, CameraMount};
-use crate::image::{DepthImage, RgbImage, SemanticImage};
+use crate::image::{DepthImage, SemanticImage};
+use crate::lazy::LazyRgbImage;
 use crate::math::Vec3;
 use crate::pose::AgentPose;
 use crate::view::ViewLabel;
@@ -17,8 +18,10 @@ use crate::view::ViewLabel;
 pub struct ViewObservation {
     /// Which view.
     pub view: ViewLabel,
-    /// sRGB colour image.
-    pub rgb: RgbImage,
+    /// sRGB colour image. Renderers may defer it until it is first looked at
+    /// ([`LazyImage::get`](crate::LazyImage::get)): consumers that never read colour (the
+    /// oracle backends) then never pay for shading it.
+    pub rgb: LazyRgbImage,
     /// z-depth in metres along the optical axis (0 = no hit within range).
     pub depth: DepthImage,
 }

@@ -90,6 +90,7 @@ mod environment;
 mod error;
 pub mod habitat;
 mod image;
+mod lazy;
 mod mask;
 pub mod math;
 mod pose;
@@ -106,6 +107,7 @@ pub use environment::{
 };
 pub use error::GeometryError;
 pub use image::{DepthImage, ImageBuf, RgbImage, SemanticImage};
+pub use lazy::{LazyImage, LazyRgbImage};
 pub use mask::ImageMask;
 pub use math::{Isometry3, Point3, Real, Vec3};
 pub use pose::{AgentPose, wrap_angle};

@@ -235,11 +235,15 @@ impl SimEnvironment {
     }
 
     fn observe(&self, pose: &AgentPose, step: u32) -> Observation {
-        let renders =
-            self.runtime.renderer.render_panorama(pose, &self.config.mount, self.config.intrinsics);
+        // Colour is shaded when (and only when) someone first reads it.
+        let renders = self.runtime.renderer.render_panorama_lazy(
+            pose,
+            &self.config.mount,
+            self.config.intrinsics,
+        );
         // Move every image into the observation (no copies): split each render into its view
         // (colour, depth) and its semantic image.
-        let split = |view: ViewLabel, r: crate::render::ViewRender| {
+        let split = |view: ViewLabel, r: crate::render::LazyViewRender| {
             (ViewObservation { view, rgb: r.rgb, depth: r.depth }, r.semantic)
         };
         let [r0, r1, r2, r3, r4, r5] = renders;

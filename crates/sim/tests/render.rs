@@ -299,6 +299,19 @@ fn odd_cameras_do_not_panic() {
             let v = r.render(camera);
             let n = camera.intrinsics().pixel_count();
             assert_eq!(v.rgb.as_slice().len(), n);
+            // Deferred colour: the same three images, bit for bit.
+            let lazy = r.render_lazy(camera);
+            assert_eq!(lazy.depth.as_slice().len(), n);
+            assert!(
+                lazy.depth
+                    .as_slice()
+                    .iter()
+                    .zip(v.depth.as_slice())
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{camera:?}"
+            );
+            assert_eq!(lazy.semantic, v.semantic, "{camera:?}");
+            assert_eq!(lazy.rgb.get(), &v.rgb, "{camera:?}");
             assert!(v.depth.as_slice().iter().all(|d| *d >= 0.0), "{camera:?}");
             if max_depth_m <= 0.0 {
                 assert!(v.depth.as_slice().iter().all(|&d| d == 0.0));
@@ -432,4 +445,31 @@ fn the_ply_mesh_describes_exactly_the_voxel_surfaces() {
         }
     }
     assert!(agree as f64 >= 0.999 * total as f64, "{agree} of {total}");
+}
+
+#[test]
+fn lazy_panoramas_shade_colour_only_when_read_and_equal_eager_ones() {
+    let scene = Arc::new(rememnav_sim::render_bench::synthetic_house(3));
+    let poses = rememnav_sim::render_bench::free_floor_poses(&scene, 3, 11);
+    let r = Renderer::new(Arc::clone(&scene), RenderSettings::default());
+    let k = CameraIntrinsics::new(96, 72, 79f64.to_radians()).unwrap();
+    let mount = rememnav_geometry::CameraMount::default();
+    for pose in &poses {
+        let eager = r.render_panorama(pose, &mount, k);
+        let lazy = r.render_panorama_lazy(pose, &mount, k);
+        for (e, l) in eager.iter().zip(&lazy) {
+            assert!(!l.rgb.is_ready(), "colour is shaded only when read");
+            assert_eq!((l.rgb.width(), l.rgb.height()), (96, 72));
+            assert_eq!(l.semantic, e.semantic);
+            assert!(
+                l.depth
+                    .as_slice()
+                    .iter()
+                    .zip(e.depth.as_slice())
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+            assert_eq!(l.rgb.get(), &e.rgb);
+            assert!(l.rgb.is_ready());
+        }
+    }
 }

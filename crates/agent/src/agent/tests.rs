@@ -120,7 +120,7 @@ fn observation(step: u32, pose: AgentPose, walls: [Real; 6]) -> Observation {
         let camera = Camera::for_view(intrinsics, &pose, &mount, view);
         ViewObservation {
             view,
-            rgb: RgbImage::filled(160, 120, [120, 110, 100]).unwrap(),
+            rgb: RgbImage::filled(160, 120, [120, 110, 100]).unwrap().into(),
             depth: floor_and_wall_depth(&camera, walls[i]),
         }
     });

@@ -277,7 +277,7 @@ mod tests {
             let camera = Camera::for_view(intrinsics, &pose, &mount, view);
             ViewObservation {
                 view,
-                rgb: RgbImage::filled(40, 30, [0, 0, 0]).unwrap(),
+                rgb: RgbImage::filled(40, 30, [0, 0, 0]).unwrap().into(),
                 depth: floor_and_wall_depth(&camera, wall_m),
             }
         });

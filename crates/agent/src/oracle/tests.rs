@@ -3,8 +3,8 @@
 use std::sync::Arc;
 
 use rememnav_geometry::{
-    AgentPose, Camera, CameraIntrinsics, CameraMount, Observation, Pixel, Point3, PolarAction,
-    PrivilegedObservation, Real, RgbImage, SemanticImage, ViewLabel, ViewObservation,
+    AgentPose, Camera, CameraIntrinsics, CameraMount, LazyRgbImage, Observation, Pixel, Point3,
+    PolarAction, PrivilegedObservation, Real, RgbImage, SemanticImage, ViewLabel, ViewObservation,
 };
 
 use super::{OracleConfig, OracleNoise, OracleReasoner, OracleTagger};
@@ -57,7 +57,7 @@ fn scene_at(scale: u32) -> Observation {
         let camera = Camera::for_view(intrinsics, &pose, &mount, view);
         ViewObservation {
             view,
-            rgb: RgbImage::filled(w, h, [0, 0, 0]).unwrap(),
+            rgb: RgbImage::filled(w, h, [0, 0, 0]).unwrap().into(),
             depth: floor_and_wall_depth(&camera, Real::INFINITY),
         }
     });
@@ -109,8 +109,9 @@ fn perfect_with(edit: impl FnOnce(&mut OracleNoise)) -> OracleNoise {
     noise
 }
 
-fn blank() -> RgbImage {
-    RgbImage::filled(1, 1, [0, 0, 0]).unwrap()
+/// An image the oracle must never look at: reading it panics.
+fn blank() -> LazyRgbImage {
+    LazyRgbImage::deferred(1, 1, || panic!("the oracle read an image"))
 }
 
 async fn navigate(

@@ -236,7 +236,7 @@ impl EpisodeRecorder {
         for view_obs in &observation.views {
             let view = view_obs.view;
             let frame = view_frame(view);
-            let jpeg = self.jpeg(&view_obs.rgb, &format!("view {}", view.degrees()))?;
+            let jpeg = self.jpeg(view_obs.rgb.get(), &format!("view {}", view.degrees()))?;
             let msg = messages::compressed_image(sec, &frame, "jpeg", &jpeg);
             self.write(&format!("/views/{}/image", view.degrees()), sec, &msg)?;
             if self.options.depth {
@@ -248,7 +248,7 @@ impl EpisodeRecorder {
 
         // Panorama as sent.
         if let Some(panorama) = &record.images.panorama {
-            let jpeg = self.jpeg(panorama, "panorama")?;
+            let jpeg = self.jpeg(panorama.get(), "panorama")?;
             let msg = messages::compressed_image(sec, "panorama", "jpeg", &jpeg);
             self.write("/panorama", sec, &msg)?;
         }
@@ -262,7 +262,7 @@ impl EpisodeRecorder {
                 .find(|c| record.action == Action::Move(c.action))
                 .map(|c| c.number);
             let annotated = draw_candidates(
-                &observation.view(view).rgb,
+                observation.view(view).rgb.get(),
                 &camera,
                 pose,
                 &record.candidates,
@@ -276,7 +276,7 @@ impl EpisodeRecorder {
             let camera =
                 Camera::for_view(observation.intrinsics, pose, &observation.mount, approach.view);
             let image = draw_candidates(
-                &observation.view(approach.view).rgb,
+                observation.view(approach.view).rgb.get(),
                 &camera,
                 pose,
                 &approach.candidates,

@@ -50,4 +50,4 @@ mod renderer;
 mod shade;
 
 pub(crate) use renderer::image;
-pub use renderer::{DEFAULT_MAX_DEPTH_M, RenderSettings, Renderer, ViewRender};
+pub use renderer::{DEFAULT_MAX_DEPTH_M, LazyViewRender, RenderSettings, Renderer, ViewRender};

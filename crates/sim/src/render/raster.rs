@@ -201,16 +201,29 @@ struct Edge {
     thr: f32,
 }
 
-/// Rasterises every visible quad of `mesh` into `inv_depth` (1/z in 1/m, 0 = nothing) and
-/// `quad_ids` (indices into `mesh.quads()` with the axis in the top bits, see [`AXIS_SHIFT`];
-/// [`NO_QUAD`] = nothing). Both buffers have
-/// `width × height` entries and must be cleared by the caller.
-pub(crate) fn rasterise(
-    mesh: &ChunkedMesh,
-    view: &View,
-    inv_depth: &mut [f32],
-    quad_ids: &mut [u32],
-) {
+/// A visible quad, set up for rasterising: its screen rectangle, edge functions and `1/z` plane.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct QuadSetup {
+    /// Quad code written to the quad buffer (index and axis, see [`AXIS_SHIFT`]).
+    id: u32,
+    /// Inclusive pixel ranges: columns `c0..=c1`, rows `r0..=r1`.
+    c0: i32,
+    c1: i32,
+    r0: usize,
+    r1: usize,
+    edges: [Edge; 4],
+    /// Per edge: −1/a, to estimate where the edge crosses a row (x = −(b·y + c)/a).
+    neg_inv_a: [f32; 4],
+    /// `1/z = aw·x + bw·y + cw` (x, y pixel-centre offsets from the principal point).
+    aw: f32,
+    bw: f32,
+    cw: f32,
+}
+
+/// Culls `mesh` against `view` and sets up every quad that may cover a pixel, in mesh order
+/// (the order decides ties of equal depth, so it must not depend on anything else).
+pub(crate) fn visible_quads(mesh: &ChunkedMesh, view: &View) -> Vec<QuadSetup> {
+    let mut out = Vec::new();
     for g in &mesh.groups {
         // Back faces: the camera must be in front of at least the most favourable plane.
         let best = if g.dir.is_positive() { g.plane_range[0] } else { g.plane_range[1] };
@@ -220,10 +233,46 @@ pub(crate) fn rasterise(
         for (i, q) in mesh.quads[g.start..g.end].iter().enumerate() {
             if view.faces(q.dir, q.plane) {
                 let code = (g.start + i) as u32 | (q.dir.axis() as u32) << AXIS_SHIFT;
-                draw_quad(q, code, view, inv_depth, quad_ids);
+                out.extend(setup_quad(q, code, view));
             }
         }
     }
+    out
+}
+
+/// Rasterises rows `rows` of the view: `inv_depth` (1/z in 1/m, 0 = nothing) and `quad_ids`
+/// (quad codes, [`NO_QUAD`] = nothing) hold exactly those rows (`rows.len() × width` entries)
+/// and must be cleared by the caller.
+///
+/// Rendering the image a band of rows at a time keeps the band's buffers in cache while every
+/// quad crossing it is drawn; a pixel's result does not depend on how the rows are banded.
+pub(crate) fn rasterise_rows(
+    quads: &[QuadSetup],
+    view: &View,
+    rows: std::ops::Range<usize>,
+    inv_depth: &mut [f32],
+    quad_ids: &mut [u32],
+) {
+    for q in quads {
+        let (r0, r1) = (q.r0.max(rows.start), q.r1.min(rows.end.saturating_sub(1)));
+        if r0 <= r1 {
+            draw_rows(q, view, r0, r1, rows.start, inv_depth, quad_ids);
+        }
+    }
+}
+
+/// Rasterises every visible quad of `mesh` into `inv_depth` and `quad_ids` (see
+/// [`rasterise_rows`]), all rows at once. Both buffers have `width × height` entries and must be
+/// cleared by the caller.
+#[cfg(test)]
+pub(crate) fn rasterise(
+    mesh: &ChunkedMesh,
+    view: &View,
+    inv_depth: &mut [f32],
+    quad_ids: &mut [u32],
+) {
+    let quads = visible_quads(mesh, view);
+    rasterise_rows(&quads, view, 0..view.height, inv_depth, quad_ids);
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -267,7 +316,8 @@ fn screen_rect(p: &[[f64; 3]; 4], view: &View) -> Option<[usize; 4]> {
     (c0 <= c1 && r0 <= r1).then_some([c0 as usize, c1 as usize, r0 as usize, r1 as usize])
 }
 
-fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &mut [u32]) {
+/// The set-up of one quad, or `None` when it covers no pixel centre of the view.
+fn setup_quad(q: &Quad, id: u32, view: &View) -> Option<QuadSetup> {
     let p = q.corners().map(|c| view.to_camera(c));
     // Entirely outside one frustum plane (camera frame, unnormalised)?
     let (f, cx, cy) = (view.f, view.cx, view.cy);
@@ -279,11 +329,9 @@ fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &m
         || outside([0.0, f, cy])
         || outside([0.0, -f, h - cy])
     {
-        return;
+        return None;
     }
-    let Some([c0, c1, r0, r1]) = screen_rect(&p, view) else {
-        return;
-    };
+    let [c0, c1, r0, r1] = screen_rect(&p, view)?;
     // Edge functions: d · (Pb × Pa) with d = (x/f, y/f, 1), scaled by f and normalised.
     let mut edges = [Edge { a: 0.0, b: 0.0, c: 0.0, thr: 0.0 }; 4];
     for (e, edge) in edges.iter_mut().enumerate() {
@@ -291,7 +339,7 @@ fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &m
         let (a, b, c) = (m[0], m[1], m[2] * f);
         let scale = a.abs().max(b.abs()).max(c.abs());
         if !(scale > 0.0 && scale.is_finite()) {
-            return;
+            return None;
         }
         let (a, b, c) = ((a / scale) as f32, (b / scale) as f32, (c / scale) as f32);
         let top_left = a > 0.0 || (a == 0.0 && b > 0.0);
@@ -303,19 +351,31 @@ fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &m
     let n = [sign * view.r_cw[0][axis], sign * view.r_cw[1][axis], sign * view.r_cw[2][axis]];
     let c_m = sign * (f64::from(q.plane) - view.cam[axis]) * view.voxel_size_m;
     if c_m >= 0.0 {
-        return;
+        return None;
     }
     let aw = (n[0] / (f * c_m)) as f32;
     let bw = (n[1] / (f * c_m)) as f32;
     let cw = (n[2] / c_m) as f32;
     if !(aw.is_finite() && bw.is_finite() && cw.is_finite()) {
-        return;
+        return None;
     }
-    let width = view.width;
-    let (cxf, cyf) = (cx as f32, cy as f32);
-    // Per edge: −1/a, to estimate where the edge crosses a row (x = −(b·y + c)/a).
     let neg_inv_a = edges.map(|e| if e.a == 0.0 { 0.0 } else { -1.0 / e.a });
-    let (c0i, c1i) = (c0 as i32, c1 as i32);
+    Some(QuadSetup { id, c0: c0 as i32, c1: c1 as i32, r0, r1, edges, neg_inv_a, aw, bw, cw })
+}
+
+/// Draws rows `r0..=r1` of a set-up quad into buffers whose first row is `first_row`.
+fn draw_rows(
+    q: &QuadSetup,
+    view: &View,
+    r0: usize,
+    r1: usize,
+    first_row: usize,
+    inv_depth: &mut [f32],
+    quad_ids: &mut [u32],
+) {
+    let width = view.width;
+    let (cxf, cyf) = (view.cx as f32, view.cy as f32);
+    let (c0i, c1i) = (q.c0, q.c1);
     let x_of = |col: i32| col as f32 + 0.5 - cxf;
     for row in r0..=r1 {
         let y = row as f32 + 0.5 - cyf;
@@ -323,7 +383,7 @@ fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &m
         // is monotonic along the row): estimate its end from the crossing x = −(b·y + c)/a, then
         // correct the estimate with exact tests. The span is the intersection.
         let (mut lo, mut hi) = (c0i, c1i);
-        for (e, nia) in edges.iter().zip(neg_inv_a) {
+        for (e, &nia) in q.edges.iter().zip(&q.neg_inv_a) {
             let rc = e.b * y + e.c;
             let passes = |col: i32| e.a * x_of(col) + rc > e.thr;
             let est = rc * nia + cxf - 0.5;
@@ -360,15 +420,15 @@ fn draw_quad(q: &Quad, id: u32, view: &View, inv_depth: &mut [f32], quad_ids: &m
             continue;
         }
         let (lo, hi) = (lo as usize, hi as usize);
-        let row_w = bw * y + cw;
-        let base = row * width;
+        let row_w = q.bw * y + q.cw;
+        let base = (row - first_row) * width;
         depth_span(
             &mut inv_depth[base + lo..=base + hi],
             &mut quad_ids[base + lo..=base + hi],
             x_of(lo as i32),
-            aw,
+            q.aw,
             row_w,
-            id,
+            q.id,
         );
     }
 }

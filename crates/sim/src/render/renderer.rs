@@ -4,13 +4,17 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rememnav_geometry::{
-    AgentPose, Camera, CameraIntrinsics, CameraMount, DepthImage, ImageBuf, RgbImage,
+    AgentPose, Camera, CameraIntrinsics, CameraMount, DepthImage, ImageBuf, LazyRgbImage, RgbImage,
     SemanticImage, ViewLabel,
 };
 
-use crate::render::raster::{ChunkedMesh, NO_QUAD, View, rasterise};
-use crate::render::shade::{QuadLook, ShadeParams, shade};
+use crate::render::raster::{ChunkedMesh, NO_QUAD, View, rasterise_rows, visible_quads};
+use crate::render::shade::{QuadLook, ShadeParams, Shader, depth_and_instances};
 use crate::scene::Scene;
+
+/// Rows rendered together: a band's buffers (640 px × 16 rows × 11 bytes) stay in L2 while
+/// every quad crossing it is drawn and the band is shaded.
+const BAND_ROWS: usize = 16;
 
 /// Default depth range of the depth image, metres.
 pub const DEFAULT_MAX_DEPTH_M: f32 = 10.0;
@@ -48,6 +52,19 @@ pub struct ViewRender {
     pub semantic: SemanticImage,
 }
 
+/// The images of one view with the colour image deferred until it is first read
+/// ([`Renderer::render_lazy`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LazyViewRender {
+    /// Shaded colour, sRGB, computed on first [`LazyRgbImage::get`] (pixel for pixel what
+    /// [`Renderer::render`] draws).
+    pub rgb: LazyRgbImage,
+    /// As [`ViewRender::depth`].
+    pub depth: DepthImage,
+    /// As [`ViewRender::semantic`].
+    pub semantic: SemanticImage,
+}
+
 /// A rasteriser for one scene: the scene's voxel faces merged into quads once, then any number
 /// of views (see the [module docs](crate::render) for the method).
 #[derive(Debug, Clone)]
@@ -55,14 +72,15 @@ pub struct Renderer {
     scene: Arc<Scene>,
     settings: RenderSettings,
     mesh: ChunkedMesh,
-    looks: Vec<QuadLook>,
+    looks: Arc<[QuadLook]>,
 }
 
 impl Renderer {
     /// Meshes `scene` (greedy quads in 32³-voxel chunks) and prepares their shading data.
     pub fn new(scene: Arc<Scene>, settings: RenderSettings) -> Renderer {
         let mesh = ChunkedMesh::new(scene.grid());
-        let looks = mesh.quads().iter().map(|q| QuadLook::new(q, &scene)).collect();
+        let looks: Arc<[QuadLook]> =
+            mesh.quads().iter().map(|q| QuadLook::new(q, &scene)).collect();
         Renderer { scene, settings, mesh, looks }
     }
 
@@ -90,39 +108,120 @@ impl Renderer {
         let k = camera.intrinsics();
         let (w, h) = (k.width(), k.height());
         let n = k.pixel_count();
-        let grid = self.scene.grid();
-        let centre = camera.center_in_world();
-        let [i, j, kk] = grid.voxel_of(&centre);
-        let inside = grid.get(i, j, kk);
-        if inside != 0 {
-            let instance = self.scene.surface(inside).map_or(0, |s| s.instance.0);
-            let color = self
-                .scene
-                .surface(inside)
-                .map_or(self.settings.background_rgb, |s| s.material.color.map(|c| c / 3));
-            return ViewRender {
-                rgb: image(w, h, vec![color; n]),
-                depth: image(w, h, vec![0.0; n]),
-                semantic: image(w, h, vec![instance; n]),
-            };
+        if let Some(inside) = self.inside_view(camera) {
+            return inside;
         }
+        let grid = self.scene.grid();
         let view = View::new(camera, grid);
-        // -0.0, not 0.0: a zeroed allocation would be mapped to the zero page on the first read
-        // and faulted again on the first write; -0.0 compares like 0 (nothing nearer).
-        let mut inv_depth = vec![-0.0f32; n];
-        let mut ids = vec![NO_QUAD; n];
-        rasterise(&self.mesh, &view, &mut inv_depth, &mut ids);
-        let mut rgb = vec![[0u8; 3]; n];
+        let quads = visible_quads(&self.mesh, &view);
         let params = ShadeParams {
             background: self.settings.background_rgb,
             max_depth_m: self.settings.max_depth_m,
         };
-        shade(&self.looks, &view, &params, &mut inv_depth, &mut ids, &mut rgb);
+        let mut shader = Shader::new(&self.looks, &view, &params);
+        // Zeroed allocations cost nothing until touched; each band is cleared (−0.0 compares like
+        // 0: nothing nearer), rasterised and shaded while it is in cache.
+        let mut inv_depth = vec![0.0f32; n];
+        let mut ids = vec![0u32; n];
+        let mut rgb = vec![[0u8; 3]; n];
+        let w_px = w as usize;
+        let mut start = 0;
+        while start < h as usize {
+            let end = (start + BAND_ROWS).min(h as usize);
+            let band = start * w_px..end * w_px;
+            inv_depth[band.clone()].fill(-0.0);
+            ids[band.clone()].fill(NO_QUAD);
+            rasterise_rows(&quads, &view, start..end, &mut inv_depth[band.clone()], &mut ids[band]);
+            shader.rows(start..end, &mut inv_depth, &mut ids, &mut rgb);
+            start = end;
+        }
         ViewRender {
             rgb: image(w, h, rgb),
             depth: image(w, h, inv_depth),
             semantic: image(w, h, ids),
         }
+    }
+
+    /// The images of a camera whose centre is inside an occupied voxel, or `None`.
+    fn inside_view(&self, camera: &Camera) -> Option<ViewRender> {
+        let k = camera.intrinsics();
+        let (w, h) = (k.width(), k.height());
+        let n = k.pixel_count();
+        let grid = self.scene.grid();
+        let [i, j, kk] = grid.voxel_of(&camera.center_in_world());
+        let inside = grid.get(i, j, kk);
+        if inside == 0 {
+            return None;
+        }
+        let surface = self.scene.surface(inside);
+        let instance = surface.map_or(0, |s| s.instance.0);
+        let color =
+            surface.map_or(self.settings.background_rgb, |s| s.material.color.map(|c| c / 3));
+        Some(ViewRender {
+            rgb: image(w, h, vec![color; n]),
+            depth: image(w, h, vec![0.0; n]),
+            semantic: image(w, h, vec![instance; n]),
+        })
+    }
+
+    /// Renders one view like [`Renderer::render`], but defers shading the colour image until it
+    /// is first read: depth and semantics cost a fraction of a full render, and a consumer that
+    /// never looks at colour never pays for it. The colour image, when read, equals
+    /// [`Renderer::render`]'s pixel for pixel. Until then the view keeps its rasteriser buffers
+    /// (8 bytes per pixel).
+    pub fn render_lazy(&self, camera: &Camera) -> LazyViewRender {
+        if let Some(inside) = self.inside_view(camera) {
+            return LazyViewRender {
+                rgb: LazyRgbImage::ready(inside.rgb),
+                depth: inside.depth,
+                semantic: inside.semantic,
+            };
+        }
+        let k = camera.intrinsics();
+        let (w, h) = (k.width(), k.height());
+        let n = k.pixel_count();
+        let view = View::new(camera, self.scene.grid());
+        let quads = visible_quads(&self.mesh, &view);
+        let params = ShadeParams {
+            background: self.settings.background_rgb,
+            max_depth_m: self.settings.max_depth_m,
+        };
+        let mut inv_depth = vec![0.0f32; n];
+        let mut codes = vec![0u32; n];
+        let mut depth = vec![0.0f32; n];
+        let mut semantic = vec![0u32; n];
+        let w_px = w as usize;
+        let mut start = 0;
+        while start < h as usize {
+            let end = (start + BAND_ROWS).min(h as usize);
+            let band = start * w_px..end * w_px;
+            inv_depth[band.clone()].fill(-0.0);
+            codes[band.clone()].fill(NO_QUAD);
+            rasterise_rows(
+                &quads,
+                &view,
+                start..end,
+                &mut inv_depth[band.clone()],
+                &mut codes[band.clone()],
+            );
+            depth_and_instances(
+                &self.looks,
+                params.max_depth_m,
+                &inv_depth[band.clone()],
+                &codes[band.clone()],
+                &mut depth[band.clone()],
+                &mut semantic[band],
+            );
+            start = end;
+        }
+        let looks = Arc::clone(&self.looks);
+        let rgb = LazyRgbImage::deferred(w, h, move || {
+            let mut rgb = vec![[0u8; 3]; n];
+            let mut shader = Shader::new(&looks, &view, &params);
+            shader.rows(0..h as usize, &mut inv_depth, &mut codes, &mut rgb);
+            image(w, h, rgb)
+        });
+        LazyViewRender { rgb, depth: image(w, h, depth), semantic: image(w, h, semantic) }
     }
 
     /// Renders view `view` of an agent at `pose`.
@@ -144,6 +243,27 @@ impl Renderer {
         mount: &CameraMount,
         intrinsics: CameraIntrinsics,
     ) -> [ViewRender; 6] {
+        self.per_view(pose, mount, intrinsics, |c| self.render(c))
+    }
+
+    /// [`Renderer::render_panorama`] with colour deferred as in [`Renderer::render_lazy`].
+    pub fn render_panorama_lazy(
+        &self,
+        pose: &AgentPose,
+        mount: &CameraMount,
+        intrinsics: CameraIntrinsics,
+    ) -> [LazyViewRender; 6] {
+        self.per_view(pose, mount, intrinsics, |c| self.render_lazy(c))
+    }
+
+    /// `render` applied to the six cameras on [`RenderSettings::threads`] threads.
+    fn per_view<R: Send>(
+        &self,
+        pose: &AgentPose,
+        mount: &CameraMount,
+        intrinsics: CameraIntrinsics,
+        render: impl Fn(&Camera) -> R + Sync,
+    ) -> [R; 6] {
         let cameras = ViewLabel::ALL.map(|v| Camera::for_view(intrinsics, pose, mount, v));
         let threads = match self.settings.threads {
             0 => std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
@@ -151,11 +271,11 @@ impl Renderer {
         }
         .min(cameras.len());
         if threads <= 1 {
-            return cameras.map(|c| self.render(&c));
+            return cameras.each_ref().map(&render);
         }
         // Views are handed out in order from a shared counter; each is rendered by one thread.
         let next = AtomicUsize::new(0);
-        let mut done: Vec<(usize, ViewRender)> = std::thread::scope(|scope| {
+        let mut done: Vec<(usize, R)> = std::thread::scope(|scope| {
             let workers: Vec<_> = (0..threads)
                 .map(|_| {
                     scope.spawn(|| {
@@ -163,7 +283,7 @@ impl Renderer {
                         loop {
                             let i = next.fetch_add(1, Ordering::Relaxed);
                             let Some(camera) = cameras.get(i) else { break };
-                            out.push((i, self.render(camera)));
+                            out.push((i, render(camera)));
                         }
                         out
                     })
@@ -180,7 +300,7 @@ impl Renderer {
         done.sort_by_key(|(i, _)| *i);
         let mut views = done.into_iter().map(|(_, v)| v);
         // Every index 0..6 was rendered exactly once.
-        std::array::from_fn(|i| views.next().unwrap_or_else(|| self.render(&cameras[i])))
+        std::array::from_fn(|i| views.next().unwrap_or_else(|| render(&cameras[i])))
     }
 }
 

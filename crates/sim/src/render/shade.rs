@@ -23,7 +23,7 @@
 
 use crate::category::Category;
 use crate::mesh::{FaceDir, Quad};
-use crate::render::raster::{NO_QUAD, View};
+use crate::render::raster::{INDEX_MASK, NO_QUAD, View};
 use crate::scene::{InstanceId, Scene, Texture};
 
 /// What the shader needs to know about one quad.
@@ -188,7 +188,8 @@ fn grout(iuv: [i32; 2], frac: [f32; 2], voxel_px: f32) -> f32 {
     mean + line_fade * (sharp - mean)
 }
 
-/// Background colour and depth limit for [`shade`].
+/// Background colour and depth limit for [`Shader`].
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct ShadeParams {
     pub(crate) background: [u8; 3],
     pub(crate) max_depth_m: f32,
@@ -317,55 +318,124 @@ fn row_geometry(
     }
 }
 
-/// Turns the rasteriser's buffers into the three images, in place where possible: `inv_depth`
-/// becomes the depth image and `quad_ids` the semantic image.
-pub(crate) fn shade(
+/// The depth and semantic images of rasterised pixels without their colour: exactly the values
+/// [`Shader::rows`] writes (depth `1/(1/z)` within the range, else 0; the quad's instance, or 0
+/// where nothing was hit), so that colour can be shaded later from the same buffers.
+pub(crate) fn depth_and_instances(
     looks: &[QuadLook],
-    view: &View,
-    params: &ShadeParams,
-    inv_depth: &mut [f32],
-    quad_ids: &mut [u32],
-    rgb: &mut [[u8; 3]],
+    max_depth_m: f32,
+    inv_depth: &[f32],
+    codes: &[u32],
+    depth: &mut [f32],
+    semantic: &mut [u32],
 ) {
-    let (w, h) = (view.width, view.height);
-    let f = view.f as f32;
-    let inv_f = 1.0 / f;
-    let s = view.voxel_size_m as f32;
-    let inv_s = 1.0 / s;
-    // World (grid) direction of the camera axes: columns of r_wc = rows of r_cw.
-    let ax = view.r_cw[0].map(|v| v as f32);
-    let ay = view.r_cw[1].map(|v| v as f32);
-    let az = view.r_cw[2].map(|v| v as f32);
-    let cam = view.cam.map(|v| v as f32);
-    let k = Consts { cam, s, f };
-    let (cx, cy) = (view.cx as f32, view.cy as f32);
-    let mut scratch = RowScratch {
-        uv: vec![0; w],
-        z: vec![0.0; w],
-        prev_code: vec![NO_QUAD; w],
-        prev_uv: vec![0; w],
-        code: vec![NO_QUAD; w],
-    };
-    let x0 = 0.5 - cx;
-    for row in 0..h {
-        let y = (row as f32 + 0.5 - cy) * inv_f;
-        let row_dir = [az[0] + ay[0] * y, az[1] + ay[1] * y, az[2] + ay[2] * y];
-        let base = row * w;
-        let zs = &mut inv_depth[base..base + w];
-        let ids = &mut quad_ids[base..base + w];
-        let (above, rest) = rgb.split_at_mut(base);
-        let px = &mut rest[..w];
-        let above = if row == 0 { &[][..] } else { &above[base - w..] };
-        scratch.code.copy_from_slice(ids);
-        row_geometry(zs, ids, &mut scratch, x0, inv_f, row_dir, ax, cam, inv_s, params.max_depth_m);
-        let hit_uv = |col: usize, ua: usize, va: usize, t: f32| {
-            // Grout needs the position inside the voxel: the hit on this very pixel.
-            let x = (col as f32 + x0) * inv_f;
-            [cam[ua] + (row_dir[ua] + ax[ua] * x) * t, cam[va] + (row_dir[va] + ax[va] * x) * t]
-        };
-        shade_row(looks, &scratch, &k, params.background, above, ids, px, hit_uv);
-        std::mem::swap(&mut scratch.prev_code, &mut scratch.code);
-        scratch.prev_uv.copy_from_slice(&scratch.uv);
+    let unlimited = max_depth_m.is_nan();
+    for (((&w, &code), d), s) in inv_depth.iter().zip(codes).zip(depth).zip(semantic) {
+        let z = 1.0 / w;
+        // The same test as `row_geometry`: no hit (0), or beyond a finite range, is 0.
+        let keep = w > 0.0 && (z <= max_depth_m || unlimited);
+        *d = if keep { z } else { 0.0 };
+        *s = looks.get((code & INDEX_MASK) as usize).map_or(0, |l| l.instance);
+    }
+}
+
+/// The deferred shading pass of one view, run over bands of rows in order (see
+/// [`Shader::rows`]): it keeps the previous row's quad codes to reuse colours across rows.
+pub(crate) struct Shader<'a> {
+    looks: &'a [QuadLook],
+    params: &'a ShadeParams,
+    k: Consts,
+    width: usize,
+    inv_f: f32,
+    inv_s: f32,
+    /// World (grid) direction of the camera axes: columns of `r_wc` = rows of `r_cw`.
+    ax: [f32; 3],
+    ay: [f32; 3],
+    az: [f32; 3],
+    cy: f32,
+    /// Offset of the first pixel centre from the principal point.
+    x0: f32,
+    scratch: RowScratch,
+    /// The next row [`Shader::rows`] expects.
+    next_row: usize,
+}
+
+impl<'a> Shader<'a> {
+    pub(crate) fn new(looks: &'a [QuadLook], view: &View, params: &'a ShadeParams) -> Self {
+        let w = view.width;
+        let f = view.f as f32;
+        let s = view.voxel_size_m as f32;
+        let cam = view.cam.map(|v| v as f32);
+        Self {
+            looks,
+            params,
+            k: Consts { cam, s, f },
+            width: w,
+            inv_f: 1.0 / f,
+            inv_s: 1.0 / s,
+            ax: view.r_cw[0].map(|v| v as f32),
+            ay: view.r_cw[1].map(|v| v as f32),
+            az: view.r_cw[2].map(|v| v as f32),
+            cy: view.cy as f32,
+            x0: 0.5 - view.cx as f32,
+            scratch: RowScratch {
+                uv: vec![0; w],
+                z: vec![0.0; w],
+                prev_code: vec![NO_QUAD; w],
+                prev_uv: vec![0; w],
+                code: vec![NO_QUAD; w],
+            },
+            next_row: 0,
+        }
+    }
+
+    /// Turns rows `rows` of the rasteriser's buffers into the three images, in place where
+    /// possible: `inv_depth` becomes the depth image and `quad_ids` the semantic image. The
+    /// buffers are whole images; bands must come in order, top to bottom, without gaps.
+    pub(crate) fn rows(
+        &mut self,
+        rows: std::ops::Range<usize>,
+        inv_depth: &mut [f32],
+        quad_ids: &mut [u32],
+        rgb: &mut [[u8; 3]],
+    ) {
+        debug_assert_eq!(rows.start, self.next_row, "bands are shaded in order");
+        self.next_row = rows.end;
+        let w = self.width;
+        let (inv_f, inv_s, x0) = (self.inv_f, self.inv_s, self.x0);
+        let (ax, ay, az, cam) = (self.ax, self.ay, self.az, self.k.cam);
+        let scratch = &mut self.scratch;
+        for row in rows {
+            let y = (row as f32 + 0.5 - self.cy) * inv_f;
+            let row_dir = [az[0] + ay[0] * y, az[1] + ay[1] * y, az[2] + ay[2] * y];
+            let base = row * w;
+            let zs = &mut inv_depth[base..base + w];
+            let ids = &mut quad_ids[base..base + w];
+            let (above, rest) = rgb.split_at_mut(base);
+            let px = &mut rest[..w];
+            let above = if row == 0 { &[][..] } else { &above[base - w..] };
+            scratch.code.copy_from_slice(ids);
+            row_geometry(
+                zs,
+                ids,
+                scratch,
+                x0,
+                inv_f,
+                row_dir,
+                ax,
+                cam,
+                inv_s,
+                self.params.max_depth_m,
+            );
+            let hit_uv = |col: usize, ua: usize, va: usize, t: f32| {
+                // Grout needs the position inside the voxel: the hit on this very pixel.
+                let x = (col as f32 + x0) * inv_f;
+                [cam[ua] + (row_dir[ua] + ax[ua] * x) * t, cam[va] + (row_dir[va] + ax[va] * x) * t]
+            };
+            shade_row(self.looks, scratch, &self.k, self.params.background, above, ids, px, hit_uv);
+            std::mem::swap(&mut scratch.prev_code, &mut scratch.code);
+            scratch.prev_uv.copy_from_slice(&scratch.uv);
+        }
     }
 }
 
