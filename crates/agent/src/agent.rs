@@ -14,7 +14,9 @@ use crate::backend::{
     ActionMode, CorrectRequest, NavigateAnswer, NavigateRequest, QueryContext, Reasoner,
     SelectActionRequest, TagRequest, Tagger, VerifyRequest, ViewTags,
 };
+use crate::backend::WithUsage;
 use crate::config::AgentConfig;
+use crate::usage::QueryUsage;
 use crate::error::{AgentError, BackendError, QueryKind};
 use crate::record::{
     ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
@@ -59,14 +61,34 @@ impl std::fmt::Debug for Agent {
 
 /// How a query's result is turned into a value: usable answers pass, unusable ones become a
 /// record (the caller applies the fallback), other errors end the step.
-fn settle<A: Clone>(
+/// The answer's usage moves into the record.
+fn settle<A: Clone + WithUsage>(
     result: Result<A, BackendError>,
 ) -> Result<(Option<A>, QueryRecord<A>), AgentError> {
     match result {
-        Ok(answer) => Ok((Some(answer.clone()), QueryRecord::answered(answer))),
-        Err(BackendError::Unusable { reason, raw, .. }) => {
-            Ok((None, QueryRecord { answer: None, unusable: Some(reason), raw }))
+        Ok(mut answer) => {
+            let usage = answer.take_usage();
+            let record = QueryRecord { usage, ..QueryRecord::answered(answer.clone()) };
+            Ok((Some(answer), record))
         }
+        Err(BackendError::Unusable { reason, raw, usage, .. }) => {
+            Ok((None, QueryRecord { answer: None, unusable: Some(reason), raw, usage }))
+        }
+        Err(other) => Err(AgentError::Backend(other)),
+    }
+}
+
+/// A tagging result: the tags (their usage summed out), or `None` and the error's usage for an
+/// unusable answer; other errors end the step.
+fn settle_tags(
+    result: Result<Vec<ViewTags>, BackendError>,
+) -> Result<(Option<Vec<ViewTags>>, Option<QueryUsage>), AgentError> {
+    match result {
+        Ok(mut tags) => {
+            let usage = QueryUsage::sum(tags.iter_mut().filter_map(|t| t.usage.take()).collect::<Vec<_>>().iter());
+            Ok((Some(tags), usage))
+        }
+        Err(BackendError::Unusable { usage, .. }) => Ok((None, usage)),
         Err(other) => Err(AgentError::Backend(other)),
     }
 }
@@ -351,6 +373,7 @@ impl Agent {
             target: self.target.clone(),
             stop_check: false,
             tags: None,
+            tag_usage: None,
             navigate: None,
             initial_direction: None,
             verification: None,
@@ -390,9 +413,11 @@ impl Agent {
             let begin = Instant::now();
             let result = tagger.tag(&TagRequest { context, observation: obs }).await;
             timings.tagging_s = secs(begin.elapsed());
-            match settle(result)? {
-                (Some(t), _) => tags = Some(t),
-                (None, _) => fallbacks.push(Fallback::UnusableAnswer {
+            let (result, usage) = settle_tags(result)?;
+            record.tag_usage = usage;
+            match result {
+                Some(t) => tags = Some(t),
+                None => fallbacks.push(Fallback::UnusableAnswer {
                     query: QueryKind::Tag,
                     applied: "navigate without tag lines".into(),
                 }),
@@ -440,6 +465,7 @@ impl Agent {
                     rationale: String::new(),
                     description: String::new(),
                     raw: None,
+                    usage: None,
                 }
             }
         };

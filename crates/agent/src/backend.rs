@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::BackendError;
 use crate::sampling::Candidate;
+use crate::usage::QueryUsage;
 
 /// A boxed, `Send` future: what every backend method returns.
 pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = T> + Send + 'a>>;
@@ -54,6 +55,10 @@ pub struct ViewTags {
     pub view: ViewLabel,
     /// Tags, e.g. `["armchair", "lamp"]`.
     pub tags: Vec<String>,
+    /// What tagging this view cost, when the backend counts it (summed into
+    /// [`crate::StepRecord::tag_usage`] by the loop; not serialised here).
+    #[serde(skip)]
+    pub usage: Option<QueryUsage>,
 }
 
 impl ViewTags {
@@ -106,6 +111,10 @@ pub struct NavigateAnswer {
     /// The model's raw text, when the backend has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<String>,
+    /// What the call cost, when the backend counts it (moved into
+    /// [`crate::QueryRecord::usage`] by the loop; not serialised here).
+    #[serde(skip)]
+    pub usage: Option<QueryUsage>,
 }
 
 /// The history-conditioned revision (Eq. 7): the navigate inputs plus the retrieved node.
@@ -133,6 +142,10 @@ pub struct CorrectAnswer {
     /// The model's raw text, when the backend has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<String>,
+    /// What the call cost, when the backend counts it (moved into
+    /// [`crate::QueryRecord::usage`] by the loop; not serialised here).
+    #[serde(skip)]
+    pub usage: Option<QueryUsage>,
 }
 
 /// Target verification on one view (Eq. 8).
@@ -160,6 +173,10 @@ pub struct VerifyAnswer {
     /// The model's raw text, when the backend has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<String>,
+    /// What the call cost, when the backend counts it (moved into
+    /// [`crate::QueryRecord::usage`] by the loop; not serialised here).
+    #[serde(skip)]
+    pub usage: Option<QueryUsage>,
 }
 
 /// Whether the arrows lead to a verified target or explore.
@@ -203,7 +220,28 @@ pub struct SelectActionAnswer {
     /// The model's raw text, when the backend has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<String>,
+    /// What the call cost, when the backend counts it (moved into
+    /// [`crate::QueryRecord::usage`] by the loop; not serialised here).
+    #[serde(skip)]
+    pub usage: Option<QueryUsage>,
 }
+
+/// Answers that carry a [`QueryUsage`], so that the loop can move it into the record.
+pub(crate) trait WithUsage {
+    /// Takes the usage out of the answer.
+    fn take_usage(&mut self) -> Option<QueryUsage>;
+}
+
+macro_rules! with_usage {
+    ($($t:ty),*) => {$(
+        impl WithUsage for $t {
+            fn take_usage(&mut self) -> Option<QueryUsage> {
+                self.usage.take()
+            }
+        }
+    )*};
+}
+with_usage!(NavigateAnswer, CorrectAnswer, VerifyAnswer, SelectActionAnswer);
 
 impl SelectActionAnswer {
     /// The chosen candidate's move, if `number` names one of `candidates`.
@@ -266,9 +304,10 @@ mod tests {
         let tags = ViewTags {
             view: ViewLabel::Deg30,
             tags: vec!["armchair".into(), "lamp".into(), "carpet".into(), "couch".into()],
+            usage: None,
         };
         assert_eq!(tags.line(), "Angle 30: armchair, lamp, carpet, couch");
-        assert_eq!(ViewTags { view: ViewLabel::Deg270, tags: vec![] }.line(), "Angle 270: none");
+        assert_eq!(ViewTags { view: ViewLabel::Deg270, tags: vec![], usage: None }.line(), "Angle 270: none");
     }
 
     #[test]

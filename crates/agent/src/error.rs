@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+use crate::usage::QueryUsage;
+
 /// Which of the four reasoner queries (or the tagger) an error or record is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -53,6 +55,8 @@ pub enum BackendError {
         reason: String,
         /// The raw answer text, when there was one.
         raw: Option<String>,
+        /// What the call cost (requests, re-asks, tokens), when the backend counts it.
+        usage: Option<QueryUsage>,
     },
     /// The backend could not be reached or answered with an error, after the retries its
     /// policy allows. `transient` says whether trying again later may help.
@@ -66,6 +70,8 @@ pub enum BackendError {
         message: String,
         /// How long the backend asked us to wait, when it said (Retry-After).
         retry_after: Option<Duration>,
+        /// What the call cost before it failed (requests, retries), when the backend counts it.
+        usage: Option<QueryUsage>,
     },
     /// The request cannot be served by this backend (e.g. an oracle without a privileged
     /// channel).
@@ -86,6 +92,19 @@ impl BackendError {
             | Self::Transport { query, .. }
             | Self::Unsupported { query, .. } => *query,
         }
+    }
+
+    /// What the call cost before it failed, when the backend counts it.
+    pub fn usage(&self) -> Option<QueryUsage> {
+        match self {
+            Self::Unusable { usage, .. } | Self::Transport { usage, .. } => *usage,
+            Self::Unsupported { .. } => None,
+        }
+    }
+
+    /// Whether trying again later may help (a transient transport failure).
+    pub fn is_transient(&self) -> bool {
+        matches!(self, Self::Transport { transient: true, .. })
     }
 }
 

@@ -59,11 +59,13 @@ mod backend;
 mod config;
 mod episode;
 mod error;
+pub mod http;
 pub mod oracle;
 mod record;
 pub mod recording;
 pub mod sampling;
 mod stats;
+mod usage;
 
 pub use agent::Agent;
 pub use backend::{
@@ -82,3 +84,4 @@ pub use recording::{
     EpisodeRecorder, RecordingError, RecordingMeta, RecordingOptions, RecordingStats,
 };
 pub use stats::{EpisodeStats, REVISIT_MIN_GAP_STEPS, REVISIT_RADIUS_M};
+pub use usage::QueryUsage;

@@ -12,6 +12,7 @@ use crate::backend::{
 };
 use crate::error::QueryKind;
 use crate::sampling::Candidate;
+use crate::usage::QueryUsage;
 
 /// One backend call: its answer, or why the answer could not be used.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -24,12 +25,16 @@ pub struct QueryRecord<A> {
     /// The raw text of an unusable answer, when the backend had one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<String>,
+    /// What the call cost (HTTP requests, retries, re-asks, tokens, images), when the backend
+    /// counts it (the HTTP backends do, the oracles do not).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub usage: Option<QueryUsage>,
 }
 
 impl<A> QueryRecord<A> {
     /// A usable answer.
     pub fn answered(answer: A) -> Self {
-        Self { answer: Some(answer), unusable: None, raw: None }
+        Self { answer: Some(answer), unusable: None, raw: None, usage: None }
     }
 }
 
@@ -204,6 +209,9 @@ pub struct StepRecord {
     pub stop_check: bool,
     /// Tags per view, when semantic grounding ran.
     pub tags: Option<Vec<ViewTags>>,
+    /// What tagging cost (summed over the views), when the tagger counts it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tag_usage: Option<QueryUsage>,
     /// The navigate query (absent on a stop step).
     pub navigate: Option<QueryRecord<NavigateAnswer>>,
     /// The initial direction `a_dir` (the answer's, or the fallback's).
@@ -244,6 +252,40 @@ pub struct StepRecord {
 }
 
 impl StepRecord {
+    /// The usage of the step's reasoner queries that report one, in pipeline order: navigate,
+    /// verification, correction, a declined approach, selection.
+    pub fn query_usages(&self) -> impl Iterator<Item = (QueryKind, &QueryUsage)> {
+        [
+            (QueryKind::Navigate, self.navigate.as_ref().map(|q| q.usage.as_ref())),
+            (QueryKind::Verify, self.verification.as_ref().map(|q| q.usage.as_ref())),
+            (QueryKind::Correct, self.correction.as_ref().map(|q| q.usage.as_ref())),
+            (
+                QueryKind::SelectAction,
+                self.approach.as_ref().map(|a| a.selection.usage.as_ref()),
+            ),
+            (QueryKind::SelectAction, self.selection.as_ref().map(|q| q.usage.as_ref())),
+        ]
+        .into_iter()
+        .filter_map(|(kind, usage)| usage.flatten().map(|u| (kind, u)))
+    }
+
+    /// Whether each reasoner query of the step was unusable, in [`Self::query_usages`] order.
+    fn unusable_queries(&self) -> [bool; 5] {
+        [
+            self.navigate.as_ref().is_some_and(|q| q.unusable.is_some()),
+            self.verification.as_ref().is_some_and(|q| q.unusable.is_some()),
+            self.correction.as_ref().is_some_and(|q| q.unusable.is_some()),
+            self.approach.as_ref().is_some_and(|a| a.selection.unusable.is_some()),
+            self.selection.as_ref().is_some_and(|q| q.unusable.is_some()),
+        ]
+    }
+
+    /// Reasoner queries of the step whose answer was unusable (after any re-ask), so that a
+    /// fallback decided instead.
+    pub fn unusable_query_count(&self) -> u32 {
+        self.unusable_queries().iter().map(|&u| u32::from(u)).sum()
+    }
+
     /// The record with every timing set to zero: what must be identical across runs with the
     /// same seed.
     #[must_use]

@@ -4,7 +4,9 @@
 use rememnav_geometry::{Action, Real};
 use serde::{Deserialize, Serialize};
 
+use crate::error::QueryKind;
 use crate::record::{Fallback, StepRecord};
+use crate::usage::QueryUsage;
 
 /// A step revisits when the agent stands within this planar distance of where it stood at an
 /// earlier step (metres).
@@ -41,6 +43,36 @@ pub struct EpisodeStats {
     pub no_candidate_views: u32,
     /// Steps that revisited a place (see [`REVISIT_RADIUS_M`], [`REVISIT_MIN_GAP_STEPS`]).
     pub revisits: u32,
+    /// HTTP requests sent to the reasoner (VLM), retries and re-asks included (0 for the
+    /// oracle), from [`crate::QueryRecord::usage`].
+    #[serde(default)]
+    pub vlm_requests: u32,
+    /// HTTP requests sent to the tagger (one per view and attempt), from
+    /// [`crate::StepRecord::tag_usage`].
+    #[serde(default)]
+    pub tag_requests: u32,
+    /// Requests repeated after a transient transport failure, reasoner and tagger.
+    #[serde(default)]
+    pub retries: u32,
+    /// Re-asks after an invalid reasoner answer.
+    #[serde(default)]
+    pub reasks: u32,
+    /// Reasoner queries (and tagging calls) whose answer was still unusable after the re-ask,
+    /// so that the documented fallback decided instead.
+    #[serde(default)]
+    pub parse_fallbacks: u32,
+    /// Prompt tokens reported by the VLM server.
+    #[serde(default)]
+    pub prompt_tokens: u64,
+    /// Completion tokens reported by the VLM server.
+    #[serde(default)]
+    pub completion_tokens: u64,
+    /// Images sent, reasoner and tagger.
+    #[serde(default)]
+    pub images_sent: u32,
+    /// Pixels of the images sent, reasoner and tagger.
+    #[serde(default)]
+    pub image_pixels: u64,
 }
 
 impl EpisodeStats {
@@ -64,10 +96,22 @@ impl EpisodeStats {
                     c.answer.as_ref().is_some_and(|a| Some(a.direction) != r.initial_direction);
                 s.corrections_changed += u32::from(changed);
             }
+            for (_, usage) in r.query_usages() {
+                s.vlm_requests += usage.requests;
+                s.add_usage(usage);
+            }
+            if let Some(usage) = &r.tag_usage {
+                s.tag_requests += usage.requests;
+                s.add_usage(usage);
+            }
+            s.parse_fallbacks += r.unusable_query_count();
             s.fallbacks += r.fallbacks.len() as u32;
             for f in &r.fallbacks {
                 match f {
-                    Fallback::UnusableAnswer { .. } => s.unusable_answers += 1,
+                    Fallback::UnusableAnswer { query, .. } => {
+                        s.unusable_answers += 1;
+                        s.parse_fallbacks += u32::from(*query == QueryKind::Tag);
+                    }
                     Fallback::NoCandidateInView { .. } => s.no_candidate_views += 1,
                     Fallback::TargetNotVerifiable { .. } | Fallback::NoCandidateAnywhere { .. } => {
                     }
@@ -81,5 +125,14 @@ impl EpisodeStats {
             s.revisits += u32::from(revisit);
         }
         s
+    }
+
+    fn add_usage(&mut self, usage: &QueryUsage) {
+        self.retries += usage.retries;
+        self.reasks += usage.reasks;
+        self.prompt_tokens += usage.prompt_tokens;
+        self.completion_tokens += usage.completion_tokens;
+        self.images_sent += usage.images;
+        self.image_pixels += usage.image_pixels;
     }
 }

@@ -32,11 +32,12 @@ fn nav(direction: ViewLabel, target_visible: bool, description: &str) -> Navigat
         rationale: "scripted".into(),
         description: description.into(),
         raw: None,
+        usage: None,
     }
 }
 
 fn unusable(query: QueryKind) -> BackendError {
-    BackendError::Unusable { query, reason: "not json".into(), raw: Some("hmm".into()) }
+    BackendError::Unusable { query, reason: "not json".into(), raw: Some("hmm".into()), usage: None }
 }
 
 impl Script {
@@ -69,7 +70,7 @@ impl Reasoner for Script {
         let keep = r.initial.direction;
         Box::pin(async move {
             next.unwrap_or_else(|| {
-                Ok(CorrectAnswer { direction: keep, rationale: String::new(), raw: None })
+                Ok(CorrectAnswer { direction: keep, rationale: String::new(), raw: None, usage: None })
             })
         })
     }
@@ -81,7 +82,7 @@ impl Reasoner for Script {
         let next = self.verify.lock().unwrap().pop_front();
         Box::pin(async move {
             next.unwrap_or_else(|| {
-                Ok(VerifyAnswer { verified: true, rationale: String::new(), raw: None })
+                Ok(VerifyAnswer { verified: true, rationale: String::new(), raw: None, usage: None })
             })
         })
     }
@@ -93,7 +94,7 @@ impl Reasoner for Script {
         let next = self.select.lock().unwrap().pop_front();
         Box::pin(async move {
             next.unwrap_or_else(|| {
-                Ok(SelectActionAnswer { number: 1, rationale: String::new(), raw: None })
+                Ok(SelectActionAnswer { number: 1, rationale: String::new(), raw: None, usage: None })
             })
         })
     }
@@ -106,7 +107,7 @@ impl Tagger for NoTags {
         BackendInfo { kind: "none".into(), model: String::new(), settings: serde_json::json!({}) }
     }
     fn tag<'a>(&'a self, _: &'a TagRequest<'a>) -> BoxFuture<'a, BackendResult<Vec<ViewTags>>> {
-        let tags = ViewLabel::ALL.map(|view| ViewTags { view, tags: vec!["rug".into()] });
+        let tags = ViewLabel::ALL.map(|view| ViewTags { view, tags: vec!["rug".into()], usage: None });
         Box::pin(async move { Ok(tags.to_vec()) })
     }
 }
@@ -218,6 +219,7 @@ fn a_rejected_claim_explores_and_without_verification_the_claim_is_approached() 
         verified: false,
         rationale: "a sofa, not a bed".into(),
         raw: None,
+        usage: None,
     }));
     let mut agent = new_agent(&script, AgentConfig::default());
     let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();
@@ -249,6 +251,7 @@ fn a_direction_leading_back_to_a_stored_node_triggers_the_correction() {
         direction: ViewLabel::Deg210,
         rationale: "been there".into(),
         raw: None,
+        usage: None,
     }));
     let mut agent = new_agent(&script, AgentConfig::default());
     // Step 0 at (2, 0); step 1 at the origin with heading 30°: view 30 looks along +X, at the
@@ -313,6 +316,7 @@ fn unusable_answers_fall_back_as_documented_and_are_counted() {
         number: 99,
         rationale: String::new(),
         raw: None,
+        usage: None,
     }));
     let record = block_on(agent.step(&observation(1, origin(0.0), OPEN))).unwrap();
     assert!(
@@ -368,6 +372,7 @@ fn transport_errors_end_the_step() {
         transient: true,
         message: "timed out after 60 s".into(),
         retry_after: None,
+        usage: None,
     }));
     let mut agent = new_agent(&script, AgentConfig::default());
     let err = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap_err();
@@ -382,6 +387,7 @@ fn an_approach_answered_with_zero_explores_the_same_view_without_a_goal_estimate
         number: 0,
         rationale: "no arrow ends at the bed".into(),
         raw: None,
+        usage: None,
     }));
     let mut agent = new_agent(&script, AgentConfig::default());
     let record = block_on(agent.step(&observation(0, origin(0.0), OPEN))).unwrap();

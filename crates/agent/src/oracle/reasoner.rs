@@ -220,6 +220,7 @@ impl OracleReasoner {
             rationale: choice.rationale,
             description: describe_panorama(&scenes, self.config.noise.min_target_fraction),
             raw: None,
+            usage: None,
         })
     }
 
@@ -231,7 +232,7 @@ impl OracleReasoner {
             panorama(navigate.observation, self.config.floor_tolerance_m, QueryKind::Correct)?;
         let draws = self.draws(navigate.context, QueryKind::Correct);
         let keep =
-            |rationale: String| Ok(CorrectAnswer { direction: initial, rationale, raw: None });
+            |rationale: String| Ok(CorrectAnswer { direction: initial, rationale, raw: None, usage: None });
         if draws.bernoulli(self.config.noise.correction_keep_rate, Purpose::Keep, 0) {
             return keep(format!(
                 "keeping angle {} although the agent was there {} steps ago ({:.1} m away)",
@@ -270,6 +271,7 @@ impl OracleReasoner {
                 choice.rationale
             ),
             raw: None,
+            usage: None,
         })
     }
 
@@ -287,7 +289,7 @@ impl OracleReasoner {
             } else {
                 format!("no {target_words} recognised in view {degrees} (oracle: missed)")
             };
-            return Ok(VerifyAnswer { verified, rationale, raw: None });
+            return Ok(VerifyAnswer { verified, rationale, raw: None, usage: None });
         }
         let answer = match closest_lookalike(&scene, &target, n.min_target_fraction) {
             Some((alike, weight)) => {
@@ -301,12 +303,13 @@ impl OracleReasoner {
                 } else {
                     format!("view {degrees} shows a {}, not a {target_words}", words(alike))
                 };
-                VerifyAnswer { verified, rationale, raw: None }
+                VerifyAnswer { verified, rationale, raw: None, usage: None }
             }
             None => VerifyAnswer {
                 verified: false,
                 rationale: format!("no {target_words} in view {degrees}"),
                 raw: None,
+                usage: None,
             },
         };
         Ok(answer)
@@ -422,6 +425,7 @@ impl OracleReasoner {
                 query: QueryKind::SelectAction,
                 reason: "there are no candidate arrows to choose from".into(),
                 raw: None,
+                usage: None,
             });
         }
         let draws = self.draws(request.context, QueryKind::SelectAction);
@@ -485,7 +489,7 @@ impl OracleReasoner {
                 }
             }
         };
-        Ok(SelectActionAnswer { number, rationale, raw: None })
+        Ok(SelectActionAnswer { number, rationale, raw: None, usage: None })
     }
 }
 

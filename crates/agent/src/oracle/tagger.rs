@@ -60,7 +60,7 @@ impl OracleTagger {
                     })
                     .map(ram_tag)
                     .collect();
-                ViewTags { view: scene.view, tags }
+                ViewTags { view: scene.view, tags, usage: None }
             })
             .collect())
     }

@@ -368,6 +368,7 @@ async fn semantic_grounding_lowers_misses_and_false_positives() {
                 } else {
                     vec![]
                 },
+                usage: None,
             })
             .to_vec()
     };
@@ -408,6 +409,7 @@ async fn correction_avoids_the_initial_direction_unless_it_keeps_it() {
         rationale: String::new(),
         description: String::new(),
         raw: None,
+        usage: None,
     };
     let request = CorrectRequest {
         navigate: navigate_request,

@@ -1,0 +1,255 @@
+//! [`HttpClient`]: one connection pool, timeouts, retries and a concurrency limit, shared by
+//! every episode that uses a backend.
+
+use std::sync::Arc;
+use std::time::{Duration, SystemTime};
+
+use reqwest::StatusCode;
+use reqwest::header::{AUTHORIZATION, CONTENT_TYPE, HeaderValue, RETRY_AFTER};
+use tokio::sync::Semaphore;
+
+use super::policy::HttpPolicy;
+use super::retry_after::parse_retry_after;
+use super::secret::ApiKey;
+use crate::error::{AgentError, BackendError, QueryKind};
+use crate::usage::QueryUsage;
+
+/// The longest excerpt of an error body quoted in a message (characters).
+const EXCERPT_CHARS: usize = 300;
+
+/// A reqwest client (rustls) with its [`HttpPolicy`] and a semaphore that bounds the requests
+/// in flight over every clone: clones share the pool and the limit, so one client built at
+/// start-up serves all episodes.
+#[derive(Clone)]
+pub struct HttpClient {
+    client: reqwest::Client,
+    policy: Arc<HttpPolicy>,
+    permits: Arc<Semaphore>,
+}
+
+impl std::fmt::Debug for HttpClient {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HttpClient")
+            .field("policy", &self.policy)
+            .field("available_permits", &self.permits.available_permits())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Image counts of one request body, added to the usage at every attempt.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct ImageStats {
+    pub images: u32,
+    pub pixels: u64,
+    pub bytes: u64,
+}
+
+/// One JSON POST.
+pub(crate) struct PostJson<'a> {
+    /// Where to.
+    pub url: &'a str,
+    /// The URL as shown in messages (no credentials).
+    pub shown_url: &'a str,
+    /// The serialised body.
+    pub body: Vec<u8>,
+    /// Sent as a bearer token when present.
+    pub key: Option<&'a ApiKey>,
+    /// For error messages.
+    pub query: QueryKind,
+    /// The images in the body.
+    pub images: ImageStats,
+}
+
+/// Why one attempt failed.
+struct Failure {
+    transient: bool,
+    message: String,
+    retry_after: Option<Duration>,
+}
+
+impl HttpClient {
+    /// A client with `policy`.
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] when the policy is invalid or the TLS backend cannot start.
+    pub fn new(policy: &HttpPolicy) -> Result<Self, AgentError> {
+        policy.validate()?;
+        let client = reqwest::Client::builder()
+            .connect_timeout(Duration::from_secs_f64(policy.connect_timeout_secs))
+            .timeout(Duration::from_secs_f64(policy.request_timeout_secs))
+            .user_agent(concat!("rememnav/", env!("CARGO_PKG_VERSION")))
+            .build()
+            .map_err(|e| AgentError::Config {
+                field: "http",
+                expected: "settings the HTTP client accepts",
+                value: e.to_string(),
+            })?;
+        Ok(Self {
+            client,
+            policy: Arc::new(policy.clone()),
+            permits: Arc::new(Semaphore::new(policy.max_concurrency)),
+        })
+    }
+
+    /// The policy.
+    pub fn policy(&self) -> &HttpPolicy {
+        &self.policy
+    }
+
+    /// POSTs `request` until it succeeds or the policy gives up; returns the body of the 2xx
+    /// answer. Every attempt is counted in `usage` (`requests`, `retries`, images).
+    pub(crate) async fn post_json(
+        &self,
+        request: &PostJson<'_>,
+        usage: &mut QueryUsage,
+    ) -> Result<Vec<u8>, BackendError> {
+        let mut retry = 0;
+        loop {
+            usage.requests += 1;
+            usage.images += request.images.images;
+            usage.image_pixels += request.images.pixels;
+            usage.image_bytes += request.images.bytes;
+            let failure = match self.attempt(request).await {
+                Ok(body) => return Ok(body),
+                Err(failure) => failure,
+            };
+            let attempts = retry + 1;
+            let give_up = |failure: Failure, note: &str| BackendError::Transport {
+                query: request.query,
+                transient: failure.transient,
+                message: format!(
+                    "{}{note} after {attempts} attempt{}: POST {}",
+                    failure.message,
+                    if attempts == 1 { "" } else { "s" },
+                    request.shown_url
+                ),
+                retry_after: failure.retry_after,
+                usage: Some(*usage),
+            };
+            if !failure.transient || retry >= self.policy.max_retries {
+                return Err(give_up(failure, ""));
+            }
+            let Some(wait) = self.policy.wait_before(retry, failure.retry_after) else {
+                let note = format!(
+                    " (Retry-After {:.0} s exceeds http.max_retry_after_secs)",
+                    failure.retry_after.unwrap_or_default().as_secs_f64()
+                );
+                return Err(give_up(failure, &note));
+            };
+            tracing::debug!(
+                query = %request.query,
+                url = request.shown_url,
+                wait_s = wait.as_secs_f64(),
+                "retrying: {}",
+                failure.message
+            );
+            tokio::time::sleep(wait).await;
+            retry += 1;
+            usage.retries += 1;
+        }
+    }
+
+    /// One attempt, holding a permit of the concurrency limit while it is in flight.
+    async fn attempt(&self, request: &PostJson<'_>) -> Result<Vec<u8>, Failure> {
+        let _permit = self.permits.acquire().await.map_err(|_| Failure {
+            transient: false,
+            message: "the HTTP client is shut down".into(),
+            retry_after: None,
+        })?;
+        let mut builder = self
+            .client
+            .post(request.url)
+            .header(CONTENT_TYPE, HeaderValue::from_static("application/json"))
+            .body(request.body.clone());
+        if let Some(value) = request.key.and_then(ApiKey::header_value) {
+            builder = builder.header(AUTHORIZATION, value);
+        }
+        let redact = |text: String| match request.key {
+            Some(key) => key.redact(&text),
+            None => text,
+        };
+        let transport = |e: reqwest::Error, what: &str| Failure {
+            transient: true,
+            message: redact(if e.is_timeout() {
+                format!(
+                    "no answer within http.request_timeout_secs = {} s",
+                    self.policy.request_timeout_secs
+                )
+            } else if e.is_connect() {
+                format!("cannot connect ({})", error_chain(&e.without_url()))
+            } else {
+                format!("{what} ({})", error_chain(&e.without_url()))
+            }),
+            retry_after: None,
+        };
+        let response = builder.send().await.map_err(|e| transport(e, "request failed"))?;
+        let status = response.status();
+        let retry_after = response
+            .headers()
+            .get(RETRY_AFTER)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| parse_retry_after(v, SystemTime::now()));
+        let body = response.bytes().await.map_err(|e| transport(e, "reading the answer failed"))?;
+        if status.is_success() {
+            return Ok(body.to_vec());
+        }
+        let transient = status == StatusCode::REQUEST_TIMEOUT
+            || status == StatusCode::TOO_MANY_REQUESTS
+            || status.is_server_error();
+        Err(Failure {
+            transient,
+            message: redact(format!("HTTP {status}: {:?}", excerpt(&body))),
+            retry_after,
+        })
+    }
+}
+
+/// An error and its sources, `: `-separated.
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let s_text = s.to_string();
+        if !text.contains(&s_text) {
+            text.push_str(": ");
+            text.push_str(&s_text);
+        }
+        source = s.source();
+    }
+    text
+}
+
+/// What a server said in an error body: `error.message` of an OpenAI-style error, `detail` of
+/// a FastAPI one, else the text, whitespace collapsed, at most [`EXCERPT_CHARS`].
+pub(crate) fn excerpt(body: &[u8]) -> String {
+    let text = String::from_utf8_lossy(body);
+    let from_json = serde_json::from_str::<serde_json::Value>(&text).ok().and_then(|v| {
+        let message = v.pointer("/error/message").or_else(|| v.get("detail")).or_else(|| v.get("error"))?;
+        Some(match message {
+            serde_json::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        })
+    });
+    let text = from_json.unwrap_or_else(|| text.into_owned());
+    let collapsed = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    if collapsed.chars().count() > EXCERPT_CHARS {
+        let cut: String = collapsed.chars().take(EXCERPT_CHARS).collect();
+        format!("{cut}…")
+    } else {
+        collapsed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::excerpt;
+
+    #[test]
+    fn excerpts_prefer_the_error_message() {
+        let body = br#"{"error": {"message": "The model `x` does not exist", "type": "invalid"}}"#;
+        assert_eq!(excerpt(body), "The model `x` does not exist");
+        assert_eq!(excerpt(br#"{"detail": "Not Found"}"#), "Not Found");
+        assert_eq!(excerpt(b"<html>\n  Bad   Gateway</html>"), "<html> Bad Gateway</html>");
+        assert!(excerpt(&[b'a'; 1000]).chars().count() <= 301);
+    }
+}

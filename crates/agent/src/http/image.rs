@@ -1,0 +1,113 @@
+//! Images as data URLs: JPEG (jpeg-encoder) or PNG (image), downscaled to a maximum side.
+
+use base64::Engine;
+use image::ImageEncoder;
+use rememnav_geometry::RgbImage;
+use serde::{Deserialize, Serialize};
+
+/// How images are encoded in `image_url` data URLs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImageFormat {
+    /// `data:image/jpeg;base64,…` (smaller, faster; the default).
+    #[default]
+    Jpeg,
+    /// `data:image/png;base64,…` (lossless, as WMNav sends; 5–10× larger).
+    Png,
+}
+
+impl ImageFormat {
+    /// The MIME type.
+    pub fn mime(self) -> &'static str {
+        match self {
+            Self::Jpeg => "image/jpeg",
+            Self::Png => "image/png",
+        }
+    }
+}
+
+/// An encoded image, ready for a request body.
+#[derive(Debug, Clone)]
+pub(crate) struct EncodedImage {
+    /// `data:<mime>;base64,<data>`.
+    pub data_url: String,
+    /// Width as encoded (after any downscaling).
+    pub width: u32,
+    /// Height as encoded.
+    pub height: u32,
+    /// Encoded bytes (before base64).
+    pub bytes: usize,
+}
+
+/// `rgb` as a data URL, downscaled (aspect kept, triangle filter) so that neither side exceeds
+/// `max_side_px` (0: no limit).
+///
+/// # Errors
+/// A message when the encoder refuses the image (e.g. a side above 65535 px for JPEG).
+pub(crate) fn encode_image(
+    rgb: &RgbImage,
+    format: ImageFormat,
+    jpeg_quality: u8,
+    max_side_px: u32,
+) -> Result<EncodedImage, String> {
+    let (w, h) = (rgb.width(), rgb.height());
+    let longest = w.max(h);
+    let resized;
+    let (pixels, width, height): (&[u8], u32, u32) = if max_side_px > 0 && longest > max_side_px {
+        let scale = f64::from(max_side_px) / f64::from(longest);
+        let nw = ((f64::from(w) * scale).round() as u32).max(1);
+        let nh = ((f64::from(h) * scale).round() as u32).max(1);
+        let source = image::RgbImage::from_raw(w, h, rgb.as_slice().as_flattened().to_vec())
+            .ok_or_else(|| "image buffer does not match its size".to_owned())?;
+        resized = image::imageops::resize(&source, nw, nh, image::imageops::FilterType::Triangle);
+        (resized.as_raw().as_slice(), nw, nh)
+    } else {
+        (rgb.as_slice().as_flattened(), w, h)
+    };
+    let mut out = Vec::with_capacity(pixels.len() / 8);
+    match format {
+        ImageFormat::Jpeg => {
+            let too_big = || format!("a {width}×{height} image is too large for JPEG");
+            let jw = u16::try_from(width).map_err(|_| too_big())?;
+            let jh = u16::try_from(height).map_err(|_| too_big())?;
+            jpeg_encoder::Encoder::new(&mut out, jpeg_quality.clamp(1, 100))
+                .encode(pixels, jw, jh, jpeg_encoder::ColorType::Rgb)
+                .map_err(|e| format!("JPEG encoding failed: {e}"))?;
+        }
+        ImageFormat::Png => {
+            image::codecs::png::PngEncoder::new(&mut out)
+                .write_image(pixels, width, height, image::ExtendedColorType::Rgb8)
+                .map_err(|e| format!("PNG encoding failed: {e}"))?;
+        }
+    }
+    let prefix = format!("data:{};base64,", format.mime());
+    let mut data_url = String::with_capacity(prefix.len() + out.len().div_ceil(3) * 4);
+    data_url.push_str(&prefix);
+    base64::engine::general_purpose::STANDARD.encode_string(&out, &mut data_url);
+    Ok(EncodedImage { data_url, width, height, bytes: out.len() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn decode(url: &str) -> image::DynamicImage {
+        let (_, b64) = url.split_once(";base64,").unwrap_or_default();
+        let bytes = base64::engine::general_purpose::STANDARD.decode(b64).unwrap_or_default();
+        image::load_from_memory(&bytes).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn round_trips_with_the_right_size() {
+        let rgb = RgbImage::filled(64, 48, [200, 10, 10]).unwrap_or_else(|e| panic!("{e}"));
+        let jpeg = encode_image(&rgb, ImageFormat::Jpeg, 85, 0).unwrap_or_else(|e| panic!("{e}"));
+        assert!(jpeg.data_url.starts_with("data:image/jpeg;base64,"));
+        assert_eq!((decode(&jpeg.data_url).width(), decode(&jpeg.data_url).height()), (64, 48));
+        let png = encode_image(&rgb, ImageFormat::Png, 85, 32).unwrap_or_else(|e| panic!("{e}"));
+        assert!(png.data_url.starts_with("data:image/png;base64,"));
+        assert_eq!((png.width, png.height), (32, 24));
+        let img = decode(&png.data_url).to_rgb8();
+        assert_eq!((img.width(), img.height()), (32, 24));
+        assert_eq!(img.get_pixel(5, 5).0, [200, 10, 10]);
+    }
+}

@@ -1,0 +1,23 @@
+//! The HTTP machinery shared by the OpenAI-compatible VLM client and the RAM client: one
+//! [`HttpClient`] (connection pool, timeouts, bounded retries with exponential backoff and
+//! jitter, `Retry-After`, a global concurrency limit), the [`HttpPolicy`] that configures it,
+//! an [`ApiKey`] that never prints, and image encoding for data URLs ([`ImageFormat`]).
+
+mod client;
+mod image;
+mod join;
+mod policy;
+mod retry_after;
+mod secret;
+mod url;
+
+pub use client::HttpClient;
+pub use image::ImageFormat;
+pub use policy::HttpPolicy;
+pub use retry_after::parse_retry_after;
+pub use secret::ApiKey;
+pub use url::redact_url;
+
+pub(crate) use client::{ImageStats, PostJson};
+pub(crate) use image::{EncodedImage, encode_image};
+pub(crate) use join::join_all;
