@@ -10,13 +10,12 @@ use rememnav_geometry::{
 };
 use rememnav_memory::{EpisodicMemory, GoalBuffer, MemoryNode, Trigger, TriggerQuery};
 
+use crate::backend::WithUsage;
 use crate::backend::{
     ActionMode, CorrectRequest, NavigateAnswer, NavigateRequest, QueryContext, Reasoner,
     SelectActionRequest, TagRequest, Tagger, VerifyRequest, ViewTags,
 };
-use crate::backend::WithUsage;
 use crate::config::AgentConfig;
-use crate::usage::QueryUsage;
 use crate::error::{AgentError, BackendError, QueryKind};
 use crate::record::{
     ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
@@ -26,6 +25,7 @@ use crate::sampling::{
     Candidate, ExploredMap, FloorTest, FreeRay, cast_rays, cast_rays_with, clip_rays_to_obstacles,
     draw_candidates, navigability_mask, number_candidates, propose,
 };
+use crate::usage::QueryUsage;
 
 /// The ReMemNav agent: configuration, backends and the per-episode state (memory 𝓜, goal
 /// buffer 𝒢, explored map).
@@ -85,7 +85,9 @@ fn settle_tags(
 ) -> Result<(Option<Vec<ViewTags>>, Option<QueryUsage>), AgentError> {
     match result {
         Ok(mut tags) => {
-            let usage = QueryUsage::sum(tags.iter_mut().filter_map(|t| t.usage.take()).collect::<Vec<_>>().iter());
+            let usage = QueryUsage::sum(
+                tags.iter_mut().filter_map(|t| t.usage.take()).collect::<Vec<_>>().iter(),
+            );
             Ok((Some(tags), usage))
         }
         Err(BackendError::Unusable { usage, .. }) => Ok((None, usage)),

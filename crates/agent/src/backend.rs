@@ -307,7 +307,10 @@ mod tests {
             usage: None,
         };
         assert_eq!(tags.line(), "Angle 30: armchair, lamp, carpet, couch");
-        assert_eq!(ViewTags { view: ViewLabel::Deg270, tags: vec![], usage: None }.line(), "Angle 270: none");
+        assert_eq!(
+            ViewTags { view: ViewLabel::Deg270, tags: vec![], usage: None }.line(),
+            "Angle 270: none"
+        );
     }
 
     #[test]

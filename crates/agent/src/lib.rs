@@ -60,7 +60,9 @@ mod config;
 mod episode;
 mod error;
 pub mod http;
+pub mod openai;
 pub mod oracle;
+pub mod ram;
 mod record;
 pub mod recording;
 pub mod sampling;
@@ -76,6 +78,9 @@ pub use backend::{
 pub use config::{AgentConfig, ModuleSwitches, SamplingConfig};
 pub use episode::{EpisodeEnd, EpisodeRun, run_episode};
 pub use error::{AgentError, BackendError, QueryKind};
+pub use http::{ApiKey, HttpClient, HttpPolicy, ImageFormat};
+pub use openai::{OpenAiConfig, OpenAiReasoner, StructuredOutput};
+pub use ram::{RamConfig, RamTagger};
 pub use record::{
     ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
     StepImages, StepRecord, TriggerRecord,

@@ -259,10 +259,7 @@ impl StepRecord {
             (QueryKind::Navigate, self.navigate.as_ref().map(|q| q.usage.as_ref())),
             (QueryKind::Verify, self.verification.as_ref().map(|q| q.usage.as_ref())),
             (QueryKind::Correct, self.correction.as_ref().map(|q| q.usage.as_ref())),
-            (
-                QueryKind::SelectAction,
-                self.approach.as_ref().map(|a| a.selection.usage.as_ref()),
-            ),
+            (QueryKind::SelectAction, self.approach.as_ref().map(|a| a.selection.usage.as_ref())),
             (QueryKind::SelectAction, self.selection.as_ref().map(|q| q.usage.as_ref())),
         ]
         .into_iter()

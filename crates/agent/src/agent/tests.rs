@@ -37,7 +37,12 @@ fn nav(direction: ViewLabel, target_visible: bool, description: &str) -> Navigat
 }
 
 fn unusable(query: QueryKind) -> BackendError {
-    BackendError::Unusable { query, reason: "not json".into(), raw: Some("hmm".into()), usage: None }
+    BackendError::Unusable {
+        query,
+        reason: "not json".into(),
+        raw: Some("hmm".into()),
+        usage: None,
+    }
 }
 
 impl Script {
@@ -70,7 +75,12 @@ impl Reasoner for Script {
         let keep = r.initial.direction;
         Box::pin(async move {
             next.unwrap_or_else(|| {
-                Ok(CorrectAnswer { direction: keep, rationale: String::new(), raw: None, usage: None })
+                Ok(CorrectAnswer {
+                    direction: keep,
+                    rationale: String::new(),
+                    raw: None,
+                    usage: None,
+                })
             })
         })
     }
@@ -82,7 +92,12 @@ impl Reasoner for Script {
         let next = self.verify.lock().unwrap().pop_front();
         Box::pin(async move {
             next.unwrap_or_else(|| {
-                Ok(VerifyAnswer { verified: true, rationale: String::new(), raw: None, usage: None })
+                Ok(VerifyAnswer {
+                    verified: true,
+                    rationale: String::new(),
+                    raw: None,
+                    usage: None,
+                })
             })
         })
     }
@@ -94,7 +109,12 @@ impl Reasoner for Script {
         let next = self.select.lock().unwrap().pop_front();
         Box::pin(async move {
             next.unwrap_or_else(|| {
-                Ok(SelectActionAnswer { number: 1, rationale: String::new(), raw: None, usage: None })
+                Ok(SelectActionAnswer {
+                    number: 1,
+                    rationale: String::new(),
+                    raw: None,
+                    usage: None,
+                })
             })
         })
     }
@@ -107,7 +127,8 @@ impl Tagger for NoTags {
         BackendInfo { kind: "none".into(), model: String::new(), settings: serde_json::json!({}) }
     }
     fn tag<'a>(&'a self, _: &'a TagRequest<'a>) -> BoxFuture<'a, BackendResult<Vec<ViewTags>>> {
-        let tags = ViewLabel::ALL.map(|view| ViewTags { view, tags: vec!["rug".into()], usage: None });
+        let tags =
+            ViewLabel::ALL.map(|view| ViewTags { view, tags: vec!["rug".into()], usage: None });
         Box::pin(async move { Ok(tags.to_vec()) })
     }
 }

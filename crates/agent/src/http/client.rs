@@ -224,7 +224,8 @@ fn error_chain(e: &dyn std::error::Error) -> String {
 pub(crate) fn excerpt(body: &[u8]) -> String {
     let text = String::from_utf8_lossy(body);
     let from_json = serde_json::from_str::<serde_json::Value>(&text).ok().and_then(|v| {
-        let message = v.pointer("/error/message").or_else(|| v.get("detail")).or_else(|| v.get("error"))?;
+        let message =
+            v.pointer("/error/message").or_else(|| v.get("detail")).or_else(|| v.get("error"))?;
         Some(match message {
             serde_json::Value::String(s) => s.clone(),
             other => other.to_string(),

@@ -231,8 +231,9 @@ impl OracleReasoner {
         let scenes =
             panorama(navigate.observation, self.config.floor_tolerance_m, QueryKind::Correct)?;
         let draws = self.draws(navigate.context, QueryKind::Correct);
-        let keep =
-            |rationale: String| Ok(CorrectAnswer { direction: initial, rationale, raw: None, usage: None });
+        let keep = |rationale: String| {
+            Ok(CorrectAnswer { direction: initial, rationale, raw: None, usage: None })
+        };
         if draws.bernoulli(self.config.noise.correction_keep_rate, Purpose::Keep, 0) {
             return keep(format!(
                 "keeping angle {} although the agent was there {} steps ago ({:.1} m away)",

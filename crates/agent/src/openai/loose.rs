@@ -1,0 +1,235 @@
+//! A tolerant literal parser: JSON, plus what VLMs write instead (Python dicts with single
+//! quotes, `True`/`False`/`None`, bare keys, trailing commas, apostrophes inside words).
+
+use serde_json::{Map, Number, Value};
+
+/// Parses `text` as one literal (JSON or Python-like); trailing text is an error.
+pub(crate) fn parse(text: &str) -> Result<Value, String> {
+    let mut p = Parser { s: text.as_bytes(), text, i: 0, depth: 0 };
+    let value = p.value()?;
+    p.ws();
+    if p.i != p.s.len() {
+        return Err(format!("unexpected text after the value at byte {}", p.i));
+    }
+    Ok(value)
+}
+
+struct Parser<'a> {
+    s: &'a [u8],
+    text: &'a str,
+    i: usize,
+    depth: u32,
+}
+
+impl Parser<'_> {
+    fn ws(&mut self) {
+        while self.i < self.s.len() && self.s[self.i].is_ascii_whitespace() {
+            self.i += 1;
+        }
+    }
+
+    fn peek(&self) -> Option<u8> {
+        self.s.get(self.i).copied()
+    }
+
+    fn value(&mut self) -> Result<Value, String> {
+        self.ws();
+        self.depth += 1;
+        if self.depth > 64 {
+            return Err("nested too deeply".into());
+        }
+        let v = match self.peek() {
+            Some(b'{') => self.object(),
+            Some(b'[' | b'(') => self.list(),
+            Some(q @ (b'"' | b'\'')) => self.string(q).map(Value::String),
+            Some(b'-' | b'+' | b'0'..=b'9' | b'.') => self.number(),
+            Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
+                let word = self.word();
+                match word {
+                    "true" | "True" => Ok(Value::Bool(true)),
+                    "false" | "False" => Ok(Value::Bool(false)),
+                    "null" | "None" => Ok(Value::Null),
+                    _ => Err(format!("unexpected word {word:?}")),
+                }
+            }
+            Some(c) => Err(format!("unexpected character {:?} at byte {}", c as char, self.i)),
+            None => Err("unexpected end of text".into()),
+        };
+        self.depth -= 1;
+        v
+    }
+
+    fn word(&mut self) -> &str {
+        let start = self.i;
+        while self.peek().is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_') {
+            self.i += 1;
+        }
+        &self.text[start..self.i]
+    }
+
+    fn object(&mut self) -> Result<Value, String> {
+        self.i += 1;
+        let mut map = Map::new();
+        loop {
+            self.ws();
+            match self.peek() {
+                Some(b'}') => {
+                    self.i += 1;
+                    return Ok(Value::Object(map));
+                }
+                Some(b',') => {
+                    self.i += 1;
+                    continue;
+                }
+                _ => {}
+            }
+            let key = match self.peek() {
+                Some(q @ (b'"' | b'\'')) => self.string(q)?,
+                Some(c) if c.is_ascii_alphanumeric() || c == b'_' => self.word().to_owned(),
+                Some(c) => {
+                    return Err(format!("unexpected {:?} where a key was expected", c as char));
+                }
+                None => return Err("unexpected end of text in an object".into()),
+            };
+            self.ws();
+            if self.peek() != Some(b':') {
+                return Err(format!("expected ':' after key {key:?}"));
+            }
+            self.i += 1;
+            let value = self.value()?;
+            map.insert(key, value);
+            self.ws();
+            match self.peek() {
+                Some(b',') => self.i += 1,
+                Some(b'}') => {}
+                Some(c) => return Err(format!("expected ',' or '}}', found {:?}", c as char)),
+                None => return Err("unexpected end of text in an object".into()),
+            }
+        }
+    }
+
+    fn list(&mut self) -> Result<Value, String> {
+        let close = if self.peek() == Some(b'(') { b')' } else { b']' };
+        self.i += 1;
+        let mut items = Vec::new();
+        loop {
+            self.ws();
+            match self.peek() {
+                Some(c) if c == close => {
+                    self.i += 1;
+                    return Ok(Value::Array(items));
+                }
+                Some(b',') => {
+                    self.i += 1;
+                    continue;
+                }
+                None => return Err("unexpected end of text in a list".into()),
+                _ => {}
+            }
+            items.push(self.value()?);
+            self.ws();
+            match self.peek() {
+                Some(b',') => self.i += 1,
+                Some(c) if c == close => {}
+                Some(c) => return Err(format!("expected ',' in a list, found {:?}", c as char)),
+                None => return Err("unexpected end of text in a list".into()),
+            }
+        }
+    }
+
+    /// A quoted string. In a single-quoted string an apostrophe between two letters ("don't")
+    /// is part of the text, as WMNav's parser assumes.
+    fn string(&mut self, quote: u8) -> Result<String, String> {
+        self.i += 1;
+        let mut out = String::new();
+        let mut start = self.i;
+        while self.i < self.s.len() {
+            let c = self.s[self.i];
+            if c == quote {
+                let inner_apostrophe = quote == b'\''
+                    && self.i > 0
+                    && self.s[self.i - 1].is_ascii_alphabetic()
+                    && self.s.get(self.i + 1).is_some_and(u8::is_ascii_alphabetic);
+                if !inner_apostrophe {
+                    out.push_str(&self.text[start..self.i]);
+                    self.i += 1;
+                    return Ok(out);
+                }
+                self.i += 1;
+            } else if c == b'\\' {
+                out.push_str(&self.text[start..self.i]);
+                let escaped = self.s.get(self.i + 1).copied().ok_or("unterminated escape")?;
+                self.i += 2;
+                match escaped {
+                    b'n' => out.push('\n'),
+                    b't' => out.push('\t'),
+                    b'r' => out.push('\r'),
+                    b'b' => out.push('\u{8}'),
+                    b'f' => out.push('\u{c}'),
+                    b'u' => {
+                        let hex = self.text.get(self.i..self.i + 4).ok_or("short \\u escape")?;
+                        let code = u32::from_str_radix(hex, 16).map_err(|_| "bad \\u escape")?;
+                        out.push(char::from_u32(code).unwrap_or('\u{fffd}'));
+                        self.i += 4;
+                    }
+                    other => {
+                        // \" \' \\ \/ and anything else: the character itself.
+                        let ch_len =
+                            self.text[self.i - 1..].chars().next().map_or(1, char::len_utf8);
+                        out.push_str(&self.text[self.i - 1..self.i - 1 + ch_len]);
+                        self.i += ch_len - 1;
+                        let _ = other;
+                    }
+                }
+                start = self.i;
+            } else {
+                self.i += 1;
+            }
+        }
+        Err("unterminated string".into())
+    }
+
+    fn number(&mut self) -> Result<Value, String> {
+        let start = self.i;
+        while self
+            .peek()
+            .is_some_and(|c| c.is_ascii_digit() || matches!(c, b'-' | b'+' | b'.' | b'e' | b'E'))
+        {
+            self.i += 1;
+        }
+        let text = self.text[start..self.i].trim_start_matches('+');
+        if let Ok(n) = text.parse::<i64>() {
+            return Ok(Value::Number(n.into()));
+        }
+        text.parse::<f64>()
+            .ok()
+            .and_then(Number::from_f64)
+            .map(Value::Number)
+            .ok_or_else(|| format!("bad number {text:?}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse;
+    use serde_json::json;
+
+    #[test]
+    fn json_and_python_literals() {
+        assert_eq!(parse(r#"{"a": 1, "b": [true, null]}"#), Ok(json!({"a": 1, "b": [true, null]})));
+        assert_eq!(
+            parse("{'Flag': True, 'Subtask': 'go to the door', 'x': None,}"),
+            Ok(json!({"Flag": true, "Subtask": "go to the door", "x": null}))
+        );
+        assert_eq!(
+            parse("{'why': 'it's a bed, don't go'}"),
+            Ok(json!({"why": "it's a bed, don't go"}))
+        );
+        assert_eq!(parse("{action: 3, 'v': -2.5e1}"), Ok(json!({"action": 3, "v": -25.0})));
+        assert_eq!(parse(r#"{"s": "a\"b\\n\u00e9"}"#), Ok(json!({"s": "a\"b\\né"})));
+        assert_eq!(parse("{'t': (1, 2)}"), Ok(json!({"t": [1, 2]})));
+        assert!(parse("{'a': 1").is_err());
+        assert!(parse("{'a': maybe}").is_err());
+        assert!(parse("{} trailing").is_err());
+    }
+}

@@ -1,0 +1,447 @@
+//! [`OpenAiReasoner`]: the four queries over an OpenAI-compatible `/chat/completions`.
+
+use rememnav_geometry::RgbImage;
+use serde::Deserialize;
+use serde_json::{Map, Value, json};
+
+use super::config::{OpenAiConfig, StructuredOutput};
+use super::parse::{arrow_field, bool_field, direction_field, extract_json_object, text_field};
+use super::prompts::{self, Prompt, SchemaKind};
+use crate::backend::{
+    BackendInfo, BackendResult, BoxFuture, CorrectAnswer, CorrectRequest, NavigateAnswer,
+    NavigateRequest, Reasoner, SelectActionAnswer, SelectActionRequest, VerifyAnswer,
+    VerifyRequest,
+};
+use crate::error::{AgentError, BackendError, QueryKind};
+use crate::http::{ApiKey, HttpClient, ImageStats, PostJson, encode_image, redact_url};
+use crate::usage::QueryUsage;
+
+/// A [`Reasoner`] backed by a VLM behind an OpenAI-compatible chat-completions server (vLLM,
+/// SGLang, Ollama, Gemini's compatibility endpoint, OpenAI).
+///
+/// * Requests: a system message and a user message with the image(s) as `image_url` data URLs
+///   followed by the prompt text ([`prompts`](super::prompts)); `temperature`, `max_tokens` or
+///   `max_completion_tokens`, and `response_format` per [`StructuredOutput`].
+/// * Answers: tolerant parsing ([`extract_json_object`]) and validation; `finish_reason:
+///   "length"` is a truncated, invalid answer. An invalid answer is asked again once, quoting
+///   the error (the conversation so far is re-sent); if that fails too the call returns
+///   [`BackendError::Unusable`] and the loop falls back.
+/// * Transport: [`HttpClient`] retries; what is left after the retries is
+///   [`BackendError::Transport`] (`transient` for timeouts, connection errors, 429, 5xx;
+///   permanent for other 4xx, e.g. 401 or an unknown model, and for bodies that are not chat
+///   completions), naming the query and the URL without credentials.
+/// * Usage: every answer and error carries a [`QueryUsage`] (requests, retries, re-asks,
+///   tokens from `usage`, images).
+///
+/// The HTTP client needs a Tokio runtime with I/O and time enabled.
+#[derive(Debug)]
+pub struct OpenAiReasoner {
+    config: OpenAiConfig,
+    http: HttpClient,
+    key: Option<ApiKey>,
+    url: String,
+    shown_url: String,
+}
+
+impl OpenAiReasoner {
+    /// A reasoner with the API key from the environment variable `config.api_key_env` (none
+    /// when it is empty or unset) and its own [`HttpClient`].
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming the invalid field.
+    pub fn new(config: OpenAiConfig) -> Result<Self, AgentError> {
+        let key = ApiKey::from_env(&config.api_key_env);
+        Self::with_api_key(config, key)
+    }
+
+    /// A reasoner with an explicit key (`None`: no `Authorization` header).
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming the invalid field.
+    pub fn with_api_key(config: OpenAiConfig, key: Option<ApiKey>) -> Result<Self, AgentError> {
+        config.validate()?;
+        let http = HttpClient::new(&config.http)?;
+        Self::with_client(config, key, http)
+    }
+
+    /// A reasoner on an existing client (to share its pool and concurrency limit with other
+    /// backends); `config.http` is then only recorded, the client's own policy applies.
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming the invalid field.
+    pub fn with_client(
+        config: OpenAiConfig,
+        key: Option<ApiKey>,
+        http: HttpClient,
+    ) -> Result<Self, AgentError> {
+        config.validate()?;
+        let url = config.chat_completions_url();
+        let shown_url = redact_url(&url);
+        Ok(Self { config, http, key, url, shown_url })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &OpenAiConfig {
+        &self.config
+    }
+
+    /// The HTTP client (clone it to share the pool and the concurrency limit).
+    pub fn http(&self) -> &HttpClient {
+        &self.http
+    }
+
+    /// Whether requests carry an API key.
+    pub fn has_api_key(&self) -> bool {
+        self.key.is_some()
+    }
+
+    /// The request body of a chat (messages so far), with the format switches applied.
+    fn body(&self, messages: &[Value], schema: SchemaKind) -> Value {
+        let mut body = Map::new();
+        body.insert("model".into(), json!(self.config.model));
+        body.insert("messages".into(), Value::Array(messages.to_vec()));
+        body.insert("temperature".into(), json!(self.config.temperature));
+        body.insert(self.config.max_tokens_field.name().into(), json!(self.config.max_tokens));
+        match self.config.structured_output {
+            StructuredOutput::JsonSchema => {
+                let (name, schema) = prompts::schema(schema);
+                body.insert(
+                    "response_format".into(),
+                    json!({
+                        "type": "json_schema",
+                        "json_schema": {"name": name, "schema": schema, "strict": true},
+                    }),
+                );
+            }
+            StructuredOutput::JsonObject => {
+                body.insert("response_format".into(), json!({"type": "json_object"}));
+            }
+            StructuredOutput::None => {}
+        }
+        Value::Object(body)
+    }
+
+    /// Sends a chat (re-asking once on an invalid answer) and parses its answer with `parse`.
+    async fn ask<T>(
+        &self,
+        query: QueryKind,
+        prompt: Prompt,
+        images: &[&RgbImage],
+        schema: SchemaKind,
+        parse: impl Fn(&Map<String, Value>) -> Result<T, String>,
+    ) -> BackendResult<(T, String, QueryUsage)> {
+        let mut stats = ImageStats::default();
+        let mut content = Vec::with_capacity(images.len() + 1);
+        for image in images {
+            let encoded = encode_image(
+                image,
+                self.config.image_format,
+                self.config.jpeg_quality,
+                self.config.max_image_side_px,
+            )
+            .map_err(|message| BackendError::Unsupported { query, message })?;
+            stats.images += 1;
+            stats.pixels += u64::from(encoded.width) * u64::from(encoded.height);
+            stats.bytes += encoded.bytes as u64;
+            content.push(json!({"type": "image_url", "image_url": {"url": encoded.data_url}}));
+        }
+        content.push(json!({"type": "text", "text": prompt.user}));
+        let mut messages = vec![
+            json!({"role": "system", "content": prompt.system}),
+            json!({"role": "user", "content": content}),
+        ];
+        let mut usage = QueryUsage::default();
+        loop {
+            let body = serde_json::to_vec(&self.body(&messages, schema)).map_err(|e| {
+                BackendError::Unsupported {
+                    query,
+                    message: format!("request not serialisable: {e}"),
+                }
+            })?;
+            let request = PostJson {
+                url: &self.url,
+                shown_url: &self.shown_url,
+                body,
+                key: self.key.as_ref(),
+                query,
+                images: stats,
+            };
+            let bytes = self.http.post_json(&request, &mut usage).await?;
+            let completion = Completion::parse(&bytes).map_err(|e| BackendError::Transport {
+                query,
+                transient: false,
+                message: format!(
+                    "the answer is not a chat completion ({e}): POST {}",
+                    self.shown_url
+                ),
+                retry_after: None,
+                usage: Some(usage),
+            })?;
+            usage.prompt_tokens += completion.prompt_tokens;
+            usage.completion_tokens += completion.completion_tokens;
+            let raw = completion.text.clone().unwrap_or_default();
+            let verdict = completion.check(self.config.max_tokens).and_then(|text| {
+                let object = extract_json_object(text)?;
+                parse(&object)
+            });
+            match verdict {
+                Ok(answer) => return Ok((answer, raw, usage)),
+                Err(reason) if self.config.reask && usage.reasks == 0 => {
+                    tracing::debug!(%query, url = %self.shown_url, "re-asking: {reason}");
+                    if !raw.trim().is_empty() {
+                        messages.push(json!({"role": "assistant", "content": raw}));
+                    }
+                    messages.push(json!({"role": "user", "content": prompts::reask(&reason)}));
+                    usage.reasks += 1;
+                }
+                Err(reason) => {
+                    let reason = if usage.reasks > 0 {
+                        format!("{reason} (after a re-ask)")
+                    } else {
+                        reason
+                    };
+                    return Err(BackendError::Unusable {
+                        query,
+                        reason,
+                        raw: (!raw.is_empty()).then_some(raw),
+                        usage: Some(usage),
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// What a chat-completions response says that we need.
+#[derive(Debug)]
+struct Completion {
+    text: Option<String>,
+    refusal: Option<String>,
+    finish_reason: Option<String>,
+    prompt_tokens: u64,
+    completion_tokens: u64,
+}
+
+#[derive(Deserialize)]
+struct Envelope {
+    choices: Vec<Choice>,
+    #[serde(default)]
+    usage: Option<Usage>,
+}
+
+#[derive(Deserialize)]
+struct Choice {
+    #[serde(default)]
+    message: Option<Message>,
+    #[serde(default)]
+    finish_reason: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct Message {
+    #[serde(default)]
+    content: Option<Content>,
+    #[serde(default)]
+    refusal: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Content {
+    Text(String),
+    Parts(Vec<Part>),
+}
+
+#[derive(Deserialize)]
+struct Part {
+    #[serde(default)]
+    text: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct Usage {
+    #[serde(default)]
+    prompt_tokens: Option<u64>,
+    #[serde(default)]
+    completion_tokens: Option<u64>,
+}
+
+impl Completion {
+    fn parse(bytes: &[u8]) -> Result<Self, String> {
+        let envelope: Envelope = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+        let usage = envelope.usage;
+        let choice = envelope.choices.into_iter().next();
+        let (message, finish_reason) = match choice {
+            Some(c) => (c.message, c.finish_reason),
+            None => (None, None),
+        };
+        let (text, refusal) = match message {
+            Some(m) => (
+                m.content.map(|c| match c {
+                    Content::Text(t) => t,
+                    Content::Parts(parts) => parts.into_iter().filter_map(|p| p.text).collect(),
+                }),
+                m.refusal,
+            ),
+            None => (None, None),
+        };
+        Ok(Self {
+            text,
+            refusal,
+            finish_reason,
+            prompt_tokens: usage.as_ref().and_then(|u| u.prompt_tokens).unwrap_or(0),
+            completion_tokens: usage.as_ref().and_then(|u| u.completion_tokens).unwrap_or(0),
+        })
+    }
+
+    /// The answer text, or why there is no usable one.
+    fn check(&self, max_tokens: u32) -> Result<&str, String> {
+        if self.finish_reason.as_deref() == Some("length") {
+            return Err(format!(
+                "the answer was cut off at the token limit ({max_tokens}, finish_reason \"length\")"
+            ));
+        }
+        match (&self.text, &self.refusal) {
+            (Some(t), _) if !t.trim().is_empty() => Ok(t),
+            (_, Some(r)) if !r.trim().is_empty() => Err(format!("the model refused: {r:?}")),
+            _ => Err("the answer is empty".into()),
+        }
+    }
+}
+
+impl Reasoner for OpenAiReasoner {
+    fn info(&self) -> BackendInfo {
+        let c = &self.config;
+        BackendInfo {
+            kind: "openai".into(),
+            model: c.model.clone(),
+            settings: json!({
+                "base_url": redact_url(&c.base_url),
+                "temperature": c.temperature,
+                "max_tokens": c.max_tokens,
+                "max_tokens_field": c.max_tokens_field.name(),
+                "structured_output": c.structured_output.name(),
+                "image_format": c.image_format,
+                "jpeg_quality": c.jpeg_quality,
+                "max_image_side_px": c.max_image_side_px,
+                "reask": c.reask,
+                "api_key_env": c.api_key_env,
+                "api_key_present": self.key.is_some(),
+                "http": self.http.policy(),
+            }),
+        }
+    }
+
+    fn navigate<'a>(
+        &'a self,
+        request: &'a NavigateRequest<'a>,
+    ) -> BoxFuture<'a, BackendResult<NavigateAnswer>> {
+        Box::pin(async move {
+            let prompt = prompts::navigate(request.target, request.tags);
+            let (mut answer, raw, usage) = self
+                .ask(QueryKind::Navigate, prompt, &[request.panorama], SchemaKind::Navigate, |m| {
+                    Ok(NavigateAnswer {
+                        direction: direction_field(m)?,
+                        target_visible: bool_field(
+                            m,
+                            &["target_visible", "visible", "flag", "target_found"],
+                        )?,
+                        rationale: text_field(m, &["rationale", "reason", "explanation"])?,
+                        description: text_field(m, &["description", "scene", "scene_description"])?,
+                        raw: None,
+                        usage: None,
+                    })
+                })
+                .await?;
+            answer.raw = Some(raw);
+            answer.usage = Some(usage);
+            Ok(answer)
+        })
+    }
+
+    fn correct<'a>(
+        &'a self,
+        request: &'a CorrectRequest<'a>,
+    ) -> BoxFuture<'a, BackendResult<CorrectAnswer>> {
+        Box::pin(async move {
+            let nav = &request.navigate;
+            let prompt = prompts::correct(
+                nav.target,
+                nav.tags,
+                request.initial.direction,
+                &request.initial.rationale,
+                request.historical_description,
+                request.steps_ago,
+                request.distance_m,
+            );
+            let (mut answer, raw, usage) = self
+                .ask(QueryKind::Correct, prompt, &[nav.panorama], SchemaKind::Correct, |m| {
+                    Ok(CorrectAnswer {
+                        direction: direction_field(m)?,
+                        rationale: text_field(m, &["rationale", "reason", "explanation"])?,
+                        raw: None,
+                        usage: None,
+                    })
+                })
+                .await?;
+            answer.raw = Some(raw);
+            answer.usage = Some(usage);
+            Ok(answer)
+        })
+    }
+
+    fn verify<'a>(
+        &'a self,
+        request: &'a VerifyRequest<'a>,
+    ) -> BoxFuture<'a, BackendResult<VerifyAnswer>> {
+        Box::pin(async move {
+            let prompt = prompts::verify(request.target, request.view);
+            let (mut answer, raw, usage) = self
+                .ask(QueryKind::Verify, prompt, &[request.image], SchemaKind::Verify, |m| {
+                    Ok(VerifyAnswer {
+                        verified: bool_field(m, &["verified", "verification", "is_target"])?,
+                        rationale: text_field(m, &["rationale", "reason", "explanation"])?,
+                        raw: None,
+                        usage: None,
+                    })
+                })
+                .await?;
+            answer.raw = Some(raw);
+            answer.usage = Some(usage);
+            Ok(answer)
+        })
+    }
+
+    fn select_action<'a>(
+        &'a self,
+        request: &'a SelectActionRequest<'a>,
+    ) -> BoxFuture<'a, BackendResult<SelectActionAnswer>> {
+        Box::pin(async move {
+            let n = request.candidates.len();
+            if n == 0 {
+                return Err(BackendError::Unusable {
+                    query: QueryKind::SelectAction,
+                    reason: "there are no candidate arrows to choose from".into(),
+                    raw: None,
+                    usage: None,
+                });
+            }
+            let mode = request.mode;
+            let prompt = prompts::select_action(request.target, request.view, n, mode);
+            let schema = SchemaKind::SelectAction { n, mode };
+            let (mut answer, raw, usage) = self
+                .ask(QueryKind::SelectAction, prompt, &[request.annotated], schema, |m| {
+                    Ok(SelectActionAnswer {
+                        number: arrow_field(m, n, mode)?,
+                        rationale: text_field(m, &["rationale", "reason", "explanation"])?,
+                        raw: None,
+                        usage: None,
+                    })
+                })
+                .await?;
+            answer.raw = Some(raw);
+            answer.usage = Some(usage);
+            Ok(answer)
+        })
+    }
+}

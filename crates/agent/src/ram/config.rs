@@ -1,0 +1,84 @@
+//! [`RamConfig`]: where the RAM tagging service is and how to talk to it.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::AgentError;
+use crate::http::{HttpPolicy, ImageFormat};
+use crate::openai::{check_image, check_url};
+
+/// The RAM tagging client's settings. Every field has a default; unknown fields are refused.
+/// The contract (`POST {url}/tag`) is in `docs/backends.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RamConfig {
+    /// Base URL of the service; requests go to `{url}/tag`. Default `http://localhost:8001`.
+    pub url: String,
+    /// Sent as `threshold` (one score threshold for every class); `None`: the server's default
+    /// (RAM's per-class thresholds). Default `None`.
+    pub threshold: Option<f64>,
+    /// Map RAM's words to the dataset categories (couch → sofa, television → tv screen; see
+    /// [`super::RAM_SYNONYMS`]). Default true.
+    pub map_to_categories: bool,
+    /// Keep at most this many tags per view, in the server's order (0: all). Default 0.
+    pub max_tags_per_view: usize,
+    /// Environment variable with a bearer token for the service; empty (the default) or unset
+    /// sends none.
+    pub api_key_env: String,
+    /// Image encoding. Default `jpeg`.
+    pub image_format: ImageFormat,
+    /// JPEG quality, 1..=100. Default 90.
+    pub jpeg_quality: u8,
+    /// Views with a longer side are downscaled to it (0: never). Default 640 (RAM resizes to
+    /// 384×384 anyway).
+    pub max_image_side_px: u32,
+    /// Timeouts, retries, concurrency (the six views of a step count as six requests). Default
+    /// as [`HttpPolicy::default`] with a 30 s request timeout.
+    pub http: HttpPolicy,
+}
+
+impl Default for RamConfig {
+    fn default() -> Self {
+        Self {
+            url: "http://localhost:8001".into(),
+            threshold: None,
+            map_to_categories: true,
+            max_tags_per_view: 0,
+            api_key_env: String::new(),
+            image_format: ImageFormat::Jpeg,
+            jpeg_quality: 90,
+            max_image_side_px: 640,
+            http: HttpPolicy { request_timeout_secs: 30.0, ..HttpPolicy::default() },
+        }
+    }
+}
+
+impl RamConfig {
+    /// `{url}/tag`.
+    pub fn tag_url(&self) -> String {
+        format!("{}/tag", self.url.trim_end_matches('/'))
+    }
+
+    /// Checks every field; the error names it.
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming the first invalid field.
+    pub fn validate(&self) -> Result<(), AgentError> {
+        check_url("url", &self.url)?;
+        if let Some(t) = self.threshold
+            && !(t.is_finite() && (0.0..=1.0).contains(&t))
+        {
+            return Err(AgentError::Config {
+                field: "threshold",
+                expected: "a score in 0..=1",
+                value: t.to_string(),
+            });
+        }
+        check_image(
+            "jpeg_quality",
+            self.jpeg_quality,
+            "max_image_side_px",
+            self.max_image_side_px,
+        )?;
+        self.http.validate()
+    }
+}
