@@ -203,7 +203,7 @@ impl OpenAiReasoner {
                     return Err(BackendError::Unusable {
                         query,
                         reason,
-                        raw: (!raw.is_empty()).then_some(raw),
+                        raw: (!raw.trim().is_empty()).then_some(raw),
                         usage: Some(usage),
                     });
                 }

@@ -1,0 +1,696 @@
+//! `OpenAiReasoner` against in-process chat-completions stand-ins: request shape, prompts,
+//! parsing, re-asks, retries, timeouts, errors, secrets, and one whole episode with `RamTagger`.
+
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use common::{Reply, StandIn, closed_port, completion, decode_data_url, observation, sensible};
+use rememnav_agent::openai::{
+    MaxTokensField, OpenAiConfig, OpenAiReasoner, StructuredOutput, prompts,
+};
+use rememnav_agent::sampling::Candidate;
+use rememnav_agent::{
+    ActionMode, Agent, AgentConfig, ApiKey, BackendError, CorrectRequest, EpisodeStats, HttpPolicy,
+    ImageFormat, NavigateAnswer, NavigateRequest, QueryContext, QueryKind, RamConfig, RamTagger,
+    Reasoner, SelectActionRequest, Tagger, VerifyRequest, ViewTags, run_episode,
+};
+use rememnav_geometry::{Observation, Pixel, PolarAction, RgbImage, ViewLabel, draw};
+use serde_json::{Value, json};
+
+const KEY: &str = "sk-test-0123456789-secret";
+
+fn fast_policy() -> HttpPolicy {
+    HttpPolicy {
+        connect_timeout_secs: 1.0,
+        request_timeout_secs: 2.0,
+        max_retries: 2,
+        initial_backoff_secs: 0.05,
+        max_backoff_secs: 0.2,
+        jitter_fraction: 0.5,
+        max_retry_after_secs: 5.0,
+        max_concurrency: 8,
+    }
+}
+
+fn config(url: &str) -> OpenAiConfig {
+    OpenAiConfig {
+        base_url: format!("{url}/v1"),
+        model: "qwen3-vl-4b".into(),
+        http: fast_policy(),
+        ..OpenAiConfig::default()
+    }
+}
+
+fn reasoner(config: OpenAiConfig) -> OpenAiReasoner {
+    OpenAiReasoner::with_api_key(config, ApiKey::new(KEY)).unwrap()
+}
+
+struct Inputs {
+    obs: Observation,
+    panorama: RgbImage,
+    tags: Vec<ViewTags>,
+}
+
+fn inputs() -> Inputs {
+    let obs = observation();
+    let panorama =
+        draw::tile_panorama(obs.views.each_ref().map(|v| &v.rgb), draw::PANORAMA_GAP_PX, true)
+            .unwrap();
+    let tags = ViewLabel::ALL
+        .map(|view| ViewTags { view, tags: vec!["couch".into(), "lamp".into()], usage: None })
+        .to_vec();
+    Inputs { obs, panorama, tags }
+}
+
+fn ctx() -> QueryContext {
+    QueryContext { episode_seed: 1, step: 0 }
+}
+
+fn nav<'a>(i: &'a Inputs) -> NavigateRequest<'a> {
+    NavigateRequest {
+        context: ctx(),
+        observation: &i.obs,
+        panorama: &i.panorama,
+        tags: Some(&i.tags),
+        target: "tv_monitor",
+    }
+}
+
+fn candidates(n: u32) -> Vec<Candidate> {
+    (1..=n)
+        .map(|number| Candidate {
+            number,
+            action: PolarAction { r_m: 1.0, theta_rad: 0.1 * f64::from(number) },
+            free_distance_m: 2.0,
+            explored: false,
+            end_pixel: Pixel { u: 20.0 * f64::from(number), v: 100.0 },
+        })
+        .collect()
+}
+
+/// The property names and required names of a `$defs` entry, through `allOf` and `$ref`.
+fn spec_fields(defs: &Value, name: &str) -> (BTreeSet<String>, BTreeSet<String>) {
+    let mut props = BTreeSet::new();
+    let mut required = BTreeSet::new();
+    let mut stack = vec![defs[name].clone()];
+    while let Some(def) = stack.pop() {
+        if let Some(r) = def.get("$ref").and_then(Value::as_str) {
+            stack.push(defs[r.trim_start_matches("#/$defs/")].clone());
+        }
+        for part in def.get("allOf").and_then(Value::as_array).into_iter().flatten() {
+            stack.push(part.clone());
+        }
+        for k in def.get("properties").and_then(Value::as_object).into_iter().flatten() {
+            props.insert(k.0.clone());
+        }
+        for r in def.get("required").and_then(Value::as_array).into_iter().flatten() {
+            required.insert(r.as_str().unwrap().to_owned());
+        }
+    }
+    (props, required)
+}
+
+/// `value`'s keys are all in the spec's properties and include every required one.
+fn check_against_spec(defs: &Value, name: &str, value: &Value) {
+    let (props, required) = spec_fields(defs, name);
+    let keys: BTreeSet<String> = value.as_object().unwrap().keys().cloned().collect();
+    assert!(keys.is_subset(&props), "{name}: {:?} not in the spec", keys.difference(&props));
+    assert!(required.is_subset(&keys), "{name}: missing {:?}", required.difference(&keys));
+}
+
+fn spec() -> Value {
+    let path = "/work/shared/reference/data/openai-chat-completions.schema.json";
+    let local =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/openai-chat-completions.schema.json");
+    let text = std::fs::read_to_string(local).or_else(|_| std::fs::read_to_string(path)).unwrap();
+    serde_json::from_str::<Value>(&text).unwrap()["$defs"].clone()
+}
+
+#[tokio::test]
+async fn the_navigate_request_follows_the_spec_and_carries_the_panorama() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    let answer = r.navigate(&nav(&i)).await.unwrap();
+    assert_eq!(answer.direction, ViewLabel::Deg30);
+    let usage = answer.usage.unwrap();
+    assert_eq!((usage.requests, usage.retries, usage.reasks), (1, 0, 0));
+    assert_eq!((usage.prompt_tokens, usage.completion_tokens, usage.images), (1000, 50, 1));
+    assert_eq!(usage.image_pixels, u64::from(i.panorama.width() * i.panorama.height()));
+
+    let seen = server.seen();
+    assert_eq!(seen.len(), 1);
+    let req = &seen[0];
+    assert_eq!(req.path, "/v1/chat/completions");
+    assert_eq!(req.headers["authorization"], format!("Bearer {KEY}").as_str());
+    assert_eq!(req.headers["content-type"], "application/json");
+    let body = &req.body;
+    assert_eq!(body["model"], "qwen3-vl-4b");
+    assert_eq!(body["temperature"], 0.0);
+    assert_eq!(body["max_tokens"], 1024);
+    assert!(body.get("max_completion_tokens").is_none());
+    let messages = body["messages"].as_array().unwrap();
+    assert_eq!(messages.len(), 2);
+    assert_eq!(messages[0]["role"], "system");
+    assert_eq!(messages[0]["content"], prompts::SYSTEM);
+    assert_eq!(messages[1]["role"], "user");
+    let parts = messages[1]["content"].as_array().unwrap();
+    assert_eq!(parts[0]["type"], "image_url");
+    let (format, w, h) = decode_data_url(parts[0]["image_url"]["url"].as_str().unwrap());
+    assert_eq!((format, w, h), (image::ImageFormat::Jpeg, i.panorama.width(), i.panorama.height()));
+    assert_eq!(parts[1]["type"], "text");
+    let text = parts[1]["text"].as_str().unwrap();
+    assert!(text.contains("Angle 30: couch, lamp"), "{text}");
+    assert!(text.contains("nearest tv screen"), "{text}");
+    let format = &body["response_format"];
+    assert_eq!(format["type"], "json_schema");
+    assert_eq!(format["json_schema"]["name"], "navigate_decision");
+    assert_eq!(format["json_schema"]["strict"], true);
+    assert_eq!(format["json_schema"]["schema"]["additionalProperties"], false);
+    assert_eq!(
+        format["json_schema"]["schema"]["properties"]["direction"]["enum"],
+        json!([30, 90, 150, 210, 270, 330])
+    );
+
+    let defs = spec();
+    check_against_spec(&defs, "CreateChatCompletionRequest", body);
+    check_against_spec(&defs, "ChatCompletionRequestSystemMessage", &messages[0]);
+    check_against_spec(&defs, "ChatCompletionRequestUserMessage", &messages[1]);
+    check_against_spec(&defs, "ChatCompletionRequestMessageContentPartImage", &parts[0]);
+    check_against_spec(&defs, "ChatCompletionRequestMessageContentPartText", &parts[1]);
+    check_against_spec(&defs, "ResponseFormatJsonSchema", format);
+    let (image_url, _) = spec_fields(&defs, "ChatCompletionRequestMessageContentPartImage");
+    assert!(image_url.contains("image_url"));
+}
+
+#[tokio::test]
+async fn switches_change_the_request_png_max_completion_tokens_json_object_none() {
+    let server = StandIn::start(sensible).await;
+    let i = inputs();
+    let mut c = config(&server.url());
+    c.image_format = ImageFormat::Png;
+    c.max_tokens_field = MaxTokensField::MaxCompletionTokens;
+    c.max_tokens = 300;
+    c.structured_output = StructuredOutput::JsonObject;
+    c.max_image_side_px = 400;
+    c.temperature = 0.7;
+    let r = OpenAiReasoner::with_api_key(c.clone(), None).unwrap();
+    let request = VerifyRequest {
+        context: ctx(),
+        observation: &i.obs,
+        view: ViewLabel::Deg90,
+        image: &i.obs.view(ViewLabel::Deg90).rgb,
+        target: "bed",
+    };
+    assert!(!r.verify(&request).await.unwrap().verified);
+    c.structured_output = StructuredOutput::None;
+    let r2 = OpenAiReasoner::with_api_key(c, None).unwrap();
+    r2.navigate(&nav(&i)).await.unwrap();
+
+    let seen = server.seen();
+    let body = &seen[0].body;
+    assert!(seen[0].headers.get("authorization").is_none());
+    assert_eq!(body["max_completion_tokens"], 300);
+    assert!(body.get("max_tokens").is_none());
+    assert_eq!(body["temperature"], 0.7);
+    assert_eq!(body["response_format"], json!({"type": "json_object"}));
+    let url = body["messages"][1]["content"][0]["image_url"]["url"].as_str().unwrap();
+    assert_eq!(decode_data_url(url), (image::ImageFormat::Png, 160, 120));
+    // The panorama (3×160 + gaps wide) is downscaled to 400 px on its longer side.
+    let body = &seen[1].body;
+    assert!(body.get("response_format").is_none());
+    let url = body["messages"][1]["content"][0]["image_url"]["url"].as_str().unwrap();
+    let (_, w, h) = decode_data_url(url);
+    assert_eq!(w, 400);
+    assert!(
+        (f64::from(h) - 400.0 * f64::from(i.panorama.height()) / f64::from(i.panorama.width()))
+            .abs()
+            <= 1.0
+    );
+    check_against_spec(&spec(), "CreateChatCompletionRequest", body);
+}
+
+#[tokio::test]
+async fn the_other_three_queries_parse_their_answers() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    let initial = NavigateAnswer {
+        direction: ViewLabel::Deg150,
+        target_visible: false,
+        rationale: "a hallway".into(),
+        description: String::new(),
+        raw: None,
+        usage: None,
+    };
+    let correct = CorrectRequest {
+        navigate: nav(&i),
+        initial: &initial,
+        historical_description: "a bedroom with a blue bed",
+        steps_ago: 4,
+        distance_m: 2.5,
+    };
+    assert_eq!(r.correct(&correct).await.unwrap().direction, ViewLabel::Deg90);
+    let cands = candidates(4);
+    let annotated = &i.obs.view(ViewLabel::Deg30).rgb;
+    let select = |mode| SelectActionRequest {
+        context: ctx(),
+        observation: &i.obs,
+        view: ViewLabel::Deg30,
+        annotated,
+        candidates: &cands,
+        target: "chair",
+        mode,
+    };
+    assert_eq!(r.select_action(&select(ActionMode::Explore)).await.unwrap().number, 1);
+    server.push(completion(r#"{"rationale": "no chair here", "action": 0}"#, "stop"));
+    assert_eq!(r.select_action(&select(ActionMode::Approach)).await.unwrap().number, 0);
+    let seen = server.seen();
+    let text = seen[0].body["messages"][1]["content"][1]["text"].as_str().unwrap().to_owned();
+    assert!(text.contains("a bedroom with a blue bed") && text.contains("direction 150"), "{text}");
+    let schema = &seen[1].body["response_format"]["json_schema"]["schema"];
+    assert_eq!(schema["properties"]["action"]["enum"], json!([1, 2, 3, 4]));
+    let schema = &seen[2].body["response_format"]["json_schema"]["schema"];
+    assert_eq!(schema["properties"]["action"]["enum"], json!([0, 1, 2, 3, 4]));
+}
+
+#[tokio::test]
+async fn prose_fences_and_python_dicts_parse_without_a_reask() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    for content in [
+        "Looking at the panorama, the door at 270 leads on.\n{\"description\": \"hall\", \"rationale\": \"door\", \"target_visible\": false, \"direction\": 270}\nThat is my answer.",
+        "```json\n{\"description\": \"hall\", \"rationale\": \"door\", \"target_visible\": false, \"direction\": 270}\n```",
+        "{'description': 'a hall', 'rationale': \"it's open\", 'target_visible': False, 'direction': '270'}",
+    ] {
+        server.push(completion(content, "stop"));
+        let answer = r.navigate(&nav(&i)).await.unwrap();
+        assert_eq!(answer.direction, ViewLabel::Deg270, "{content}");
+        assert_eq!(answer.usage.unwrap().reasks, 0);
+        assert_eq!(answer.raw.as_deref(), Some(content));
+    }
+}
+
+#[tokio::test]
+async fn a_wrong_type_is_asked_again_quoting_the_error() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    server.push(completion(
+        r#"{"description": "x", "rationale": "y", "target_visible": "maybe", "direction": 90}"#,
+        "stop",
+    ));
+    let answer = r.navigate(&nav(&i)).await.unwrap();
+    assert_eq!(answer.direction, ViewLabel::Deg30);
+    let usage = answer.usage.unwrap();
+    assert_eq!((usage.requests, usage.reasks, usage.images), (2, 1, 2));
+    assert_eq!(usage.prompt_tokens, 2000);
+    let seen = server.seen();
+    let messages = seen[1].body["messages"].as_array().unwrap();
+    assert_eq!(messages.len(), 4);
+    assert_eq!(messages[2]["role"], "assistant");
+    assert_eq!(messages[3]["role"], "user");
+    let reask = messages[3]["content"].as_str().unwrap();
+    assert!(reask.contains("\"target_visible\" must be true or false"), "{reask}");
+    check_against_spec(&spec(), "ChatCompletionRequestAssistantMessage", &messages[2]);
+}
+
+async fn unusable_after_reask(
+    first: Reply,
+    second: Reply,
+    query: QueryKind,
+) -> (String, Option<String>, u32) {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    server.push(first);
+    server.push(second);
+    let cands = candidates(3);
+    let result = match query {
+        QueryKind::SelectAction => {
+            let request = SelectActionRequest {
+                context: ctx(),
+                observation: &i.obs,
+                view: ViewLabel::Deg30,
+                annotated: &i.obs.view(ViewLabel::Deg30).rgb,
+                candidates: &cands,
+                target: "chair",
+                mode: ActionMode::Explore,
+            };
+            r.select_action(&request).await.map(|_| ())
+        }
+        _ => r.navigate(&nav(&i)).await.map(|_| ()),
+    };
+    match result {
+        Err(BackendError::Unusable { query: q, reason, raw, usage }) => {
+            assert_eq!(q, query);
+            let usage = usage.unwrap();
+            assert_eq!((usage.requests, usage.reasks), (2, 1));
+            (reason, raw, server.seen().len() as u32)
+        }
+        other => panic!("expected unusable, got {other:?}"),
+    }
+}
+
+#[tokio::test]
+async fn out_of_range_direction_and_index_are_unusable_after_one_reask() {
+    let bad = || {
+        completion(
+            r#"{"description": "", "rationale": "", "target_visible": false, "direction": 45}"#,
+            "stop",
+        )
+    };
+    let (reason, raw, n) = unusable_after_reask(bad(), bad(), QueryKind::Navigate).await;
+    assert!(
+        reason.contains("45 is not one of 30, 90, 150, 210, 270, 330") && reason.contains("re-ask"),
+        "{reason}"
+    );
+    assert!(raw.unwrap().contains("45"));
+    assert_eq!(n, 2);
+    let bad = || completion(r#"{"rationale": "", "action": 7}"#, "stop");
+    let (reason, _, _) = unusable_after_reask(bad(), bad(), QueryKind::SelectAction).await;
+    assert!(reason.contains("7 is not an arrow number from 1 to 3"), "{reason}");
+}
+
+#[tokio::test]
+async fn empty_and_truncated_answers_are_unusable() {
+    let (reason, raw, _) = unusable_after_reask(
+        completion("", "stop"),
+        completion("   ", "stop"),
+        QueryKind::Navigate,
+    )
+    .await;
+    assert!(reason.contains("empty"), "{reason}");
+    assert!(raw.is_none());
+    let cut = || completion(r#"{"description": "a long descr"#, "length");
+    let (reason, _, _) = unusable_after_reask(cut(), cut(), QueryKind::Navigate).await;
+    assert!(reason.contains("cut off") && reason.contains("length"), "{reason}");
+    // A truncated answer that happens to parse is still refused.
+    let ok_but_cut = || {
+        completion(
+            r#"{"description": "", "rationale": "", "target_visible": false, "direction": 90}"#,
+            "length",
+        )
+    };
+    let (reason, _, _) =
+        unusable_after_reask(ok_but_cut(), ok_but_cut(), QueryKind::Navigate).await;
+    assert!(reason.contains("cut off"), "{reason}");
+}
+
+#[tokio::test]
+async fn a_429_with_retry_after_is_waited_for() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    server.push(Reply::Raw(
+        429,
+        vec![("retry-after", "1".into())],
+        r#"{"error": {"message": "slow down"}}"#.into(),
+    ));
+    let answer = r.navigate(&nav(&i)).await.unwrap();
+    let usage = answer.usage.unwrap();
+    assert_eq!((usage.requests, usage.retries), (2, 1));
+    let seen = server.seen();
+    let waited = seen[1].at - seen[0].at;
+    assert!(waited >= Duration::from_millis(950), "waited {waited:?}");
+    assert!(waited < Duration::from_millis(1800), "waited {waited:?}");
+}
+
+#[tokio::test]
+async fn a_retry_after_beyond_the_cap_fails_at_once_as_transient() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    server.push(Reply::Raw(503, vec![("retry-after", "30".into())], "busy".into()));
+    let begin = Instant::now();
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(begin.elapsed() < Duration::from_secs(2));
+    match &err {
+        BackendError::Transport { transient, retry_after, usage, .. } => {
+            assert!(*transient);
+            assert_eq!(*retry_after, Some(Duration::from_secs(30)));
+            assert_eq!(usage.unwrap().requests, 1);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(err.to_string().contains("Retry-After"), "{err}");
+}
+
+#[tokio::test]
+async fn a_500_then_success_is_retried() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    server.push(Reply::Raw(500, vec![], "internal error".into()));
+    server.push(Reply::Raw(502, vec![], "<html>bad gateway</html>".into()));
+    let answer = r.navigate(&nav(&i)).await.unwrap();
+    let usage = answer.usage.unwrap();
+    assert_eq!((usage.requests, usage.retries, usage.images), (3, 2, 3));
+    // Only the answered request reports tokens.
+    assert_eq!(usage.prompt_tokens, 1000);
+}
+
+#[tokio::test]
+async fn persistent_5xx_fails_as_transient_after_the_retries() {
+    let server = StandIn::start(|_| Reply::Raw(503, vec![], "overloaded".into())).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(err.is_transient(), "{err}");
+    assert_eq!(err.usage().unwrap().requests, 3);
+    let text = err.to_string();
+    assert!(text.contains("navigate request failed (transient)"), "{text}");
+    assert!(
+        text.contains("HTTP 503") && text.contains("overloaded") && text.contains("3 attempts"),
+        "{text}"
+    );
+    assert!(text.ends_with(&format!("POST {}/v1/chat/completions", server.url())), "{text}");
+}
+
+#[tokio::test]
+async fn a_server_that_never_answers_times_out() {
+    let server = StandIn::start(|_| Reply::Hang).await;
+    let mut c = config(&server.url());
+    c.http.request_timeout_secs = 0.3;
+    c.http.max_retries = 1;
+    let r = reasoner(c);
+    let i = inputs();
+    let begin = Instant::now();
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    let elapsed = begin.elapsed();
+    assert!(
+        elapsed >= Duration::from_millis(600) && elapsed < Duration::from_secs(3),
+        "{elapsed:?}"
+    );
+    assert!(err.is_transient());
+    assert!(
+        err.to_string().contains("no answer within http.request_timeout_secs = 0.3 s"),
+        "{err}"
+    );
+    assert_eq!(server.seen().len(), 2);
+}
+
+#[tokio::test]
+async fn connection_refused_is_a_transient_transport_error() {
+    let url = format!("http://127.0.0.1:{}", closed_port());
+    let r = reasoner(config(&url));
+    let i = inputs();
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(err.is_transient(), "{err}");
+    let text = err.to_string();
+    assert!(text.contains("cannot connect") && text.contains("3 attempts"), "{text}");
+    assert_eq!(err.usage().unwrap().retries, 2);
+}
+
+#[tokio::test]
+async fn auth_and_model_errors_are_permanent_and_never_echo_the_key() {
+    let server = StandIn::start(|_| {
+        Reply::Json(401, json!({"error": {"message": format!("Incorrect API key provided: {KEY}"), "type": "invalid_request_error"}}))
+    })
+    .await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(!err.is_transient());
+    assert_eq!(err.usage().unwrap().requests, 1, "a 401 is not retried");
+    for text in [err.to_string(), format!("{err:?}")] {
+        assert!(text.contains("HTTP 401") && text.contains("Incorrect API key provided"), "{text}");
+        assert!(!text.contains(KEY) && !text.contains("0123456789"), "{text}");
+    }
+    let server = StandIn::start(|_| {
+        Reply::Json(404, json!({"error": {"message": "The model `nope` does not exist"}}))
+    })
+    .await;
+    let err = reasoner(config(&server.url())).navigate(&nav(&i)).await.unwrap_err();
+    assert!(!err.is_transient() && err.to_string().contains("does not exist"), "{err}");
+    let server =
+        StandIn::start(|_| Reply::Raw(200, vec![], "<html>proxy login</html>".into())).await;
+    let err = reasoner(config(&server.url())).navigate(&nav(&i)).await.unwrap_err();
+    assert!(!err.is_transient() && err.to_string().contains("not a chat completion"), "{err}");
+}
+
+#[test]
+fn the_api_key_is_in_no_debug_info_or_config_output() {
+    let mut c = config("http://user:pw-in-url@127.0.0.1:9");
+    c.api_key_env = "RMN_TEST_KEY_VAR".into();
+    let r = reasoner(c.clone());
+    assert!(r.has_api_key());
+    let outputs = [
+        format!("{r:?}"),
+        serde_json::to_string(&r.info()).unwrap(),
+        serde_json::to_string(&c).unwrap(),
+        format!("{:?}", ApiKey::new(KEY).unwrap()),
+    ];
+    for text in &outputs {
+        assert!(!text.contains(KEY) && !text.contains("0123456789"), "{text}");
+    }
+    let info = serde_json::to_string(&r.info()).unwrap();
+    assert!(info.contains("\"base_url\":\"http://127.0.0.1:9/v1\""), "{info}");
+    assert!(!info.contains("pw-in-url"), "{info}");
+    assert!(info.contains("RMN_TEST_KEY_VAR") && info.contains("\"api_key_present\":true"));
+}
+
+#[test]
+fn configs_have_defaults_refuse_unknown_fields_and_name_bad_ones() {
+    let c: OpenAiConfig = serde_json::from_str("{}").unwrap();
+    assert_eq!(c, OpenAiConfig::default());
+    assert_eq!(c.api_key_env, "OPENAI_API_KEY");
+    assert_eq!(c.structured_output, StructuredOutput::JsonSchema);
+    let c: OpenAiConfig = serde_json::from_value(json!({"structured_output": "json_object", "max_tokens_field": "max_completion_tokens", "http": {"max_retries": 1}})).unwrap();
+    assert_eq!(c.http.max_retries, 1);
+    assert_eq!(c.http.request_timeout_secs, HttpPolicy::default().request_timeout_secs);
+    let err = serde_json::from_value::<OpenAiConfig>(json!({"api_key": "sk"})).unwrap_err();
+    assert!(err.to_string().contains("unknown field `api_key`"), "{err}");
+    for (field, bad) in [
+        ("base_url", json!({"base_url": "localhost:8000"})),
+        ("temperature", json!({"temperature": 3.0})),
+        ("max_tokens", json!({"max_tokens": 0})),
+        ("jpeg_quality", json!({"jpeg_quality": 0})),
+        ("http.max_concurrency", json!({"http": {"max_concurrency": 0}})),
+    ] {
+        let c: OpenAiConfig = serde_json::from_value(bad).unwrap();
+        let err = OpenAiReasoner::new(c).unwrap_err().to_string();
+        assert!(err.contains(&format!("`{field}`")), "{field}: {err}");
+    }
+    let r: RamConfig = serde_json::from_str("{}").unwrap();
+    assert_eq!(r, RamConfig::default());
+    let bad: RamConfig = serde_json::from_value(json!({"threshold": 1.5})).unwrap();
+    assert!(RamTagger::new(bad).unwrap_err().to_string().contains("`threshold`"));
+}
+
+/// Compares `actual` with `tests/snapshots/<name>.txt`; `UPDATE_SNAPSHOTS=1` rewrites it.
+fn snapshot(name: &str, actual: &str) {
+    let path = format!("{}/tests/snapshots/{name}.txt", env!("CARGO_MANIFEST_DIR"));
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        std::fs::write(&path, actual).unwrap();
+        return;
+    }
+    let expected = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{path}: {e} (run with UPDATE_SNAPSHOTS=1 to create it)"));
+    assert_eq!(actual, expected, "prompt {name} changed (UPDATE_SNAPSHOTS=1 to accept)");
+}
+
+#[test]
+fn prompt_snapshots() {
+    let tags: Vec<ViewTags> = ViewLabel::ALL
+        .iter()
+        .zip([
+            &["armchair", "lamp", "carpet", "sofa"][..],
+            &[],
+            &["door"],
+            &["bed", "nightstand"],
+            &["tv screen"],
+            &["window"],
+        ])
+        .map(|(&view, t)| ViewTags {
+            view,
+            tags: t.iter().map(|s| (*s).to_owned()).collect(),
+            usage: None,
+        })
+        .collect();
+    let show = |p: &prompts::Prompt| format!("[system]\n{}\n\n[user]\n{}\n", p.system, p.user);
+    snapshot("navigate", &show(&prompts::navigate("tv_monitor", Some(&tags))));
+    snapshot("navigate_without_tags", &show(&prompts::navigate("bed", None)));
+    snapshot(
+        "correct",
+        &show(&prompts::correct(
+            "sofa",
+            Some(&tags),
+            ViewLabel::Deg90,
+            "an open door",
+            "a kitchen with a fridge and a table",
+            5,
+            3.24,
+        )),
+    );
+    snapshot("verify", &show(&prompts::verify("sofa", ViewLabel::Deg210)));
+    snapshot(
+        "select_explore",
+        &show(&prompts::select_action("toilet", ViewLabel::Deg330, 5, ActionMode::Explore)),
+    );
+    snapshot(
+        "select_approach",
+        &show(&prompts::select_action("chair", ViewLabel::Deg30, 3, ActionMode::Approach)),
+    );
+    snapshot("reask", &prompts::reask("\"direction\" 45 is not one of 30, 90, 150, 210, 270, 330"));
+    assert_eq!(prompts::target_name("tv_monitor"), "tv screen");
+    assert_eq!(prompts::target_name("chest_of_drawers"), "chest of drawers");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_episode_runs_end_to_end_with_both_http_backends() {
+    let vlm = StandIn::start(sensible).await;
+    let ram =
+        StandIn::start(|_| Reply::Json(200, json!({"tags": "couch | television | lamp"}))).await;
+    let reasoner: Arc<dyn Reasoner> = Arc::new(reasoner(config(&vlm.url())));
+    let tagger: Arc<dyn Tagger> = Arc::new(
+        RamTagger::new(RamConfig { url: ram.url(), http: fast_policy(), ..RamConfig::default() })
+            .unwrap(),
+    );
+    let mut agent_config = AgentConfig::default();
+    agent_config.max_steps = 6;
+    let mut agent = Agent::new(agent_config, reasoner, Some(tagger)).unwrap();
+    let (mut env, target) = common::environment();
+    let run = run_episode(&mut agent, &mut env, &target, 3, |_, _| {}).await.unwrap();
+    assert_eq!(run.records.len(), 6);
+    let stats = EpisodeStats::of(&run.records);
+    println!("{stats:?}");
+    assert!(stats.vlm_requests >= 12, "navigate and select every step: {stats:?}");
+    assert_eq!(stats.tag_requests, 36);
+    assert_eq!((stats.retries, stats.reasks, stats.parse_fallbacks), (0, 0, 0));
+    assert_eq!(stats.prompt_tokens, 1000 * u64::from(stats.vlm_requests));
+    let first = &run.records[0];
+    assert_eq!(first.tags.as_ref().unwrap()[0].tags, ["sofa", "tv screen", "lamp"]);
+    assert_eq!(first.tag_usage.unwrap().images, 6);
+    let json = serde_json::to_string(first).unwrap();
+    assert!(json.contains("\"usage\":{\"requests\":1"), "{json}");
+    assert!(!json.contains(KEY));
+    let text = vlm.seen()[0].body["messages"][1]["content"][1]["text"].as_str().unwrap().to_owned();
+    assert!(text.contains("Angle 30: sofa, tv screen, lamp"), "{text}");
+}
+
+#[tokio::test]
+async fn an_infrastructure_failure_ends_the_episode_with_a_categorised_error() {
+    let url = format!("http://127.0.0.1:{}", closed_port());
+    let reasoner: Arc<dyn Reasoner> = Arc::new(reasoner(config(&url)));
+    let mut agent_config = AgentConfig::default();
+    agent_config.modules.semantic_grounding = false;
+    let mut agent = Agent::new(agent_config, reasoner, None).unwrap();
+    let (mut env, target) = common::environment();
+    let err = run_episode(&mut agent, &mut env, &target, 3, |_, _| {}).await.unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("navigate request failed (transient)") && text.contains("cannot connect"),
+        "{text}"
+    );
+    match err {
+        rememnav_agent::AgentError::Backend(e) => assert!(e.is_transient()),
+        other => panic!("{other:?}"),
+    }
+}
