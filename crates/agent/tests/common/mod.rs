@@ -2,7 +2,12 @@
 //! and a simulator observation to send. Shared by `tests/openai.rs`, `tests/ram.rs` and the
 //! `http_backends` benchmark.
 
-#![allow(dead_code, unreachable_pub, missing_docs, reason = "shared by test binaries, each uses a different part")]
+#![allow(
+    dead_code,
+    unreachable_pub,
+    missing_docs,
+    reason = "shared by test binaries, each uses a different part"
+)]
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 use std::collections::VecDeque;
@@ -226,6 +231,27 @@ pub fn environment() -> (SimEnvironment, String) {
 /// robot has).
 pub fn observation() -> Observation {
     let (mut env, _) = environment();
+    let mut obs = env.reset().unwrap();
+    obs.privileged = None;
+    obs
+}
+
+/// The first observation of the first built-in episode at `width`×`height` (built afresh, for
+/// the benchmark at the paper's 640×480), without the privileged channel.
+pub fn observation_at(width: u32, height: u32) -> Observation {
+    let config = SimConfig {
+        intrinsics: CameraIntrinsics::new(width, height, 79f64.to_radians()).unwrap(),
+        ..SimConfig::default()
+    };
+    let seed = builtin::SCENE_SEEDS[0];
+    let scene = Arc::new(builtin::scene(seed).unwrap());
+    let mut episodes = builtin::episode_config();
+    episodes.per_scene = 1;
+    let eps = rememnav_sim::generate_episodes(&builtin::scene_id(seed), &scene, &episodes).unwrap();
+    let runtime = Arc::new(SceneRuntime::new(scene, &config).unwrap());
+    let episode = eps.episodes[0].clone();
+    let goals = eps.goals[&episode.object_category].clone();
+    let mut env = SimEnvironment::new(runtime, config, episode, &goals).unwrap();
     let mut obs = env.reset().unwrap();
     obs.privileged = None;
     obs
