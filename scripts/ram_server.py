@@ -12,8 +12,8 @@ and a checkpoint (ram_plus_swin_large_14m.pth or ram_swin_large_14m.pth from the
     python scripts/ram_server.py --checkpoint ram_plus_swin_large_14m.pth --port 8001
 
 Standard library HTTP server (one request at a time on the GPU, threads for I/O); not used by
-any test. Without `threshold` RAM's per-class thresholds apply; with it, one threshold for every
-class, applied to the sigmoid scores.
+any test and not run here (no GPU, no weights). Without `threshold` RAM's per-class thresholds
+apply; with it, one threshold for every class.
 """
 
 import argparse
@@ -45,60 +45,20 @@ class Tagger:
         self.name = args.variant
 
     def tag(self, image, threshold):
+        """RAM's own `generate_tag` (tags in tag-list order, " | "-joined); a request
+        threshold replaces the per-class thresholds for this call. Scores are not returned
+        (RAM does not expose them; they are optional in the contract)."""
         torch = self.torch
         x = self.transform(image).unsqueeze(0).to(self.device)
         with self.lock, torch.no_grad():
-            model = self.model
-            # Same steps as RAM's generate_tag, keeping the scores.
-            if hasattr(model, "label_embed") and self.name == "ram_plus":
-                logits = _ram_plus_logits(model, x, torch)
-            else:
-                logits = _ram_logits(model, x, torch)
-            scores = torch.sigmoid(logits)[0]
-            if threshold is None:
-                keep = scores > model.class_threshold.to(scores.device)
-            else:
-                keep = scores > float(threshold)
-            if hasattr(model, "delete_tag_index") and len(model.delete_tag_index) > 0:
-                keep[model.delete_tag_index] = False
-        idx = keep.nonzero().flatten().tolist()
-        tags = [str(model.tag_list[i]) for i in idx]
-        return tags, {t: round(float(scores[i]), 4) for t, i in zip(tags, idx)}
-
-
-def _ram_logits(model, image, torch):
-    label_embed = torch.nn.functional.relu(model.wordvec_proj(model.label_embed))
-    embeds = model.image_proj(model.visual_encoder(image))
-    atts = torch.ones(embeds.size()[:-1], dtype=torch.long).to(image.device)
-    cls, spatial = embeds[:, 0, :], embeds[:, 1:, :]
-    bs = spatial.shape[0]
-    label_embed = label_embed.unsqueeze(0).repeat(bs, 1, 1)
-    out = model.tagging_head(
-        encoder_embeds=label_embed, encoder_hidden_states=embeds,
-        encoder_attention_mask=atts, return_dict=False, mode="tagging",
-    )
-    return model.fc(out[0]).squeeze(-1)
-
-
-def _ram_plus_logits(model, image, torch):
-    embeds = model.image_proj(model.visual_encoder(image))
-    atts = torch.ones(embeds.size()[:-1], dtype=torch.long).to(image.device)
-    cls = embeds[:, 0, :] / embeds[:, 0, :].norm(dim=-1, keepdim=True)
-    bs = embeds.shape[0]
-    des_per_class = int(model.label_embed.shape[0] / model.num_class)
-    logits_per_image = (model.reweight_scale.exp() * cls @ model.label_embed.t())
-    logits_per_image = logits_per_image.view(bs, -1, des_per_class)
-    weight = torch.nn.functional.softmax(logits_per_image, dim=2)
-    label_embed = torch.empty(bs, model.num_class, 512).to(image.device).to(image.dtype)
-    label_embed_reshaped = model.label_embed.view(model.num_class, des_per_class, 512)
-    for i in range(bs):
-        label_embed[i] = torch.sum(label_embed_reshaped * weight[i].unsqueeze(-1), dim=1)
-    label_embed = torch.nn.functional.relu(model.wordvec_proj(label_embed))
-    out = model.tagging_head(
-        encoder_embeds=label_embed, encoder_hidden_states=embeds,
-        encoder_attention_mask=atts, return_dict=False, mode="tagging",
-    )
-    return model.fc(out[0]).squeeze(-1)
+            saved = self.model.class_threshold
+            if threshold is not None:
+                self.model.class_threshold = torch.full_like(saved, float(threshold))
+            try:
+                tags_en, _ = self.model.generate_tag(x)
+            finally:
+                self.model.class_threshold = saved
+        return [t.strip() for t in tags_en[0].split("|") if t.strip()]
 
 
 def decode_image(data):
@@ -136,10 +96,10 @@ def make_handler(tagger):
             except Exception as e:  # noqa: BLE001 - any bad input is the client's error
                 return self._send(400, {"detail": f"bad request: {e}"})
             try:
-                tags, scores = tagger.tag(image, threshold)
+                tags = tagger.tag(image, threshold)
             except Exception as e:  # noqa: BLE001
                 return self._send(500, {"detail": f"tagging failed: {e}"})
-            self._send(200, {"tags": tags, "scores": scores})
+            self._send(200, {"tags": tags})
 
         def log_message(self, fmt, *args):
             pass
