@@ -71,7 +71,7 @@ fn ctx() -> QueryContext {
     QueryContext { episode_seed: 1, step: 0 }
 }
 
-fn nav<'a>(i: &'a Inputs) -> NavigateRequest<'a> {
+fn nav(i: &Inputs) -> NavigateRequest<'_> {
     NavigateRequest {
         context: ctx(),
         observation: &i.obs,
@@ -653,8 +653,7 @@ async fn an_episode_runs_end_to_end_with_both_http_backends() {
         RamTagger::new(RamConfig { url: ram.url(), http: fast_policy(), ..RamConfig::default() })
             .unwrap(),
     );
-    let mut agent_config = AgentConfig::default();
-    agent_config.max_steps = 6;
+    let agent_config = AgentConfig { max_steps: 6, ..AgentConfig::default() };
     let mut agent = Agent::new(agent_config, reasoner, Some(tagger)).unwrap();
     let (mut env, target) = common::environment();
     let run = run_episode(&mut agent, &mut env, &target, 3, |_, _| {}).await.unwrap();

@@ -24,7 +24,7 @@ mod tests {
     #[test]
     fn seconds_and_dates() {
         let now = SystemTime::UNIX_EPOCH + Duration::from_secs(784_111_777);
-        assert_eq!(parse_retry_after("120", now), Some(Duration::from_secs(120)));
+        assert_eq!(parse_retry_after("120", now), Some(Duration::from_mins(2)));
         assert_eq!(parse_retry_after(" 0 ", now), Some(Duration::ZERO));
         assert_eq!(parse_retry_after("1.5", now), Some(Duration::from_millis(1500)));
         // 784111777 is Sun, 06 Nov 1994 08:49:37 GMT.

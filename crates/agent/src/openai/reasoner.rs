@@ -214,6 +214,7 @@ impl OpenAiReasoner {
 
 /// What a chat-completions response says that we need.
 #[derive(Debug)]
+#[allow(clippy::struct_field_names, reason = "the response's own field names")]
 struct Completion {
     text: Option<String>,
     refusal: Option<String>,

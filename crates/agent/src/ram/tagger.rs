@@ -67,12 +67,7 @@ impl RamTagger {
         &self.config
     }
 
-    fn view_future<'a>(
-        &'a self,
-        view: ViewLabel,
-        body: Vec<u8>,
-        images: ImageStats,
-    ) -> ViewFuture<'a> {
+    fn view_future(&self, view: ViewLabel, body: Vec<u8>, images: ImageStats) -> ViewFuture<'_> {
         Box::pin(async move {
             let mut usage = QueryUsage::default();
             let request = PostJson {

@@ -164,7 +164,7 @@ async fn respond(mut reply: Reply) -> Response {
                 reply = *next;
             }
             Reply::Hang => {
-                tokio::time::sleep(Duration::from_secs(3600)).await;
+                tokio::time::sleep(Duration::from_hours(1)).await;
             }
             Reply::Json(status, body) => {
                 return (StatusCode::from_u16(status).unwrap(), axum::Json(body)).into_response();
