@@ -52,15 +52,18 @@ pub fn completion(content: &str, finish_reason: &str) -> Reply {
 /// A sensible answer to any of the four queries, from the schema name or the prompt text.
 pub fn sensible(request: &Value) -> Reply {
     let name = request.pointer("/response_format/json_schema/name").and_then(Value::as_str);
-    let text = request.to_string();
-    let kind = name.unwrap_or(if text.contains("red arrow") {
-        "arrow_choice"
-    } else if text.contains("really shows") {
-        "target_verification"
-    } else if text.contains("already been there") {
-        "corrected_direction"
-    } else {
-        "navigate_decision"
+    // The prompt text only when there is no schema name (the body holds megabytes of images).
+    let kind = name.unwrap_or_else(|| {
+        let text = request.pointer("/messages/1/content").map(Value::to_string).unwrap_or_default();
+        if text.contains("red arrow") {
+            "arrow_choice"
+        } else if text.contains("really shows") {
+            "target_verification"
+        } else if text.contains("already been there") {
+            "corrected_direction"
+        } else {
+            "navigate_decision"
+        }
     });
     let answer = match kind {
         "arrow_choice" => json!({"rationale": "open floor", "action": 1}),
