@@ -59,11 +59,15 @@ mod backend;
 mod config;
 mod episode;
 mod error;
+pub mod http;
+pub mod openai;
 pub mod oracle;
+pub mod ram;
 mod record;
 pub mod recording;
 pub mod sampling;
 mod stats;
+mod usage;
 
 pub use agent::Agent;
 pub use backend::{
@@ -74,6 +78,9 @@ pub use backend::{
 pub use config::{AgentConfig, ModuleSwitches, SamplingConfig};
 pub use episode::{EpisodeEnd, EpisodeRun, run_episode};
 pub use error::{AgentError, BackendError, QueryKind};
+pub use http::{ApiKey, HttpClient, HttpPolicy, ImageFormat};
+pub use openai::{OpenAiConfig, OpenAiReasoner, StructuredOutput};
+pub use ram::{RamConfig, RamTagger};
 pub use record::{
     ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
     StepImages, StepRecord, TriggerRecord,
@@ -82,3 +89,4 @@ pub use recording::{
     EpisodeRecorder, RecordingError, RecordingMeta, RecordingOptions, RecordingStats,
 };
 pub use stats::{EpisodeStats, REVISIT_MIN_GAP_STEPS, REVISIT_RADIUS_M};
+pub use usage::QueryUsage;
