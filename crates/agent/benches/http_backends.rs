@@ -23,7 +23,7 @@ use rememnav_agent::sampling::Candidate;
 use rememnav_agent::{
     ActionMode, HttpPolicy, NavigateRequest, QueryContext, Reasoner, SelectActionRequest, ViewTags,
 };
-use rememnav_geometry::{Observation, Pixel, PolarAction, ViewLabel, draw};
+use rememnav_geometry::{LazyRgbImage, Observation, Pixel, PolarAction, ViewLabel, draw};
 
 struct Inputs {
     obs: Observation,
@@ -34,9 +34,10 @@ struct Inputs {
 /// One decision step's client work: tile, navigate, select.
 async fn step(reasoner: &OpenAiReasoner, inputs: &Inputs, step: u32) {
     let obs = &inputs.obs;
-    let panorama =
-        draw::tile_panorama(obs.views.each_ref().map(|v| &v.rgb), draw::PANORAMA_GAP_PX, true)
-            .unwrap();
+    let panorama = LazyRgbImage::ready(
+        draw::tile_panorama(obs.views.each_ref().map(|v| v.rgb.get()), draw::PANORAMA_GAP_PX, true)
+            .unwrap(),
+    );
     let context = QueryContext { episode_seed: 0, step };
     let nav = NavigateRequest {
         context,

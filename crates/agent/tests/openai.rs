@@ -19,7 +19,7 @@ use rememnav_agent::{
     ImageFormat, NavigateAnswer, NavigateRequest, QueryContext, QueryKind, RamConfig, RamTagger,
     Reasoner, SelectActionRequest, Tagger, VerifyRequest, ViewTags, run_episode,
 };
-use rememnav_geometry::{Observation, Pixel, PolarAction, RgbImage, ViewLabel, draw};
+use rememnav_geometry::{LazyRgbImage, Observation, Pixel, PolarAction, ViewLabel, draw};
 use serde_json::{Value, json};
 
 const KEY: &str = "sk-test-0123456789-secret";
@@ -52,15 +52,16 @@ fn reasoner(config: OpenAiConfig) -> OpenAiReasoner {
 
 struct Inputs {
     obs: Observation,
-    panorama: RgbImage,
+    panorama: LazyRgbImage,
     tags: Vec<ViewTags>,
 }
 
 fn inputs() -> Inputs {
     let obs = observation();
-    let panorama =
-        draw::tile_panorama(obs.views.each_ref().map(|v| &v.rgb), draw::PANORAMA_GAP_PX, true)
-            .unwrap();
+    let panorama = LazyRgbImage::ready(
+        draw::tile_panorama(obs.views.each_ref().map(|v| v.rgb.get()), draw::PANORAMA_GAP_PX, true)
+            .unwrap(),
+    );
     let tags = ViewLabel::ALL
         .map(|view| ViewTags { view, tags: vec!["couch".into(), "lamp".into()], usage: None })
         .to_vec();

@@ -340,19 +340,28 @@ impl Reasoner for OpenAiReasoner {
         Box::pin(async move {
             let prompt = prompts::navigate(request.target, request.tags);
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::Navigate, prompt, &[request.panorama], SchemaKind::Navigate, |m| {
-                    Ok(NavigateAnswer {
-                        direction: direction_field(m)?,
-                        target_visible: bool_field(
-                            m,
-                            &["target_visible", "visible", "flag", "target_found"],
-                        )?,
-                        rationale: text_field(m, &["rationale", "reason", "explanation"])?,
-                        description: text_field(m, &["description", "scene", "scene_description"])?,
-                        raw: None,
-                        usage: None,
-                    })
-                })
+                .ask(
+                    QueryKind::Navigate,
+                    prompt,
+                    &[request.panorama.get()],
+                    SchemaKind::Navigate,
+                    |m| {
+                        Ok(NavigateAnswer {
+                            direction: direction_field(m)?,
+                            target_visible: bool_field(
+                                m,
+                                &["target_visible", "visible", "flag", "target_found"],
+                            )?,
+                            rationale: text_field(m, &["rationale", "reason", "explanation"])?,
+                            description: text_field(
+                                m,
+                                &["description", "scene", "scene_description"],
+                            )?,
+                            raw: None,
+                            usage: None,
+                        })
+                    },
+                )
                 .await?;
             answer.raw = Some(raw);
             answer.usage = Some(usage);
@@ -376,7 +385,7 @@ impl Reasoner for OpenAiReasoner {
                 request.distance_m,
             );
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::Correct, prompt, &[nav.panorama], SchemaKind::Correct, |m| {
+                .ask(QueryKind::Correct, prompt, &[nav.panorama.get()], SchemaKind::Correct, |m| {
                     Ok(CorrectAnswer {
                         direction: direction_field(m)?,
                         rationale: text_field(m, &["rationale", "reason", "explanation"])?,
@@ -398,7 +407,7 @@ impl Reasoner for OpenAiReasoner {
         Box::pin(async move {
             let prompt = prompts::verify(request.target, request.view);
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::Verify, prompt, &[request.image], SchemaKind::Verify, |m| {
+                .ask(QueryKind::Verify, prompt, &[request.image.get()], SchemaKind::Verify, |m| {
                     Ok(VerifyAnswer {
                         verified: bool_field(m, &["verified", "verification", "is_target"])?,
                         rationale: text_field(m, &["rationale", "reason", "explanation"])?,
@@ -431,7 +440,7 @@ impl Reasoner for OpenAiReasoner {
             let prompt = prompts::select_action(request.target, request.view, n, mode);
             let schema = SchemaKind::SelectAction { n, mode };
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::SelectAction, prompt, &[request.annotated], schema, |m| {
+                .ask(QueryKind::SelectAction, prompt, &[request.annotated.get()], schema, |m| {
                     Ok(SelectActionAnswer {
                         number: arrow_field(m, n, mode)?,
                         rationale: text_field(m, &["rationale", "reason", "explanation"])?,

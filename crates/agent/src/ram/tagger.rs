@@ -152,7 +152,7 @@ impl Tagger for RamTagger {
         Box::pin(async move {
             let mut futures = Vec::with_capacity(6);
             for view in ViewLabel::ALL {
-                let rgb = &request.observation.view(view).rgb;
+                let rgb = request.observation.view(view).rgb.get();
                 let encoded = encode_image(
                     rgb,
                     self.config.image_format,
