@@ -8,6 +8,12 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// mimalloc keeps freed pages for reuse: every step allocates and frees tens of megabytes of
+/// image buffers, and glibc's allocator returns them to the kernel and faults them in again
+/// (measured: a third of an evaluation's CPU time went to page faults).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     let level = match (args.quiet, args.verbose) {

@@ -119,18 +119,19 @@ impl Renderer {
             max_depth_m: self.settings.max_depth_m,
         };
         let mut shader = Shader::new(&self.looks, &view, &params);
-        // Zeroed allocations cost nothing until touched; each band is cleared (−0.0 compares like
-        // 0: nothing nearer), rasterised and shaded while it is in cache.
-        let mut inv_depth = vec![0.0f32; n];
-        let mut ids = vec![0u32; n];
-        let mut rgb = vec![[0u8; 3]; n];
+        // Each band is grown (−0.0 compares like 0: nothing nearer), rasterised and shaded while
+        // it is in cache.
+        let mut inv_depth: Vec<f32> = Vec::with_capacity(n);
+        let mut ids: Vec<u32> = Vec::with_capacity(n);
+        let mut rgb: Vec<[u8; 3]> = Vec::with_capacity(n);
         let w_px = w as usize;
         let mut start = 0;
         while start < h as usize {
             let end = (start + BAND_ROWS).min(h as usize);
             let band = start * w_px..end * w_px;
-            inv_depth[band.clone()].fill(-0.0);
-            ids[band.clone()].fill(NO_QUAD);
+            inv_depth.resize(band.end, -0.0);
+            ids.resize(band.end, NO_QUAD);
+            rgb.resize(band.end, [0; 3]);
             rasterise_rows(&quads, &view, start..end, &mut inv_depth[band.clone()], &mut ids[band]);
             shader.rows(start..end, &mut inv_depth, &mut ids, &mut rgb);
             start = end;
@@ -186,17 +187,19 @@ impl Renderer {
             background: self.settings.background_rgb,
             max_depth_m: self.settings.max_depth_m,
         };
-        let mut inv_depth = vec![0.0f32; n];
-        let mut codes = vec![0u32; n];
-        let mut depth = vec![0.0f32; n];
-        let mut semantic = vec![0u32; n];
+        // Every buffer is grown one band at a time and written once while the band is in cache
+        // (no zeroing pass over fresh memory first). −0.0 compares like 0: nothing nearer.
+        let mut inv_depth: Vec<f32> = Vec::with_capacity(n);
+        let mut codes: Vec<u32> = Vec::with_capacity(n);
+        let mut depth: Vec<f32> = Vec::with_capacity(n);
+        let mut semantic: Vec<u32> = Vec::with_capacity(n);
         let w_px = w as usize;
         let mut start = 0;
         while start < h as usize {
             let end = (start + BAND_ROWS).min(h as usize);
             let band = start * w_px..end * w_px;
-            inv_depth[band.clone()].fill(-0.0);
-            codes[band.clone()].fill(NO_QUAD);
+            inv_depth.resize(band.end, -0.0);
+            codes.resize(band.end, NO_QUAD);
             rasterise_rows(
                 &quads,
                 &view,
@@ -208,9 +211,9 @@ impl Renderer {
                 &self.looks,
                 params.max_depth_m,
                 &inv_depth[band.clone()],
-                &codes[band.clone()],
-                &mut depth[band.clone()],
-                &mut semantic[band],
+                &codes[band],
+                &mut depth,
+                &mut semantic,
             );
             start = end;
         }

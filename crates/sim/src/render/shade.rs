@@ -320,23 +320,26 @@ fn row_geometry(
 
 /// The depth and semantic images of rasterised pixels without their colour: exactly the values
 /// [`Shader::rows`] writes (depth `1/(1/z)` within the range, else 0; the quad's instance, or 0
-/// where nothing was hit), so that colour can be shaded later from the same buffers.
+/// where nothing was hit), appended to `depth` and `semantic`, so that colour can be shaded
+/// later from the same buffers.
 pub(crate) fn depth_and_instances(
     looks: &[QuadLook],
     max_depth_m: f32,
     inv_depth: &[f32],
     codes: &[u32],
-    depth: &mut [f32],
-    semantic: &mut [u32],
+    depth: &mut Vec<f32>,
+    semantic: &mut Vec<u32>,
 ) {
     let unlimited = max_depth_m.is_nan();
-    for (((&w, &code), d), s) in inv_depth.iter().zip(codes).zip(depth).zip(semantic) {
+    depth.extend(inv_depth.iter().map(|&w| {
         let z = 1.0 / w;
         // The same test as `row_geometry`: no hit (0), or beyond a finite range, is 0.
         let keep = w > 0.0 && (z <= max_depth_m || unlimited);
-        *d = if keep { z } else { 0.0 };
-        *s = looks.get((code & INDEX_MASK) as usize).map_or(0, |l| l.instance);
-    }
+        if keep { z } else { 0.0 }
+    }));
+    semantic.extend(
+        codes.iter().map(|&code| looks.get((code & INDEX_MASK) as usize).map_or(0, |l| l.instance)),
+    );
 }
 
 /// The deferred shading pass of one view, run over bands of rows in order (see
