@@ -44,6 +44,11 @@ pub(crate) enum Command {
 pub(crate) enum ReasonerChoice {
     /// Answers from the simulator's privileged semantic channel with a seeded noise model.
     Oracle,
+    /// A VLM behind an OpenAI-compatible chat-completions server (vLLM, SGLang, Ollama,
+    /// Gemini, OpenAI): `--vlm-url`, `--vlm-model`, `--api-key-env`.
+    #[value(name = "openai")]
+    #[serde(rename = "openai")]
+    OpenAi,
 }
 
 /// The per-view tagger used for semantic grounding.
@@ -52,7 +57,23 @@ pub(crate) enum ReasonerChoice {
 pub(crate) enum TaggerChoice {
     /// RAM-like tags from the privileged semantic channel.
     Oracle,
+    /// A Recognize Anything service (`POST {--ram-url}/tag`, see docs/backends.md).
+    Ram,
     /// No tagger (switches semantic grounding off).
+    None,
+}
+
+/// How the VLM's answer format is enforced (servers differ, see docs/backends.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum StructuredOutputChoice {
+    /// A strict JSON schema per query (vLLM, SGLang, Ollama, OpenAI).
+    #[value(name = "json_schema")]
+    JsonSchema,
+    /// JSON mode (the prompt names the fields).
+    #[value(name = "json_object")]
+    JsonObject,
+    /// No `response_format`; the prompt asks for JSON and parsing is tolerant.
     None,
 }
 
@@ -69,6 +90,7 @@ pub(crate) enum NoiseChoice {
 /// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
 #[derive(Debug, Args)]
 #[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
+#[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
 pub(crate) struct EvalArgs {
     /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
     #[arg(long, value_name = "FILE")]
@@ -96,6 +118,26 @@ pub(crate) struct EvalArgs {
     /// Tagger backend; `none` switches semantic grounding off [default: oracle].
     #[arg(long, value_enum)]
     pub tagger: Option<TaggerChoice>,
+    /// Base URL of the OpenAI-compatible server, up to `/v1` (`--reasoner openai`)
+    /// [default: http://localhost:8000/v1].
+    #[arg(long, value_name = "URL")]
+    pub vlm_url: Option<String>,
+    /// Model name sent to the server (`--reasoner openai`) [default: Qwen/Qwen3-VL-4B-Instruct].
+    #[arg(long, value_name = "NAME")]
+    pub vlm_model: Option<String>,
+    /// Environment variable holding the server's API key; an unset or empty variable sends no
+    /// key (local servers) [default: OPENAI_API_KEY].
+    #[arg(long, value_name = "VAR")]
+    pub api_key_env: Option<String>,
+    /// How the answer format is enforced (`--reasoner openai`) [default: json_schema].
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub structured_output: Option<StructuredOutputChoice>,
+    /// Sampling temperature sent to the VLM (`--reasoner openai`) [default: 0].
+    #[arg(long, value_name = "T")]
+    pub temperature: Option<f64>,
+    /// Base URL of the RAM tagging service (`--tagger ram`) [default: http://localhost:8001].
+    #[arg(long, value_name = "URL")]
+    pub ram_url: Option<String>,
     /// Noise model of the oracle backends [default: default].
     #[arg(long, value_enum)]
     pub oracle_noise: Option<NoiseChoice>,
@@ -120,7 +162,8 @@ pub(crate) struct EvalArgs {
     /// Success distance in metres [default: 1.0].
     #[arg(long, value_name = "M")]
     pub success_distance: Option<f64>,
-    /// Episodes in flight, one worker thread each [default: available cores].
+    /// Episodes in flight, one worker thread each [default: available cores with the oracle; 32
+    /// with `--reasoner openai`, at most the HTTP concurrency limit].
     #[arg(long, value_name = "N")]
     pub concurrency: Option<usize>,
     /// Run seed: the oracle's seed and, with each episode id, each episode's seed [default: 0].

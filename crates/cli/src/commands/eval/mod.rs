@@ -9,7 +9,7 @@ mod runner;
 mod settings;
 mod source;
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -17,7 +17,7 @@ use std::sync::atomic::Ordering;
 
 use anyhow::{Context, bail};
 use rememnav_agent::oracle::{OracleReasoner, OracleTagger};
-use rememnav_agent::{Agent, Reasoner, Tagger};
+use rememnav_agent::{Agent, OpenAiReasoner, RamTagger, Reasoner, Tagger};
 
 use crate::cli::{EvalArgs, ReasonerChoice, TaggerChoice};
 use results::{EpisodeLine, LineWriter, read_lines, summarize, table};
@@ -27,6 +27,9 @@ use settings::{EvalSettings, differing_keys};
 const CONFIG_FILE: &str = "config.json";
 const EPISODES_FILE: &str = "episodes.jsonl";
 const SUMMARY_FILE: &str = "summary.json";
+
+/// Episodes in a row failing on a backend server before the run stops.
+const MAX_BACKEND_FAILURES_IN_A_ROW: usize = 5;
 
 /// `runs/eval-<UTC time>`, made unique with a suffix if it exists.
 fn fresh_run_dir() -> PathBuf {
@@ -112,10 +115,17 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     let settings = EvalSettings::resolve(args, quiet)?;
     let reasoner: Arc<dyn Reasoner> = match settings.reasoner {
         ReasonerChoice::Oracle => Arc::new(OracleReasoner::new(settings.oracle)?),
+        // One client (connection pool, concurrency limit) for every episode.
+        ReasonerChoice::OpenAi => Arc::new(
+            OpenAiReasoner::new(settings.openai.clone()).context("setting up --reasoner openai")?,
+        ),
     };
     let tagger: Option<Arc<dyn Tagger>> = match settings.tagger {
         _ if !settings.agent.modules.semantic_grounding => None,
         TaggerChoice::Oracle => Some(Arc::new(OracleTagger::new(settings.oracle)?)),
+        TaggerChoice::Ram => {
+            Some(Arc::new(RamTagger::new(settings.ram.clone()).context("setting up --tagger ram")?))
+        }
         TaggerChoice::None => None,
     };
     // Every worker makes its own agent; one here checks the configuration before any work.
@@ -129,12 +139,12 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     let resumed = prepare_run_dir(&out, &config)?;
 
     let lines_path = out.join(EPISODES_FILE);
-    let mut lines: Vec<EpisodeLine> = read_lines(&lines_path)?;
     let selected: BTreeSet<&str> =
         selection.episodes.iter().map(|e| e.episode.episode_id.as_str()).collect();
-    let mut done: BTreeSet<String> = BTreeSet::new();
-    let mut unique = Vec::with_capacity(lines.len());
-    for line in lines {
+    // The latest line of each episode counts. An episode whose latest line is an error (a
+    // server that was down, a bug) has no result yet: it runs again.
+    let mut latest: BTreeMap<String, EpisodeLine> = BTreeMap::new();
+    for line in read_lines(&lines_path)? {
         if !selected.contains(line.episode_id.as_str()) {
             bail!(
                 "{} has episode {:?}, which this run does not select: {}",
@@ -143,11 +153,14 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
                 lines_path.display()
             );
         }
-        if done.insert(line.episode_id.clone()) {
-            unique.push(line);
-        }
+        latest.insert(line.episode_id.clone(), line);
     }
-    lines = unique;
+    let retried = latest.values().filter(|l| l.error.is_some()).count();
+    let mut lines: Vec<EpisodeLine> = latest.into_values().filter(|l| l.error.is_none()).collect();
+    let done: BTreeSet<String> = lines.iter().map(|l| l.episode_id.clone()).collect();
+    if retried > 0 {
+        tracing::info!("{retried} episodes that ended in an error run again");
+    }
     let todo: Vec<&source::EvalEpisode> =
         selection.episodes.iter().filter(|e| !done.contains(&e.episode.episode_id)).collect();
 
@@ -184,6 +197,8 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     };
     let mut writer = LineWriter::open(&lines_path)?;
     let mut write_error = None;
+    let mut backend_failures = 0usize;
+    let mut gave_up: Option<String> = None;
     if !todo.is_empty() {
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::scope(|scope| {
@@ -192,6 +207,17 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
             for line in rx {
                 if let Some(err) = &line.error {
                     tracing::warn!("{}: {err}", line.episode_id);
+                }
+                // A server that is down fails every episode: stop after a few in a row instead
+                // of burning through the episode set.
+                if line.error_kind.is_some_and(results::ErrorKind::is_backend) {
+                    backend_failures += 1;
+                    if backend_failures >= MAX_BACKEND_FAILURES_IN_A_ROW && gave_up.is_none() {
+                        stop.store(true, Ordering::SeqCst);
+                        gave_up.clone_from(&line.error);
+                    }
+                } else {
+                    backend_failures = 0;
                 }
                 if let Err(e) = writer.append(&line) {
                     stop.store(true, Ordering::SeqCst);
@@ -214,6 +240,15 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
     } else {
         print_stdout(&table(&summary))?;
+    }
+    if let Some(err) = gave_up {
+        bail!(
+            "stopped after {MAX_BACKEND_FAILURES_IN_A_ROW} episodes in a row failed on a model \
+             server (last: {err}); results so far are in {}; fix the server and resume with the \
+             same options and --out {} (failed episodes run again)",
+            out.display(),
+            out.display()
+        );
     }
     if !summary.complete {
         bail!(

@@ -47,6 +47,46 @@ impl StopReason {
     }
 }
 
+/// The category of an episode that could not run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum ErrorKind {
+    /// A backend server failed after the retries its policy allows (timeouts, 5xx, 429,
+    /// connection refused): an infrastructure failure, not a navigation result. Resuming the run
+    /// runs the episode again.
+    BackendTransient,
+    /// A backend refused the request (unknown model, authentication, a reply off the contract).
+    Backend,
+    /// The decision loop failed (bad observation, memory input).
+    Agent,
+    /// The simulator failed.
+    Environment,
+    /// The episode could not be set up (scene, runtime).
+    Setup,
+}
+
+impl ErrorKind {
+    /// Whether a model server failed (transiently or not).
+    pub(super) fn is_backend(self) -> bool {
+        matches!(self, Self::BackendTransient | Self::Backend)
+    }
+
+    /// The kind of an agent error.
+    pub(super) fn of(error: &rememnav_agent::AgentError) -> Self {
+        use rememnav_agent::{AgentError, BackendError};
+        match error {
+            AgentError::Backend(e) if e.is_transient() => Self::BackendTransient,
+            AgentError::Backend(
+                BackendError::Transport { .. }
+                | BackendError::Unsupported { .. }
+                | BackendError::Unusable { .. },
+            ) => Self::Backend,
+            AgentError::Environment(_) => Self::Environment,
+            _ => Self::Agent,
+        }
+    }
+}
+
 /// One line of `episodes.jsonl`. The first keys are stable (scripts depend on them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct EpisodeLine {
@@ -65,6 +105,11 @@ pub(super) struct EpisodeLine {
     pub stop_reason: StopReason,
     /// The error of an episode that could not run.
     pub error: Option<String>,
+    /// Its category: `backend_transient` (a VLM/RAM server failed after its retries; resuming
+    /// the run retries the episode), `backend` (the server refused: bad model, auth),
+    /// `agent`, `environment` or `setup`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_kind: Option<ErrorKind>,
     /// Position in the run's episode order.
     pub index: usize,
     pub episode_seed: u64,
@@ -220,6 +265,22 @@ pub(super) struct Totals {
     pub collisions: u64,
     pub reasoner_queries: u64,
     pub tagger_calls: u64,
+    /// HTTP requests to the VLM server (re-asks and retries included; 0 with the oracle).
+    pub vlm_requests: u64,
+    /// HTTP requests to the tagging service (one per view and attempt).
+    pub tag_requests: u64,
+    /// Transport retries (timeouts, connection errors, 429, 5xx).
+    pub retries: u64,
+    /// Re-asks after an invalid answer.
+    pub reasks: u64,
+    /// Queries still unusable after the re-ask (a documented fallback applied).
+    pub parse_fallbacks: u64,
+    /// Tokens the servers reported (`usage`).
+    pub prompt_tokens: u64,
+    pub completion_tokens: u64,
+    /// Images sent and their pixels.
+    pub images_sent: u64,
+    pub image_pixels: u64,
 }
 
 /// `summary.json`.
@@ -301,6 +362,15 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         totals.collisions += u64::from(l.collisions);
         totals.reasoner_queries += u64::from(l.reasoner_queries);
         totals.tagger_calls += u64::from(l.tagger_calls);
+        totals.vlm_requests += u64::from(s.vlm_requests);
+        totals.tag_requests += u64::from(s.tag_requests);
+        totals.retries += u64::from(s.retries);
+        totals.reasks += u64::from(s.reasks);
+        totals.parse_fallbacks += u64::from(s.parse_fallbacks);
+        totals.prompt_tokens += s.prompt_tokens;
+        totals.completion_tokens += s.completion_tokens;
+        totals.images_sent += u64::from(s.images_sent);
+        totals.image_pixels += s.image_pixels;
         for (module, values) in &l.step_timings_ms {
             per_module.entry(module.clone()).or_default().extend(values);
         }
@@ -371,6 +441,22 @@ pub(super) fn table(s: &Summary) -> String {
         .map(|r| format!("{} {}", r.as_str(), s.failure_modes.get(r.as_str()).unwrap_or(&0)))
         .collect();
     let _ = writeln!(out, "stop reasons: {}", modes.join(", "));
+    let t = &s.totals;
+    if t.vlm_requests + t.tag_requests > 0 {
+        let _ = writeln!(
+            out,
+            "model calls: {} VLM requests ({} retries, {} re-asks, {} parse fallbacks), {} tagging \
+             requests; tokens {} prompt + {} completion; {} images sent",
+            t.vlm_requests,
+            t.retries,
+            t.reasks,
+            t.parse_fallbacks,
+            t.tag_requests,
+            t.prompt_tokens,
+            t.completion_tokens,
+            t.images_sent
+        );
+    }
     let _ = writeln!(out);
     let _ = writeln!(out, "{:<14} {:>10} {:>10} {:>10}", "latency (ms)", "mean", "p50", "p95");
     for m in MODULES {

@@ -1,5 +1,10 @@
-//! Worker threads: each owns a current-thread Tokio runtime and an [`Agent`], takes the next
-//! episode, runs it and sends its line to the writer. Backends and scene runtimes are shared.
+//! Worker threads: each owns an [`Agent`], takes the next episode, runs it and sends its line to
+//! the writer. Backends, scene runtimes and one Tokio runtime are shared.
+//!
+//! Each worker drives its episode with `block_on` on the shared multi-threaded runtime: the
+//! episode's own work (rendering, the decision) runs on the worker thread, while the runtime's
+//! threads drive the HTTP connections and timers of every episode. A worker busy rendering
+//! therefore never stalls another episode's request.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -17,7 +22,7 @@ use rememnav_sim::{SimConfig, SimEnvironment};
 
 use super::hook::EpisodeHook;
 use super::maps::write_map;
-use super::results::{EpisodeLine, StopReason};
+use super::results::{EpisodeLine, ErrorKind, StopReason};
 use super::source::{EvalEpisode, SceneTable};
 use rememnav_agent::recording::{RecordingMeta, RecordingOptions};
 
@@ -66,30 +71,34 @@ pub(super) fn run_workers(
     tx: &Sender<EpisodeLine>,
 ) {
     let next = AtomicUsize::new(0);
+    let io_threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(4);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(io_threads)
+        .thread_name("rememnav-io")
+        .enable_all()
+        .build()
+        .map_err(|e| format!("starting the Tokio runtime: {e}"));
     std::thread::scope(|scope| {
         for _ in 0..threads.min(todo.len()).max(1) {
             let tx = tx.clone();
-            let next = &next;
-            scope.spawn(move || worker(shared, todo, next, &tx));
+            let (next, runtime) = (&next, &runtime);
+            scope.spawn(move || worker(shared, runtime, todo, next, &tx));
         }
     });
 }
 
 fn worker(
     shared: &Shared<'_>,
+    runtime: &Result<tokio::runtime::Runtime, String>,
     todo: &[&EvalEpisode],
     next: &AtomicUsize,
     tx: &Sender<EpisodeLine>,
 ) {
-    let setup = tokio::runtime::Builder::new_current_thread()
-        .build()
-        .map_err(|e| format!("starting a Tokio runtime: {e}"))
-        .and_then(|rt| {
-            Agent::new(shared.agent, Arc::clone(&shared.reasoner), shared.tagger.clone())
-                .map(|agent| (rt, agent))
-                .map_err(|e| format!("creating the agent: {e}"))
-        });
-    let mut setup = setup;
+    let mut setup = runtime.as_ref().map_err(Clone::clone).and_then(|rt| {
+        Agent::new(shared.agent, Arc::clone(&shared.reasoner), shared.tagger.clone())
+            .map(|agent| (rt, agent))
+            .map_err(|e| format!("creating the agent: {e}"))
+    });
     loop {
         if shared.stop.load(Ordering::SeqCst) {
             break;
@@ -98,7 +107,7 @@ fn worker(
         let Some(item) = todo.get(i) else { break };
         let line = match &mut setup {
             Ok((rt, agent)) => run_one(shared, rt, agent, item),
-            Err(e) => error_line(shared, item, e.clone(), 0.0),
+            Err(e) => error_line(shared, item, e.clone(), ErrorKind::Setup, 0.0),
         };
         if tx.send(line).is_err() {
             break;
@@ -106,7 +115,13 @@ fn worker(
     }
 }
 
-fn error_line(shared: &Shared<'_>, item: &EvalEpisode, error: String, wall_s: f64) -> EpisodeLine {
+fn error_line(
+    shared: &Shared<'_>,
+    item: &EvalEpisode,
+    error: String,
+    kind: ErrorKind,
+    wall_s: f64,
+) -> EpisodeLine {
     let e = &item.episode;
     EpisodeLine {
         episode_id: e.episode_id.clone(),
@@ -121,6 +136,7 @@ fn error_line(shared: &Shared<'_>, item: &EvalEpisode, error: String, wall_s: f6
         steps: 0,
         stop_reason: StopReason::Error,
         error: Some(error),
+        error_kind: Some(kind),
         index: item.index,
         episode_seed: episode_seed(shared.seed, &e.episode_id),
         stop_called: false,
@@ -178,13 +194,18 @@ fn run_recorded(
     let seed = episode_seed(shared.seed, &e.episode_id);
     let runtime = match shared.scenes.runtime(&e.scene_id) {
         Ok(r) => r,
-        Err(err) => return (error_line(shared, item, format!("{err:#}"), 0.0), None),
+        Err(err) => {
+            return (error_line(shared, item, format!("{err:#}"), ErrorKind::Setup, 0.0), None);
+        }
     };
     let mut env =
         match SimEnvironment::new(Arc::clone(&runtime), shared.sim.clone(), e.clone(), &item.goals)
         {
             Ok(env) => env,
-            Err(err) => return (error_line(shared, item, err.to_string(), 0.0), None),
+            Err(err) => {
+                let line = error_line(shared, item, err.to_string(), ErrorKind::Setup, 0.0);
+                return (line, None);
+            }
         };
     let meta = || RecordingMeta {
         episode_id: e.episode_id.clone(),
@@ -206,12 +227,15 @@ fn run_recorded(
     let run: EpisodeRun = match result {
         Ok(run) => run,
         Err(err) => {
-            let line = error_line(shared, item, err.to_string(), began.elapsed().as_secs_f64());
+            let kind = ErrorKind::of(&err);
+            let wall_s = began.elapsed().as_secs_f64();
+            let line = error_line(shared, item, err.to_string(), kind, wall_s);
             return (line, Some(hook));
         }
     };
     let Some(metrics) = env.metrics() else {
-        let line = error_line(shared, item, "the environment was never reset".into(), 0.0);
+        let reason = "the environment was never reset".to_owned();
+        let line = error_line(shared, item, reason, ErrorKind::Environment, 0.0);
         return (line, Some(hook));
     };
     let final_position = run.final_observation.pose.position;
@@ -261,6 +285,7 @@ fn run_recorded(
         steps: stats.steps,
         stop_reason,
         error: None,
+        error_kind: None,
         index: item.index,
         episode_seed: seed,
         stop_called: metrics.stop_called,

@@ -5,18 +5,24 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use rememnav_agent::oracle::{OracleConfig, OracleNoise};
-use rememnav_agent::{AgentConfig, BackendInfo};
+use rememnav_agent::{AgentConfig, BackendInfo, OpenAiConfig, RamConfig, StructuredOutput};
 use rememnav_geometry::CameraIntrinsics;
 use rememnav_sim::{Category, SimConfig};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use crate::cli::{EvalArgs, NoiseChoice, ReasonerChoice, TaggerChoice};
+use crate::cli::{EvalArgs, NoiseChoice, ReasonerChoice, StructuredOutputChoice, TaggerChoice};
 
 /// Runs with more episodes than this have recordings and maps off unless asked for.
 pub(super) const AUTO_OUTPUT_MAX_EPISODES: usize = 100;
 
-/// The `--config` file: the flags' names as keys (`max-steps = 20`, `no-memory = true`).
+/// Episodes in flight by default with an HTTP reasoner (at most its concurrency limit): enough
+/// to keep a server busy while the CPU renders.
+pub(super) const HTTP_DEFAULT_CONCURRENCY: usize = 32;
+
+/// The `--config` file: the flags' names as keys (`max-steps = 20`, `no-memory = true`), and the
+/// tables `[openai]` and `[ram]` with every field of the backends' configurations
+/// (`OpenAiConfig`, `RamConfig`; the flags override them).
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 struct FileConfig {
@@ -27,6 +33,14 @@ struct FileConfig {
     scenes: Option<Vec<String>>,
     reasoner: Option<ReasonerChoice>,
     tagger: Option<TaggerChoice>,
+    vlm_url: Option<String>,
+    vlm_model: Option<String>,
+    api_key_env: Option<String>,
+    structured_output: Option<StructuredOutputChoice>,
+    temperature: Option<f64>,
+    ram_url: Option<String>,
+    openai: Option<OpenAiConfig>,
+    ram: Option<RamConfig>,
     oracle_noise: Option<NoiseChoice>,
     no_grounding: Option<bool>,
     no_memory: Option<bool>,
@@ -70,6 +84,10 @@ pub(super) struct EvalSettings {
     pub reasoner: ReasonerChoice,
     pub tagger: TaggerChoice,
     pub noise: NoiseChoice,
+    /// The VLM client's configuration (used with `--reasoner openai`).
+    pub openai: OpenAiConfig,
+    /// The RAM client's configuration (used with `--tagger ram`).
+    pub ram: RamConfig,
     pub agent: AgentConfig,
     pub oracle: OracleConfig,
     pub sim: SimConfig,
@@ -134,6 +152,77 @@ fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
     toml::from_str(&text).with_context(|| format!("in the config file {}", path.display()))
 }
 
+/// The VLM client's configuration: the file's `[openai]` table, then the flags. Flags for a
+/// backend that is not selected are an error, not silently ignored.
+fn resolve_openai(
+    args: &EvalArgs,
+    file: &FileConfig,
+    reasoner: ReasonerChoice,
+) -> anyhow::Result<OpenAiConfig> {
+    let mut c = file.openai.clone().unwrap_or_default();
+    let set = [
+        ("--vlm-url", args.vlm_url.is_some() || file.vlm_url.is_some()),
+        ("--vlm-model", args.vlm_model.is_some() || file.vlm_model.is_some()),
+        ("--api-key-env", args.api_key_env.is_some() || file.api_key_env.is_some()),
+        (
+            "--structured-output",
+            args.structured_output.is_some() || file.structured_output.is_some(),
+        ),
+        ("--temperature", args.temperature.is_some() || file.temperature.is_some()),
+        ("[openai] in the config file", file.openai.is_some()),
+    ];
+    if reasoner != ReasonerChoice::OpenAi {
+        if let Some((name, _)) = set.iter().find(|(_, on)| *on) {
+            bail!("{name} only applies with --reasoner openai");
+        }
+        return Ok(c);
+    }
+    if let Some(url) = pick(args.vlm_url.clone(), file.vlm_url.clone()) {
+        c.base_url = url;
+    }
+    if let Some(model) = pick(args.vlm_model.clone(), file.vlm_model.clone()) {
+        c.model = model;
+    }
+    if let Some(var) = pick(args.api_key_env.clone(), file.api_key_env.clone()) {
+        c.api_key_env = var;
+    }
+    if let Some(mode) = pick(args.structured_output, file.structured_output) {
+        c.structured_output = match mode {
+            StructuredOutputChoice::JsonSchema => StructuredOutput::JsonSchema,
+            StructuredOutputChoice::JsonObject => StructuredOutput::JsonObject,
+            StructuredOutputChoice::None => StructuredOutput::None,
+        };
+    }
+    if let Some(t) = pick(args.temperature, file.temperature) {
+        c.temperature = t;
+    }
+    c.validate().context("invalid VLM client configuration (--vlm-url, --vlm-model, [openai])")?;
+    Ok(c)
+}
+
+/// The RAM client's configuration: the file's `[ram]` table, then `--ram-url`.
+fn resolve_ram(
+    args: &EvalArgs,
+    file: &FileConfig,
+    tagger: TaggerChoice,
+) -> anyhow::Result<RamConfig> {
+    let mut c = file.ram.clone().unwrap_or_default();
+    if tagger != TaggerChoice::Ram {
+        if args.ram_url.is_some() || file.ram_url.is_some() {
+            bail!("--ram-url only applies with --tagger ram");
+        }
+        if file.ram.is_some() {
+            bail!("[ram] in the config file only applies with --tagger ram");
+        }
+        return Ok(c);
+    }
+    if let Some(url) = pick(args.ram_url.clone(), file.ram_url.clone()) {
+        c.url = url;
+    }
+    c.validate().context("invalid RAM client configuration (--ram-url, [ram])")?;
+    Ok(c)
+}
+
 impl EvalSettings {
     /// Merges the flags over the config file and checks every value; errors name the flag
     /// (`--max-steps`, which is also the file's key `max-steps`).
@@ -143,6 +232,15 @@ impl EvalSettings {
             Some(path) => load_file(path)?,
             None => FileConfig::default(),
         };
+        let reasoner = pick(args.reasoner, file.reasoner).unwrap_or(ReasonerChoice::Oracle);
+        // A VLM run tags with RAM unless told otherwise: privileged oracle tags next to a real
+        // model must be asked for.
+        let tagger = pick(args.tagger, file.tagger).unwrap_or(match reasoner {
+            ReasonerChoice::Oracle => TaggerChoice::Oracle,
+            ReasonerChoice::OpenAi => TaggerChoice::Ram,
+        });
+        let openai = resolve_openai(args, &file, reasoner)?;
+        let ram = resolve_ram(args, &file, tagger)?;
         let episodes =
             pick(args.episodes.clone(), file.episodes).unwrap_or_else(|| "builtin".into());
         let scene_dir = pick(args.scene_dir.clone(), file.scene_dir);
@@ -195,8 +293,6 @@ impl EvalSettings {
             }
         }
 
-        let reasoner = pick(args.reasoner, file.reasoner).unwrap_or(ReasonerChoice::Oracle);
-        let tagger = pick(args.tagger, file.tagger).unwrap_or(TaggerChoice::Oracle);
         let noise = pick(args.oracle_noise, file.oracle_noise).unwrap_or(NoiseChoice::Default);
         let seed = pick(args.seed, file.seed).unwrap_or(0);
 
@@ -248,7 +344,10 @@ impl EvalSettings {
         oracle.validate().context("invalid oracle configuration")?;
 
         let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
-        let concurrency = pick(args.concurrency, file.concurrency).unwrap_or(cores);
+        let concurrency = pick(args.concurrency, file.concurrency).unwrap_or(match reasoner {
+            ReasonerChoice::Oracle => cores,
+            ReasonerChoice::OpenAi => HTTP_DEFAULT_CONCURRENCY.min(openai.http.max_concurrency),
+        });
         if concurrency == 0 || concurrency > 1024 {
             bail!("--concurrency expects 1 to 1024 episodes in flight, got {concurrency}");
         }
@@ -264,6 +363,8 @@ impl EvalSettings {
             reasoner,
             tagger,
             noise,
+            openai,
+            ram,
             agent,
             oracle,
             sim,

@@ -1,0 +1,295 @@
+//! `rememnav eval --reasoner openai --tagger ram` against a stand-in server in this process (a
+//! plain-`std` HTTP/1.1 server on a loopback port that answers like a chat-completions server and
+//! a RAM service): usage counts in the results, the API key nowhere in the run directory, a
+//! server that is down stopping the run with a categorised error, and failed episodes running
+//! again on resume.
+
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use serde_json::{Value, json};
+
+const KEY: &str = "sk-rememnav-test-7d1e0c";
+
+/// What the stand-in saw.
+#[derive(Default)]
+struct Seen {
+    chat: AtomicUsize,
+    tag: AtomicUsize,
+    authorization: Mutex<Vec<String>>,
+}
+
+/// A valid answer to a chat-completions request, chosen by its schema name.
+fn chat_answer(body: &Value) -> Value {
+    let name = body.pointer("/response_format/json_schema/name").and_then(Value::as_str);
+    let content = match name {
+        Some("arrow_choice") => json!({"rationale": "open floor", "action": 1}),
+        Some("target_verification") => json!({"rationale": "unsure", "verified": false}),
+        Some("corrected_direction") => json!({"rationale": "new area", "direction": 90}),
+        _ => json!({"description": "a hall with a door", "rationale": "the door",
+                    "target_visible": false, "direction": 30}),
+    };
+    json!({
+        "id": "chatcmpl-1", "object": "chat.completion", "created": 1, "model": "stand-in",
+        "choices": [{"index": 0, "logprobs": null, "finish_reason": "stop",
+            "message": {"role": "assistant", "content": content.to_string(), "refusal": null}}],
+        "usage": {"prompt_tokens": 700, "completion_tokens": 30, "total_tokens": 730},
+    })
+}
+
+fn serve(mut stream: TcpStream, seen: &Seen) {
+    let mut reader = BufReader::new(stream.try_clone().unwrap());
+    loop {
+        let mut request_line = String::new();
+        if reader.read_line(&mut request_line).unwrap_or(0) == 0 {
+            return;
+        }
+        let path = request_line.split_whitespace().nth(1).unwrap_or("").to_owned();
+        let mut length = 0usize;
+        loop {
+            let mut header = String::new();
+            if reader.read_line(&mut header).unwrap_or(0) == 0 {
+                return;
+            }
+            let header = header.trim_end();
+            if header.is_empty() {
+                break;
+            }
+            let (name, value) = header.split_once(':').unwrap_or((header, ""));
+            match name.to_ascii_lowercase().as_str() {
+                "content-length" => length = value.trim().parse().unwrap_or(0),
+                "authorization" => seen.authorization.lock().unwrap().push(value.trim().into()),
+                _ => {}
+            }
+        }
+        let mut body = vec![0; length];
+        if reader.read_exact(&mut body).is_err() {
+            return;
+        }
+        let body: Value = serde_json::from_slice(&body).unwrap_or(Value::Null);
+        let reply = if path.ends_with("/chat/completions") {
+            seen.chat.fetch_add(1, Ordering::SeqCst);
+            chat_answer(&body)
+        } else if path.ends_with("/tag") {
+            seen.tag.fetch_add(1, Ordering::SeqCst);
+            json!({"tags": ["couch", "lamp", "door"], "scores": {"couch": 0.9}})
+        } else {
+            json!({"error": {"message": "not found"}})
+        };
+        let text = reply.to_string();
+        let head = format!(
+            "HTTP/1.1 200 OK\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n",
+            text.len()
+        );
+        if stream.write_all(head.as_bytes()).is_err() || stream.write_all(text.as_bytes()).is_err()
+        {
+            return;
+        }
+    }
+}
+
+/// Starts the stand-in; returns its base URL and what it saw.
+fn stand_in() -> (String, Arc<Seen>) {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    let seen = Arc::new(Seen::default());
+    let s = Arc::clone(&seen);
+    std::thread::spawn(move || {
+        for stream in listener.incoming().flatten() {
+            let s = Arc::clone(&s);
+            std::thread::spawn(move || serve(stream, &s));
+        }
+    });
+    (url, seen)
+}
+
+fn eval(out: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .arg("eval")
+        .args(["--resolution", "96x72", "--no-record", "--no-maps", "--quiet", "--json"])
+        .args(["--out", out.to_str().unwrap()])
+        .args(args)
+        .env("NO_COLOR", "1")
+        .env("RN_TEST_KEY", KEY)
+        .output()
+        .unwrap()
+}
+
+fn lines(dir: &Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
+    text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+/// Every file under `dir`, as bytes.
+fn files(dir: &Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            out.extend(files(&path));
+        } else {
+            out.push((path.clone(), std::fs::read(&path).unwrap()));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_vlm_run_counts_requests_and_tokens_and_never_writes_the_key() {
+    let (url, seen) = stand_in();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let vlm = format!("{url}/v1");
+    let o = eval(
+        &out,
+        &[
+            "--reasoner",
+            "openai",
+            "--vlm-url",
+            &vlm,
+            "--vlm-model",
+            "stand-in-vl",
+            "--api-key-env",
+            "RN_TEST_KEY",
+            "--tagger",
+            "ram",
+            "--ram-url",
+            &url,
+            "--limit",
+            "2",
+            "--max-steps",
+            "3",
+            "--concurrency",
+            "2",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(!stderr.contains(KEY) && !String::from_utf8_lossy(&o.stdout).contains(KEY));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let lines = lines(&out);
+    assert_eq!(lines.len(), 2);
+    let (chat, tag) = (seen.chat.load(Ordering::SeqCst) as u64, seen.tag.load(Ordering::SeqCst));
+    let mut requests = 0;
+    for l in &lines {
+        assert!(l["error"].is_null(), "{l}");
+        let s = &l["stats"];
+        let steps = l["steps"].as_u64().unwrap();
+        assert!(steps >= 1);
+        // Navigate and select-action at least, every step; six tagged views per step.
+        assert!(s["vlm_requests"].as_u64().unwrap() >= 2 * steps, "{s}");
+        assert_eq!(s["tag_requests"].as_u64().unwrap(), 6 * steps, "{s}");
+        assert_eq!(s["prompt_tokens"].as_u64().unwrap(), 700 * s["vlm_requests"].as_u64().unwrap());
+        assert_eq!(s["retries"].as_u64().unwrap(), 0);
+        requests += s["vlm_requests"].as_u64().unwrap();
+    }
+    // Every request the server saw is counted, and the totals add up.
+    assert_eq!(requests, chat);
+    assert_eq!(summary["totals"]["vlm_requests"].as_u64().unwrap(), chat);
+    assert_eq!(summary["totals"]["tag_requests"].as_u64().unwrap(), tag as u64);
+    // The key went to the server, as a bearer token on the VLM requests only.
+    let auth = seen.authorization.lock().unwrap().clone();
+    assert_eq!(auth.len() as u64, chat, "RAM has no key configured");
+    assert!(auth.iter().all(|a| a == &format!("Bearer {KEY}")));
+    // The configuration names the backend, never the key.
+    let config: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["reasoner"]["info"]["kind"], "openai");
+    assert_eq!(config["reasoner"]["info"]["model"], "stand-in-vl");
+    assert_eq!(config["reasoner"]["info"]["settings"]["api_key_env"], "RN_TEST_KEY");
+    assert_eq!(config["tagger"]["choice"], "ram");
+    for (path, bytes) in files(&out) {
+        let text = String::from_utf8_lossy(&bytes);
+        assert!(!text.contains(KEY), "{} holds the API key", path.display());
+    }
+}
+
+#[test]
+fn a_server_that_is_down_stops_the_run_and_resume_runs_the_failed_episodes_again() {
+    // A port nobody listens on.
+    let free = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let config = dir.path().join("fast.toml");
+    // No retries, so that the test is quick; the run configuration is the same on resume.
+    std::fs::write(&config, "[openai.http]\nmax_retries = 0\nconnect_timeout_secs = 2\n").unwrap();
+    let common = |url: &str| -> Vec<String> {
+        [
+            "--config",
+            config.to_str().unwrap(),
+            "--reasoner",
+            "openai",
+            "--vlm-url",
+            &format!("{url}/v1"),
+            "--tagger",
+            "none",
+            "--limit",
+            "8",
+            "--max-steps",
+            "2",
+            "--concurrency",
+            "1",
+        ]
+        .map(str::to_owned)
+        .to_vec()
+    };
+    let down = format!("http://{free}");
+    let args = common(&down);
+    let o = eval(&out, &args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("episodes in a row failed on a model server"), "{stderr}");
+    assert!(stderr.contains(&free.to_string()), "the error names the server: {stderr}");
+    let failed = lines(&out);
+    assert!((5..8).contains(&failed.len()), "stopped early: {}", failed.len());
+    for l in &failed {
+        assert_eq!(l["stop_reason"], "error");
+        assert_eq!(l["error_kind"], "backend_transient", "{l}");
+        assert!(l["error"].as_str().unwrap().contains("navigate"), "{l}");
+    }
+
+    // The same run, resumed once the server is up, on the same address: the failed episodes
+    // run again and the summary counts each episode once.
+    let listener = TcpListener::bind(free);
+    let Ok(listener) = listener else {
+        // The port was taken meanwhile; nothing more can be checked here.
+        return;
+    };
+    let seen = Arc::new(Seen::default());
+    let s = Arc::clone(&seen);
+    std::thread::spawn(move || {
+        for stream in listener.incoming().flatten() {
+            let s = Arc::clone(&s);
+            std::thread::spawn(move || serve(stream, &s));
+        }
+    });
+    let o = eval(&out, &args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["episodes"], 8);
+    assert_eq!(summary["failure_modes"]["error"], 0, "{summary}");
+    assert!(seen.chat.load(Ordering::SeqCst) > 0);
+}
+
+#[test]
+fn backend_flags_without_their_backend_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = eval(&dir.path().join("run"), &["--vlm-url", "http://localhost:1/v1"]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("--vlm-url only applies with --reasoner openai"), "{stderr}");
+    let o = eval(&dir.path().join("run2"), &["--ram-url", "http://localhost:1"]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--ram-url only applies with --tagger ram")
+    );
+    let o = eval(&dir.path().join("run3"), &["--reasoner", "openai", "--vlm-url", "localhost"]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("base_url"), "the error names the field: {stderr}");
+}
