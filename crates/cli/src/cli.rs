@@ -115,7 +115,8 @@ pub(crate) struct EvalArgs {
     /// Reasoner backend [default: oracle].
     #[arg(long, value_enum)]
     pub reasoner: Option<ReasonerChoice>,
-    /// Tagger backend; `none` switches semantic grounding off [default: oracle].
+    /// Tagger backend; `none` switches semantic grounding off [default: oracle; ram with
+    /// `--reasoner openai`].
     #[arg(long, value_enum)]
     pub tagger: Option<TaggerChoice>,
     /// Base URL of the OpenAI-compatible server, up to `/v1` (`--reasoner openai`)
