@@ -1,15 +1,35 @@
 //! The HTTP backends' client cost and concurrency, against an in-process stand-in server.
 //!
-//! (a) Client overhead per decision step: tiling the panorama, encoding the images sent
-//!     (panorama + one 640×480 view, JPEG), building and sending the two requests (navigate,
-//!     select-action) and parsing the answers, against a stand-in that answers at once (so the
-//!     figure also holds the loopback round trips and the stand-in's own JSON parsing).
-//! (b) Step rate with 32 episodes in flight vs 1, against a stand-in that answers each request
-//!     after 200 ms (a step = navigate + select-action = two requests), and the ratio to 32×.
+//! Both parts run the stand-in in `sensible_raw` mode (`tests/common`): it reads each body as
+//! bytes, finds the schema name by a substring search in the body's last 64 KiB and answers a
+//! pre-serialised completion, so it parses no megabyte of JSON and its own work is next to
+//! nothing. It runs on its own single-threaded Tokio runtime on its own thread (like a server
+//! process), but on the same machine and cores as the client.
+//!
+//! (a) Client overhead per decision step (a step = tile the panorama, `navigate` with it,
+//!     `select_action` with one 640×480 view; default `OpenAiConfig`: JPEG quality 85,
+//!     panorama 1940×970 sent as drawn), against a stand-in that answers at once. Printed:
+//!     * the end-to-end step time (median and min of 60 steps, after 5 warm-up steps): the
+//!       client's whole work *plus* two loopback HTTP round trips and the stand-in's (tiny)
+//!       work, so it is an upper bound of the client's overhead;
+//!     * its parts measured alone in the same process, median of 60: tiling, JPEG encoding of
+//!       the panorama and of the view (the same jpeg-encoder call and settings the client
+//!       makes), base64 of both; the rest of the step (request building, HTTP on loopback,
+//!       response parsing, the stand-in) is the difference.
+//! (b) Step rate with 32 episodes in flight vs 1, against the stand-in answering each request
+//!     after 200 ms (each step = navigate + select-action = two requests, 10 steps per
+//!     episode, all episodes started at once), and the ratio to 32 × the single rate. The
+//!     client runs on a 2-worker multi-thread runtime.
 //!
 //! `cargo bench -p rememnav-agent --bench http_backends`
 
-#![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs, reason = "benchmark")]
+#![allow(
+    clippy::unwrap_used,
+    clippy::print_stdout,
+    clippy::too_many_lines,
+    missing_docs,
+    reason = "benchmark"
+)]
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -17,7 +37,8 @@ mod common;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use common::{Reply, StandIn, sensible};
+use base64::Engine;
+use common::{Reply, StandIn, sensible_raw};
 use rememnav_agent::openai::{OpenAiConfig, OpenAiReasoner};
 use rememnav_agent::sampling::Candidate;
 use rememnav_agent::{
@@ -68,6 +89,56 @@ fn reasoner(url: &str) -> OpenAiReasoner {
     OpenAiReasoner::with_api_key(config, None).unwrap()
 }
 
+/// A raw-mode stand-in on its own thread and single-threaded runtime; answers after `delay`.
+fn stand_in(delay: Duration) -> String {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        runtime.block_on(async move {
+            let server = StandIn::start_raw(move |body| {
+                let reply = sensible_raw(body);
+                if delay.is_zero() { reply } else { Reply::After(delay, Box::new(reply)) }
+            })
+            .await;
+            tx.send(server.url()).unwrap();
+            std::future::pending::<()>().await;
+        });
+    });
+    rx.recv().unwrap()
+}
+
+fn median(mut times: Vec<f64>) -> (f64, f64) {
+    times.sort_by(f64::total_cmp);
+    (times[times.len() / 2], times[0])
+}
+
+/// Milliseconds of `f`, median over `n` runs.
+fn time_ms(n: usize, mut f: impl FnMut()) -> f64 {
+    median(
+        (0..n)
+            .map(|_| {
+                let begin = Instant::now();
+                f();
+                begin.elapsed().as_secs_f64() * 1e3
+            })
+            .collect(),
+    )
+    .0
+}
+
+fn jpeg(rgb: &rememnav_geometry::RgbImage, quality: u8) -> Vec<u8> {
+    let mut out = Vec::with_capacity(rgb.as_slice().len() / 2);
+    jpeg_encoder::Encoder::new(&mut out, quality)
+        .encode(
+            rgb.as_slice().as_flattened(),
+            u16::try_from(rgb.width()).unwrap(),
+            u16::try_from(rgb.height()).unwrap(),
+            jpeg_encoder::ColorType::Rgb,
+        )
+        .unwrap();
+    out
+}
+
 fn main() {
     let runtime =
         tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
@@ -88,10 +159,10 @@ fn main() {
         obs,
     });
 
-    // (a) Client overhead.
+    // (a) Client overhead, end to end against an instant stand-in ...
+    let url = stand_in(Duration::ZERO);
     let (overhead_ms, min_ms) = runtime.block_on(async {
-        let server = StandIn::start_with(sensible, false).await;
-        let r = reasoner(&server.url());
+        let r = reasoner(&url);
         for i in 0..5 {
             step(&r, &inputs, i).await;
         }
@@ -102,23 +173,51 @@ fn main() {
             step(&r, &inputs, i as u32).await;
             times.push(begin.elapsed().as_secs_f64() * 1e3);
         }
-        times.sort_by(f64::total_cmp);
-        (times[n / 2], times[0])
+        median(times)
     });
+    // ... and its parts alone.
+    let quality = OpenAiConfig::default().jpeg_quality;
+    let views = inputs.obs.views.each_ref().map(|v| v.rgb.get());
+    let panorama = draw::tile_panorama(views, draw::PANORAMA_GAP_PX, true).unwrap();
+    let view = inputs.obs.views[0].rgb.get();
+    let tile_ms = time_ms(60, || {
+        std::hint::black_box(draw::tile_panorama(views, draw::PANORAMA_GAP_PX, true).unwrap());
+    });
+    let pano_ms = time_ms(60, || {
+        std::hint::black_box(jpeg(&panorama, quality));
+    });
+    let view_ms = time_ms(60, || {
+        std::hint::black_box(jpeg(view, quality));
+    });
+    let (pano_jpeg, view_jpeg) = (jpeg(&panorama, quality), jpeg(view, quality));
+    let base64_ms = time_ms(60, || {
+        let b64 = base64::engine::general_purpose::STANDARD;
+        std::hint::black_box((b64.encode(&pano_jpeg), b64.encode(&view_jpeg)));
+    });
+    let parts = tile_ms + pano_ms + view_ms + base64_ms;
     println!(
-        "client overhead per decision step (tile + JPEG panorama and view + 2 requests + parse, \
-         640×480 views): median {overhead_ms:.2} ms, min {min_ms:.2} ms (limit 15 ms)"
+        "(a) client overhead per decision step ({}×{} panorama, {}×{} view, JPEG q{quality}): \
+         median {overhead_ms:.2} ms, min {min_ms:.2} ms end to end against an instant \
+         non-parsing stand-in (limit 15 ms)",
+        panorama.width(),
+        panorama.height(),
+        view.width(),
+        view.height(),
+    );
+    println!(
+        "    parts alone (medians): tile {tile_ms:.2} ms + JPEG panorama {pano_ms:.2} ms \
+         ({} KB) + JPEG view {view_ms:.2} ms ({} KB) + base64 {base64_ms:.2} ms = {parts:.2} ms; \
+         rest (bodies, loopback HTTP, parsing, stand-in) ≈ {:.2} ms",
+        pano_jpeg.len() / 1000,
+        view_jpeg.len() / 1000,
+        overhead_ms - parts,
     );
 
     // (b) Concurrency against a 200 ms server.
+    let url = stand_in(Duration::from_millis(200));
     let (single, many) = runtime.block_on(async {
-        let server = StandIn::start_with(
-            |request| Reply::After(Duration::from_millis(200), Box::new(sensible(request))),
-            false,
-        )
-        .await;
-        let r = Arc::new(reasoner(&server.url()));
-        let steps = 5u32;
+        let r = Arc::new(reasoner(&url));
+        let steps = 10u32;
         let run = |episodes: u32| {
             let r = Arc::clone(&r);
             let inputs = Arc::clone(&inputs);
@@ -147,7 +246,7 @@ fn main() {
     });
     let ratio = many / (32.0 * single);
     println!(
-        "step rate, 200 ms server: 1 episode {single:.3} steps/s, 32 episodes {many:.2} steps/s \
+        "(b) step rate, 200 ms server: 1 episode {single:.3} steps/s, 32 episodes {many:.2} steps/s \
          = {ratio:.3} × 32 × single (target ≥ 0.9)"
     );
 }

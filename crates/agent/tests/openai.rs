@@ -455,6 +455,42 @@ async fn a_500_then_success_is_retried() {
     assert_eq!((usage.requests, usage.retries, usage.images), (3, 2, 3));
     // Only the answered request reports tokens.
     assert_eq!(usage.prompt_tokens, 1000);
+    // Every attempt sends the same bytes (the body is built once and shared).
+    let seen = server.seen();
+    assert_eq!(seen.len(), 3);
+    assert!(seen.iter().all(|s| s.raw_body == seen[0].raw_body));
+}
+
+/// The data URL of the first image of a request.
+fn first_image(seen: &common::Seen) -> String {
+    seen.body["messages"][1]["content"][0]["image_url"]["url"].as_str().unwrap().to_owned()
+}
+
+#[tokio::test]
+async fn correct_resends_the_panorama_of_navigate_and_a_new_panorama_is_encoded_anew() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    let initial = r.navigate(&nav(&i)).await.unwrap();
+    let correct = CorrectRequest {
+        navigate: nav(&i),
+        initial: &initial,
+        historical_description: "a bedroom",
+        steps_ago: 2,
+        distance_m: 1.0,
+    };
+    r.correct(&correct).await.unwrap();
+    // Another panorama (one view six times) of the same size: not the cached one.
+    let mut other = inputs();
+    other.panorama = LazyRgbImage::ready(
+        draw::tile_panorama([i.obs.views[3].rgb.get(); 6], draw::PANORAMA_GAP_PX, true).unwrap(),
+    );
+    r.navigate(&nav(&other)).await.unwrap();
+    let seen = server.seen();
+    let urls: Vec<String> = seen.iter().map(first_image).collect();
+    assert_eq!(urls[0], urls[1]);
+    assert_ne!(urls[0], urls[2]);
+    assert_eq!(decode_data_url(&urls[2]).1, other.panorama.width());
 }
 
 #[tokio::test]

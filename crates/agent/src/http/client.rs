@@ -50,7 +50,7 @@ pub(crate) struct PostJson<'a> {
     pub url: &'a str,
     /// The URL as shown in messages (no credentials).
     pub shown_url: &'a str,
-    /// The serialised body.
+    /// The serialised body (moved into the request once; retries share it, no copy).
     pub body: Vec<u8>,
     /// Sent as a bearer token when present.
     pub key: Option<&'a ApiKey>,
@@ -100,16 +100,31 @@ impl HttpClient {
     /// answer. Every attempt is counted in `usage` (`requests`, `retries`, images).
     pub(crate) async fn post_json(
         &self,
-        request: &PostJson<'_>,
+        request: PostJson<'_>,
         usage: &mut QueryUsage,
     ) -> Result<Vec<u8>, BackendError> {
+        let PostJson { url, shown_url, body, key, query, images } = request;
+        let request = PostJson { url, shown_url, body: Vec::new(), key, query, images };
+        // Built once: the body becomes reference-counted bytes that every attempt shares.
+        let mut builder = self
+            .client
+            .post(url)
+            .header(CONTENT_TYPE, HeaderValue::from_static("application/json"))
+            .body(body);
+        if let Some(value) = key.and_then(ApiKey::header_value) {
+            builder = builder.header(AUTHORIZATION, value);
+        }
         let mut retry = 0;
         loop {
             usage.requests += 1;
             usage.images += request.images.images;
             usage.image_pixels += request.images.pixels;
             usage.image_bytes += request.images.bytes;
-            let failure = match self.attempt(request).await {
+            // A bytes body always clones (`None` only for streams, which are never sent here).
+            let attempt_builder = builder
+                .try_clone()
+                .unwrap_or_else(|| unreachable!("a request with an in-memory body can be cloned"));
+            let failure = match self.attempt(&request, attempt_builder).await {
                 Ok(body) => return Ok(body),
                 Err(failure) => failure,
             };
@@ -150,20 +165,16 @@ impl HttpClient {
     }
 
     /// One attempt, holding a permit of the concurrency limit while it is in flight.
-    async fn attempt(&self, request: &PostJson<'_>) -> Result<Vec<u8>, Failure> {
+    async fn attempt(
+        &self,
+        request: &PostJson<'_>,
+        builder: reqwest::RequestBuilder,
+    ) -> Result<Vec<u8>, Failure> {
         let _permit = self.permits.acquire().await.map_err(|_| Failure {
             transient: false,
             message: "the HTTP client is shut down".into(),
             retry_after: None,
         })?;
-        let mut builder = self
-            .client
-            .post(request.url)
-            .header(CONTENT_TYPE, HeaderValue::from_static("application/json"))
-            .body(request.body.clone());
-        if let Some(value) = request.key.and_then(ApiKey::header_value) {
-            builder = builder.header(AUTHORIZATION, value);
-        }
         let redact = |text: String| match request.key {
             Some(key) => key.redact(&text),
             None => text,
@@ -191,7 +202,7 @@ impl HttpClient {
             .and_then(|v| parse_retry_after(v, SystemTime::now()));
         let body = response.bytes().await.map_err(|e| transport(e, "reading the answer failed"))?;
         if status.is_success() {
-            return Ok(body.to_vec());
+            return Ok(Vec::from(body));
         }
         let transient = status == StatusCode::REQUEST_TIMEOUT
             || status == StatusCode::TOO_MANY_REQUESTS

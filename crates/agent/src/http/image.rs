@@ -29,7 +29,8 @@ impl ImageFormat {
 /// An encoded image, ready for a request body.
 #[derive(Debug, Clone)]
 pub(crate) struct EncodedImage {
-    /// `data:<mime>;base64,<data>`.
+    /// `data:<mime>;base64,<data>`, built once (requests borrow it, re-asks and retries reuse
+    /// it).
     pub data_url: String,
     /// Width as encoded (after any downscaling).
     pub width: u32,
@@ -41,6 +42,10 @@ pub(crate) struct EncodedImage {
 
 /// `rgb` as a data URL, downscaled (aspect kept, triangle filter) so that neither side exceeds
 /// `max_side_px` (0: no limit).
+///
+/// JPEG is baseline, 4:2:0 chroma subsampling below quality 90 and 4:4:4 from 90 up
+/// (jpeg-encoder's choice), standard Huffman tables. The encoded bytes go into a buffer sized
+/// for a typical image and are base64-encoded once, straight into the data URL.
 ///
 /// # Errors
 /// A message when the encoder refuses the image (e.g. a side above 65535 px for JPEG).
@@ -64,7 +69,9 @@ pub(crate) fn encode_image(
     } else {
         (rgb.as_slice().as_flattened(), w, h)
     };
-    let mut out = Vec::with_capacity(pixels.len() / 8);
+    // A rendered view at quality 85 is about 1/10 of its raw size; 1/6 leaves room, so the
+    // buffer rarely grows (each growth copies what is already written).
+    let mut out = Vec::with_capacity(pixels.len() / 6 + 1024);
     match format {
         ImageFormat::Jpeg => {
             let too_big = || format!("a {width}×{height} image is too large for JPEG");
@@ -80,9 +87,12 @@ pub(crate) fn encode_image(
                 .map_err(|e| format!("PNG encoding failed: {e}"))?;
         }
     }
-    let prefix = format!("data:{};base64,", format.mime());
-    let mut data_url = String::with_capacity(prefix.len() + out.len().div_ceil(3) * 4);
-    data_url.push_str(&prefix);
+    let mime = format.mime();
+    let prefix_len = "data:;base64,".len() + mime.len();
+    let mut data_url = String::with_capacity(prefix_len + out.len().div_ceil(3) * 4);
+    data_url.push_str("data:");
+    data_url.push_str(mime);
+    data_url.push_str(";base64,");
     base64::engine::general_purpose::STANDARD.encode_string(&out, &mut data_url);
     Ok(EncodedImage { data_url, width, height, bytes: out.len() })
 }

@@ -1,7 +1,10 @@
 //! [`OpenAiReasoner`]: the four queries over an OpenAI-compatible `/chat/completions`.
 
-use rememnav_geometry::RgbImage;
-use serde::Deserialize;
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+
+use rememnav_geometry::LazyRgbImage;
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
 use super::config::{OpenAiConfig, StructuredOutput};
@@ -13,7 +16,9 @@ use crate::backend::{
     VerifyRequest,
 };
 use crate::error::{AgentError, BackendError, QueryKind};
-use crate::http::{ApiKey, HttpClient, ImageStats, PostJson, encode_image, redact_url};
+use crate::http::{
+    ApiKey, EncodedImage, HttpClient, ImageStats, PostJson, encode_image, redact_url,
+};
 use crate::usage::QueryUsage;
 
 /// A [`Reasoner`] backed by a VLM behind an OpenAI-compatible chat-completions server (vLLM,
@@ -41,6 +46,7 @@ pub struct OpenAiReasoner {
     key: Option<ApiKey>,
     url: String,
     shown_url: String,
+    cache: EncodedCache,
 }
 
 impl OpenAiReasoner {
@@ -77,7 +83,7 @@ impl OpenAiReasoner {
         config.validate()?;
         let url = config.chat_completions_url();
         let shown_url = redact_url(&url);
-        Ok(Self { config, http, key, url, shown_url })
+        Ok(Self { config, http, key, url, shown_url, cache: EncodedCache::default() })
     }
 
     /// The configuration.
@@ -95,30 +101,57 @@ impl OpenAiReasoner {
         self.key.is_some()
     }
 
-    /// The request body of a chat (messages so far), with the format switches applied.
-    fn body(&self, messages: &[Value], schema: SchemaKind) -> Value {
-        let mut body = Map::new();
-        body.insert("model".into(), json!(self.config.model));
-        body.insert("messages".into(), Value::Array(messages.to_vec()));
-        body.insert("temperature".into(), json!(self.config.temperature));
-        body.insert(self.config.max_tokens_field.name().into(), json!(self.config.max_tokens));
-        match self.config.structured_output {
+    /// The serialised request body of a chat (messages so far), with the format switches
+    /// applied. Written straight from borrowed parts: the data URLs are copied once, into the
+    /// body, and no JSON tree of the request is built.
+    fn body(
+        &self,
+        messages: &[ChatMessage<'_>],
+        schema: SchemaKind,
+    ) -> serde_json::Result<Vec<u8>> {
+        let response_format = match self.config.structured_output {
             StructuredOutput::JsonSchema => {
                 let (name, schema) = prompts::schema(schema);
-                body.insert(
-                    "response_format".into(),
-                    json!({
-                        "type": "json_schema",
-                        "json_schema": {"name": name, "schema": schema, "strict": true},
-                    }),
-                );
+                Some(json!({
+                    "type": "json_schema",
+                    "json_schema": {"name": name, "schema": schema, "strict": true},
+                }))
             }
-            StructuredOutput::JsonObject => {
-                body.insert("response_format".into(), json!({"type": "json_object"}));
-            }
-            StructuredOutput::None => {}
+            StructuredOutput::JsonObject => Some(json!({"type": "json_object"})),
+            StructuredOutput::None => None,
+        };
+        let body = ChatBody {
+            model: &self.config.model,
+            messages,
+            temperature: self.config.temperature,
+            max_tokens: self.config.max_tokens,
+            max_tokens_field: self.config.max_tokens_field.name(),
+            response_format: response_format.as_ref(),
+        };
+        let images: usize = messages.iter().map(ChatMessage::url_len).sum();
+        let mut out = Vec::with_capacity(images + 16 * 1024);
+        serde_json::to_writer(&mut out, &body)?;
+        Ok(out)
+    }
+
+    /// `image` encoded per the config; the panorama, sent by both navigate and correct in one
+    /// step, is encoded once ([`EncodedCache`]).
+    fn encode(&self, query: QueryKind, image: &LazyRgbImage) -> BackendResult<Arc<EncodedImage>> {
+        if let Some(hit) = self.cache.get(image) {
+            return Ok(hit);
         }
-        Value::Object(body)
+        let encoded = encode_image(
+            image.get(),
+            self.config.image_format,
+            self.config.jpeg_quality,
+            self.config.max_image_side_px,
+        )
+        .map_err(|message| BackendError::Unsupported { query, message })?;
+        let encoded = Arc::new(encoded);
+        if matches!(query, QueryKind::Navigate | QueryKind::Correct) {
+            self.cache.put(image, Arc::clone(&encoded));
+        }
+        Ok(encoded)
     }
 
     /// Sends a chat (re-asking once on an invalid answer) and parses its answer with `parse`.
@@ -126,37 +159,33 @@ impl OpenAiReasoner {
         &self,
         query: QueryKind,
         prompt: Prompt,
-        images: &[&RgbImage],
+        images: &[&LazyRgbImage],
         schema: SchemaKind,
         parse: impl Fn(&Map<String, Value>) -> Result<T, String>,
     ) -> BackendResult<(T, String, QueryUsage)> {
         let mut stats = ImageStats::default();
-        let mut content = Vec::with_capacity(images.len() + 1);
+        let mut encoded = Vec::with_capacity(images.len());
         for image in images {
-            let encoded = encode_image(
-                image,
-                self.config.image_format,
-                self.config.jpeg_quality,
-                self.config.max_image_side_px,
-            )
-            .map_err(|message| BackendError::Unsupported { query, message })?;
+            let image = self.encode(query, image)?;
             stats.images += 1;
-            stats.pixels += u64::from(encoded.width) * u64::from(encoded.height);
-            stats.bytes += encoded.bytes as u64;
-            content.push(json!({"type": "image_url", "image_url": {"url": encoded.data_url}}));
+            stats.pixels += u64::from(image.width) * u64::from(image.height);
+            stats.bytes += image.bytes as u64;
+            encoded.push(image);
         }
-        content.push(json!({"type": "text", "text": prompt.user}));
+        let mut parts: Vec<ReqPart<'_>> = encoded
+            .iter()
+            .map(|e| ReqPart::ImageUrl { image_url: ImageUrl { url: &e.data_url } })
+            .collect();
+        parts.push(ReqPart::Text { text: &prompt.user });
         let mut messages = vec![
-            json!({"role": "system", "content": prompt.system}),
-            json!({"role": "user", "content": content}),
+            ChatMessage::System { content: ReqContent::Text(prompt.system.clone()) },
+            ChatMessage::User { content: ReqContent::Parts(parts) },
         ];
         let mut usage = QueryUsage::default();
         loop {
-            let body = serde_json::to_vec(&self.body(&messages, schema)).map_err(|e| {
-                BackendError::Unsupported {
-                    query,
-                    message: format!("request not serialisable: {e}"),
-                }
+            let body = self.body(&messages, schema).map_err(|e| BackendError::Unsupported {
+                query,
+                message: format!("request not serialisable: {e}"),
             })?;
             let request = PostJson {
                 url: &self.url,
@@ -166,7 +195,7 @@ impl OpenAiReasoner {
                 query,
                 images: stats,
             };
-            let bytes = self.http.post_json(&request, &mut usage).await?;
+            let bytes = self.http.post_json(request, &mut usage).await?;
             let completion = Completion::parse(&bytes).map_err(|e| BackendError::Transport {
                 query,
                 transient: false,
@@ -189,9 +218,11 @@ impl OpenAiReasoner {
                 Err(reason) if self.config.reask && usage.reasks == 0 => {
                     tracing::debug!(%query, url = %self.shown_url, "re-asking: {reason}");
                     if !raw.trim().is_empty() {
-                        messages.push(json!({"role": "assistant", "content": raw}));
+                        messages.push(ChatMessage::Assistant { content: raw });
                     }
-                    messages.push(json!({"role": "user", "content": prompts::reask(&reason)}));
+                    messages.push(ChatMessage::User {
+                        content: ReqContent::Text(prompts::reask(&reason)),
+                    });
                     usage.reasks += 1;
                 }
                 Err(reason) => {
@@ -209,6 +240,118 @@ impl OpenAiReasoner {
                 }
             }
         }
+    }
+}
+
+/// A chat-completions request body (`serde_json::to_writer` of borrowed parts).
+struct ChatBody<'a> {
+    model: &'a str,
+    messages: &'a [ChatMessage<'a>],
+    temperature: f64,
+    max_tokens: u32,
+    max_tokens_field: &'static str,
+    response_format: Option<&'a Value>,
+}
+
+impl Serialize for ChatBody<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(None)?;
+        map.serialize_entry("model", self.model)?;
+        map.serialize_entry("messages", self.messages)?;
+        map.serialize_entry("temperature", &self.temperature)?;
+        map.serialize_entry(self.max_tokens_field, &self.max_tokens)?;
+        if let Some(format) = self.response_format {
+            map.serialize_entry("response_format", format)?;
+        }
+        map.end()
+    }
+}
+
+/// One chat message of a request.
+#[derive(Serialize)]
+#[serde(tag = "role", rename_all = "snake_case")]
+enum ChatMessage<'a> {
+    System { content: ReqContent<'a> },
+    User { content: ReqContent<'a> },
+    Assistant { content: String },
+}
+
+impl ChatMessage<'_> {
+    /// The length of the data URLs in the message.
+    fn url_len(&self) -> usize {
+        match self {
+            Self::System { content: ReqContent::Parts(parts) }
+            | Self::User { content: ReqContent::Parts(parts) } => parts
+                .iter()
+                .map(|p| match p {
+                    ReqPart::ImageUrl { image_url } => image_url.url.len(),
+                    ReqPart::Text { text } => text.len(),
+                })
+                .sum(),
+            _ => 0,
+        }
+    }
+}
+
+/// A message's content: a text, or images and texts.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum ReqContent<'a> {
+    Text(String),
+    Parts(Vec<ReqPart<'a>>),
+}
+
+/// One part of a user message.
+#[derive(Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+enum ReqPart<'a> {
+    ImageUrl { image_url: ImageUrl<'a> },
+    Text { text: &'a str },
+}
+
+#[derive(Serialize)]
+struct ImageUrl<'a> {
+    url: &'a str,
+}
+
+/// The data URLs of the last few panoramas, so that a correct query re-sends the navigate
+/// query's encoding of the same panorama instead of encoding it again.
+///
+/// Keyed by identity: an entry holds a clone of the [`LazyRgbImage`] (which shares the image,
+/// so its address cannot be reused by another image while the entry lives) and matches a
+/// request image only when both read the very same pixels in memory. Equal pixels in another
+/// image are encoded afresh (the bytes would be the same). [`ENCODED_CACHE_ENTRIES`] entries,
+/// the oldest dropped first.
+#[derive(Default)]
+struct EncodedCache(Mutex<VecDeque<(LazyRgbImage, Arc<EncodedImage>)>>);
+
+/// How many panoramas [`EncodedCache`] keeps (each holds its image and its data URL, a few MB).
+const ENCODED_CACHE_ENTRIES: usize = 4;
+
+impl EncodedCache {
+    fn get(&self, image: &LazyRgbImage) -> Option<Arc<EncodedImage>> {
+        let pixels = image.get_if_ready()?;
+        let entries = self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        entries
+            .iter()
+            .find(|(kept, _)| kept.get_if_ready().is_some_and(|p| std::ptr::eq(p, pixels)))
+            .map(|(_, encoded)| Arc::clone(encoded))
+    }
+
+    fn put(&self, image: &LazyRgbImage, encoded: Arc<EncodedImage>) {
+        let mut entries = self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if entries.len() >= ENCODED_CACHE_ENTRIES {
+            entries.pop_front();
+        }
+        entries.push_back((image.clone(), encoded));
+    }
+}
+
+impl std::fmt::Debug for EncodedCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |e| e.len());
+        f.debug_struct("EncodedCache").field("entries", &n).finish()
     }
 }
 
@@ -340,28 +483,19 @@ impl Reasoner for OpenAiReasoner {
         Box::pin(async move {
             let prompt = prompts::navigate(request.target, request.tags);
             let (mut answer, raw, usage) = self
-                .ask(
-                    QueryKind::Navigate,
-                    prompt,
-                    &[request.panorama.get()],
-                    SchemaKind::Navigate,
-                    |m| {
-                        Ok(NavigateAnswer {
-                            direction: direction_field(m)?,
-                            target_visible: bool_field(
-                                m,
-                                &["target_visible", "visible", "flag", "target_found"],
-                            )?,
-                            rationale: text_field(m, &["rationale", "reason", "explanation"])?,
-                            description: text_field(
-                                m,
-                                &["description", "scene", "scene_description"],
-                            )?,
-                            raw: None,
-                            usage: None,
-                        })
-                    },
-                )
+                .ask(QueryKind::Navigate, prompt, &[request.panorama], SchemaKind::Navigate, |m| {
+                    Ok(NavigateAnswer {
+                        direction: direction_field(m)?,
+                        target_visible: bool_field(
+                            m,
+                            &["target_visible", "visible", "flag", "target_found"],
+                        )?,
+                        rationale: text_field(m, &["rationale", "reason", "explanation"])?,
+                        description: text_field(m, &["description", "scene", "scene_description"])?,
+                        raw: None,
+                        usage: None,
+                    })
+                })
                 .await?;
             answer.raw = Some(raw);
             answer.usage = Some(usage);
@@ -385,7 +519,7 @@ impl Reasoner for OpenAiReasoner {
                 request.distance_m,
             );
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::Correct, prompt, &[nav.panorama.get()], SchemaKind::Correct, |m| {
+                .ask(QueryKind::Correct, prompt, &[nav.panorama], SchemaKind::Correct, |m| {
                     Ok(CorrectAnswer {
                         direction: direction_field(m)?,
                         rationale: text_field(m, &["rationale", "reason", "explanation"])?,
@@ -407,7 +541,7 @@ impl Reasoner for OpenAiReasoner {
         Box::pin(async move {
             let prompt = prompts::verify(request.target, request.view);
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::Verify, prompt, &[request.image.get()], SchemaKind::Verify, |m| {
+                .ask(QueryKind::Verify, prompt, &[request.image], SchemaKind::Verify, |m| {
                     Ok(VerifyAnswer {
                         verified: bool_field(m, &["verified", "verification", "is_target"])?,
                         rationale: text_field(m, &["rationale", "reason", "explanation"])?,
@@ -440,7 +574,7 @@ impl Reasoner for OpenAiReasoner {
             let prompt = prompts::select_action(request.target, request.view, n, mode);
             let schema = SchemaKind::SelectAction { n, mode };
             let (mut answer, raw, usage) = self
-                .ask(QueryKind::SelectAction, prompt, &[request.annotated.get()], schema, |m| {
+                .ask(QueryKind::SelectAction, prompt, &[request.annotated], schema, |m| {
                     Ok(SelectActionAnswer {
                         number: arrow_field(m, n, mode)?,
                         rationale: text_field(m, &["rationale", "reason", "explanation"])?,
@@ -453,5 +587,36 @@ impl Reasoner for OpenAiReasoner {
             answer.usage = Some(usage);
             Ok(answer)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{ENCODED_CACHE_ENTRIES, EncodedCache, EncodedImage};
+    use rememnav_geometry::{LazyRgbImage, RgbImage};
+    use std::sync::Arc;
+
+    fn image(value: u8) -> LazyRgbImage {
+        LazyRgbImage::ready(RgbImage::filled(4, 4, [value; 3]).unwrap_or_else(|e| panic!("{e}")))
+    }
+
+    fn encoded(tag: &str) -> Arc<EncodedImage> {
+        Arc::new(EncodedImage { data_url: tag.into(), width: 4, height: 4, bytes: 1 })
+    }
+
+    #[test]
+    fn the_cache_matches_by_identity_and_keeps_the_last_few() {
+        let cache = EncodedCache::default();
+        let a = image(1);
+        cache.put(&a, encoded("a"));
+        assert_eq!(cache.get(&a.clone()).map(|e| e.data_url.clone()).as_deref(), Some("a"));
+        // Equal pixels elsewhere are another image.
+        assert!(cache.get(&image(1)).is_none());
+        let later: Vec<_> = (0..ENCODED_CACHE_ENTRIES).map(|i| image(i as u8 + 2)).collect();
+        for (i, img) in later.iter().enumerate() {
+            cache.put(img, encoded(&i.to_string()));
+        }
+        assert!(cache.get(&a).is_none());
+        assert!(cache.get(&later[0]).is_some());
     }
 }

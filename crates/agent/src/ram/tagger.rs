@@ -78,7 +78,7 @@ impl RamTagger {
                 query: QueryKind::Tag,
                 images,
             };
-            let result = match self.http.post_json(&request, &mut usage).await {
+            let result = match self.http.post_json(request, &mut usage).await {
                 Ok(bytes) => parse_tag_response(&bytes).map_err(|e| BackendError::Transport {
                     query: QueryKind::Tag,
                     transient: false,
@@ -125,6 +125,14 @@ pub fn parse_tag_response(body: &[u8]) -> Result<Vec<String>, String> {
     }
 }
 
+/// A `/tag` request body, written from the borrowed data URL (no JSON tree, one copy).
+#[derive(serde::Serialize)]
+struct TagBody<'a> {
+    image: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    threshold: Option<f64>,
+}
+
 impl Tagger for RamTagger {
     fn info(&self) -> BackendInfo {
         let c = &self.config;
@@ -165,13 +173,14 @@ impl Tagger for RamTagger {
                     pixels: u64::from(encoded.width) * u64::from(encoded.height),
                     bytes: encoded.bytes as u64,
                 };
-                let mut body = json!({"image": encoded.data_url});
-                if let Some(t) = self.config.threshold {
-                    body["threshold"] = json!(t);
-                }
-                let body = serde_json::to_vec(&body).map_err(|e| BackendError::Unsupported {
-                    query: QueryKind::Tag,
-                    message: format!("request not serialisable: {e}"),
+                let tag_body =
+                    TagBody { image: &encoded.data_url, threshold: self.config.threshold };
+                let mut body = Vec::with_capacity(encoded.data_url.len() + 64);
+                serde_json::to_writer(&mut body, &tag_body).map_err(|e| {
+                    BackendError::Unsupported {
+                        query: QueryKind::Tag,
+                        message: format!("request not serialisable: {e}"),
+                    }
                 })?;
                 futures.push(self.view_future(view, body, images));
             }

@@ -86,12 +86,57 @@ pub struct Seen {
 }
 
 type Responder = dyn Fn(&Value) -> Reply + Send + Sync;
+type RawResponder = dyn Fn(&[u8]) -> Reply + Send + Sync;
+
+/// How the fallback reply is chosen.
+enum Fallback {
+    /// From the body parsed as JSON (what the tests use).
+    Parsed(Box<Responder>),
+    /// From the raw bytes, never parsed (the benchmark: a stand-in that costs next to nothing).
+    Raw(Box<RawResponder>),
+}
 
 struct Inner {
     queue: Mutex<VecDeque<Reply>>,
     seen: Mutex<Vec<Seen>>,
-    fallback: Box<Responder>,
+    fallback: Fallback,
     record: bool,
+}
+
+/// The schema names of the four queries, as the request bodies carry them.
+const SCHEMA_NAMES: [&str; 4] =
+    ["arrow_choice", "target_verification", "corrected_direction", "navigate_decision"];
+
+/// The pre-serialised sensible answer to each of [`SCHEMA_NAMES`].
+fn canned_replies() -> &'static [String; 4] {
+    static REPLIES: OnceLock<[String; 4]> = OnceLock::new();
+    REPLIES.get_or_init(|| {
+        SCHEMA_NAMES.map(|name| {
+            let request = json!({"response_format": {"json_schema": {"name": name}}});
+            match sensible(&request) {
+                Reply::Json(_, body) => body.to_string(),
+                _ => unreachable!("sensible answers JSON"),
+            }
+        })
+    })
+}
+
+/// [`sensible`] without parsing the body: the schema name is found by a substring search in
+/// the last 64 KiB of the body (`response_format` comes after the messages), and the answer is
+/// a pre-serialised string. For the benchmark, whose requests always carry a schema name;
+/// without one it answers as to navigate.
+pub fn sensible_raw(body: &[u8]) -> Reply {
+    let tail = &body[body.len().saturating_sub(64 * 1024)..];
+    let contains = |needle: &str| {
+        let quoted = format!("\"{needle}\"");
+        tail.windows(quoted.len()).any(|w| w == quoted.as_bytes())
+    };
+    let index = SCHEMA_NAMES.iter().position(|name| contains(name)).unwrap_or(3);
+    Reply::Raw(
+        200,
+        vec![("content-type", "application/json".to_owned())],
+        canned_replies()[index].clone(),
+    )
 }
 
 /// A scripted HTTP server on 127.0.0.1 (a random port), serving every path.
@@ -112,10 +157,20 @@ impl StandIn {
         fallback: impl Fn(&Value) -> Reply + Send + Sync + 'static,
         record: bool,
     ) -> Self {
+        Self::start_inner(Fallback::Parsed(Box::new(fallback)), record).await
+    }
+
+    /// A stand-in that never parses a body: `fallback` sees the raw bytes, nothing is
+    /// recorded (for the benchmark, so that the server's own work is next to nothing).
+    pub async fn start_raw(fallback: impl Fn(&[u8]) -> Reply + Send + Sync + 'static) -> Self {
+        Self::start_inner(Fallback::Raw(Box::new(fallback)), false).await
+    }
+
+    async fn start_inner(fallback: Fallback, record: bool) -> Self {
         let inner = Arc::new(Inner {
             queue: Mutex::new(VecDeque::new()),
             seen: Mutex::new(Vec::new()),
-            fallback: Box::new(fallback),
+            fallback,
             record,
         });
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
@@ -144,9 +199,15 @@ async fn handle(
     headers: HeaderMap,
     body: Bytes,
 ) -> Response {
-    let parsed: Value = serde_json::from_slice(&body).unwrap_or(Value::Null);
+    let parsed: Value = match (&inner.fallback, inner.record) {
+        (Fallback::Raw(_), false) => Value::Null,
+        _ => serde_json::from_slice(&body).unwrap_or(Value::Null),
+    };
     let queued = inner.queue.lock().unwrap().pop_front();
-    let reply = queued.unwrap_or_else(|| (inner.fallback)(&parsed));
+    let reply = queued.unwrap_or_else(|| match &inner.fallback {
+        Fallback::Parsed(fallback) => fallback(&parsed),
+        Fallback::Raw(fallback) => fallback(&body),
+    });
     if inner.record {
         inner.seen.lock().unwrap().push(Seen {
             path: uri.path().to_owned(),
