@@ -13,9 +13,12 @@
 //!       client's whole work *plus* two loopback HTTP round trips and the stand-in's (tiny)
 //!       work, so it is an upper bound of the client's overhead;
 //!     * its parts measured alone in the same process, median of 60: tiling, JPEG encoding of
-//!       the panorama and of the view (the same jpeg-encoder call and settings the client
-//!       makes), base64 of both; the rest of the step (request building, HTTP on loopback,
-//!       response parsing, the stand-in) is the difference.
+//!       the panorama and of the view in one pass on one thread (jpeg-encoder at the same
+//!       quality: the CPU work; the client itself splits an image of ≥ 512 K pixels — here the
+//!       panorama — into strips encoded on up to 4 threads when no other encoding is
+//!       running, as here, so its wall time is shorter),
+//!       base64 of both. The rest of the step (request building, HTTP on loopback, response
+//!       parsing, the stand-in) is roughly the difference, less what the strips save.
 //! (b) Step rate with 32 episodes in flight vs 1, against the stand-in answering each request
 //!     after 200 ms (each step = navigate + select-action = two requests, 10 steps per
 //!     episode, all episodes started at once), and the ratio to 32 × the single rate. The
@@ -205,12 +208,14 @@ fn main() {
         view.height(),
     );
     println!(
-        "    parts alone (medians): tile {tile_ms:.2} ms + JPEG panorama {pano_ms:.2} ms \
-         ({} KB) + JPEG view {view_ms:.2} ms ({} KB) + base64 {base64_ms:.2} ms = {parts:.2} ms; \
-         rest (bodies, loopback HTTP, parsing, stand-in) ≈ {:.2} ms",
+        "    parts alone, one thread (medians): tile {tile_ms:.2} ms + JPEG panorama {pano_ms:.2} \
+         ms ({} KB) + JPEG view {view_ms:.2} ms ({} KB) + base64 {base64_ms:.2} ms = \
+         {parts:.2} ms; step − parts = {:.2} ms (the client encodes the panorama in strips on \
+         {} threads)",
         pano_jpeg.len() / 1000,
         view_jpeg.len() / 1000,
         overhead_ms - parts,
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(4),
     );
 
     // (b) Concurrency against a 200 ms server.

@@ -74,7 +74,9 @@ pub struct OpenAiConfig {
     pub structured_output: StructuredOutput,
     /// Image encoding of the data URLs. Default `jpeg`.
     pub image_format: ImageFormat,
-    /// JPEG quality, 1..=100. Default 85.
+    /// JPEG quality, 1..=100. Default 85. Below 90 the chroma is subsampled 4:2:0, from 90 up
+    /// it is kept at full resolution (4:4:4); baseline JPEG with a restart marker per row of
+    /// blocks (`docs/backends.md`).
     pub jpeg_quality: u8,
     /// Images with a longer side are downscaled to it (0: never). Default 2048 (the default
     /// panorama, 1940 px wide, is sent as drawn).

@@ -26,7 +26,8 @@ pub struct RamConfig {
     pub api_key_env: String,
     /// Image encoding. Default `jpeg`.
     pub image_format: ImageFormat,
-    /// JPEG quality, 1..=100. Default 90.
+    /// JPEG quality, 1..=100. Default 90 (from 90 up the chroma is kept at full resolution,
+    /// 4:4:4; below, subsampled 4:2:0; `docs/backends.md`).
     pub jpeg_quality: u8,
     /// Views with a longer side are downscaled to it (0: never). Default 640 (RAM resizes to
     /// 384×384 anyway).
