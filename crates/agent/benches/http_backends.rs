@@ -21,8 +21,9 @@
 //!       parsing, the stand-in) is roughly the difference, less what the strips save.
 //! (b) Step rate with 32 episodes in flight vs 1, against the stand-in answering each request
 //!     after 200 ms (each step = navigate + select-action = two requests, 10 steps per
-//!     episode, all episodes started at once), and the ratio to 32 × the single rate. The
-//!     client runs on a 2-worker multi-thread runtime.
+//!     episode, all episodes started at once), and the ratio to 32 × the single rate. Episodes
+//!     run as `rememnav eval` runs them: one thread per episode, `block_on` on a shared 2-worker
+//!     runtime that drives the connections.
 //!
 //! `cargo bench -p rememnav-agent --bench http_backends`
 
@@ -220,35 +221,29 @@ fn main() {
 
     // (b) Concurrency against a 200 ms server.
     let url = stand_in(Duration::from_millis(200));
-    let (single, many) = runtime.block_on(async {
-        let r = Arc::new(reasoner(&url));
-        let steps = 10u32;
-        let run = |episodes: u32| {
-            let r = Arc::clone(&r);
-            let inputs = Arc::clone(&inputs);
-            async move {
-                let begin = Instant::now();
-                let tasks: Vec<_> = (0..episodes)
-                    .map(|_| {
-                        let r = Arc::clone(&r);
-                        let inputs = Arc::clone(&inputs);
-                        tokio::spawn(async move {
-                            for s in 0..steps {
-                                step(&r, &inputs, s).await;
-                            }
-                        })
-                    })
-                    .collect();
-                for t in tasks {
-                    t.await.unwrap();
-                }
-                f64::from(episodes * steps) / begin.elapsed().as_secs_f64()
+    // As `rememnav eval` runs them: one OS thread per episode in flight, each driving its episode
+    // with `block_on` on the shared runtime, whose two workers drive every connection and timer
+    // (CPU work of one episode, such as JPEG encoding, never stalls another's I/O).
+    let r = Arc::new(runtime.block_on(async { reasoner(&url) }));
+    let steps = 10u32;
+    let run = |episodes: u32| {
+        let begin = Instant::now();
+        std::thread::scope(|scope| {
+            for _ in 0..episodes {
+                let (r, inputs, handle) = (Arc::clone(&r), Arc::clone(&inputs), runtime.handle());
+                scope.spawn(move || {
+                    handle.block_on(async {
+                        for s in 0..steps {
+                            step(&r, &inputs, s).await;
+                        }
+                    });
+                });
             }
-        };
-        let single = run(1).await;
-        let many = run(32).await;
-        (single, many)
-    });
+        });
+        f64::from(episodes * steps) / begin.elapsed().as_secs_f64()
+    };
+    let single = run(1);
+    let many = run(32);
     let ratio = many / (32.0 * single);
     println!(
         "(b) step rate, 200 ms server: 1 episode {single:.3} steps/s, 32 episodes {many:.2} steps/s \
