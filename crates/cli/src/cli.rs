@@ -89,9 +89,12 @@ pub(crate) enum NoiseChoice {
 
 /// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
 #[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
 #[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
 pub(crate) struct EvalArgs {
+    #[command(subcommand)]
+    pub action: Option<EvalAction>,
     /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -188,6 +191,32 @@ pub(crate) struct EvalArgs {
     /// Image size of each view, `WIDTHxHEIGHT` [default: 640x480].
     #[arg(long, value_name = "WxH")]
     pub resolution: Option<String>,
+    /// Only shard I of N (1-based): the episodes at positions I−1, I−1+N, … of the selection.
+    /// `rememnav eval merge` combines the shards' run directories into the unsharded result.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Print only the summary JSON on stdout (no table).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `rememnav eval …` subcommands.
+#[derive(Debug, Subcommand)]
+pub(crate) enum EvalAction {
+    /// Combine the run directories of the shards of one run (`--shard I/N`) into one run
+    /// directory whose `episodes.jsonl` and `summary.json` equal the unsharded run's.
+    Merge(EvalMergeArgs),
+}
+
+/// `rememnav eval merge`.
+#[derive(Debug, Args)]
+pub(crate) struct EvalMergeArgs {
+    /// The shards' run directories.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// The merged run directory (must not exist yet, or be empty).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
     /// Print only the summary JSON on stdout (no table).
     #[arg(long)]
     pub json: bool,

@@ -275,3 +275,45 @@ fn ctrl_c_writes_the_finished_episodes_and_the_run_resumes() {
     ids.dedup();
     assert_eq!(ids.len(), 40);
 }
+
+#[test]
+fn merged_shards_equal_the_unsharded_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    let (s1, s2, merged) =
+        (dir.path().join("s1"), dir.path().join("s2"), dir.path().join("merged"));
+    let base = ["--limit", "4", "--no-maps"];
+    let all = ok(&eval(&whole, &base));
+    let a = ok(&eval(&s1, &[&base[..], &["--shard", "1/2", "--concurrency", "1"]].concat()));
+    let b = ok(&eval(&s2, &[&base[..], &["--shard", "2/2"]].concat()));
+    assert_eq!((a["episodes"].as_u64(), b["episodes"].as_u64()), (Some(2), Some(2)));
+    let merge = |out: &Path, dirs: &[&Path]| {
+        Command::new(env!("CARGO_BIN_EXE_rememnav"))
+            .args(["eval", "merge", "--json", "--out", out.to_str().unwrap()])
+            .args(dirs.iter().map(|d| d.to_str().unwrap()))
+            .output()
+            .unwrap()
+    };
+    let m = ok(&merge(&merged, &[&s2, &s1]));
+    assert_eq!(without_latency(m), without_latency(all));
+    assert_eq!(comparable(lines(&merged)), comparable(lines(&whole)));
+    let mut config = read_json(&merged.join("config.json"));
+    let mut expected = read_json(&whole.join("config.json"));
+    config.as_object_mut().unwrap().remove("run");
+    expected.as_object_mut().unwrap().remove("run");
+    assert_eq!(config, expected);
+
+    // Every shard exactly once, of one run.
+    let err = |o: Output| {
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = err(merge(&dir.path().join("m2"), &[&s1]));
+    assert!(e.contains("shards 2/2 are missing"), "{e}");
+    let e = err(merge(&dir.path().join("m3"), &[&s1, &s1]));
+    assert!(e.contains("given twice"), "{e}");
+    let e = err(merge(&dir.path().join("m4"), &[&s1, &whole]));
+    assert!(e.contains("is not a shard"), "{e}");
+    let e = err(merge(&merged, &[&s1, &s2]));
+    assert!(e.contains("not empty"), "{e}");
+}

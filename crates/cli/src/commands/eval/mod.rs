@@ -3,6 +3,7 @@
 
 mod hook;
 mod maps;
+mod merge;
 mod progress;
 mod results;
 mod runner;
@@ -24,9 +25,9 @@ use results::{EpisodeLine, LineWriter, read_lines, summarize, table};
 use settings::{EvalSettings, differing_keys};
 
 /// The run directory's files.
-const CONFIG_FILE: &str = "config.json";
-const EPISODES_FILE: &str = "episodes.jsonl";
-const SUMMARY_FILE: &str = "summary.json";
+pub(super) const CONFIG_FILE: &str = "config.json";
+pub(super) const EPISODES_FILE: &str = "episodes.jsonl";
+pub(super) const SUMMARY_FILE: &str = "summary.json";
 
 /// Episodes in a row failing on a backend server before the run stops.
 const MAX_BACKEND_FAILURES_IN_A_ROW: usize = 5;
@@ -63,7 +64,7 @@ fn fresh_run_dir() -> PathBuf {
     dir
 }
 
-fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+pub(super) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
     let mut bytes = serde_json::to_vec_pretty(value)?;
     bytes.push(b'\n');
     rememnav_sim::format::write_atomically(path, &bytes)?;
@@ -103,7 +104,7 @@ fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<boo
     Ok(false)
 }
 
-fn print_stdout(text: &str) -> anyhow::Result<()> {
+pub(super) fn print_stdout(text: &str) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes()).context("writing to stdout")?;
     out.flush().context("writing to stdout")?;
@@ -112,6 +113,9 @@ fn print_stdout(text: &str) -> anyhow::Result<()> {
 
 #[allow(clippy::too_many_lines, reason = "the run's steps in order; each is a call")]
 pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
+    if let Some(crate::cli::EvalAction::Merge(merge_args)) = &args.action {
+        return merge::run(merge_args);
+    }
     let settings = EvalSettings::resolve(args, quiet)?;
     let reasoner: Arc<dyn Reasoner> = match settings.reasoner {
         ReasonerChoice::Oracle => Arc::new(OracleReasoner::new(settings.oracle)?),
@@ -131,7 +135,17 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     // Every worker makes its own agent; one here checks the configuration before any work.
     Agent::new(settings.agent, Arc::clone(&reasoner), tagger.clone())?;
 
-    let selection = source::select(&settings)?;
+    let mut selection = source::select(&settings)?;
+    if let Some(shard) = settings.shard {
+        selection.episodes.retain(|e| shard.keeps(e.index));
+        if selection.episodes.is_empty() {
+            bail!(
+                "shard {}/{} of this selection is empty (it has fewer episodes than shards)",
+                shard.index,
+                shard.count
+            );
+        }
+    }
     let total = selection.episodes.len();
     let tagger_info = tagger.as_ref().map(|t| t.info());
     let config = settings.resolved(total, &reasoner.info(), tagger_info.as_ref());

@@ -57,6 +57,7 @@ struct FileConfig {
     no_maps: Option<bool>,
     maps: Option<bool>,
     resolution: Option<String>,
+    shard: Option<String>,
 }
 
 /// Where the episodes come from.
@@ -76,11 +77,42 @@ pub(super) struct Subset {
     pub scenes: Vec<String>,
 }
 
+/// Shard `index` (1-based) of `count`: the selection's episodes at positions `index − 1`,
+/// `index − 1 + count`, … (round robin, so every shard gets a mix of houses and categories).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub(super) struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `I/N` with 1 ≤ I ≤ N ≤ 100000.
+    pub(super) fn parse(value: &str) -> anyhow::Result<Self> {
+        let parsed = value.split_once('/').and_then(|(i, n)| {
+            Some((i.trim().parse::<usize>().ok()?, n.trim().parse::<usize>().ok()?))
+        });
+        match parsed {
+            Some((index, count))
+                if (1..=100_000).contains(&count) && (1..=count).contains(&index) =>
+            {
+                Ok(Self { index, count })
+            }
+            _ => bail!("--shard expects I/N with 1 ≤ I ≤ N (e.g. 2/8), got {value:?}"),
+        }
+    }
+
+    /// Whether the episode at `position` of the selection is in this shard.
+    pub(super) fn keeps(self, position: usize) -> bool {
+        position % self.count == self.index - 1
+    }
+}
+
 /// Everything a run needs, validated.
 #[derive(Debug, Clone)]
 pub(super) struct EvalSettings {
     pub source: EpisodeSource,
     pub subset: Subset,
+    pub shard: Option<Shard>,
     pub reasoner: ReasonerChoice,
     pub tagger: TaggerChoice,
     pub noise: NoiseChoice,
@@ -354,12 +386,15 @@ impl EvalSettings {
         // Episodes in flight each render their panoramas; together they use the cores once
         // (rendering threads do not change the images).
         sim.render.threads = (cores / concurrency).max(1);
+        let shard =
+            pick(args.shard.clone(), file.shard).as_deref().map(Shard::parse).transpose()?;
         let record = on_off(args.record, args.no_record, file.record, file.no_record, "record")?;
         let maps = on_off(args.maps, args.no_maps, file.maps, file.no_maps, "maps")?;
 
         Ok(Self {
             source,
             subset: Subset { limit, categories, scenes },
+            shard,
             reasoner,
             tagger,
             noise,
@@ -415,6 +450,7 @@ impl EvalSettings {
                 "limit": self.subset.limit,
                 "categories": categories,
                 "scenes": self.subset.scenes,
+                "shard": self.shard,
                 "selected": selected,
             },
             "agent": self.agent,
@@ -483,6 +519,20 @@ mod tests {
         let b = json!({"agent": {"max_steps": 9, "k": 1}, "run": {"concurrency": 2}});
         assert_eq!(differing_keys(&a, &b), vec!["agent.max_steps".to_owned()]);
         assert!(differing_keys(&a, &a).is_empty());
+    }
+
+    #[test]
+    fn shards_partition_the_selection() {
+        let shards: Vec<Shard> =
+            (1..=3).map(|i| Shard::parse(&format!("{i}/3")).unwrap()).collect();
+        for position in 0..20 {
+            assert_eq!(shards.iter().filter(|s| s.keeps(position)).count(), 1);
+        }
+        assert!(shards[0].keeps(0) && shards[1].keeps(1) && shards[2].keeps(5));
+        for bad in ["0/3", "4/3", "3", "a/b", "1/0"] {
+            let err = Shard::parse(bad).unwrap_err().to_string();
+            assert!(err.contains("--shard"), "{err}");
+        }
     }
 
     #[test]

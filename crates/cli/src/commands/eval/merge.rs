@@ -1,0 +1,152 @@
+//! `rememnav eval merge DIR…`: the shards of one run (`--shard I/N`) combined into one run
+//! directory whose `episodes.jsonl` and `summary.json` equal the unsharded run's.
+//!
+//! The shards' configurations must agree on everything but the shard itself, the episodes it
+//! selected and the `run` section (concurrency, outputs); every shard `1..=N` must be there
+//! exactly once. The merged `config.json` is the shards' with the shard removed and the selection
+//! count of the whole run, so it also equals the unsharded run's.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use serde_json::Value;
+
+use super::results::{EpisodeLine, read_lines, sort_lines, summarize, table};
+use super::settings::{Shard, differing_keys};
+use super::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, print_stdout, write_json};
+use crate::cli::EvalMergeArgs;
+
+/// A shard's run directory, read.
+struct ShardDir {
+    shard: Shard,
+    selected: usize,
+    config: Value,
+    lines: Vec<EpisodeLine>,
+}
+
+fn read_shard(dir: &Path) -> anyhow::Result<ShardDir> {
+    let path = dir.join(CONFIG_FILE);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!("reading {} (is {} a run directory?)", path.display(), dir.display())
+    })?;
+    let config: Value =
+        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    let shard_value = config.pointer("/episodes/shard").cloned().unwrap_or(Value::Null);
+    if shard_value.is_null() {
+        bail!("{} is not a shard: its run had no --shard ({})", dir.display(), path.display());
+    }
+    let shard: Shard = serde_json::from_value(shard_value)
+        .with_context(|| format!("episodes.shard in {}", path.display()))?;
+    let selected = config
+        .pointer("/episodes/selected")
+        .and_then(Value::as_u64)
+        .with_context(|| format!("episodes.selected is missing in {}", path.display()))?;
+    // The latest line of each episode counts, as when a run is resumed.
+    let mut latest: BTreeMap<String, EpisodeLine> = BTreeMap::new();
+    for line in read_lines(&dir.join(EPISODES_FILE))? {
+        latest.insert(line.episode_id.clone(), line);
+    }
+    Ok(ShardDir {
+        shard,
+        selected: usize::try_from(selected).unwrap_or(usize::MAX),
+        config,
+        lines: latest.into_values().collect(),
+    })
+}
+
+/// The configuration without what differs between shards.
+fn comparable(config: &Value) -> Value {
+    let mut c = config.clone();
+    if let Some(episodes) = c.get_mut("episodes").and_then(Value::as_object_mut) {
+        episodes.remove("shard");
+        episodes.remove("selected");
+    }
+    c
+}
+
+pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
+    let shards: Vec<ShardDir> =
+        args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
+    let first = &shards[0];
+    let count = first.shard.count;
+    let reference = comparable(&first.config);
+    let mut seen: BTreeMap<usize, &Path> = BTreeMap::new();
+    for (s, dir) in shards.iter().zip(&args.dirs) {
+        if s.shard.count != count {
+            bail!(
+                "{} is shard {}/{} but {} is shard {}/{}: they are not shards of one run",
+                dir.display(),
+                s.shard.index,
+                s.shard.count,
+                args.dirs[0].display(),
+                first.shard.index,
+                count
+            );
+        }
+        let differing = differing_keys(&reference, &comparable(&s.config));
+        if !differing.is_empty() {
+            bail!(
+                "{} was run with another configuration than {} (differing keys: {})",
+                dir.display(),
+                args.dirs[0].display(),
+                differing.join(", ")
+            );
+        }
+        if let Some(other) = seen.insert(s.shard.index, dir) {
+            bail!(
+                "shard {}/{count} is given twice: {} and {}",
+                s.shard.index,
+                other.display(),
+                dir.display()
+            );
+        }
+    }
+    let missing: Vec<String> =
+        (1..=count).filter(|i| !seen.contains_key(i)).map(|i| format!("{i}/{count}")).collect();
+    if !missing.is_empty() {
+        bail!("shards {} are missing; merge needs every shard of the run", missing.join(", "));
+    }
+    let selected: usize = shards.iter().map(|s| s.selected).sum();
+    let mut lines: Vec<EpisodeLine> = shards.into_iter().flat_map(|s| s.lines).collect();
+    sort_lines(&mut lines);
+    for pair in lines.windows(2) {
+        if pair[0].episode_id == pair[1].episode_id {
+            bail!("episode {:?} is in more than one shard", pair[0].episode_id);
+        }
+    }
+
+    let out = &args.out;
+    if out.exists() && std::fs::read_dir(out).map_or(true, |mut d| d.next().is_some()) {
+        bail!("the merged run directory {} exists and is not empty", out.display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut config = reference;
+    if let Some(episodes) = config.get_mut("episodes").and_then(Value::as_object_mut) {
+        episodes.insert("shard".into(), Value::Null);
+        episodes.insert("selected".into(), selected.into());
+    }
+    write_json(&out.join(CONFIG_FILE), &config)?;
+    let mut text = String::new();
+    for line in &lines {
+        text.push_str(&serde_json::to_string(line)?);
+        text.push('\n');
+    }
+    rememnav_sim::format::write_atomically(&out.join(EPISODES_FILE), text.as_bytes())?;
+    let summary = summarize(&lines, selected);
+    write_json(&out.join(SUMMARY_FILE), &summary)?;
+    if args.json {
+        print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
+    } else {
+        print_stdout(&table(&summary))?;
+    }
+    if !summary.complete {
+        bail!(
+            "merged {} of {selected} episodes: some shards did not finish (resume them, then \
+             merge again into a new directory)",
+            summary.episodes
+        );
+    }
+    tracing::info!("merged {count} shards into {}", out.display());
+    Ok(())
+}
