@@ -295,10 +295,19 @@ fn merged_shards_equal_the_unsharded_run() {
             .unwrap()
     };
     let m = ok(&merge(&merged, &[&s2, &s1]));
-    assert_eq!(without_latency(m), without_latency(all));
+    assert_eq!(without_latency(m), without_latency(all.clone()));
     assert_eq!(comparable(lines(&merged)), comparable(lines(&whole)));
     let mut config = read_json(&merged.join("config.json"));
     let mut expected = read_json(&whole.join("config.json"));
+    // The manifest: build, protocol, episode set with a content hash shared by the shards.
+    assert_eq!(expected["protocol"]["success_distance_m"], 1.0);
+    assert_eq!(expected["protocol"]["max_steps"], 8);
+    assert!(expected["versions"]["build"]["git_revision"].is_string());
+    let set = &expected["episodes"]["set"];
+    assert_eq!((set["name"].as_str(), set["count"].as_u64()), (Some("builtin"), Some(4)));
+    assert_eq!(set["hash"].as_str().unwrap().len(), 16);
+    assert_eq!(read_json(&s1.join("config.json"))["episodes"]["set"], *set);
+    assert!(all["protocol"].as_str().unwrap().starts_with("protocol: 4 episodes of builtin ("));
     config.as_object_mut().unwrap().remove("run");
     expected.as_object_mut().unwrap().remove("run");
     assert_eq!(config, expected);

@@ -204,6 +204,8 @@ fn a_vlm_run_counts_requests_and_tokens_and_never_writes_the_key() {
     assert_eq!(config["reasoner"]["info"]["model"], "stand-in-vl");
     assert_eq!(config["reasoner"]["info"]["settings"]["api_key_env"], "RN_TEST_KEY");
     assert_eq!(config["tagger"]["choice"], "ram");
+    let hashes = config["reasoner"]["prompt_hashes"].as_object().unwrap();
+    assert!(hashes.contains_key("navigate") && hashes.contains_key("schemas"), "{hashes:?}");
     for (path, bytes) in files(&out) {
         let text = String::from_utf8_lossy(&bytes);
         assert!(!text.contains(KEY), "{} holds the API key", path.display());

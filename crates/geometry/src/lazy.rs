@@ -19,8 +19,13 @@ struct Inner<T> {
     recipe: Mutex<Option<Recipe<T>>>,
 }
 
-/// A `width × height` image that is either ready or computed on first use (see the
-/// [module docs](self)). Clones share the image: it is computed at most once.
+/// A `width × height` image that is either ready or computed on first use. Clones share the
+/// image: it is computed at most once, on the first [`LazyImage::get`] from any thread, and
+/// whether it was computed early or late does not change a pixel.
+///
+/// Observations' colour images are the most expensive part of rendering, and many consumers
+/// never look at them (the oracle backends read depth and semantics; an evaluation without
+/// recordings draws no panorama for them), so renderers hand them out lazily.
 pub struct LazyImage<T> {
     width: u32,
     height: u32,

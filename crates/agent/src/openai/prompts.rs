@@ -249,3 +249,89 @@ pub enum SchemaKind {
         mode: ActionMode,
     },
 }
+
+/// A stable 64-bit FNV-1a hash of `text`, as 16 hex digits (for manifests: a changed prompt
+/// gives another hash on every platform and toolchain).
+pub fn text_hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// A hash of every prompt template and answer schema, by name: each prompt rendered with the
+/// same placeholder inputs (`{target}`, `{tag}`, `{description}`, …), so that a run manifest
+/// records which prompts produced its answers. Any change of wording changes the hash.
+pub fn template_hashes() -> std::collections::BTreeMap<&'static str, String> {
+    let tags: Vec<ViewTags> = ViewLabel::ALL
+        .map(|view| ViewTags { view, tags: vec!["{tag}".into()], usage: None })
+        .to_vec();
+    let full = |p: Prompt| format!("{}\n---\n{}", p.system, p.user);
+    let schema_text = |kind| {
+        let (name, value) = schema(kind);
+        format!("{name}: {value}")
+    };
+    let mut out = std::collections::BTreeMap::new();
+    out.insert("system", text_hash(SYSTEM));
+    out.insert("navigate", text_hash(&full(navigate("{target}", Some(&tags)))));
+    out.insert("navigate_without_tags", text_hash(&full(navigate("{target}", None))));
+    out.insert(
+        "correct",
+        text_hash(&full(correct(
+            "{target}",
+            Some(&tags),
+            ViewLabel::Deg90,
+            "{rationale}",
+            "{description}",
+            3,
+            1.5,
+        ))),
+    );
+    out.insert("verify", text_hash(&full(verify("{target}", ViewLabel::Deg90))));
+    out.insert(
+        "select_explore",
+        text_hash(&full(select_action("{target}", ViewLabel::Deg90, 4, ActionMode::Explore))),
+    );
+    out.insert(
+        "select_approach",
+        text_hash(&full(select_action("{target}", ViewLabel::Deg90, 4, ActionMode::Approach))),
+    );
+    out.insert("reask", text_hash(&reask("{error}")));
+    out.insert(
+        "schemas",
+        text_hash(
+            &[
+                schema_text(SchemaKind::Navigate),
+                schema_text(SchemaKind::Correct),
+                schema_text(SchemaKind::Verify),
+                schema_text(SchemaKind::SelectAction { n: 4, mode: ActionMode::Explore }),
+                schema_text(SchemaKind::SelectAction { n: 4, mode: ActionMode::Approach }),
+            ]
+            .join("\n"),
+        ),
+    );
+    out
+}
+
+#[cfg(test)]
+mod hash_tests {
+    use super::*;
+
+    #[test]
+    fn text_hash_is_fnv1a_64() {
+        assert_eq!(text_hash(""), "cbf29ce484222325");
+        assert_eq!(text_hash("a"), "af63dc4c8601ec8c");
+    }
+
+    #[test]
+    fn every_template_has_a_distinct_stable_hash() {
+        let a = template_hashes();
+        assert_eq!(a, template_hashes());
+        assert!(a.len() >= 9);
+        let distinct: std::collections::BTreeSet<&String> = a.values().collect();
+        assert_eq!(distinct.len(), a.len());
+        assert!(a.values().all(|h| h.len() == 16));
+    }
+}

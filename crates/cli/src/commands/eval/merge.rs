@@ -133,7 +133,8 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
         text.push('\n');
     }
     rememnav_sim::format::write_atomically(&out.join(EPISODES_FILE), text.as_bytes())?;
-    let summary = summarize(&lines, selected);
+    let mut summary = summarize(&lines, selected);
+    summary.protocol = Some(super::settings::protocol_stamp(&config));
     write_json(&out.join(SUMMARY_FILE), &summary)?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;

@@ -71,6 +71,29 @@ pub(super) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::
     Ok(())
 }
 
+/// The episode set of the selection (before any shard): its name, a content hash and its count.
+fn episode_set(
+    settings: &EvalSettings,
+    selection: &source::Selection,
+) -> anyhow::Result<serde_json::Value> {
+    let name = match &settings.source {
+        settings::EpisodeSource::Builtin => "builtin".to_owned(),
+        settings::EpisodeSource::File { path, .. } => path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+    };
+    let mut text = String::new();
+    for e in &selection.episodes {
+        text.push_str(&serde_json::to_string(&e.episode)?);
+        text.push('\n');
+    }
+    Ok(serde_json::json!({
+        "name": name,
+        "hash": rememnav_agent::openai::prompts::text_hash(&text),
+        "count": selection.episodes.len(),
+    }))
+}
+
 /// Writes `config.json` for a fresh run, or checks that a resumed run's matches.
 fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<bool> {
     std::fs::create_dir_all(out)
@@ -88,6 +111,15 @@ fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<boo
                  {}); use another --out or the same options as that run: {}",
                 differing.join(", "),
                 config_path.display()
+            );
+        }
+        let (was, now) = (old.pointer("/versions/build"), config.pointer("/versions/build"));
+        if was != now {
+            tracing::warn!(
+                "resuming a run started by another build ({} now, {} then): its episodes mix \
+                 results of both",
+                now.map_or_else(|| "?".to_owned(), ToString::to_string),
+                was.map_or_else(|| "?".to_owned(), ToString::to_string)
             );
         }
         // Keep the old file, but record this invocation's run settings next to it.
@@ -136,6 +168,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     Agent::new(settings.agent, Arc::clone(&reasoner), tagger.clone())?;
 
     let mut selection = source::select(&settings)?;
+    let episode_set = episode_set(&settings, &selection)?;
     if let Some(shard) = settings.shard {
         selection.episodes.retain(|e| shard.keeps(e.index));
         if selection.episodes.is_empty() {
@@ -148,7 +181,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     }
     let total = selection.episodes.len();
     let tagger_info = tagger.as_ref().map(|t| t.info());
-    let config = settings.resolved(total, &reasoner.info(), tagger_info.as_ref());
+    let config = settings.resolved(total, &episode_set, &reasoner.info(), tagger_info.as_ref());
     let out = settings.out.clone().unwrap_or_else(fresh_run_dir);
     let resumed = prepare_run_dir(&out, &config)?;
 
@@ -248,7 +281,8 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         return Err(e);
     }
 
-    let summary = summarize(&lines, total);
+    let mut summary = summarize(&lines, total);
+    summary.protocol = Some(settings::protocol_stamp(&config));
     write_json(&out.join(SUMMARY_FILE), &summary)?;
     if settings.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;

@@ -286,6 +286,9 @@ pub(super) struct Totals {
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct Summary {
+    /// The protocol stamp (episode set and hash, success rule, steps, camera, backends, build).
+    #[serde(default)]
+    pub protocol: Option<String>,
     /// Episodes summarised (finished, errors included).
     pub episodes: usize,
     /// Episodes the run selected.
@@ -384,6 +387,7 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         })
         .collect();
     Summary {
+        protocol: None,
         episodes: all.episodes,
         selected,
         complete: lines.len() >= selected,
@@ -407,6 +411,9 @@ fn dtg(d: Option<f64>) -> String {
 pub(super) fn table(s: &Summary) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
+    if let Some(stamp) = &s.protocol {
+        let _ = writeln!(out, "{stamp}");
+    }
     let _ = writeln!(
         out,
         "episodes {}{}  SR {:.3}  SPL {:.3}  SoftSPL {:.3}  DTG {} m",

@@ -428,6 +428,7 @@ impl EvalSettings {
     pub(super) fn resolved(
         &self,
         selected: usize,
+        episode_set: &Value,
         reasoner: &BackendInfo,
         tagger: Option<&BackendInfo>,
     ) -> Value {
@@ -440,9 +441,32 @@ impl EvalSettings {
             }),
         };
         let categories: Vec<&str> = self.subset.categories.iter().map(|c| c.as_str()).collect();
+        let prompts = (self.reasoner == ReasonerChoice::OpenAi)
+            .then(rememnav_agent::openai::prompts::template_hashes);
+        let k = &self.sim.intrinsics;
         json!({
             "versions": {
                 "rememnav": env!("CARGO_PKG_VERSION"),
+                "build": build_info(),
+            },
+            "protocol": {
+                "task": "ObjectNav: STOP within success_distance_m (geodesic) of a view point of \
+                         any instance of the target category",
+                "success_distance_m": self.sim.success_distance_m,
+                "max_steps": self.sim.max_steps,
+                "action_space": "polar move (r, theta) along a numbered arrow of one view, \
+                                 executed with collision, or STOP",
+                "max_move_m": self.agent.sampling.max_arrow_m,
+                "agent_radius_m": self.sim.body.radius_m,
+                "agent_height_m": self.sim.body.height_m,
+                "camera": {
+                    "views": "6 at 30, 90, 150, 210, 270, 330 degrees clockwise from the heading",
+                    "width": k.width(),
+                    "height": k.height(),
+                    "hfov_deg": k.hfov_rad().to_degrees(),
+                    "height_m": self.sim.mount.height_m,
+                    "tilt_rad": self.sim.mount.tilt_rad,
+                },
             },
             "seed": self.seed,
             "episodes": {
@@ -452,9 +476,10 @@ impl EvalSettings {
                 "scenes": self.subset.scenes,
                 "shard": self.shard,
                 "selected": selected,
+                "set": episode_set,
             },
             "agent": self.agent,
-            "reasoner": { "choice": self.reasoner, "info": reasoner },
+            "reasoner": { "choice": self.reasoner, "info": reasoner, "prompt_hashes": prompts },
             "tagger": { "choice": self.tagger, "info": tagger },
             "oracle": { "noise_model": self.noise, "config": self.oracle },
             "sim": {
@@ -476,7 +501,47 @@ impl EvalSettings {
     }
 }
 
-/// The dotted keys whose values differ between two resolved configurations, `run` left out.
+/// The binary's build: version control revision and whether tracked files had changes.
+pub(super) fn build_info() -> Value {
+    json!({
+        "git_revision": env!("REMEMNAV_GIT_REVISION"),
+        "git_dirty": env!("REMEMNAV_GIT_DIRTY"),
+    })
+}
+
+/// The one-line protocol stamp that heads the printed summary.
+pub(super) fn protocol_stamp(config: &Value) -> String {
+    let get = |p: &str| config.pointer(p).cloned().unwrap_or(Value::Null);
+    let text = |p: &str| match get(p) {
+        Value::String(s) => s,
+        Value::Null => "?".to_owned(),
+        v => v.to_string(),
+    };
+    let set = get("/episodes/set");
+    format!(
+        "protocol: {} episodes of {} ({}), success ≤ {} m geodesic, {} steps, {}×{} views HFOV \
+         {:.0}°, reasoner {} {}, tagger {}, rememnav {} ({})",
+        text("/episodes/selected"),
+        set.get("name").and_then(Value::as_str).unwrap_or("?"),
+        set.get("hash").and_then(Value::as_str).unwrap_or("?"),
+        text("/protocol/success_distance_m"),
+        text("/protocol/max_steps"),
+        text("/protocol/camera/width"),
+        text("/protocol/camera/height"),
+        get("/protocol/camera/hfov_deg").as_f64().unwrap_or(f64::NAN),
+        text("/reasoner/info/kind"),
+        text("/reasoner/info/model"),
+        match get("/tagger/info/kind") {
+            Value::String(s) => s,
+            _ => "none".to_owned(),
+        },
+        text("/versions/rememnav"),
+        text("/versions/build/git_revision").chars().take(12).collect::<String>(),
+    )
+}
+
+/// The dotted keys whose values differ between two resolved configurations, `run` and the
+/// binary's build left out (a run may be resumed by a rebuilt binary; a warning says so).
 pub(super) fn differing_keys(old: &Value, new: &Value) -> Vec<String> {
     fn walk(prefix: &str, a: Option<&Value>, b: Option<&Value>, out: &mut Vec<String>) {
         match (a, b) {
@@ -485,7 +550,7 @@ pub(super) fn differing_keys(old: &Value, new: &Value) -> Vec<String> {
                 keys.sort();
                 keys.dedup();
                 for k in keys {
-                    if prefix.is_empty() && k == "run" {
+                    if (prefix.is_empty() && k == "run") || (prefix == "versions" && k == "build") {
                         continue;
                     }
                     let path = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
