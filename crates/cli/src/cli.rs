@@ -195,6 +195,11 @@ pub(crate) struct EvalArgs {
     /// `rememnav eval merge` combines the shards' run directories into the unsharded result.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
+    /// Stop starting episodes once this invocation's episodes made N model-server requests (VLM
+    /// and tagging, retries and re-asks included); episodes in flight finish, and the run
+    /// resumes later with the same --out.
+    #[arg(long, value_name = "N")]
+    pub max_requests: Option<u64>,
     /// Print only the summary JSON on stdout (no table).
     #[arg(long)]
     pub json: bool,

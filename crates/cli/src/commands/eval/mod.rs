@@ -228,6 +228,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     }
 
     let stop = progress::interrupt_flag();
+    let requests = std::sync::atomic::AtomicU64::new(0);
     let successes = lines.iter().filter(|l| l.success).count();
     let mut progress = progress::Progress::new(total, lines.len(), successes, !settings.quiet);
     let shared = runner::Shared {
@@ -241,11 +242,14 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         recordings_dir,
         run_config: &config,
         stop: &stop,
+        requests: &requests,
+        max_requests: settings.max_requests,
     };
     let mut writer = LineWriter::open(&lines_path)?;
     let mut write_error = None;
     let mut backend_failures = 0usize;
     let mut gave_up: Option<String> = None;
+
     if !todo.is_empty() {
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::scope(|scope| {
@@ -295,6 +299,17 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
              server (last: {err}); results so far are in {}; fix the server and resume with the \
              same options and --out {} (failed episodes run again)",
             out.display(),
+            out.display()
+        );
+    }
+    let requests = requests.load(Ordering::SeqCst);
+    let budget_spent = settings.max_requests.is_some_and(|max| requests >= max);
+    if budget_spent && !summary.complete {
+        bail!(
+            "stopped at the request budget: {requests} model-server requests (--max-requests {}) \
+             after {} of {total} episodes; resume with the same options and --out {}",
+            settings.max_requests.unwrap_or_default(),
+            summary.episodes,
             out.display()
         );
     }

@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::Sender;
 use std::time::Instant;
 
@@ -44,6 +44,10 @@ pub(super) struct Shared<'a> {
     /// The resolved run configuration (`config.json`), stored in each recording.
     pub run_config: &'a serde_json::Value,
     pub stop: &'a AtomicBool,
+    /// Model-server requests made by this invocation's finished episodes.
+    pub requests: &'a AtomicU64,
+    /// No episode starts once `requests` reaches this (`--max-requests`).
+    pub max_requests: Option<u64>,
 }
 
 /// The seed of an episode: a function of the run seed and the episode id only, so that results
@@ -100,7 +104,9 @@ fn worker(
             .map_err(|e| format!("creating the agent: {e}"))
     });
     loop {
-        if shared.stop.load(Ordering::SeqCst) {
+        if shared.stop.load(Ordering::SeqCst)
+            || shared.max_requests.is_some_and(|max| shared.requests.load(Ordering::SeqCst) >= max)
+        {
             break;
         }
         let i = next.fetch_add(1, Ordering::SeqCst);
@@ -109,6 +115,8 @@ fn worker(
             Ok((rt, agent)) => run_one(shared, rt, agent, item),
             Err(e) => error_line(shared, item, e.clone(), ErrorKind::Setup, 0.0),
         };
+        let spent = u64::from(line.stats.vlm_requests) + u64::from(line.stats.tag_requests);
+        shared.requests.fetch_add(spent, Ordering::SeqCst);
         if tx.send(line).is_err() {
             break;
         }

@@ -58,6 +58,7 @@ struct FileConfig {
     maps: Option<bool>,
     resolution: Option<String>,
     shard: Option<String>,
+    max_requests: Option<u64>,
 }
 
 /// Where the episodes come from.
@@ -113,6 +114,8 @@ pub(super) struct EvalSettings {
     pub source: EpisodeSource,
     pub subset: Subset,
     pub shard: Option<Shard>,
+    /// Model-server requests this invocation may start episodes until (`--max-requests`).
+    pub max_requests: Option<u64>,
     pub reasoner: ReasonerChoice,
     pub tagger: TaggerChoice,
     pub noise: NoiseChoice,
@@ -388,6 +391,10 @@ impl EvalSettings {
         sim.render.threads = (cores / concurrency).max(1);
         let shard =
             pick(args.shard.clone(), file.shard).as_deref().map(Shard::parse).transpose()?;
+        let max_requests = pick(args.max_requests, file.max_requests);
+        if max_requests == Some(0) {
+            bail!("--max-requests expects at least 1 request, got 0");
+        }
         let record = on_off(args.record, args.no_record, file.record, file.no_record, "record")?;
         let maps = on_off(args.maps, args.no_maps, file.maps, file.no_maps, "maps")?;
 
@@ -395,6 +402,7 @@ impl EvalSettings {
             source,
             subset: Subset { limit, categories, scenes },
             shard,
+            max_requests,
             reasoner,
             tagger,
             noise,
@@ -494,6 +502,7 @@ impl EvalSettings {
             },
             "run": {
                 "concurrency": self.concurrency,
+                "max_requests": self.max_requests,
                 "record": self.record_on(selected),
                 "maps": self.maps_on(selected),
             },
