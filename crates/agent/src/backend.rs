@@ -231,6 +231,10 @@ pub struct SelectActionAnswer {
 pub(crate) trait WithUsage {
     /// Takes the usage out of the answer.
     fn take_usage(&mut self) -> Option<QueryUsage>;
+    /// The usage, left in place.
+    fn usage(&self) -> Option<QueryUsage>;
+    /// Sets the usage (a replayed answer costs what the recorded one did).
+    fn set_usage(&mut self, usage: Option<QueryUsage>);
 }
 
 macro_rules! with_usage {
@@ -238,6 +242,12 @@ macro_rules! with_usage {
         impl WithUsage for $t {
             fn take_usage(&mut self) -> Option<QueryUsage> {
                 self.usage.take()
+            }
+            fn usage(&self) -> Option<QueryUsage> {
+                self.usage
+            }
+            fn set_usage(&mut self, usage: Option<QueryUsage>) {
+                self.usage = usage;
             }
         }
     )*};

@@ -65,6 +65,7 @@ pub mod oracle;
 pub mod ram;
 mod record;
 pub mod recording;
+pub mod replay;
 pub mod sampling;
 mod stats;
 mod usage;

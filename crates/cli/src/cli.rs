@@ -77,6 +77,16 @@ pub(crate) enum StructuredOutputChoice {
     None,
 }
 
+/// What replay does with a query that is not in the recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum ReplayMissingChoice {
+    /// The episode ends with an error naming what differs.
+    Fail,
+    /// Ask the live backend (`--reasoner`, `--tagger`).
+    Live,
+}
+
 /// The oracle's noise model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -200,6 +210,19 @@ pub(crate) struct EvalArgs {
     /// resumes later with the same --out.
     #[arg(long, value_name = "N")]
     pub max_requests: Option<u64>,
+    /// Store every reasoner and tagger exchange in `answers.jsonl` in the run directory (for
+    /// `--replay`).
+    #[arg(long)]
+    pub record_answers: bool,
+    /// Answer every query from the `answers.jsonl` of a recorded run directory, with no server.
+    /// Give the recorded run's options; `--reasoner`/`--tagger` then name the live backends for
+    /// `--replay-missing live`.
+    #[arg(long, value_name = "DIR")]
+    pub replay: Option<PathBuf>,
+    /// What a query that is not in the recording does: `fail` (the episode ends with an error
+    /// naming what differs) or `live` (ask the live backend) [default: fail].
+    #[arg(long, value_enum, value_name = "MODE", requires = "replay")]
+    pub replay_missing: Option<ReplayMissingChoice>,
     /// Print only the summary JSON on stdout (no table).
     #[arg(long)]
     pub json: bool,

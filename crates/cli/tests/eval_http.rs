@@ -320,3 +320,80 @@ fn a_request_budget_stops_the_run_cleanly_and_the_run_resumes() {
     );
     assert!(seen.chat.load(Ordering::SeqCst) > first);
 }
+
+/// Lines without the wall-clock fields, in episode order.
+fn comparable(mut lines: Vec<Value>) -> Vec<Value> {
+    for l in &mut lines {
+        let o = l.as_object_mut().unwrap();
+        for k in ["wall_s", "timings_s", "step_timings_ms"] {
+            o.remove(k);
+        }
+    }
+    lines.sort_by_key(|l| l["index"].as_u64().unwrap());
+    lines
+}
+
+#[test]
+fn a_recorded_run_replays_bit_for_bit_with_no_server_and_changes_are_reported() {
+    let (url, seen) = stand_in();
+    let dir = tempfile::tempdir().unwrap();
+    let (recorded, replayed, tampered) =
+        (dir.path().join("rec"), dir.path().join("rep"), dir.path().join("tam"));
+    let run = |out: &Path, vlm: &str, ram: &str, extra: &[&str]| {
+        let vlm = format!("{vlm}/v1");
+        let base = [
+            "--reasoner",
+            "openai",
+            "--vlm-url",
+            &vlm,
+            "--tagger",
+            "ram",
+            "--ram-url",
+            ram,
+            "--limit",
+            "2",
+            "--max-steps",
+            "3",
+            "--concurrency",
+            "2",
+        ];
+        eval(out, &[&base[..], extra].concat())
+    };
+    let o = run(&recorded, &url, &url, &["--record-answers"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(recorded.join("answers.jsonl")).unwrap();
+    let chat = seen.chat.load(Ordering::SeqCst);
+    assert!(log.lines().count() >= 4, "{log}");
+
+    // The server is gone: every answer comes from the recording.
+    let gone =
+        format!("http://{}", TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap());
+    let o = run(&replayed, &gone, &gone, &["--replay", recorded.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(comparable(lines(&replayed)), comparable(lines(&recorded)));
+    assert_eq!(seen.chat.load(Ordering::SeqCst), chat, "no request reached a server");
+
+    // A changed prompt (here: its recorded hash) is reported with what differs.
+    let mut edited = String::new();
+    for l in log.lines() {
+        let mut v: Value = serde_json::from_str(l).unwrap();
+        if v["kind"] == "navigate" {
+            v["request"]["prompt"] = "0000000000000000".into();
+        }
+        edited.push_str(&v.to_string());
+        edited.push('\n');
+    }
+    let changed = dir.path().join("changed");
+    std::fs::create_dir_all(&changed).unwrap();
+    std::fs::write(changed.join("answers.jsonl"), edited).unwrap();
+    std::fs::copy(recorded.join("config.json"), changed.join("config.json")).unwrap();
+    let o = run(&tampered, &gone, &gone, &["--replay", changed.to_str().unwrap()]);
+    assert!(!o.status.success() || lines(&tampered).iter().all(|l| l["stop_reason"] == "error"));
+    let l = &lines(&tampered)[0];
+    assert_eq!(l["stop_reason"], "error");
+    let err = l["error"].as_str().unwrap();
+    assert!(
+        err.contains("not recorded") && err.contains("prompt: \"0000000000000000\" →"),
+        "{err}"
+    );
+}

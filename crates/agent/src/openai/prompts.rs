@@ -253,10 +253,17 @@ pub enum SchemaKind {
 /// A stable 64-bit FNV-1a hash of `text`, as 16 hex digits (for manifests: a changed prompt
 /// gives another hash on every platform and toolchain).
 pub fn text_hash(text: &str) -> String {
+    bytes_hash(&[text.as_bytes()])
+}
+
+/// [`text_hash`] of the concatenation of `parts`.
+pub fn bytes_hash(parts: &[&[u8]]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
+    for part in parts {
+        for &b in *part {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
     }
     format!("{h:016x}")
 }

@@ -28,6 +28,7 @@ use settings::{EvalSettings, differing_keys};
 pub(super) const CONFIG_FILE: &str = "config.json";
 pub(super) const EPISODES_FILE: &str = "episodes.jsonl";
 pub(super) const SUMMARY_FILE: &str = "summary.json";
+const ANSWERS_FILE: &str = "answers.jsonl";
 
 /// Episodes in a row failing on a backend server before the run stops.
 const MAX_BACKEND_FAILURES_IN_A_ROW: usize = 5;
@@ -164,6 +165,47 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         }
         TaggerChoice::None => None,
     };
+    // Replay: every query is answered from the recording; the backends above answer only what
+    // is missing, with `--replay-missing live`.
+    let mut replay: Option<Arc<rememnav_agent::replay::Replay>> = None;
+    let (reasoner, tagger) = match &settings.replay {
+        None => (reasoner, tagger),
+        Some((dir, missing)) => {
+            let entries = rememnav_agent::replay::AnswerLog::read(&dir.join(ANSWERS_FILE))
+                .map_err(|e| anyhow::anyhow!("--replay: {e}"))?;
+            let recorded: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(dir.join(CONFIG_FILE)).with_context(|| {
+                    format!("--replay: reading {}", dir.join(CONFIG_FILE).display())
+                })?,
+            )
+            .with_context(|| {
+                format!("--replay: {} is not JSON", dir.join(CONFIG_FILE).display())
+            })?;
+            let info: rememnav_agent::BackendInfo =
+                serde_json::from_value(recorded["reasoner"]["info"].clone()).with_context(
+                    || format!("--replay: reasoner.info in {}", dir.join(CONFIG_FILE).display()),
+                )?;
+            tracing::info!("replaying {} recorded exchanges from {}", entries.len(), dir.display());
+            let policy = match missing {
+                crate::cli::ReplayMissingChoice::Fail => {
+                    rememnav_agent::replay::MissingPolicy::Fail
+                }
+                crate::cli::ReplayMissingChoice::Live => {
+                    rememnav_agent::replay::MissingPolicy::Live
+                }
+            };
+            let r = Arc::new(rememnav_agent::replay::Replay::new(
+                entries,
+                info,
+                policy,
+                Some(reasoner),
+                tagger.clone(),
+            ));
+            replay = Some(Arc::clone(&r));
+            let t: Option<Arc<dyn Tagger>> = tagger.map(|_| Arc::clone(&r) as Arc<dyn Tagger>);
+            (r as Arc<dyn Reasoner>, t)
+        }
+    };
     // Every worker makes its own agent; one here checks the configuration before any work.
     Agent::new(settings.agent, Arc::clone(&reasoner), tagger.clone())?;
 
@@ -185,6 +227,22 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     let out = settings.out.clone().unwrap_or_else(fresh_run_dir);
     let resumed = prepare_run_dir(&out, &config)?;
 
+    // Record: every exchange, appended to answers.jsonl as it happens.
+    let (reasoner, tagger) = if settings.record_answers {
+        let path = out.join(ANSWERS_FILE);
+        let log = Arc::new(
+            rememnav_agent::replay::AnswerLog::open(&path)
+                .with_context(|| format!("opening {}", path.display()))?,
+        );
+        let r = rememnav_agent::replay::Recorder::reasoner(reasoner, Arc::clone(&log));
+        let t = tagger.map(|t| {
+            Arc::new(rememnav_agent::replay::Recorder::tagger(t, Arc::clone(&log)))
+                as Arc<dyn Tagger>
+        });
+        (Arc::new(r) as Arc<dyn Reasoner>, t)
+    } else {
+        (reasoner, tagger)
+    };
     let lines_path = out.join(EPISODES_FILE);
     let selected: BTreeSet<&str> =
         selection.episodes.iter().map(|e| e.episode.episode_id.as_str()).collect();
@@ -285,6 +343,17 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         return Err(e);
     }
 
+    if let Some(replay) = &replay {
+        let missing = replay.missing();
+        if !missing.is_empty() {
+            tracing::warn!(
+                "{} queries were not in the recording (first: {}); the code, prompts or options \
+                 differ from the recorded run's",
+                missing.len(),
+                missing[0]
+            );
+        }
+    }
     let mut summary = summarize(&lines, total);
     summary.protocol = Some(settings::protocol_stamp(&config));
     write_json(&out.join(SUMMARY_FILE), &summary)?;

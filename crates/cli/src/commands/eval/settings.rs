@@ -11,7 +11,10 @@ use rememnav_sim::{Category, SimConfig};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use crate::cli::{EvalArgs, NoiseChoice, ReasonerChoice, StructuredOutputChoice, TaggerChoice};
+use crate::cli::{
+    EvalArgs, NoiseChoice, ReasonerChoice, ReplayMissingChoice, StructuredOutputChoice,
+    TaggerChoice,
+};
 
 /// Runs with more episodes than this have recordings and maps off unless asked for.
 pub(super) const AUTO_OUTPUT_MAX_EPISODES: usize = 100;
@@ -59,6 +62,9 @@ struct FileConfig {
     resolution: Option<String>,
     shard: Option<String>,
     max_requests: Option<u64>,
+    record_answers: Option<bool>,
+    replay: Option<PathBuf>,
+    replay_missing: Option<ReplayMissingChoice>,
 }
 
 /// Where the episodes come from.
@@ -116,6 +122,10 @@ pub(super) struct EvalSettings {
     pub shard: Option<Shard>,
     /// Model-server requests this invocation may start episodes until (`--max-requests`).
     pub max_requests: Option<u64>,
+    /// Log every exchange to `answers.jsonl` (`--record-answers`).
+    pub record_answers: bool,
+    /// Answer from this recorded run directory (`--replay`), and what a missing query does.
+    pub replay: Option<(PathBuf, ReplayMissingChoice)>,
     pub reasoner: ReasonerChoice,
     pub tagger: TaggerChoice,
     pub noise: NoiseChoice,
@@ -391,6 +401,24 @@ impl EvalSettings {
         sim.render.threads = (cores / concurrency).max(1);
         let shard =
             pick(args.shard.clone(), file.shard).as_deref().map(Shard::parse).transpose()?;
+        let record_answers = switch(args.record_answers, file.record_answers);
+        let replay_missing = pick(args.replay_missing, file.replay_missing);
+        let replay = match pick(args.replay.clone(), file.replay) {
+            Some(dir) => {
+                if !dir.join("answers.jsonl").is_file() {
+                    bail!(
+                        "--replay expects a run directory recorded with --record-answers; {} has \
+                         no answers.jsonl",
+                        dir.display()
+                    );
+                }
+                Some((dir, replay_missing.unwrap_or(ReplayMissingChoice::Fail)))
+            }
+            None if replay_missing.is_some() => {
+                bail!("--replay-missing only applies with --replay")
+            }
+            None => None,
+        };
         let max_requests = pick(args.max_requests, file.max_requests);
         if max_requests == Some(0) {
             bail!("--max-requests expects at least 1 request, got 0");
@@ -403,6 +431,8 @@ impl EvalSettings {
             subset: Subset { limit, categories, scenes },
             shard,
             max_requests,
+            record_answers,
+            replay,
             reasoner,
             tagger,
             noise,
@@ -488,6 +518,12 @@ impl EvalSettings {
             },
             "agent": self.agent,
             "reasoner": { "choice": self.reasoner, "info": reasoner, "prompt_hashes": prompts },
+            "answers": {
+                "replay": self.replay.as_ref().map(|(dir, missing)| json!({
+                    "dir": dir.display().to_string(),
+                    "missing": missing,
+                })),
+            },
             "tagger": { "choice": self.tagger, "info": tagger },
             "oracle": { "noise_model": self.noise, "config": self.oracle },
             "sim": {
@@ -503,6 +539,7 @@ impl EvalSettings {
             "run": {
                 "concurrency": self.concurrency,
                 "max_requests": self.max_requests,
+                "record_answers": self.record_answers,
                 "record": self.record_on(selected),
                 "maps": self.maps_on(selected),
             },
