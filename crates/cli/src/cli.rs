@@ -210,6 +210,14 @@ pub(crate) struct EvalArgs {
     /// resumes later with the same --out.
     #[arg(long, value_name = "N")]
     pub max_requests: Option<u64>,
+    /// Stop starting episodes once this invocation's estimated model cost reaches X US dollars
+    /// (needs a price for the model, see --prices); the run resumes later with the same --out.
+    #[arg(long, value_name = "X")]
+    pub max_usd: Option<f64>,
+    /// Price table (TOML: `date`, `[models."name"] input = …, output = …` in USD per million
+    /// tokens) instead of the built-in one [default: built-in, dated].
+    #[arg(long, value_name = "FILE")]
+    pub prices: Option<PathBuf>,
     /// Store every reasoner and tagger exchange in `answers.jsonl` in the run directory (for
     /// `--replay`).
     #[arg(long)]

@@ -397,3 +397,50 @@ fn a_recorded_run_replays_bit_for_bit_with_no_server_and_changes_are_reported() 
         "{err}"
     );
 }
+
+#[test]
+fn costs_come_from_the_dated_price_table_and_unknown_models_cost_unknown() {
+    let (url, _seen) = stand_in();
+    let dir = tempfile::tempdir().unwrap();
+    let vlm = format!("{url}/v1");
+    let run = |out: &str, model: &str, extra: &[&str]| {
+        let base = [
+            "--reasoner",
+            "openai",
+            "--vlm-url",
+            &vlm,
+            "--vlm-model",
+            model,
+            "--tagger",
+            "none",
+            "--limit",
+            "2",
+            "--max-steps",
+            "2",
+        ];
+        eval(&dir.path().join(out), &[&base[..], extra].concat())
+    };
+    let o = run("priced", "gpt-4.1-mini", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut total = 0.0;
+    for l in lines(&dir.path().join("priced")) {
+        let n = l["stats"]["vlm_requests"].as_f64().unwrap();
+        // The stand-in reports 700 prompt and 30 completion tokens per request: at $0.40 and
+        // $1.60 per million that is $0.000328 a request.
+        let expected = n * (700.0 * 0.40 + 30.0 * 1.60) / 1e6;
+        assert!((l["cost_usd"].as_f64().unwrap() - expected).abs() < 1e-12, "{l}");
+        total += expected;
+    }
+    assert!((summary["totals"]["cost_usd"].as_f64().unwrap() - total).abs() < 1e-12);
+
+    let o = run("local", "Qwen/Qwen3-VL-4B-Instruct", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(summary["totals"]["cost_usd"].is_null(), "unknown, never zero: {summary}");
+
+    let o = run("budget", "Qwen/Qwen3-VL-4B-Instruct", &["--max-usd", "1"]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("--max-usd needs a price") && stderr.contains("--prices"), "{stderr}");
+}

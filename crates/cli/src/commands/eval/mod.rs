@@ -4,6 +4,7 @@
 mod hook;
 mod maps;
 mod merge;
+mod prices;
 mod progress;
 mod results;
 mod runner;
@@ -287,6 +288,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
 
     let stop = progress::interrupt_flag();
     let requests = std::sync::atomic::AtomicU64::new(0);
+    let spent = std::sync::atomic::AtomicU64::new(0);
     let successes = lines.iter().filter(|l| l.success).count();
     let mut progress = progress::Progress::new(total, lines.len(), successes, !settings.quiet);
     let shared = runner::Shared {
@@ -302,6 +304,9 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         stop: &stop,
         requests: &requests,
         max_requests: settings.max_requests,
+        price: settings.price,
+        spent_micro_usd: &spent,
+        max_usd: settings.max_usd,
     };
     let mut writer = LineWriter::open(&lines_path)?;
     let mut write_error = None;
@@ -371,13 +376,16 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
             out.display()
         );
     }
+    let budget_spent = shared.budget_spent();
     let requests = requests.load(Ordering::SeqCst);
-    let budget_spent = settings.max_requests.is_some_and(|max| requests >= max);
+    let spent = spent.load(Ordering::SeqCst) as f64 / 1e6;
     if budget_spent && !summary.complete {
         bail!(
-            "stopped at the request budget: {requests} model-server requests (--max-requests {}) \
-             after {} of {total} episodes; resume with the same options and --out {}",
-            settings.max_requests.unwrap_or_default(),
+            "stopped at the request budget: {requests} model-server requests, ${spent:.4} \
+             estimated (--max-requests {}, --max-usd {}) after {} of {total} episodes; resume \
+             with the same options and --out {}",
+            settings.max_requests.map_or_else(|| "-".to_owned(), |n| n.to_string()),
+            settings.max_usd.map_or_else(|| "-".to_owned(), |x| x.to_string()),
             summary.episodes,
             out.display()
         );

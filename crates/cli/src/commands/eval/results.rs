@@ -122,6 +122,10 @@ pub(super) struct EpisodeLine {
     /// Counts from the step records: claims, rejections, trigger hits, corrections, fallbacks,
     /// revisits.
     pub stats: EpisodeStats,
+    /// Estimated cost of the episode's VLM tokens (USD; 0 without requests; `null` when the
+    /// model has no price).
+    #[serde(default)]
+    pub cost_usd: Option<f64>,
     /// Queries asked of the reasoner (navigate, verify, correct, select-action).
     pub reasoner_queries: u32,
     /// Tagger calls (one per step with tagging, six views each).
@@ -281,6 +285,8 @@ pub(super) struct Totals {
     /// Images sent and their pixels.
     pub images_sent: u64,
     pub image_pixels: u64,
+    /// Estimated cost (USD) of the episodes' VLM tokens; `null` when an episode's is unknown.
+    pub cost_usd: Option<f64>,
 }
 
 /// `summary.json`.
@@ -350,6 +356,7 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
     let mut failure_modes: BTreeMap<String, usize> =
         StopReason::ALL.iter().map(|r| (r.as_str().to_owned(), 0)).collect();
     let mut totals = Totals::default();
+    let mut cost = Some(0.0);
     let mut per_module: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     for l in &lines {
         *failure_modes.entry(l.stop_reason.as_str().to_owned()).or_default() += 1;
@@ -374,10 +381,15 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         totals.completion_tokens += s.completion_tokens;
         totals.images_sent += u64::from(s.images_sent);
         totals.image_pixels += s.image_pixels;
+        cost = match (cost, l.cost_usd) {
+            (Some(a), Some(b)) => Some(a + b),
+            _ => None,
+        };
         for (module, values) in &l.step_timings_ms {
             per_module.entry(module.clone()).or_default().extend(values);
         }
     }
+    totals.cost_usd = cost;
     let latency_ms = per_module
         .into_iter()
         .map(|(module, mut v)| {
@@ -463,6 +475,14 @@ pub(super) fn table(s: &Summary) -> String {
             t.completion_tokens,
             t.images_sent
         );
+        match t.cost_usd {
+            Some(c) => {
+                let _ = writeln!(out, "estimated cost: ${c:.4} (VLM tokens at list prices)");
+            }
+            None => {
+                let _ = writeln!(out, "estimated cost: unknown (the model has no price; --prices)");
+            }
+        }
     }
     let _ = writeln!(out);
     let _ = writeln!(out, "{:<14} {:>10} {:>10} {:>10}", "latency (ms)", "mean", "p50", "p95");

@@ -48,6 +48,21 @@ pub(super) struct Shared<'a> {
     pub requests: &'a AtomicU64,
     /// No episode starts once `requests` reaches this (`--max-requests`).
     pub max_requests: Option<u64>,
+    /// The VLM's price, for each line's `cost_usd`.
+    pub price: Option<super::prices::Price>,
+    /// Estimated cost of this invocation's finished episodes, micro-dollars.
+    pub spent_micro_usd: &'a AtomicU64,
+    /// No episode starts once the spending reaches this (`--max-usd`).
+    pub max_usd: Option<f64>,
+}
+
+impl Shared<'_> {
+    /// Whether a budget (`--max-requests`, `--max-usd`) is spent.
+    pub(super) fn budget_spent(&self) -> bool {
+        let spent = self.spent_micro_usd.load(Ordering::SeqCst) as f64 / 1e6;
+        self.max_requests.is_some_and(|max| self.requests.load(Ordering::SeqCst) >= max)
+            || self.max_usd.is_some_and(|max| spent >= max)
+    }
 }
 
 /// The seed of an episode: a function of the run seed and the episode id only, so that results
@@ -104,9 +119,7 @@ fn worker(
             .map_err(|e| format!("creating the agent: {e}"))
     });
     loop {
-        if shared.stop.load(Ordering::SeqCst)
-            || shared.max_requests.is_some_and(|max| shared.requests.load(Ordering::SeqCst) >= max)
-        {
+        if shared.stop.load(Ordering::SeqCst) || shared.budget_spent() {
             break;
         }
         let i = next.fetch_add(1, Ordering::SeqCst);
@@ -117,6 +130,8 @@ fn worker(
         };
         let spent = u64::from(line.stats.vlm_requests) + u64::from(line.stats.tag_requests);
         shared.requests.fetch_add(spent, Ordering::SeqCst);
+        let micro = line.cost_usd.map_or(0, |c| (c * 1e6).round() as u64);
+        shared.spent_micro_usd.fetch_add(micro, Ordering::SeqCst);
         if tx.send(line).is_err() {
             break;
         }
@@ -152,6 +167,7 @@ fn error_line(
         collisions: 0,
         start_distance: None,
         stats: EpisodeStats::default(),
+        cost_usd: Some(0.0),
         reasoner_queries: 0,
         tagger_calls: 0,
         goal_estimates: 0,
@@ -280,6 +296,12 @@ fn run_recorded(
         tagger_calls += u32::from(r.tags.is_some());
     }
     let stats = EpisodeStats::of(&run.records);
+    let cost_usd = super::prices::episode_cost(
+        shared.price,
+        u64::from(stats.vlm_requests),
+        stats.prompt_tokens,
+        stats.completion_tokens,
+    );
     let line = EpisodeLine {
         episode_id: e.episode_id.clone(),
         scene_id: e.scene_id.clone(),
@@ -301,6 +323,7 @@ fn run_recorded(
         collisions: env.collisions(),
         start_distance: metrics.start_distance,
         stats,
+        cost_usd,
         reasoner_queries: queries,
         tagger_calls,
         goal_estimates: run.records.iter().filter(|r| r.goal_estimate.is_some()).count() as u32,

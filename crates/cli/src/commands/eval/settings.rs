@@ -62,6 +62,8 @@ struct FileConfig {
     resolution: Option<String>,
     shard: Option<String>,
     max_requests: Option<u64>,
+    max_usd: Option<f64>,
+    prices: Option<PathBuf>,
     record_answers: Option<bool>,
     replay: Option<PathBuf>,
     replay_missing: Option<ReplayMissingChoice>,
@@ -122,6 +124,11 @@ pub(super) struct EvalSettings {
     pub shard: Option<Shard>,
     /// Model-server requests this invocation may start episodes until (`--max-requests`).
     pub max_requests: Option<u64>,
+    /// Estimated cost this invocation may start episodes until (`--max-usd`).
+    pub max_usd: Option<f64>,
+    /// The price table and the price of the VLM (`None`: no VLM, or not in the table).
+    pub prices: super::prices::PriceTable,
+    pub price: Option<super::prices::Price>,
     /// Log every exchange to `answers.jsonl` (`--record-answers`).
     pub record_answers: bool,
     /// Answer from this recorded run directory (`--replay`), and what a missing query does.
@@ -419,6 +426,28 @@ impl EvalSettings {
             }
             None => None,
         };
+        let prices = match pick(args.prices.clone(), file.prices) {
+            Some(path) => super::prices::PriceTable::load(&path)?,
+            None => super::prices::PriceTable::builtin(),
+        };
+        let price = match reasoner {
+            ReasonerChoice::OpenAi => prices.price(&openai.model),
+            ReasonerChoice::Oracle => None,
+        };
+        let max_usd = pick(args.max_usd, file.max_usd);
+        if let Some(x) = max_usd {
+            if !(x.is_finite() && x > 0.0) {
+                bail!("--max-usd expects a positive amount of US dollars, got {x}");
+            }
+            if reasoner == ReasonerChoice::OpenAi && price.is_none() {
+                bail!(
+                    "--max-usd needs a price for the model {:?}, which the price table (dated {}) \
+                     does not have; add it to a --prices file",
+                    openai.model,
+                    prices.date
+                );
+            }
+        }
         let max_requests = pick(args.max_requests, file.max_requests);
         if max_requests == Some(0) {
             bail!("--max-requests expects at least 1 request, got 0");
@@ -431,6 +460,9 @@ impl EvalSettings {
             subset: Subset { limit, categories, scenes },
             shard,
             max_requests,
+            max_usd,
+            prices,
+            price,
             record_answers,
             replay,
             reasoner,
@@ -539,6 +571,8 @@ impl EvalSettings {
             "run": {
                 "concurrency": self.concurrency,
                 "max_requests": self.max_requests,
+                "max_usd": self.max_usd,
+                "prices": { "date": self.prices.date, "model_price_usd_per_mtok": self.price },
                 "record_answers": self.record_answers,
                 "record": self.record_on(selected),
                 "maps": self.maps_on(selected),

@@ -1,0 +1,177 @@
+//! Estimated cost of model calls: a dated price table (USD per million prompt and completion
+//! tokens, per model name), built in and replaceable with `--prices FILE` (the same TOML).
+//!
+//! A model missing from the table costs "unknown", never zero: a run's cost is only a number when
+//! every request it made has a price. List prices change and providers bill extras (cached
+//! input, images billed as tokens they report, batch discounts); the figure is an estimate from
+//! the servers' own `usage` token counts.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+
+/// The built-in table. Prices are the providers' public list prices on `date`; check them
+/// before relying on a figure.
+const BUILTIN: &str = r#"
+date = "2025-06-01"
+source = "OpenAI and Google list prices for text/image input and output tokens, standard tier"
+
+[models."gpt-4.1"]
+input = 2.00
+output = 8.00
+
+[models."gpt-4.1-mini"]
+input = 0.40
+output = 1.60
+
+[models."gpt-4.1-nano"]
+input = 0.10
+output = 0.40
+
+[models."gpt-4o"]
+input = 2.50
+output = 10.00
+
+[models."gpt-4o-mini"]
+input = 0.15
+output = 0.60
+
+[models."gemini-2.5-pro"]
+input = 1.25
+output = 10.00
+
+[models."gemini-2.5-flash"]
+input = 0.30
+output = 2.50
+
+[models."gemini-2.0-flash"]
+input = 0.10
+output = 0.40
+"#;
+
+/// USD per million tokens of one model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct Price {
+    /// Prompt (input) tokens.
+    pub input: f64,
+    /// Completion (output) tokens.
+    pub output: f64,
+}
+
+impl Price {
+    /// The cost of `prompt` and `completion` tokens, USD.
+    pub(super) fn cost(self, prompt: u64, completion: u64) -> f64 {
+        (prompt as f64 * self.input + completion as f64 * self.output) / 1e6
+    }
+}
+
+/// A price table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PriceTable {
+    /// The day the prices were read.
+    pub date: String,
+    /// Where they come from.
+    #[serde(default)]
+    pub source: String,
+    /// By model name as sent to the server.
+    pub models: BTreeMap<String, Price>,
+}
+
+impl PriceTable {
+    /// The built-in table.
+    pub(super) fn builtin() -> Self {
+        toml::from_str(BUILTIN).expect("the built-in price table is valid TOML")
+    }
+
+    /// A table from a TOML file of the built-in table's shape.
+    pub(super) fn load(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading the price table {}", path.display()))?;
+        let table: Self = toml::from_str(&text)
+            .with_context(|| format!("in the price table {}", path.display()))?;
+        for (model, p) in &table.models {
+            if !(p.input.is_finite() && p.input >= 0.0 && p.output.is_finite() && p.output >= 0.0) {
+                bail!(
+                    "{}: models.{model:?} must have non-negative input and output prices (USD \
+                     per million tokens)",
+                    path.display()
+                );
+            }
+        }
+        Ok(table)
+    }
+
+    /// The price of `model`: an exact name, else the longest table name that `model` starts
+    /// with followed by `-` (dated snapshots such as `gpt-4.1-mini-2025-04-14`).
+    pub(super) fn price(&self, model: &str) -> Option<Price> {
+        if let Some(p) = self.models.get(model) {
+            return Some(*p);
+        }
+        self.models
+            .iter()
+            .filter(|(name, _)| {
+                model.len() > name.len()
+                    && model.starts_with(name.as_str())
+                    && model.as_bytes()[name.len()] == b'-'
+            })
+            .max_by_key(|(name, _)| name.len())
+            .map(|(_, p)| *p)
+    }
+}
+
+/// The cost of an episode's tokens: `Some(0)` when it made no request, `None` when it did and
+/// the model has no price.
+pub(super) fn episode_cost(
+    price: Option<Price>,
+    requests: u64,
+    prompt: u64,
+    completion: u64,
+) -> Option<f64> {
+    if requests == 0 {
+        return Some(0.0);
+    }
+    price.map(|p| p.cost(prompt, completion))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn costs_are_per_million_tokens() {
+        let p = Price { input: 0.40, output: 1.60 };
+        // 1,000,000 prompt tokens at $0.40 + 250,000 completion tokens at $1.60 = $0.80.
+        assert!((p.cost(1_000_000, 250_000) - 0.80).abs() < 1e-12);
+        assert_eq!(episode_cost(None, 0, 0, 0), Some(0.0));
+        assert_eq!(episode_cost(None, 3, 10, 10), None, "unknown is never zero");
+        assert!((episode_cost(Some(p), 1, 2_000, 100).unwrap() - 0.00096).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_builtin_table_is_dated_and_matches_snapshots() {
+        let t = PriceTable::builtin();
+        assert!(!t.date.is_empty());
+        assert_eq!(t.price("gpt-4.1-mini"), Some(Price { input: 0.40, output: 1.60 }));
+        assert_eq!(t.price("gpt-4.1-mini-2025-04-14"), t.price("gpt-4.1-mini"));
+        assert_eq!(t.price("gpt-4.1-2025-04-14"), t.price("gpt-4.1"));
+        assert_eq!(t.price("Qwen/Qwen3-VL-4B-Instruct"), None);
+        assert_eq!(t.price("gpt-4.1x"), None);
+    }
+
+    #[test]
+    fn a_table_file_is_checked() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.toml");
+        std::fs::write(&path, "date = \"2026-12-01\"\n[models.local]\ninput = 0.0\noutput = 0.0\n")
+            .unwrap();
+        let t = PriceTable::load(&path).unwrap();
+        assert_eq!(t.price("local").map(|p| p.cost(5, 5)), Some(0.0));
+        std::fs::write(&path, "date = \"x\"\n[models.m]\ninput = -1.0\noutput = 0.0\n").unwrap();
+        let err = format!("{:#}", PriceTable::load(&path).unwrap_err());
+        assert!(err.contains("models.\"m\"") && err.contains("non-negative"), "{err}");
+    }
+}
