@@ -218,6 +218,13 @@ pub(crate) struct EvalArgs {
     /// tokens) instead of the built-in one [default: built-in, dated].
     #[arg(long, value_name = "FILE")]
     pub prices: Option<PathBuf>,
+    /// Print the expected requests, tokens and cost of this run, from the per-step averages of
+    /// the run directory given with --estimate-from (a short pilot or an earlier run), and exit.
+    #[arg(long, requires = "estimate_from")]
+    pub estimate: bool,
+    /// The run directory whose measured averages --estimate uses.
+    #[arg(long, value_name = "DIR", requires = "estimate")]
+    pub estimate_from: Option<PathBuf>,
     /// Store every reasoner and tagger exchange in `answers.jsonl` in the run directory (for
     /// `--replay`).
     #[arg(long)]

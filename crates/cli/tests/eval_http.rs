@@ -434,6 +434,25 @@ fn costs_come_from_the_dated_price_table_and_unknown_models_cost_unknown() {
     }
     assert!((summary["totals"]["cost_usd"].as_f64().unwrap() - total).abs() < 1e-12);
 
+    // An estimate for 10 episodes from this 2-episode pilot: 5× its requests and cost.
+    let pilot = dir.path().join("priced");
+    let est = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .args(["eval", "--reasoner", "openai", "--vlm-url", &vlm, "--vlm-model", "gpt-4.1-mini"])
+        .args(["--tagger", "none", "--limit", "10", "--max-steps", "2", "--estimate"])
+        .args(["--estimate-from", pilot.to_str().unwrap()])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&est.stdout);
+    assert!(est.status.success(), "{}", String::from_utf8_lossy(&est.stderr));
+    assert!(text.starts_with("estimate for 10 episodes from 2 pilot episodes"), "{text}");
+    let requests = summary["totals"]["vlm_requests"].as_f64().unwrap();
+    let row = text.lines().find(|l| l.starts_with("VLM requests")).unwrap();
+    let expected: f64 = row.split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert!((expected - 5.0 * requests).abs() < 0.51, "{row}");
+    assert!(text.contains("cost (USD)") && text.contains(&format!("{:.2}", 5.0 * total)), "{text}");
+    assert!(!dir.path().join("runs").exists(), "an estimate writes no run directory");
+
     let o = run("local", "Qwen/Qwen3-VL-4B-Instruct", &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: Value = serde_json::from_slice(&o.stdout).unwrap();

@@ -223,6 +223,11 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         }
     }
     let total = selection.episodes.len();
+    if let Some(from) = &args.estimate_from {
+        let text =
+            prices::estimate(&read_lines(&from.join(EPISODES_FILE))?, from, &settings, total)?;
+        return print_stdout(&text);
+    }
     let tagger_info = tagger.as_ref().map(|t| t.info());
     let config = settings.resolved(total, &episode_set, &reasoner.info(), tagger_info.as_ref());
     let out = settings.out.clone().unwrap_or_else(fresh_run_dir);

@@ -137,6 +137,76 @@ pub(super) fn episode_cost(
     price.map(|p| p.cost(prompt, completion))
 }
 
+/// The expected requests, tokens and cost of a run of `episodes` episodes with `settings`, from
+/// the per-step averages of the finished episodes `pilot` (of the run directory `from`).
+pub(super) fn estimate(
+    pilot: &[super::results::EpisodeLine],
+    from: &Path,
+    settings: &super::settings::EvalSettings,
+    episodes: usize,
+) -> anyhow::Result<String> {
+    use std::fmt::Write as _;
+    let done: Vec<_> = pilot.iter().filter(|l| l.error.is_none() && l.steps > 0).collect();
+    if done.is_empty() {
+        bail!(
+            "--estimate-from {}: no finished episode to measure (run a short pilot first, e.g. \
+             the same options with --limit 5 --out pilot)",
+            from.display()
+        );
+    }
+    let steps: f64 = done.iter().map(|l| f64::from(l.steps)).sum();
+    let per_step = |f: &dyn Fn(&super::results::EpisodeLine) -> f64| {
+        done.iter().map(|l| f(l)).sum::<f64>() / steps
+    };
+    let vlm = per_step(&|l| f64::from(l.stats.vlm_requests));
+    let tag = per_step(&|l| f64::from(l.stats.tag_requests));
+    let prompt = per_step(&|l| l.stats.prompt_tokens as f64);
+    let completion = per_step(&|l| l.stats.completion_tokens as f64);
+    let mean_steps = (steps / done.len() as f64).min(f64::from(settings.agent.max_steps));
+    let n = episodes as f64;
+    let max_steps = f64::from(settings.agent.max_steps);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "estimate for {episodes} episodes from {} pilot episodes in {} ({:.1} steps per episode; \
+         at most {max_steps} steps)",
+        done.len(),
+        from.display(),
+        mean_steps
+    );
+    let _ = writeln!(out, "{:<22} {:>16} {:>16}", "", "expected", "at most");
+    let row = |out: &mut String, name: &str, per: f64| {
+        let _ = writeln!(
+            out,
+            "{name:<22} {:>16.0} {:>16.0}",
+            per * mean_steps * n,
+            per * max_steps * n
+        );
+    };
+    row(&mut out, "VLM requests", vlm);
+    row(&mut out, "tagging requests", tag);
+    row(&mut out, "prompt tokens", prompt);
+    row(&mut out, "completion tokens", completion);
+    match settings.price {
+        Some(p) => {
+            let cost = |s: f64| p.cost((prompt * s * n) as u64, (completion * s * n) as u64);
+            let _ = writeln!(
+                out,
+                "{:<22} {:>16} {:>16}   (prices of {})",
+                "cost (USD)",
+                format!("{:.2}", cost(mean_steps)),
+                format!("{:.2}", cost(max_steps)),
+                settings.prices.date
+            );
+        }
+        None => {
+            let _ =
+                writeln!(out, "cost (USD)             unknown: the model has no price (--prices)");
+        }
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
