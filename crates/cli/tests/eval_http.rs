@@ -193,6 +193,8 @@ fn a_vlm_run_counts_requests_and_tokens_and_never_writes_the_key() {
     assert_eq!(requests, chat);
     assert_eq!(summary["totals"]["vlm_requests"].as_u64().unwrap(), chat);
     assert_eq!(summary["totals"]["tag_requests"].as_u64().unwrap(), tag as u64);
+    // The model id the server answered with (`model` of its responses) is in the summary.
+    assert_eq!(summary["served_models"], json!(["stand-in"]));
     // The key went to the server, as a bearer token on the VLM requests only.
     let auth = seen.authorization.lock().unwrap().clone();
     assert_eq!(auth.len() as u64, chat, "RAM has no key configured");

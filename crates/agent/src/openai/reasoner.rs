@@ -47,6 +47,9 @@ pub struct OpenAiReasoner {
     url: String,
     shown_url: String,
     cache: EncodedCache,
+    /// The model ids the server said it answered with (`model` of the responses), in order of
+    /// first appearance: servers map names to versions (`gpt-4.1-mini` → a dated snapshot).
+    served: std::sync::Mutex<Vec<String>>,
 }
 
 impl OpenAiReasoner {
@@ -83,7 +86,15 @@ impl OpenAiReasoner {
         config.validate()?;
         let url = config.chat_completions_url();
         let shown_url = redact_url(&url);
-        Ok(Self { config, http, key, url, shown_url, cache: EncodedCache::default() })
+        Ok(Self {
+            config,
+            http,
+            key,
+            url,
+            shown_url,
+            cache: EncodedCache::default(),
+            served: std::sync::Mutex::new(Vec::new()),
+        })
     }
 
     /// The configuration.
@@ -208,6 +219,13 @@ impl OpenAiReasoner {
             })?;
             usage.prompt_tokens += completion.prompt_tokens;
             usage.completion_tokens += completion.completion_tokens;
+            if let Some(model) = &completion.model {
+                let mut served =
+                    self.served.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                if !served.contains(model) && served.len() < 8 {
+                    served.push(model.clone());
+                }
+            }
             let raw = completion.text.clone().unwrap_or_default();
             let verdict = completion.check(self.config.max_tokens).and_then(|text| {
                 let object = extract_json_object(text)?;
@@ -364,10 +382,14 @@ struct Completion {
     finish_reason: Option<String>,
     prompt_tokens: u64,
     completion_tokens: u64,
+    /// The model id the server reports.
+    model: Option<String>,
 }
 
 #[derive(Deserialize)]
 struct Envelope {
+    #[serde(default)]
+    model: Option<String>,
     choices: Vec<Choice>,
     #[serde(default)]
     usage: Option<Usage>,
@@ -414,6 +436,7 @@ impl Completion {
     fn parse(bytes: &[u8]) -> Result<Self, String> {
         let envelope: Envelope = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
         let usage = envelope.usage;
+        let model = envelope.model;
         let choice = envelope.choices.into_iter().next();
         let (message, finish_reason) = match choice {
             Some(c) => (c.message, c.finish_reason),
@@ -435,6 +458,7 @@ impl Completion {
             finish_reason,
             prompt_tokens: usage.as_ref().and_then(|u| u.prompt_tokens).unwrap_or(0),
             completion_tokens: usage.as_ref().and_then(|u| u.completion_tokens).unwrap_or(0),
+            model,
         })
     }
 
@@ -471,6 +495,7 @@ impl Reasoner for OpenAiReasoner {
                 "reask": c.reask,
                 "api_key_env": c.api_key_env,
                 "api_key_present": self.key.is_some(),
+                "served_models": *self.served.lock().unwrap_or_else(std::sync::PoisonError::into_inner),
                 "http": self.http.policy(),
             }),
         }

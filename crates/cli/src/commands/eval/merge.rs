@@ -135,6 +135,22 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     rememnav_sim::format::write_atomically(&out.join(EPISODES_FILE), text.as_bytes())?;
     let mut summary = summarize(&lines, selected);
     summary.protocol = Some(super::settings::protocol_stamp(&config));
+    for dir in &args.dirs {
+        let shard_summary = std::fs::read_to_string(dir.join(SUMMARY_FILE))
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+        let models = shard_summary
+            .as_ref()
+            .and_then(|s| s.get("served_models"))
+            .and_then(Value::as_array)
+            .cloned()
+            .unwrap_or_default();
+        for m in models.iter().filter_map(Value::as_str) {
+            if !summary.served_models.iter().any(|x| x == m) {
+                summary.served_models.push(m.to_owned());
+            }
+        }
+    }
     write_json(&out.join(SUMMARY_FILE), &summary)?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;

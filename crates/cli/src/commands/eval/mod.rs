@@ -73,6 +73,15 @@ pub(super) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::
     Ok(())
 }
 
+/// The model ids an HTTP reasoner's server reported (its info's `served_models`).
+fn served_models(info: &rememnav_agent::BackendInfo) -> Vec<String> {
+    info.settings
+        .get("served_models")
+        .and_then(serde_json::Value::as_array)
+        .map(|a| a.iter().filter_map(|v| v.as_str().map(str::to_owned)).collect())
+        .unwrap_or_default()
+}
+
 /// The episode set of the selection (before any shard): its name, a content hash and its count.
 fn episode_set(
     settings: &EvalSettings,
@@ -366,6 +375,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     }
     let mut summary = summarize(&lines, total);
     summary.protocol = Some(settings::protocol_stamp(&config));
+    summary.served_models = served_models(&shared.reasoner.info());
     write_json(&out.join(SUMMARY_FILE), &summary)?;
     if settings.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;

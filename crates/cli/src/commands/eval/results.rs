@@ -295,6 +295,10 @@ pub(super) struct Summary {
     /// The protocol stamp (episode set and hash, success rule, steps, camera, backends, build).
     #[serde(default)]
     pub protocol: Option<String>,
+    /// The model ids the VLM server reported answering with (empty for the oracle, or before
+    /// any answer).
+    #[serde(default)]
+    pub served_models: Vec<String>,
     /// Episodes summarised (finished, errors included).
     pub episodes: usize,
     /// Episodes the run selected.
@@ -400,6 +404,7 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         .collect();
     Summary {
         protocol: None,
+        served_models: Vec::new(),
         episodes: all.episodes,
         selected,
         complete: lines.len() >= selected,
@@ -425,6 +430,9 @@ pub(super) fn table(s: &Summary) -> String {
     let mut out = String::new();
     if let Some(stamp) = &s.protocol {
         let _ = writeln!(out, "{stamp}");
+    }
+    if !s.served_models.is_empty() {
+        let _ = writeln!(out, "served model: {}", s.served_models.join(", "));
     }
     let _ = writeln!(
         out,
