@@ -55,7 +55,10 @@ fn tags_value(tags: Option<&[ViewTags]>) -> Value {
 }
 
 fn prompt_hash(name: &str) -> Value {
-    template_hashes().get(name).cloned().map_or(Value::Null, Value::String)
+    // The templates are rendered and hashed once per process, not once per query.
+    static HASHES: std::sync::OnceLock<std::collections::BTreeMap<&'static str, String>> =
+        std::sync::OnceLock::new();
+    HASHES.get_or_init(template_hashes).get(name).cloned().map_or(Value::Null, Value::String)
 }
 
 fn describe_navigate(r: &NavigateRequest<'_>) -> RequestDescription {

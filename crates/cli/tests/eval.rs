@@ -7,6 +7,9 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+mod common;
+
+use common::{comparable, lines};
 use serde_json::Value;
 
 const SMALL: [&str; 7] =
@@ -28,25 +31,8 @@ fn ok(o: &Output) -> Value {
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
-fn lines(dir: &Path) -> Vec<Value> {
-    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
-    text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
-}
-
 fn read_json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-/// Lines sorted by episode order, without the wall-clock fields.
-fn comparable(mut lines: Vec<Value>) -> Vec<Value> {
-    for l in &mut lines {
-        let o = l.as_object_mut().unwrap();
-        for k in ["wall_s", "timings_s", "step_timings_ms"] {
-            o.remove(k);
-        }
-    }
-    lines.sort_by_key(|l| l["index"].as_u64().unwrap());
-    lines
 }
 
 fn without_latency(mut summary: Value) -> Value {

@@ -13,6 +13,9 @@ use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
+mod common;
+
+use common::{comparable, lines};
 use serde_json::{Value, json};
 
 const KEY: &str = "sk-rememnav-test-7d1e0c";
@@ -94,10 +97,8 @@ fn serve(mut stream: TcpStream, seen: &Seen) {
     }
 }
 
-/// Starts the stand-in; returns its base URL and what it saw.
-fn stand_in() -> (String, Arc<Seen>) {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let url = format!("http://{}", listener.local_addr().unwrap());
+/// Serves the stand-in on `listener` (a thread per connection); returns what it sees.
+fn serve_on(listener: TcpListener) -> Arc<Seen> {
     let seen = Arc::new(Seen::default());
     let s = Arc::clone(&seen);
     std::thread::spawn(move || {
@@ -106,7 +107,14 @@ fn stand_in() -> (String, Arc<Seen>) {
             std::thread::spawn(move || serve(stream, &s));
         }
     });
-    (url, seen)
+    seen
+}
+
+/// Starts the stand-in on a free port; returns its base URL and what it saw.
+fn stand_in() -> (String, Arc<Seen>) {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    (url, serve_on(listener))
 }
 
 fn eval(out: &Path, args: &[&str]) -> Output {
@@ -119,11 +127,6 @@ fn eval(out: &Path, args: &[&str]) -> Output {
         .env("RN_TEST_KEY", KEY)
         .output()
         .unwrap()
-}
-
-fn lines(dir: &Path) -> Vec<Value> {
-    let text = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
-    text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
 }
 
 /// Every file under `dir`, as bytes.
@@ -265,14 +268,7 @@ fn a_server_that_is_down_stops_the_run_and_resume_runs_the_failed_episodes_again
         // The port was taken meanwhile; nothing more can be checked here.
         return;
     };
-    let seen = Arc::new(Seen::default());
-    let s = Arc::clone(&seen);
-    std::thread::spawn(move || {
-        for stream in listener.incoming().flatten() {
-            let s = Arc::clone(&s);
-            std::thread::spawn(move || serve(stream, &s));
-        }
-    });
+    let seen = serve_on(listener);
     let o = eval(&out, &args.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -321,18 +317,6 @@ fn a_request_budget_stops_the_run_cleanly_and_the_run_resumes() {
         seen.chat.load(Ordering::SeqCst) as u64
     );
     assert!(seen.chat.load(Ordering::SeqCst) > first);
-}
-
-/// Lines without the wall-clock fields, in episode order.
-fn comparable(mut lines: Vec<Value>) -> Vec<Value> {
-    for l in &mut lines {
-        let o = l.as_object_mut().unwrap();
-        for k in ["wall_s", "timings_s", "step_timings_ms"] {
-            o.remove(k);
-        }
-    }
-    lines.sort_by_key(|l| l["index"].as_u64().unwrap());
-    lines
 }
 
 #[test]

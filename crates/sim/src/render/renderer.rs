@@ -105,42 +105,65 @@ impl Renderer {
     /// ray cast from there would: depth 0, the voxel's instance everywhere and a dark version of
     /// its colour.
     pub fn render(&self, camera: &Camera) -> ViewRender {
-        let k = camera.intrinsics();
-        let (w, h) = (k.width(), k.height());
-        let n = k.pixel_count();
         if let Some(inside) = self.inside_view(camera) {
             return inside;
         }
-        let grid = self.scene.grid();
-        let view = View::new(camera, grid);
-        let quads = visible_quads(&self.mesh, &view);
-        let params = ShadeParams {
-            background: self.settings.background_rgb,
-            max_depth_m: self.settings.max_depth_m,
-        };
+        let k = camera.intrinsics();
+        let (w, h) = (k.width(), k.height());
+        let view = View::new(camera, self.scene.grid());
+        let params = self.shade_params();
         let mut shader = Shader::new(&self.looks, &view, &params);
-        // Each band is grown (−0.0 compares like 0: nothing nearer), rasterised and shaded while
-        // it is in cache.
-        let mut inv_depth: Vec<f32> = Vec::with_capacity(n);
-        let mut ids: Vec<u32> = Vec::with_capacity(n);
-        let mut rgb: Vec<[u8; 3]> = Vec::with_capacity(n);
-        let w_px = w as usize;
-        let mut start = 0;
-        while start < h as usize {
-            let end = (start + BAND_ROWS).min(h as usize);
-            let band = start * w_px..end * w_px;
-            inv_depth.resize(band.end, -0.0);
-            ids.resize(band.end, NO_QUAD);
-            rgb.resize(band.end, [0; 3]);
-            rasterise_rows(&quads, &view, start..end, &mut inv_depth[band.clone()], &mut ids[band]);
-            shader.rows(start..end, &mut inv_depth, &mut ids, &mut rgb);
-            start = end;
-        }
+        let mut rgb: Vec<[u8; 3]> = Vec::with_capacity(k.pixel_count());
+        // Each band is shaded in place right after it is rasterised, while it is in cache.
+        let (inv_depth, ids) = self.rasterise_in_bands(&view, |rows, inv_depth, ids| {
+            rgb.resize(rows.end * view.width, [0; 3]);
+            shader.rows(rows, inv_depth, ids, &mut rgb);
+        });
         ViewRender {
             rgb: image(w, h, rgb),
             depth: image(w, h, inv_depth),
             semantic: image(w, h, ids),
         }
+    }
+
+    fn shade_params(&self) -> ShadeParams {
+        ShadeParams {
+            background: self.settings.background_rgb,
+            max_depth_m: self.settings.max_depth_m,
+        }
+    }
+
+    /// Rasterises `view` a band of [`BAND_ROWS`] rows at a time into `(1/z, quad code)` buffers,
+    /// calling `after_band(rows, inv_depth, codes)` on the whole buffers (filled up to the band's
+    /// end) after each band. The buffers are grown band by band and written once while the band
+    /// is in cache (no zeroing pass over fresh memory first); −0.0 compares like 0: nothing
+    /// nearer.
+    fn rasterise_in_bands(
+        &self,
+        view: &View,
+        mut after_band: impl FnMut(std::ops::Range<usize>, &mut [f32], &mut [u32]),
+    ) -> (Vec<f32>, Vec<u32>) {
+        let quads = visible_quads(&self.mesh, view);
+        let n = view.width * view.height;
+        let mut inv_depth: Vec<f32> = Vec::with_capacity(n);
+        let mut codes: Vec<u32> = Vec::with_capacity(n);
+        let mut start = 0;
+        while start < view.height {
+            let end = (start + BAND_ROWS).min(view.height);
+            let band = start * view.width..end * view.width;
+            inv_depth.resize(band.end, -0.0);
+            codes.resize(band.end, NO_QUAD);
+            rasterise_rows(
+                &quads,
+                view,
+                start..end,
+                &mut inv_depth[band.clone()],
+                &mut codes[band],
+            );
+            after_band(start..end, &mut inv_depth, &mut codes);
+            start = end;
+        }
+        (inv_depth, codes)
     }
 
     /// The images of a camera whose centre is inside an occupied voxel, or `None`.
@@ -182,41 +205,21 @@ impl Renderer {
         let (w, h) = (k.width(), k.height());
         let n = k.pixel_count();
         let view = View::new(camera, self.scene.grid());
-        let quads = visible_quads(&self.mesh, &view);
-        let params = ShadeParams {
-            background: self.settings.background_rgb,
-            max_depth_m: self.settings.max_depth_m,
-        };
-        // Every buffer is grown one band at a time and written once while the band is in cache
-        // (no zeroing pass over fresh memory first). −0.0 compares like 0: nothing nearer.
-        let mut inv_depth: Vec<f32> = Vec::with_capacity(n);
-        let mut codes: Vec<u32> = Vec::with_capacity(n);
+        let params = self.shade_params();
         let mut depth: Vec<f32> = Vec::with_capacity(n);
         let mut semantic: Vec<u32> = Vec::with_capacity(n);
-        let w_px = w as usize;
-        let mut start = 0;
-        while start < h as usize {
-            let end = (start + BAND_ROWS).min(h as usize);
-            let band = start * w_px..end * w_px;
-            inv_depth.resize(band.end, -0.0);
-            codes.resize(band.end, NO_QUAD);
-            rasterise_rows(
-                &quads,
-                &view,
-                start..end,
-                &mut inv_depth[band.clone()],
-                &mut codes[band.clone()],
-            );
-            depth_and_instances(
-                &self.looks,
-                params.max_depth_m,
-                &inv_depth[band.clone()],
-                &codes[band],
-                &mut depth,
-                &mut semantic,
-            );
-            start = end;
-        }
+        let (mut inv_depth, mut codes) =
+            self.rasterise_in_bands(&view, |rows, inv_depth, codes| {
+                let band = rows.start * view.width..rows.end * view.width;
+                depth_and_instances(
+                    &self.looks,
+                    params.max_depth_m,
+                    &inv_depth[band.clone()],
+                    &codes[band],
+                    &mut depth,
+                    &mut semantic,
+                );
+            });
         let looks = Arc::clone(&self.looks);
         let rgb = LazyRgbImage::deferred(w, h, move || {
             let mut rgb = vec![[0u8; 3]; n];
