@@ -111,6 +111,18 @@ fn stand_in(delay: Duration) -> String {
     rx.recv().unwrap()
 }
 
+/// CPU seconds (user + system) this process has used so far, from `/proc/self/stat` (0 where
+/// there is none).
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let Some(rest) = stat.rsplit_once(')').map(|(_, rest)| rest) else { return 0.0 };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime are fields 14 and 15 of the line, 12 and 13 after the name; 100 Hz.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn median(mut times: Vec<f64>) -> (f64, f64) {
     times.sort_by(f64::total_cmp);
     (times[times.len() / 2], times[0])
@@ -227,7 +239,7 @@ fn main() {
     let r = Arc::new(runtime.block_on(async { reasoner(&url) }));
     let steps = 10u32;
     let run = |episodes: u32| {
-        let begin = Instant::now();
+        let (begin, cpu) = (Instant::now(), cpu_seconds());
         std::thread::scope(|scope| {
             for _ in 0..episodes {
                 let (r, inputs, handle) = (Arc::clone(&r), Arc::clone(&inputs), runtime.handle());
@@ -240,13 +252,15 @@ fn main() {
                 });
             }
         });
-        f64::from(episodes * steps) / begin.elapsed().as_secs_f64()
+        let n = f64::from(episodes * steps);
+        (n / begin.elapsed().as_secs_f64(), (cpu_seconds() - cpu) / n * 1e3)
     };
-    let single = run(1);
-    let many = run(32);
+    let (single, single_cpu) = run(1);
+    let (many, many_cpu) = run(32);
     let ratio = many / (32.0 * single);
     println!(
         "(b) step rate, 200 ms server: 1 episode {single:.3} steps/s, 32 episodes {many:.2} steps/s \
-         = {ratio:.3} × 32 × single (target ≥ 0.9)"
+         = {ratio:.3} × 32 × single (target ≥ 0.9); CPU per step (client and stand-in) \
+         {single_cpu:.1} ms alone, {many_cpu:.1} ms with 32 in flight"
     );
 }
