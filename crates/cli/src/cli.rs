@@ -36,6 +36,51 @@ pub(crate) enum Command {
     Bench(BenchCommand),
     /// Evaluate the agent on an episode set: per-episode results, a summary, maps.
     Eval(Box<EvalArgs>),
+    /// Serve the agent over HTTP: a robot or another simulator sends its six RGB-D views and
+    /// pose each step and gets the next action (API: `rememnav serve --print-openapi`).
+    Serve(Box<ServeArgs>),
+}
+
+/// `rememnav serve`.
+#[derive(Debug, Args)]
+#[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
+pub(crate) struct ServeArgs {
+    /// Address to listen on; port 0 picks a free port. The bound address is printed on stdout
+    /// as `listening on http://ADDR`. Anything but loopback exposes the agent (use --token-env).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8765")]
+    pub addr: std::net::SocketAddr,
+    /// Environment variable holding a bearer token that every request must send
+    /// (`Authorization: Bearer …`); without this flag there is no authentication.
+    #[arg(long, value_name = "VAR")]
+    pub token_env: Option<String>,
+    /// TOML file with the backend keys of `rememnav eval --config` (reasoner, vlm-url,
+    /// [openai], [ram], …, seed); flags override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    #[command(flatten)]
+    pub backends: BackendArgs,
+    /// Seed of the oracle backends (each episode gives its own `episode_seed`) [default: 0].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Largest request body, in MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 64)]
+    pub max_body_mib: usize,
+    /// Largest image width or height accepted, in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 4096)]
+    pub max_image_side: u32,
+    /// Most episodes alive at once (a create beyond it gets 429).
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    pub max_episodes: usize,
+    /// An episode with no request for this many seconds is dropped (its recording finished).
+    #[arg(long, value_name = "S", default_value_t = 600)]
+    pub idle_timeout_s: u64,
+    /// Directory for the MCAP recordings of episodes created with `"record": true`
+    /// (`<episode_id>.mcap`); without it such a create is refused.
+    #[arg(long, value_name = "DIR")]
+    pub record_dir: Option<PathBuf>,
+    /// Print the OpenAPI document of the service on stdout and exit.
+    #[arg(long)]
+    pub print_openapi: bool,
 }
 
 /// The reasoner behind the four queries.
@@ -97,34 +142,10 @@ pub(crate) enum NoiseChoice {
     None,
 }
 
-/// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
+/// The reasoner and tagger backends and their servers (shared by `eval` and `serve`).
 #[derive(Debug, Args)]
-#[command(args_conflicts_with_subcommands = true)]
-#[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
 #[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
-pub(crate) struct EvalArgs {
-    #[command(subcommand)]
-    pub action: Option<EvalAction>,
-    /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Episode file (`.json` / `.json.gz`) or `builtin` (20 built-in houses × 50 episodes)
-    /// [default: builtin].
-    #[arg(long, value_name = "FILE|builtin")]
-    pub episodes: Option<String>,
-    /// Directory holding the `<scene_id>.rvox` scenes of an episode file (`builtin-NN` ids are
-    /// the built-in houses) [default: the episode file's directory].
-    #[arg(long, value_name = "DIR")]
-    pub scene_dir: Option<PathBuf>,
-    /// Only the first N episodes (after the category and scene filters).
-    #[arg(long, value_name = "N")]
-    pub limit: Option<usize>,
-    /// Only these target categories (comma-separated, e.g. `chair,bed`).
-    #[arg(long, value_delimiter = ',', value_name = "A,B")]
-    pub categories: Option<Vec<String>>,
-    /// Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`).
-    #[arg(long, value_delimiter = ',', value_name = "A,B")]
-    pub scenes: Option<Vec<String>>,
+pub(crate) struct BackendArgs {
     /// Reasoner backend [default: oracle].
     #[arg(long, value_enum)]
     pub reasoner: Option<ReasonerChoice>,
@@ -155,6 +176,38 @@ pub(crate) struct EvalArgs {
     /// Noise model of the oracle backends [default: default].
     #[arg(long, value_enum)]
     pub oracle_noise: Option<NoiseChoice>,
+}
+
+/// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+#[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
+#[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
+pub(crate) struct EvalArgs {
+    #[command(subcommand)]
+    pub action: Option<EvalAction>,
+    /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Episode file (`.json` / `.json.gz`) or `builtin` (20 built-in houses × 50 episodes)
+    /// [default: builtin].
+    #[arg(long, value_name = "FILE|builtin")]
+    pub episodes: Option<String>,
+    /// Directory holding the `<scene_id>.rvox` scenes of an episode file (`builtin-NN` ids are
+    /// the built-in houses) [default: the episode file's directory].
+    #[arg(long, value_name = "DIR")]
+    pub scene_dir: Option<PathBuf>,
+    /// Only the first N episodes (after the category and scene filters).
+    #[arg(long, value_name = "N")]
+    pub limit: Option<usize>,
+    /// Only these target categories (comma-separated, e.g. `chair,bed`).
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub categories: Option<Vec<String>>,
+    /// Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`).
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub scenes: Option<Vec<String>>,
+    #[command(flatten)]
+    pub backends: BackendArgs,
     /// Ablation: no semantic grounding (no tag lines with the panorama).
     #[arg(long)]
     pub no_grounding: bool,

@@ -7,6 +7,7 @@ mod eval;
 mod map;
 mod render;
 mod scenes;
+mod serve;
 mod sources;
 
 use crate::cli::{BenchCommand, Command, EpisodesCommand, ScenesCommand};
@@ -26,5 +27,6 @@ pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
         Command::Bench(BenchCommand::Decision(args)) => bench_agent::decision(&args),
         Command::Bench(BenchCommand::Eval(args)) => bench_agent::eval(&args),
         Command::Eval(args) => eval::run(&args, quiet),
+        Command::Serve(args) => serve::run(&args, quiet),
     }
 }

@@ -11,6 +11,8 @@ mod runner;
 mod settings;
 mod source;
 
+pub(crate) use settings::{BackendSettings, FileConfig, load_backend_file};
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -18,10 +20,9 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use anyhow::{Context, bail};
-use rememnav_agent::oracle::{OracleReasoner, OracleTagger};
-use rememnav_agent::{Agent, OpenAiReasoner, RamTagger, Reasoner, Tagger};
+use rememnav_agent::{Agent, Reasoner, Tagger};
 
-use crate::cli::{EvalArgs, ReasonerChoice, TaggerChoice};
+use crate::cli::EvalArgs;
 use results::{EpisodeLine, LineWriter, read_lines, summarize, table};
 use settings::{EvalSettings, differing_keys};
 
@@ -160,21 +161,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         return merge::run(merge_args);
     }
     let settings = EvalSettings::resolve(args, quiet)?;
-    let reasoner: Arc<dyn Reasoner> = match settings.reasoner {
-        ReasonerChoice::Oracle => Arc::new(OracleReasoner::new(settings.oracle)?),
-        // One client (connection pool, concurrency limit) for every episode.
-        ReasonerChoice::OpenAi => Arc::new(
-            OpenAiReasoner::new(settings.openai.clone()).context("setting up --reasoner openai")?,
-        ),
-    };
-    let tagger: Option<Arc<dyn Tagger>> = match settings.tagger {
-        _ if !settings.agent.modules.semantic_grounding => None,
-        TaggerChoice::Oracle => Some(Arc::new(OracleTagger::new(settings.oracle)?)),
-        TaggerChoice::Ram => {
-            Some(Arc::new(RamTagger::new(settings.ram.clone()).context("setting up --tagger ram")?))
-        }
-        TaggerChoice::None => None,
-    };
+    let (reasoner, tagger) = settings.backends.build(settings.agent.modules.semantic_grounding)?;
     // Replay: every query is answered from the recording; the backends above answer only what
     // is missing, with `--replay-missing live`.
     let mut replay: Option<Arc<rememnav_agent::replay::Replay>> = None;

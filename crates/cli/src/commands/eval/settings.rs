@@ -11,9 +11,14 @@ use rememnav_sim::{Category, SimConfig};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
+use std::sync::Arc;
+
+use rememnav_agent::oracle::{OracleReasoner, OracleTagger};
+use rememnav_agent::{OpenAiReasoner, RamTagger, Reasoner, Tagger};
+
 use crate::cli::{
-    EvalArgs, NoiseChoice, ReasonerChoice, ReplayMissingChoice, StructuredOutputChoice,
-    TaggerChoice,
+    BackendArgs, EvalArgs, NoiseChoice, ReasonerChoice, ReplayMissingChoice,
+    StructuredOutputChoice, TaggerChoice,
 };
 
 /// Runs with more episodes than this have recordings and maps off unless asked for.
@@ -28,7 +33,7 @@ pub(super) const HTTP_DEFAULT_CONCURRENCY: usize = 32;
 /// (`OpenAiConfig`, `RamConfig`; the flags override them).
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct FileConfig {
+pub(crate) struct FileConfig {
     episodes: Option<String>,
     scene_dir: Option<PathBuf>,
     limit: Option<usize>,
@@ -133,15 +138,9 @@ pub(super) struct EvalSettings {
     pub record_answers: bool,
     /// Answer from this recorded run directory (`--replay`), and what a missing query does.
     pub replay: Option<(PathBuf, ReplayMissingChoice)>,
-    pub reasoner: ReasonerChoice,
-    pub tagger: TaggerChoice,
-    pub noise: NoiseChoice,
-    /// The VLM client's configuration (used with `--reasoner openai`).
-    pub openai: OpenAiConfig,
-    /// The RAM client's configuration (used with `--tagger ram`).
-    pub ram: RamConfig,
+    /// The reasoner and tagger and their clients' configurations.
+    pub backends: BackendSettings,
     pub agent: AgentConfig,
-    pub oracle: OracleConfig,
     pub sim: SimConfig,
     pub seed: u64,
     pub concurrency: usize,
@@ -198,7 +197,7 @@ fn on_off(
     }
 }
 
-fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
+pub(crate) fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the config file {}", path.display()))?;
     toml::from_str(&text).with_context(|| format!("in the config file {}", path.display()))
@@ -207,7 +206,7 @@ fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
 /// The VLM client's configuration: the file's `[openai]` table, then the flags. Flags for a
 /// backend that is not selected are an error, not silently ignored.
 fn resolve_openai(
-    args: &EvalArgs,
+    args: &BackendArgs,
     file: &FileConfig,
     reasoner: ReasonerChoice,
 ) -> anyhow::Result<OpenAiConfig> {
@@ -254,7 +253,7 @@ fn resolve_openai(
 
 /// The RAM client's configuration: the file's `[ram]` table, then `--ram-url`.
 fn resolve_ram(
-    args: &EvalArgs,
+    args: &BackendArgs,
     file: &FileConfig,
     tagger: TaggerChoice,
 ) -> anyhow::Result<RamConfig> {
@@ -275,6 +274,137 @@ fn resolve_ram(
     Ok(c)
 }
 
+/// The reasoner and tagger chosen by the flags over the config file, with their clients'
+/// configurations (shared by `eval` and `serve`).
+#[derive(Debug, Clone)]
+pub(crate) struct BackendSettings {
+    /// The reasoner.
+    pub reasoner: ReasonerChoice,
+    /// The tagger (`none`: semantic grounding off).
+    pub tagger: TaggerChoice,
+    /// The VLM client's configuration (used with `--reasoner openai`).
+    pub openai: OpenAiConfig,
+    /// The RAM client's configuration (used with `--tagger ram`).
+    pub ram: RamConfig,
+    /// The oracles' noise model.
+    pub noise: NoiseChoice,
+    /// The oracles' configuration, seeded with the run seed.
+    pub oracle: OracleConfig,
+}
+
+/// A reasoner and, when semantic grounding is on, a tagger.
+pub(crate) type Backends = (Arc<dyn Reasoner>, Option<Arc<dyn Tagger>>);
+
+/// The oracles' configuration for a noise model and a seed, validated.
+fn oracle_config(noise: NoiseChoice, seed: u64) -> anyhow::Result<OracleConfig> {
+    let oracle = OracleConfig {
+        noise: match noise {
+            NoiseChoice::Default => OracleNoise::default(),
+            NoiseChoice::None => OracleNoise::none(),
+        },
+        ..OracleConfig::with_seed(seed)
+    };
+    oracle.validate().context("invalid oracle configuration")?;
+    Ok(oracle)
+}
+
+impl BackendSettings {
+    /// The flags over the file; a flag for a backend that is not selected is an error.
+    pub(crate) fn resolve(
+        args: &BackendArgs,
+        file: &FileConfig,
+        seed: Option<u64>,
+    ) -> anyhow::Result<Self> {
+        let reasoner = pick(args.reasoner, file.reasoner).unwrap_or(ReasonerChoice::Oracle);
+        // A VLM run tags with RAM unless told otherwise: privileged oracle tags next to a real
+        // model must be asked for.
+        let tagger = pick(args.tagger, file.tagger).unwrap_or(match reasoner {
+            ReasonerChoice::Oracle => TaggerChoice::Oracle,
+            ReasonerChoice::OpenAi => TaggerChoice::Ram,
+        });
+        let openai = resolve_openai(args, file, reasoner)?;
+        let ram = resolve_ram(args, file, tagger)?;
+        let noise = pick(args.oracle_noise, file.oracle_noise).unwrap_or(NoiseChoice::Default);
+        let oracle = oracle_config(noise, seed.unwrap_or(0))?;
+        Ok(Self { reasoner, tagger, openai, ram, noise, oracle })
+    }
+
+    /// The reasoner and (when `grounding` is on and a tagger is chosen) the tagger; the HTTP
+    /// clients are built once here and shared by every episode.
+    pub(crate) fn build(&self, grounding: bool) -> anyhow::Result<Backends> {
+        let reasoner: Arc<dyn Reasoner> = match self.reasoner {
+            ReasonerChoice::Oracle => Arc::new(OracleReasoner::new(self.oracle)?),
+            ReasonerChoice::OpenAi => Arc::new(
+                OpenAiReasoner::new(self.openai.clone()).context("setting up --reasoner openai")?,
+            ),
+        };
+        let tagger: Option<Arc<dyn Tagger>> = match self.tagger {
+            _ if !grounding => None,
+            TaggerChoice::Oracle => Some(Arc::new(OracleTagger::new(self.oracle)?)),
+            TaggerChoice::Ram => {
+                Some(Arc::new(RamTagger::new(self.ram.clone()).context("setting up --tagger ram")?))
+            }
+            TaggerChoice::None => None,
+        };
+        Ok((reasoner, tagger))
+    }
+}
+
+/// A `--config` file for `rememnav serve`: `eval`'s format, of which only the backend keys
+/// (and `seed`) apply; any other key is an error naming it.
+pub(crate) fn load_backend_file(path: &Path) -> anyhow::Result<FileConfig> {
+    let file = load_file(path)?;
+    if let Some(key) = file.eval_only_key() {
+        bail!(
+            "in the config file {}: `{key}` does not apply to rememnav serve (its keys: reasoner, \
+             tagger, vlm-url, vlm-model, api-key-env, structured-output, temperature, ram-url, \
+             oracle-noise, seed, [openai], [ram])",
+            path.display()
+        );
+    }
+    Ok(file)
+}
+
+impl FileConfig {
+    /// The first key set in the file that only `eval` reads.
+    fn eval_only_key(&self) -> Option<&'static str> {
+        let set = [
+            ("episodes", self.episodes.is_some()),
+            ("scene-dir", self.scene_dir.is_some()),
+            ("limit", self.limit.is_some()),
+            ("categories", self.categories.is_some()),
+            ("scenes", self.scenes.is_some()),
+            ("no-grounding", self.no_grounding.is_some()),
+            ("no-memory", self.no_memory.is_some()),
+            ("no-verification", self.no_verification.is_some()),
+            ("memory-capacity", self.memory_capacity.is_some()),
+            ("tau-theta-deg", self.tau_theta_deg.is_some()),
+            ("max-steps", self.max_steps.is_some()),
+            ("success-distance", self.success_distance.is_some()),
+            ("concurrency", self.concurrency.is_some()),
+            ("out", self.out.is_some()),
+            ("no-record", self.no_record.is_some()),
+            ("record", self.record.is_some()),
+            ("no-maps", self.no_maps.is_some()),
+            ("maps", self.maps.is_some()),
+            ("resolution", self.resolution.is_some()),
+            ("shard", self.shard.is_some()),
+            ("max-requests", self.max_requests.is_some()),
+            ("max-usd", self.max_usd.is_some()),
+            ("prices", self.prices.is_some()),
+            ("record-answers", self.record_answers.is_some()),
+            ("replay", self.replay.is_some()),
+            ("replay-missing", self.replay_missing.is_some()),
+        ];
+        set.iter().find(|(_, on)| *on).map(|(key, _)| *key)
+    }
+
+    /// The run seed the file sets.
+    pub(crate) fn seed(&self) -> Option<u64> {
+        self.seed
+    }
+}
+
 impl EvalSettings {
     /// Merges the flags over the config file and checks every value; errors name the flag
     /// (`--max-steps`, which is also the file's key `max-steps`).
@@ -284,15 +414,8 @@ impl EvalSettings {
             Some(path) => load_file(path)?,
             None => FileConfig::default(),
         };
-        let reasoner = pick(args.reasoner, file.reasoner).unwrap_or(ReasonerChoice::Oracle);
-        // A VLM run tags with RAM unless told otherwise: privileged oracle tags next to a real
-        // model must be asked for.
-        let tagger = pick(args.tagger, file.tagger).unwrap_or(match reasoner {
-            ReasonerChoice::Oracle => TaggerChoice::Oracle,
-            ReasonerChoice::OpenAi => TaggerChoice::Ram,
-        });
-        let openai = resolve_openai(args, &file, reasoner)?;
-        let ram = resolve_ram(args, &file, tagger)?;
+        let backends = BackendSettings::resolve(&args.backends, &file, pick(args.seed, file.seed))?;
+        let (reasoner, tagger) = (backends.reasoner, backends.tagger);
         let episodes =
             pick(args.episodes.clone(), file.episodes).unwrap_or_else(|| "builtin".into());
         let scene_dir = pick(args.scene_dir.clone(), file.scene_dir);
@@ -345,7 +468,6 @@ impl EvalSettings {
             }
         }
 
-        let noise = pick(args.oracle_noise, file.oracle_noise).unwrap_or(NoiseChoice::Default);
         let seed = pick(args.seed, file.seed).unwrap_or(0);
 
         let mut agent = AgentConfig::default();
@@ -386,19 +508,12 @@ impl EvalSettings {
                 .with_context(|| format!("--resolution {res:?}"))?;
         }
 
-        let oracle = OracleConfig {
-            noise: match noise {
-                NoiseChoice::Default => OracleNoise::default(),
-                NoiseChoice::None => OracleNoise::none(),
-            },
-            ..OracleConfig::with_seed(seed)
-        };
-        oracle.validate().context("invalid oracle configuration")?;
-
         let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
         let concurrency = pick(args.concurrency, file.concurrency).unwrap_or(match reasoner {
             ReasonerChoice::Oracle => cores,
-            ReasonerChoice::OpenAi => HTTP_DEFAULT_CONCURRENCY.min(openai.http.max_concurrency),
+            ReasonerChoice::OpenAi => {
+                HTTP_DEFAULT_CONCURRENCY.min(backends.openai.http.max_concurrency)
+            }
         });
         if concurrency == 0 || concurrency > 1024 {
             bail!("--concurrency expects 1 to 1024 episodes in flight, got {concurrency}");
@@ -431,7 +546,7 @@ impl EvalSettings {
             None => super::prices::PriceTable::builtin(),
         };
         let price = match reasoner {
-            ReasonerChoice::OpenAi => prices.price(&openai.model),
+            ReasonerChoice::OpenAi => prices.price(&backends.openai.model),
             ReasonerChoice::Oracle => None,
         };
         let max_usd = pick(args.max_usd, file.max_usd);
@@ -443,7 +558,7 @@ impl EvalSettings {
                 bail!(
                     "--max-usd needs a price for the model {:?}, which the price table (dated {}) \
                      does not have; add it to a --prices file",
-                    openai.model,
+                    backends.openai.model,
                     prices.date
                 );
             }
@@ -465,13 +580,8 @@ impl EvalSettings {
             price,
             record_answers,
             replay,
-            reasoner,
-            tagger,
-            noise,
-            openai,
-            ram,
+            backends,
             agent,
-            oracle,
             sim,
             seed,
             concurrency,
@@ -511,7 +621,7 @@ impl EvalSettings {
             }),
         };
         let categories: Vec<&str> = self.subset.categories.iter().map(|c| c.as_str()).collect();
-        let prompts = (self.reasoner == ReasonerChoice::OpenAi)
+        let prompts = (self.backends.reasoner == ReasonerChoice::OpenAi)
             .then(rememnav_agent::openai::prompts::template_hashes);
         let k = &self.sim.intrinsics;
         json!({
@@ -549,15 +659,15 @@ impl EvalSettings {
                 "set": episode_set,
             },
             "agent": self.agent,
-            "reasoner": { "choice": self.reasoner, "info": reasoner, "prompt_hashes": prompts },
+            "reasoner": { "choice": self.backends.reasoner, "info": reasoner, "prompt_hashes": prompts },
             "answers": {
                 "replay": self.replay.as_ref().map(|(dir, missing)| json!({
                     "dir": dir.display().to_string(),
                     "missing": missing,
                 })),
             },
-            "tagger": { "choice": self.tagger, "info": tagger },
-            "oracle": { "noise_model": self.noise, "config": self.oracle },
+            "tagger": { "choice": self.backends.tagger, "info": tagger },
+            "oracle": { "noise_model": self.backends.noise, "config": self.backends.oracle },
             "sim": {
                 "width": self.sim.intrinsics.width(),
                 "height": self.sim.intrinsics.height(),

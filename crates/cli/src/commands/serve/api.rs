@@ -1,0 +1,573 @@
+//! The wire types of the service (`openapi.json` describes them) and their checks: a request
+//! becomes an agent configuration or an [`Observation`], or an error naming the field.
+
+use std::sync::Arc;
+
+use rememnav_agent::{ActionMode, AgentConfig, AgentError, Fallback, StepRecord};
+use rememnav_geometry::{
+    Action, AgentPose, CameraIntrinsics, CameraMount, LazyRgbImage, Observation, Point3,
+    PrivilegedObservation, SemanticImage, ViewLabel, ViewObservation, habitat,
+};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use super::decode::{self, DepthEncoding, RgbFormat};
+use super::error::ApiError;
+
+/// Parses `body` as `T`; the error names the JSON path of the first bad field.
+pub(super) fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
+    let mut de = serde_json::Deserializer::from_slice(body);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| ApiError::json(&e))?;
+    de.end().map_err(|e| {
+        ApiError::new(axum::http::StatusCode::BAD_REQUEST, "invalid_json", e.to_string())
+    })?;
+    Ok(value)
+}
+
+/// `POST /v1/episodes`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CreateEpisode {
+    /// The target category in words (`bed`, `tv_monitor`).
+    pub target: String,
+    /// Seeds the backends' draws for this episode (the oracle's noise), as `rememnav eval`'s
+    /// per-episode seed does.
+    #[serde(default)]
+    pub episode_seed: u64,
+    /// Overrides of the agent configuration (`AgentConfig`'s fields, nested objects merged).
+    #[serde(default)]
+    pub config: Option<Map<String, Value>>,
+    /// Overrides of the camera.
+    #[serde(default)]
+    pub camera: Option<CameraSpec>,
+    /// Category of each instance id sent in `views[].semantics` (index 0: nothing); needed by
+    /// the oracle backends only.
+    #[serde(default)]
+    pub instance_categories: Option<Vec<String>>,
+    /// Record the episode to MCAP in the service's `--record-dir`.
+    #[serde(default)]
+    pub record: bool,
+    /// A name for the episode (recording metadata), e.g. the caller's episode id.
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+/// The camera shared by the six views.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CameraSpec {
+    /// Image width in pixels.
+    pub width_px: Option<u32>,
+    /// Image height in pixels.
+    pub height_px: Option<u32>,
+    /// Horizontal field of view in radians.
+    pub hfov_rad: Option<f64>,
+    /// Optical centre above the floor in metres.
+    pub height_m: Option<f64>,
+    /// Pitch of the optical axis in radians (negative looks down).
+    pub tilt_rad: Option<f64>,
+}
+
+/// Deep-merges `overrides` into `base` (objects key by key, anything else replaced).
+fn merge(base: &mut Value, overrides: &Map<String, Value>) {
+    if let Value::Object(map) = base {
+        for (key, value) in overrides {
+            match (map.get_mut(key), value) {
+                (Some(slot @ Value::Object(_)), Value::Object(inner)) => merge(slot, inner),
+                _ => {
+                    map.insert(key.clone(), value.clone());
+                }
+            }
+        }
+    }
+}
+
+impl CreateEpisode {
+    /// The agent configuration: `base` with the request's overrides, checked.
+    pub(super) fn agent_config(&self, base: &AgentConfig) -> Result<AgentConfig, ApiError> {
+        let Some(overrides) = &self.config else { return Ok(*base) };
+        let mut value = serde_json::to_value(base).map_err(|e| {
+            ApiError::new(axum::http::StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string())
+        })?;
+        merge(&mut value, overrides);
+        let config: AgentConfig = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            ApiError::field(format!("config.{path}"), e.inner().to_string())
+        })?;
+        config.validate().map_err(|e| match e {
+            AgentError::Config { field, expected, value } => ApiError::field(
+                format!("config.{field}"),
+                format!("expected {expected}, got {value}"),
+            ),
+            other => ApiError::field("config", other.to_string()),
+        })?;
+        Ok(config)
+    }
+
+    /// The camera: `base` with the request's overrides, checked.
+    pub(super) fn camera(
+        &self,
+        base: (CameraIntrinsics, CameraMount),
+        max_side_px: u32,
+    ) -> Result<(CameraIntrinsics, CameraMount), ApiError> {
+        let Some(spec) = &self.camera else { return Ok(base) };
+        let (intrinsics, mount) = base;
+        let width = spec.width_px.unwrap_or(intrinsics.width());
+        let height = spec.height_px.unwrap_or(intrinsics.height());
+        for (field, side) in [("camera.width_px", width), ("camera.height_px", height)] {
+            if side > max_side_px {
+                return Err(ApiError::field(
+                    field,
+                    format!("{side} px; the service accepts at most {max_side_px} px a side"),
+                )
+                .with(axum::http::StatusCode::PAYLOAD_TOO_LARGE, "image_too_large"));
+            }
+        }
+        let intrinsics =
+            CameraIntrinsics::new(width, height, spec.hfov_rad.unwrap_or(intrinsics.hfov_rad()))
+                .map_err(|e| ApiError::field("camera", e.to_string()))?;
+        let mount = CameraMount::new(
+            spec.height_m.unwrap_or(mount.height_m),
+            spec.tilt_rad.unwrap_or(mount.tilt_rad),
+        )
+        .map_err(|e| ApiError::field("camera", e.to_string()))?;
+        Ok((intrinsics, mount))
+    }
+
+    /// The target, trimmed; an empty or overlong one names the field.
+    pub(super) fn target(&self) -> Result<String, ApiError> {
+        let target = self.target.trim();
+        if target.is_empty() || target.len() > 64 || target.chars().any(char::is_control) {
+            return Err(ApiError::field(
+                "target",
+                format!(
+                    "expected a category name of 1 to 64 printable characters, got {:?}",
+                    self.target
+                ),
+            ));
+        }
+        Ok(target.to_owned())
+    }
+}
+
+/// `POST /v1/episodes` → 201.
+#[derive(Debug, Serialize)]
+pub(super) struct Created {
+    /// The id to use in the episode's URLs.
+    pub episode_id: String,
+    /// The target.
+    pub target: String,
+    /// The agent configuration in force.
+    pub config: AgentConfig,
+    /// The camera in force.
+    pub camera: CameraOut,
+    /// Whether the episode is recorded, and where.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+}
+
+/// The camera as the service uses it.
+#[derive(Debug, Serialize)]
+pub(super) struct CameraOut {
+    /// Image width in pixels.
+    pub width_px: u32,
+    /// Image height in pixels.
+    pub height_px: u32,
+    /// Horizontal field of view in radians.
+    pub hfov_rad: f64,
+    /// Optical centre above the floor in metres.
+    pub height_m: f64,
+    /// Pitch of the optical axis in radians.
+    pub tilt_rad: f64,
+}
+
+impl CameraOut {
+    pub(super) fn of(intrinsics: &CameraIntrinsics, mount: &CameraMount) -> Self {
+        Self {
+            width_px: intrinsics.width(),
+            height_px: intrinsics.height(),
+            hfov_rad: intrinsics.hfov_rad(),
+            height_m: mount.height_m,
+            tilt_rad: mount.tilt_rad,
+        }
+    }
+}
+
+/// The frame a pose is given in.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum Frame {
+    /// Ours: Z up, yaw counter-clockwise from +X (`x`, `y`, `z`, `yaw_rad`).
+    #[default]
+    Rememnav,
+    /// Habitat's: Y up, −Z forward (`position` [x, y, z], `rotation` [x, y, z, w]).
+    Habitat,
+}
+
+/// The agent's pose.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PoseSpec {
+    /// Which frame the other fields are in.
+    #[serde(default)]
+    pub frame: Frame,
+    /// Our frame: floor position and heading.
+    pub x: Option<f64>,
+    /// Our frame.
+    pub y: Option<f64>,
+    /// Our frame (the floor under the agent).
+    pub z: Option<f64>,
+    /// Our frame: heading, counter-clockwise from +X.
+    pub yaw_rad: Option<f64>,
+    /// Habitat frame: the agent's position.
+    pub position: Option<[f64; 3]>,
+    /// Habitat frame: the agent's rotation quaternion [x, y, z, w] (yaw about +Y only).
+    pub rotation: Option<[f64; 4]>,
+}
+
+impl PoseSpec {
+    fn pose(&self) -> Result<AgentPose, ApiError> {
+        let pose = match self.frame {
+            Frame::Rememnav => {
+                if self.position.is_some() || self.rotation.is_some() {
+                    return Err(ApiError::field(
+                        "pose",
+                        "position/rotation are the habitat frame's fields: send \"frame\": \
+                         \"habitat\", or x, y, z, yaw_rad",
+                    ));
+                }
+                let need = |name: &str, v: Option<f64>| {
+                    v.ok_or_else(|| {
+                        ApiError::field(format!("pose.{name}"), "missing (metres / radians)")
+                    })
+                };
+                let position =
+                    Point3::new(need("x", self.x)?, need("y", self.y)?, need("z", self.z)?);
+                AgentPose::new(position, need("yaw_rad", self.yaw_rad)?)
+            }
+            Frame::Habitat => {
+                if self.x.is_some()
+                    || self.y.is_some()
+                    || self.z.is_some()
+                    || self.yaw_rad.is_some()
+                {
+                    return Err(ApiError::field(
+                        "pose",
+                        "x, y, z, yaw_rad are our frame's fields; the habitat frame takes position \
+                         and rotation",
+                    ));
+                }
+                let position = self.position.ok_or_else(|| {
+                    ApiError::field("pose.position", "missing: [x, y, z] in metres")
+                })?;
+                let rotation = self.rotation.ok_or_else(|| {
+                    ApiError::field("pose.rotation", "missing: quaternion [x, y, z, w]")
+                })?;
+                if !position.iter().all(|c| c.is_finite()) {
+                    return Err(ApiError::field("pose.position", "must be finite"));
+                }
+                let yaw = habitat::yaw_from_habitat_rotation(rotation)
+                    .map_err(|e| ApiError::field("pose.rotation", e.to_string()))?;
+                AgentPose::new(habitat::world_from_habitat_position(position), yaw)
+            }
+        };
+        pose.map_err(|e| ApiError::field("pose", e.to_string()))
+    }
+}
+
+/// Colour of a view.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RgbSpec {
+    /// `png` or `jpeg`; guessed from the bytes when absent.
+    #[serde(default)]
+    pub format: Option<RgbFormat>,
+    /// Base64 (or a `data:` URL).
+    pub data: String,
+}
+
+/// Depth of a view.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct DepthSpec {
+    /// `f32le` (metres) or `png16_mm` (millimetres).
+    pub encoding: DepthEncoding,
+    /// Base64 (or a `data:` URL).
+    pub data: String,
+}
+
+/// One of the six views.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ViewSpec {
+    /// The view's angle in degrees: 30, 90, 150, 210, 270 or 330.
+    pub label: i64,
+    /// Colour.
+    pub rgb: RgbSpec,
+    /// Depth.
+    pub depth: DepthSpec,
+    /// Instance ids (base64 little-endian uint32; for the oracle backends only).
+    #[serde(default)]
+    pub semantics: Option<String>,
+}
+
+/// `POST /v1/episodes/{id}/step`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct StepRequest {
+    /// The step this request is for (0 first). Optional; when given, a repeat of the last step
+    /// returns its answer again (a safe retry) and any other mismatch is a 409.
+    #[serde(default)]
+    pub step: Option<u32>,
+    /// The agent's pose.
+    pub pose: PoseSpec,
+    /// The six views, in any order.
+    pub views: Vec<ViewSpec>,
+    /// Add the full step record (every query, candidate and fallback) to the answer.
+    #[serde(default)]
+    pub include_record: bool,
+}
+
+/// What an episode knows about its camera and semantics.
+pub(super) struct Expect<'a> {
+    pub intrinsics: &'a CameraIntrinsics,
+    pub mount: &'a CameraMount,
+    pub instance_categories: Option<&'a Arc<Vec<String>>>,
+    pub max_side_px: u32,
+}
+
+impl StepRequest {
+    /// The observation of step `step`.
+    pub(super) fn observation(
+        &self,
+        step: u32,
+        expect: &Expect<'_>,
+    ) -> Result<Observation, ApiError> {
+        let pose = self.pose.pose()?;
+        if self.views.len() != 6 {
+            return Err(ApiError::field(
+                "views",
+                format!(
+                    "expected the six views 30, 90, 150, 210, 270, 330; got {}",
+                    self.views.len()
+                ),
+            ));
+        }
+        let size = (expect.intrinsics.width(), expect.intrinsics.height());
+        let mut slots: [Option<(ViewObservation, Option<SemanticImage>)>; 6] = Default::default();
+        for (i, spec) in self.views.iter().enumerate() {
+            let field = format!("views[{i}]");
+            let view = ViewLabel::from_degrees(spec.label).map_err(|_| {
+                ApiError::field(
+                    format!("{field}.label"),
+                    format!("expected 30, 90, 150, 210, 270 or 330, got {}", spec.label),
+                )
+            })?;
+            if slots[view.index()].is_some() {
+                return Err(ApiError::field(
+                    format!("{field}.label"),
+                    format!("view {} appears twice", view.degrees()),
+                ));
+            }
+            let rgb = decode::rgb(
+                &format!("{field}.rgb"),
+                &spec.rgb.data,
+                spec.rgb.format,
+                size,
+                expect.max_side_px,
+            )?;
+            let depth = decode::depth(
+                &format!("{field}.depth"),
+                &spec.depth.data,
+                spec.depth.encoding,
+                size,
+                expect.max_side_px,
+            )?;
+            let semantics = match (&spec.semantics, expect.instance_categories) {
+                (None, _) => None,
+                (Some(_), None) => {
+                    return Err(ApiError::field(
+                        format!("{field}.semantics"),
+                        "instance ids need the episode's instance_categories (give them when \
+                         creating the episode)",
+                    ));
+                }
+                (Some(data), Some(categories)) => Some(decode::semantics(
+                    &format!("{field}.semantics"),
+                    data,
+                    size,
+                    categories.len(),
+                )?),
+            };
+            slots[view.index()] =
+                Some((ViewObservation { view, rgb: LazyRgbImage::ready(rgb), depth }, semantics));
+        }
+        let mut views = Vec::with_capacity(6);
+        let mut semantic = Vec::with_capacity(6);
+        for slot in slots {
+            // Six distinct valid labels fill the six slots.
+            let Some((view, s)) = slot else {
+                return Err(ApiError::field("views", "expected each of the six views once"));
+            };
+            views.push(view);
+            semantic.push(s);
+        }
+        let privileged = if semantic.iter().all(Option::is_some) {
+            let semantic: Vec<SemanticImage> = semantic.into_iter().flatten().collect();
+            match (<[SemanticImage; 6]>::try_from(semantic), expect.instance_categories) {
+                (Ok(semantic), Some(categories)) => Some(PrivilegedObservation {
+                    semantic,
+                    instance_categories: Arc::clone(categories),
+                }),
+                _ => None,
+            }
+        } else if semantic.iter().any(Option::is_some) {
+            return Err(ApiError::field(
+                "views",
+                "semantics must be sent for all six views or none",
+            ));
+        } else {
+            None
+        };
+        let views: [ViewObservation; 6] = views
+            .try_into()
+            .map_err(|_| ApiError::field("views", "expected each of the six views once"))?;
+        Ok(Observation {
+            step,
+            pose,
+            intrinsics: *expect.intrinsics,
+            mount: *expect.mount,
+            views,
+            privileged,
+        })
+    }
+}
+
+/// The action to execute.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "lowercase")]
+pub(super) enum ActionOut {
+    /// Turn by `theta_rad` (counter-clockwise, i.e. left, positive), then move `r_m` forward.
+    Move {
+        /// Distance in metres.
+        r_m: f64,
+        /// Turn in radians.
+        theta_rad: f64,
+    },
+    /// End the episode: the agent believes it is at the target.
+    Stop,
+}
+
+impl From<Action> for ActionOut {
+    fn from(action: Action) -> Self {
+        match action {
+            Action::Move(m) => Self::Move { r_m: m.r_m, theta_rad: m.theta_rad },
+            Action::Stop => Self::Stop,
+        }
+    }
+}
+
+/// What the step decided, in brief.
+#[derive(Debug, Serialize)]
+#[allow(clippy::struct_excessive_bools, reason = "the wire shape: one flag per decision")]
+pub(super) struct Decision {
+    /// The goal buffer's mean was within the stop distance (Eq. 15): the step stopped there.
+    pub stop_check: bool,
+    /// The navigate query's direction (degrees), after fallbacks.
+    pub initial_direction: Option<ViewLabel>,
+    /// The navigate answer claimed the target visible.
+    pub target_claimed: bool,
+    /// The claim survived verification (f̃, Eq. 9): the agent approaches.
+    pub target_verified: bool,
+    /// Whether the memory trigger hit (absent when it did not run).
+    pub trigger_hit: Option<bool>,
+    /// Whether the correction query ran.
+    pub corrected: bool,
+    /// The direction whose view produced the move (degrees).
+    pub final_direction: Option<ViewLabel>,
+    /// `explore` or `approach`.
+    pub mode: Option<ActionMode>,
+    /// Numbered candidates offered to the selection.
+    pub candidates: usize,
+    /// Fallbacks applied.
+    pub fallbacks: Vec<Fallback>,
+    /// Nodes in memory after the step.
+    pub memory_len: usize,
+    /// Goal estimates in the buffer after the step (world frame).
+    pub goal_estimates: usize,
+    /// The goal buffer's mean (world frame), when there is one.
+    pub goal_mean: Option<Point3>,
+    /// Model-server requests the step made (VLM and tagging, retries included).
+    pub model_requests: u64,
+    /// Milliseconds: `decode` (parsing and decoding the request), `decision` (the agent's
+    /// step, model time included), and the agent's modules.
+    pub timings_ms: serde_json::Map<String, Value>,
+}
+
+impl Decision {
+    pub(super) fn of(record: &StepRecord, decode_ms: f64) -> Self {
+        let mut timings_ms = serde_json::Map::new();
+        let ms = |s: f64| Value::from((s * 1e6).round() / 1e3);
+        timings_ms.insert("decode".into(), Value::from((decode_ms * 1e3).round() / 1e3));
+        timings_ms.insert("decision".into(), ms(record.timings.decision_s));
+        for (module, s) in record.timings.entries() {
+            if s > 0.0 {
+                timings_ms.insert(module.into(), ms(s));
+            }
+        }
+        let model_requests = record.query_usages().map(|(_, u)| u64::from(u.requests)).sum::<u64>()
+            + record.tag_usage.as_ref().map_or(0, |u| u64::from(u.requests));
+        Self {
+            stop_check: record.stop_check,
+            initial_direction: record.initial_direction,
+            target_claimed: record
+                .navigate
+                .as_ref()
+                .and_then(|q| q.answer.as_ref())
+                .is_some_and(|a| a.target_visible),
+            target_verified: record.verified_target,
+            trigger_hit: record.trigger.as_ref().map(|t| t.retrieved.is_some()),
+            corrected: record.correction.is_some(),
+            final_direction: record.final_direction,
+            mode: record.mode,
+            candidates: record.candidates.len(),
+            fallbacks: record.fallbacks.clone(),
+            memory_len: record.memory_len,
+            goal_estimates: record.goal_buffer.estimates.len(),
+            goal_mean: record.goal_buffer.mean,
+            model_requests,
+            timings_ms,
+        }
+    }
+}
+
+/// Why an episode is over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum End {
+    /// The agent answered STOP.
+    Stopped,
+    /// The agent used its `max_steps` steps.
+    StepLimit,
+}
+
+/// `POST /v1/episodes/{id}/step` → 200.
+#[derive(Debug, Serialize)]
+pub(super) struct StepReply {
+    /// The episode.
+    pub episode_id: String,
+    /// The step answered (0 first).
+    pub step: u32,
+    /// What to execute.
+    pub action: ActionOut,
+    /// Whether the episode is over (no further step is accepted).
+    pub done: bool,
+    /// Why, when it is over.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end: Option<End>,
+    /// The step in brief.
+    pub decision: Decision,
+    /// The full step record, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record: Option<Value>,
+}

@@ -1,0 +1,119 @@
+//! The service's errors: a status and a JSON body that names the code, the field and what was
+//! expected. No handler panics on a request, and none answers 500 for a bad one.
+
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use rememnav_agent::{AgentError, BackendError};
+use serde::Serialize;
+
+/// An error answer: `{"error": {"status", "code", "message", "field"?, "kind"?}}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub(super) struct ApiError {
+    /// HTTP status.
+    #[serde(skip)]
+    pub status: StatusCode,
+    /// Stable machine-readable code (`invalid_json`, `invalid_field`, `unknown_episode`, …).
+    pub code: &'static str,
+    /// What was wrong and what was expected, for a person.
+    pub message: String,
+    /// The JSON path of the offending field (`views[2].depth.data`), when one is to blame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// For a backend failure: `backend_transient` or `backend` (as `rememnav eval`'s
+    /// `error_kind`), and the query that failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kind: Option<&'static str>,
+    /// The query that failed (`navigate`, `tag`, …), for a backend failure.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub query: Option<String>,
+}
+
+impl ApiError {
+    /// An error without a field.
+    pub(super) fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> Self {
+        Self { status, code, message: message.into(), field: None, kind: None, query: None }
+    }
+
+    /// A 400 `invalid_field` naming `field`.
+    pub(super) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: Some(field.into()),
+            ..Self::new(StatusCode::BAD_REQUEST, "invalid_field", message)
+        }
+    }
+
+    /// The same error with another status and code (e.g. a size limit).
+    pub(super) fn with(mut self, status: StatusCode, code: &'static str) -> Self {
+        self.status = status;
+        self.code = code;
+        self
+    }
+
+    /// A body that is not the JSON the route expects; names the path serde got to.
+    pub(super) fn json(error: &serde_path_to_error::Error<serde_json::Error>) -> Self {
+        let path = error.path().to_string();
+        let inner = error.inner();
+        let code =
+            if inner.is_syntax() || inner.is_eof() { "invalid_json" } else { "invalid_field" };
+        Self {
+            field: (path != ".").then_some(path),
+            ..Self::new(StatusCode::BAD_REQUEST, code, inner.to_string())
+        }
+    }
+
+    /// An agent error of a step. A backend failure is 504 when trying again may help (timeouts,
+    /// 5xx and 429 after the retries) and 502 when the server refused or broke the contract; a
+    /// bad observation is 400; anything else is the agent's own failure, 500.
+    pub(super) fn agent(error: &AgentError) -> Self {
+        match error {
+            AgentError::Backend(backend) => Self::backend(backend),
+            AgentError::Observation { message, .. } => Self::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_observation",
+                format!("the observation does not fit the episode: {message}"),
+            ),
+            other => Self::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "agent_error",
+                format!("the decision step failed: {other}"),
+            ),
+        }
+    }
+
+    fn backend(error: &BackendError) -> Self {
+        let (status, kind) = if error.is_transient() {
+            (StatusCode::GATEWAY_TIMEOUT, "backend_transient")
+        } else {
+            (StatusCode::BAD_GATEWAY, "backend")
+        };
+        Self {
+            kind: Some(kind),
+            query: Some(error.query().to_string()),
+            ..Self::new(status, "backend_failed", error.to_string())
+        }
+    }
+}
+
+/// The wire shape.
+#[derive(Serialize)]
+struct Body<'a> {
+    error: &'a ApiError,
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let body = serde_json::to_vec(&Body { error: &self }).unwrap_or_else(|_| {
+            br#"{"error":{"code":"internal","message":"unserialisable error"}}"#.to_vec()
+        });
+        let mut response = (self.status, body).into_response();
+        response
+            .headers_mut()
+            .insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+        if self.status == StatusCode::UNAUTHORIZED {
+            response
+                .headers_mut()
+                .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+        }
+        response
+    }
+}

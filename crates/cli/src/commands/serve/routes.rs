@@ -1,0 +1,527 @@
+//! The routes, the authentication and metrics layer, and the handlers.
+//!
+//! A step's CPU work (parsing, base64 and image decoding, the decision step, encoding the
+//! answer) runs on a blocking thread that drives the agent's model calls with `block_on` on the
+//! service's runtime, as `rememnav eval` runs an episode: the runtime's workers stay free for
+//! connections and timers while episodes decode and decide.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{DefaultBodyLimit, MatchedPath, Path, Request, State};
+use axum::http::{HeaderValue, Method, StatusCode, header};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use rememnav_agent::recording::{EpisodeRecorder, RecordingMeta, RecordingOptions};
+use rememnav_agent::{Agent, AgentConfig, Reasoner, Tagger};
+use rememnav_geometry::{Action, CameraIntrinsics, CameraMount};
+use serde_json::{Value, json};
+
+use super::api::{
+    self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
+};
+use super::error::ApiError;
+use super::metrics::Metrics;
+use super::state::{Episode, Registry};
+
+/// The `OpenAPI` document (kept in the repository next to this crate's manifest).
+pub(super) const OPENAPI: &str = include_str!("../../../openapi.json");
+
+/// Everything the handlers share.
+pub(super) struct Service {
+    /// Live episodes.
+    pub registry: Registry,
+    /// Counters for `/metrics`.
+    pub metrics: Metrics,
+    /// The reasoner shared by every episode (one HTTP client and connection pool).
+    pub reasoner: Arc<dyn Reasoner>,
+    /// The tagger, when one is configured.
+    pub tagger: Option<Arc<dyn Tagger>>,
+    /// The agent configuration episodes start from.
+    pub agent: AgentConfig,
+    /// The camera episodes start from.
+    pub camera: (CameraIntrinsics, CameraMount),
+    /// The bearer token every request must carry, when set.
+    pub token: Option<String>,
+    /// Largest image side accepted.
+    pub max_image_side_px: u32,
+    /// Where recordings go, when they are allowed.
+    pub record_dir: Option<PathBuf>,
+    /// The service's settings (never secrets), for `/healthz` and recordings.
+    pub settings: Value,
+}
+
+/// The error code of an error answer, for the metrics layer.
+#[derive(Debug, Clone, Copy)]
+struct ErrorCode(&'static str);
+
+/// An `ApiError` as a response carrying its code for the metrics layer.
+fn error_response(error: ApiError) -> Response {
+    let code = error.code;
+    let mut response = error.into_response();
+    response.extensions_mut().insert(ErrorCode(code));
+    response
+}
+
+/// JSON bytes as a response.
+fn json_bytes(status: StatusCode, body: Vec<u8>) -> Response {
+    let mut response = (status, body).into_response();
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static("application/json"));
+    response
+}
+
+fn json_value(status: StatusCode, value: &impl serde::Serialize) -> Response {
+    match serde_json::to_vec(value) {
+        Ok(body) => json_bytes(status, body),
+        Err(e) => error_response(ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            format!("the answer is not serialisable: {e}"),
+        )),
+    }
+}
+
+/// The router with every route, the body limit and the auth/metrics layer.
+pub(super) fn router(service: Arc<Service>, max_body_bytes: usize) -> Router {
+    Router::new()
+        .route("/v1/episodes", post(create))
+        .route("/v1/episodes/{id}", get(show).delete(delete))
+        .route("/v1/episodes/{id}/step", post(step))
+        .route("/healthz", get(healthz))
+        .route("/metrics", get(metrics))
+        .route("/openapi.json", get(openapi))
+        .fallback(|| async {
+            error_response(ApiError::new(
+                StatusCode::NOT_FOUND,
+                "no_route",
+                "no such route (see /openapi.json)",
+            ))
+        })
+        .method_not_allowed_fallback(|method: Method| async move {
+            error_response(ApiError::new(
+                StatusCode::METHOD_NOT_ALLOWED,
+                "method_not_allowed",
+                format!("{method} is not allowed on this route (see /openapi.json)"),
+            ))
+        })
+        .layer(DefaultBodyLimit::max(max_body_bytes))
+        .layer(middleware::from_fn_with_state(Arc::clone(&service), guard))
+        .with_state(service)
+}
+
+/// Whether `a` equals `b`, in time independent of where they differ.
+fn same_secret(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+/// Authentication (when a token is set) and metrics, around every route.
+async fn guard(State(service): State<Arc<Service>>, request: Request, next: Next) -> Response {
+    let began = Instant::now();
+    let method = request.method().to_string();
+    let route = request
+        .extensions()
+        .get::<MatchedPath>()
+        .map_or_else(|| "unmatched".to_owned(), |p| p.as_str().to_owned());
+    let authorised = service.token.as_deref().is_none_or(|token| {
+        request
+            .headers()
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .is_some_and(|sent| same_secret(sent.trim().as_bytes(), token.as_bytes()))
+    });
+    let response = if authorised {
+        next.run(request).await
+    } else {
+        error_response(ApiError::new(
+            StatusCode::UNAUTHORIZED,
+            "unauthorized",
+            "this service needs `Authorization: Bearer <token>` (the token of its --token-env)",
+        ))
+    };
+    let status = response.status().as_u16();
+    service.metrics.request(&route, &method, status, began.elapsed().as_secs_f64());
+    if let Some(ErrorCode(code)) = response.extensions().get::<ErrorCode>() {
+        service.metrics.error(code);
+    }
+    response
+}
+
+/// A body the extractor could not read: too large (413) or broken.
+fn body_error(rejection: &BytesRejection) -> ApiError {
+    if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body_too_large",
+            "the request body exceeds the service's --max-body-mib",
+        )
+    } else {
+        ApiError::new(rejection.status(), "unreadable_body", rejection.body_text())
+    }
+}
+
+fn unknown(id: &str) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "unknown_episode",
+        format!("no episode {id:?} (never created, deleted, or dropped after the idle timeout)"),
+    )
+}
+
+fn busy(id: &str) -> ApiError {
+    ApiError::new(
+        StatusCode::CONFLICT,
+        "step_in_progress",
+        format!("a step of episode {id} is still running; send the next step after its answer"),
+    )
+}
+
+async fn create(
+    State(service): State<Arc<Service>>,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
+    match create_episode(&service, body) {
+        Ok(created) => {
+            service.metrics.created();
+            json_value(StatusCode::CREATED, &created)
+        }
+        Err(e) => error_response(e),
+    }
+}
+
+fn create_episode(
+    service: &Service,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Created, ApiError> {
+    let body = body.map_err(|e| body_error(&e))?;
+    let request: CreateEpisode = api::parse(&body)?;
+    let target = request.target()?;
+    let config = request.agent_config(&service.agent)?;
+    let (intrinsics, mount) = request.camera(service.camera, service.max_image_side_px)?;
+    let tagger = if config.modules.semantic_grounding {
+        Some(service.tagger.clone().ok_or_else(|| {
+            ApiError::field(
+                "config.modules.semantic_grounding",
+                "the service has no tagger (--tagger none): send false",
+            )
+        })?)
+    } else {
+        None
+    };
+    if let Some(categories) = &request.instance_categories
+        && categories.first().is_some_and(|c| !c.is_empty())
+    {
+        return Err(ApiError::field(
+            "instance_categories",
+            "entry 0 is instance id 0, which is nothing: it must be \"\"",
+        ));
+    }
+    let mut agent = Agent::new(config, Arc::clone(&service.reasoner), tagger)
+        .map_err(|e| ApiError::agent(&e).with(StatusCode::BAD_REQUEST, "invalid_field"))?;
+    agent
+        .reset(&target, request.episode_seed)
+        .map_err(|e| ApiError::field("target", e.to_string()))?;
+    let id = service.registry.fresh_id();
+    let (recorder, recording_path) = if request.record {
+        let dir = service.record_dir.as_ref().ok_or_else(|| {
+            ApiError::field(
+                "record",
+                "this service records nothing: start it with --record-dir DIR",
+            )
+        })?;
+        let path = dir.join(format!("{id}.mcap"));
+        let meta = RecordingMeta {
+            episode_id: id.clone(),
+            scene_id: request.name.clone().unwrap_or_else(|| "service".into()),
+            target: target.clone(),
+            reasoner: service.reasoner.info(),
+            tagger: agent.tagger().map(|t| t.info()),
+            config: json!({
+                "agent": config,
+                "camera": CameraOut::of(&intrinsics, &mount),
+                "service": service.settings,
+            }),
+        };
+        let recorder = std::fs::create_dir_all(dir)
+            .map_err(|e| e.to_string())
+            .and_then(|()| {
+                EpisodeRecorder::create(&path, &meta, RecordingOptions::default())
+                    .map_err(|e| e.to_string())
+            })
+            .map_err(|e| {
+                ApiError::new(
+                    StatusCode::INTERNAL_SERVER_ERROR,
+                    "recording_failed",
+                    format!("cannot record to {}: {e}", path.display()),
+                )
+            })?;
+        (Some(recorder), Some(path))
+    } else {
+        (None, None)
+    };
+    let created = Created {
+        episode_id: id.clone(),
+        target,
+        config,
+        camera: CameraOut::of(&intrinsics, &mount),
+        recording: recording_path.as_ref().map(|p| p.display().to_string()),
+    };
+    let episode = Episode {
+        agent,
+        intrinsics,
+        mount,
+        instance_categories: request.instance_categories.map(Arc::new),
+        steps: 0,
+        end: None,
+        last_reply: None,
+        recorder,
+        recording_path,
+    };
+    service.registry.insert(id, episode).map_err(|full| {
+        ApiError::new(
+            StatusCode::TOO_MANY_REQUESTS,
+            "too_many_episodes",
+            format!(
+                "{} episodes are alive, the service's --max-episodes; delete finished ones",
+                full.max_episodes
+            ),
+        )
+    })?;
+    Ok(created)
+}
+
+async fn step(
+    State(service): State<Arc<Service>>,
+    Path(id): Path<String>,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
+    let body = match body {
+        Ok(body) => body,
+        Err(e) => return error_response(body_error(&e)),
+    };
+    let Some(slot) = service.registry.get(&id) else { return error_response(unknown(&id)) };
+    let Ok(guard) = Arc::clone(&slot.episode).try_lock_owned() else {
+        return error_response(busy(&id));
+    };
+    let handle = tokio::runtime::Handle::current();
+    let shared = Arc::clone(&service);
+    let task = tokio::task::spawn_blocking(move || {
+        let mut guard = guard;
+        run_step(&shared, &handle, &mut guard, &id, &body)
+    });
+    let result = task.await;
+    slot.touch();
+    match result {
+        Ok(Ok(bytes)) => json_bytes(StatusCode::OK, bytes),
+        Ok(Err(e)) => error_response(e),
+        Err(e) => error_response(ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            format!("the step task failed: {e}"),
+        )),
+    }
+}
+
+/// One step of `episode`: parse, check, decode, decide, record; the answer's bytes.
+fn run_step(
+    service: &Service,
+    runtime: &tokio::runtime::Handle,
+    episode: &mut Episode,
+    id: &str,
+    body: &[u8],
+) -> Result<Vec<u8>, ApiError> {
+    let began = Instant::now();
+    let request: StepRequest = api::parse(body)?;
+    if let (Some(asked), Some((last, bytes))) = (request.step, &episode.last_reply)
+        && asked == *last
+    {
+        // A retry of the step just answered (the answer was lost): the same answer again.
+        return Ok(bytes.clone());
+    }
+    if let Some(end) = episode.end {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            "episode_over",
+            format!(
+                "episode {id} is over ({}) after {} steps; create a new one",
+                match end {
+                    End::Stopped => "the agent stopped",
+                    End::StepLimit => "the step limit",
+                },
+                episode.steps
+            ),
+        ));
+    }
+    if let Some(asked) = request.step
+        && asked != episode.steps
+    {
+        return Err(ApiError {
+            field: Some("step".into()),
+            ..ApiError::new(
+                StatusCode::CONFLICT,
+                "step_mismatch",
+                format!(
+                    "this request is for step {asked}; episode {id} expects step {}",
+                    episode.steps
+                ),
+            )
+        });
+    }
+    let expect = Expect {
+        intrinsics: &episode.intrinsics,
+        mount: &episode.mount,
+        instance_categories: episode.instance_categories.as_ref(),
+        max_side_px: service.max_image_side_px,
+    };
+    let observation = request.observation(episode.steps, &expect)?;
+    let decode_s = began.elapsed().as_secs_f64();
+    let mut record =
+        runtime.block_on(episode.agent.step(&observation)).map_err(|e| ApiError::agent(&e))?;
+    let step = episode.steps;
+    episode.steps += 1;
+    episode.end = if record.action == Action::Stop {
+        Some(End::Stopped)
+    } else if episode.steps >= episode.agent.config().max_steps {
+        Some(End::StepLimit)
+    } else {
+        None
+    };
+    if let Some(recorder) = &mut episode.recorder
+        && let Err(err) = recorder.record_step(&observation, &record)
+    {
+        tracing::warn!("{id}: recording dropped: {err}");
+        episode.recorder = None;
+    }
+    if let Some(end) = episode.end {
+        episode.finish_recording(
+            id,
+            match end {
+                End::Stopped => "stopped",
+                End::StepLimit => "step_limit",
+            },
+        );
+    }
+    record.drop_images();
+    service.metrics.step(&record, decode_s);
+    let reply = StepReply {
+        episode_id: id.to_owned(),
+        step,
+        action: record.action.into(),
+        done: episode.end.is_some(),
+        end: episode.end,
+        decision: Decision::of(&record, decode_s * 1e3),
+        record: if request.include_record { serde_json::to_value(&record).ok() } else { None },
+    };
+    let bytes = serde_json::to_vec(&reply).map_err(|e| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            format!("the answer is not serialisable: {e}"),
+        )
+    })?;
+    episode.last_reply = Some((step, bytes.clone()));
+    Ok(bytes)
+}
+
+async fn show(State(service): State<Arc<Service>>, Path(id): Path<String>) -> Response {
+    let Some(slot) = service.registry.get(&id) else { return error_response(unknown(&id)) };
+    let Ok(episode) = slot.episode.try_lock() else {
+        return json_value(StatusCode::OK, &json!({"episode_id": id, "busy": true}));
+    };
+    let memory = episode.agent.memory();
+    let goals = episode.agent.goal_buffer();
+    json_value(
+        StatusCode::OK,
+        &json!({
+            "episode_id": id,
+            "busy": false,
+            "target": episode.agent.target(),
+            "steps": episode.steps,
+            "done": episode.end.is_some(),
+            "end": episode.end,
+            "config": episode.agent.config(),
+            "camera": CameraOut::of(&episode.intrinsics, &episode.mount),
+            "memory": {
+                "capacity": memory.capacity(),
+                "len": memory.len(),
+                "nodes": memory.iter().collect::<Vec<_>>(),
+            },
+            "goal_buffer": {
+                "estimates": goals.estimates(),
+                "mean": goals.mean(),
+            },
+            "recording": episode.recording_path.as_ref().map(|p| p.display().to_string()),
+        }),
+    )
+}
+
+async fn delete(State(service): State<Arc<Service>>, Path(id): Path<String>) -> Response {
+    let Some(slot) = service.registry.get(&id) else { return error_response(unknown(&id)) };
+    let Ok(mut episode) = slot.episode.try_lock() else { return error_response(busy(&id)) };
+    service.registry.remove(&id);
+    episode.finish_recording(&id, "deleted");
+    json_value(StatusCode::OK, &json!({"episode_id": id, "deleted": true, "steps": episode.steps}))
+}
+
+async fn healthz(State(service): State<Arc<Service>>) -> Response {
+    json_value(
+        StatusCode::OK,
+        &json!({
+            "status": "ok",
+            "version": env!("CARGO_PKG_VERSION"),
+            "episodes": service.registry.len(),
+            "reasoner": service.reasoner.info().kind,
+            "tagger": service.tagger.as_ref().map(|t| t.info().kind),
+        }),
+    )
+}
+
+async fn metrics(State(service): State<Arc<Service>>) -> Response {
+    let mut response = service.metrics.render(service.registry.len()).into_response();
+    response.headers_mut().insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+    );
+    response
+}
+
+async fn openapi() -> Response {
+    json_bytes(StatusCode::OK, OPENAPI.as_bytes().to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn secrets_compare_by_content_and_length() {
+        assert!(same_secret(b"s3cret", b"s3cret"));
+        assert!(!same_secret(b"s3cret", b"s3cres"));
+        assert!(!same_secret(b"s3cret", b"s3cret!"));
+        assert!(!same_secret(b"", b"x"));
+    }
+
+    #[test]
+    fn the_openapi_document_is_json_and_names_every_route() {
+        let doc: Value = serde_json::from_str(OPENAPI).unwrap();
+        assert_eq!(doc["openapi"].as_str().map(|v| &v[..2]), Some("3."));
+        for (path, method) in [
+            ("/v1/episodes", "post"),
+            ("/v1/episodes/{id}", "get"),
+            ("/v1/episodes/{id}", "delete"),
+            ("/v1/episodes/{id}/step", "post"),
+            ("/healthz", "get"),
+            ("/metrics", "get"),
+            ("/openapi.json", "get"),
+        ] {
+            assert!(doc["paths"][path][method].is_object(), "{method} {path} missing");
+        }
+    }
+}
