@@ -110,7 +110,8 @@ impl CreateEpisode {
         base: (CameraIntrinsics, CameraMount),
         max_side_px: u32,
     ) -> Result<(CameraIntrinsics, CameraMount), ApiError> {
-        let Some(spec) = &self.camera else { return Ok(base) };
+        let default = CameraSpec::default();
+        let spec = self.camera.as_ref().unwrap_or(&default);
         let (intrinsics, mount) = base;
         let width = spec.width_px.unwrap_or(intrinsics.width());
         let height = spec.height_px.unwrap_or(intrinsics.height());

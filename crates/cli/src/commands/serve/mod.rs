@@ -20,7 +20,7 @@ use rememnav_sim::SimConfig;
 use serde_json::json;
 
 use super::eval::{BackendSettings, load_backend_file, print_stdout};
-use crate::cli::{ServeArgs, TaggerChoice};
+use crate::cli::{ReasonerChoice, ServeArgs, TaggerChoice};
 
 /// Runs the service until SIGTERM or Ctrl-C.
 pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
@@ -77,6 +77,8 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         token,
         max_image_side_px: args.max_image_side,
         record_dir: args.record_dir.clone(),
+        needs_semantics: backends.reasoner == ReasonerChoice::Oracle
+            || backends.tagger == TaggerChoice::Oracle,
         settings,
     });
     let runtime = tokio::runtime::Builder::new_multi_thread()

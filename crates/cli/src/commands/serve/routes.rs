@@ -52,6 +52,8 @@ pub(super) struct Service {
     pub max_image_side_px: u32,
     /// Where recordings go, when they are allowed.
     pub record_dir: Option<PathBuf>,
+    /// An oracle backend answers from the privileged channel, so steps must send semantics.
+    pub needs_semantics: bool,
     /// The service's settings (never secrets), for `/healthz` and recordings.
     pub settings: Value,
 }
@@ -381,6 +383,13 @@ fn run_step(
         max_side_px: service.max_image_side_px,
     };
     let observation = request.observation(episode.steps, &expect)?;
+    if service.needs_semantics && observation.privileged.is_none() {
+        return Err(ApiError::field(
+            "views[0].semantics",
+            "this service runs an oracle backend, which answers from the instance ids: send \
+             `semantics` with every view (and instance_categories when creating the episode)",
+        ));
+    }
     let decode_s = began.elapsed().as_secs_f64();
     let mut record =
         runtime.block_on(episode.agent.step(&observation)).map_err(|e| ApiError::agent(&e))?;
