@@ -65,7 +65,7 @@ impl Server {
 
     fn raw(&self, method: &str, path: &str, body: &[u8], token: Option<&str>) -> (u16, Vec<u8>) {
         let mut stream = TcpStream::connect(&self.addr).unwrap();
-        stream.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+        stream.set_read_timeout(Some(Duration::from_mins(1))).unwrap();
         let auth = token.map(|t| format!("authorization: Bearer {t}\r\n")).unwrap_or_default();
         let head = format!(
             "{method} {path} HTTP/1.1\r\nhost: {}\r\nconnection: close\r\ncontent-type: application/json\r\n{auth}content-length: {}\r\n\r\n",
@@ -336,7 +336,11 @@ fn a_retried_step_gets_the_same_answer_and_a_skipped_one_is_refused() {
     );
 }
 
+/// A bad request: method, path, body, expected status, code and field.
+type Case<'a> = (&'a str, &'a str, Value, u16, &'a str, Option<&'a str>);
+
 #[test]
+#[allow(clippy::too_many_lines, reason = "one table of bad requests")]
 fn bad_requests_get_4xx_with_the_field_named() {
     let server = Server::start(
         &["--max-body-mib", "2", "--max-image-side", "200", "--max-episodes", "3"],
@@ -359,7 +363,7 @@ fn bad_requests_get_4xx_with_the_field_named() {
         f(&mut b);
         b
     };
-    let cases: Vec<(&str, &str, Value, u16, &str, Option<&str>)> = vec![
+    let cases: Vec<Case<'_>> = vec![
         ("POST", "/v1/episodes", json!({}), 400, "invalid_field", None),
         ("POST", "/v1/episodes", json!({"target": ""}), 400, "invalid_field", Some("target")),
         ("POST", "/v1/episodes", json!({"target": "bed", "colour": 1}), 400, "invalid_field", None),
@@ -663,7 +667,7 @@ fn concurrent_episodes_run_in_parallel_and_a_second_step_of_one_is_refused() {
     // Each step makes at least a tag round (six views in parallel) and two chat calls in turn,
     // ≥ 900 ms alone; four in parallel take about that, not four times it.
     let elapsed = begun.elapsed();
-    assert!(elapsed < Duration::from_millis(3000), "4 parallel steps took {elapsed:?}");
+    assert!(elapsed < Duration::from_secs(3), "4 parallel steps took {elapsed:?}");
     assert!(seen.chat.load(Ordering::SeqCst) >= 8);
 }
 
