@@ -3,6 +3,7 @@
 #![allow(dead_code, missing_docs, reason = "shared by test binaries, each uses a different part")]
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
+pub(crate) mod service;
 pub(crate) mod stand_in;
 
 use std::path::Path;

@@ -1,6 +1,7 @@
 //! The wire types of the service (`openapi.json` describes them) and their checks: a request
 //! becomes an agent configuration or an [`Observation`], or an error naming the field.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use rememnav_agent::{ActionMode, AgentConfig, AgentError, Fallback, StepRecord};
@@ -14,8 +15,9 @@ use serde_json::{Map, Value};
 use super::decode::{self, DepthEncoding, RgbFormat};
 use super::error::ApiError;
 
-/// Parses `body` as `T`; the error names the JSON path of the first bad field.
-pub(super) fn parse<T: serde::de::DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
+/// Parses `body` as `T` (which may borrow from it); the error names the JSON path of the first
+/// bad field.
+pub(super) fn parse<'a, T: Deserialize<'a>>(body: &'a [u8]) -> Result<T, ApiError> {
     let mut de = serde_json::Deserializer::from_slice(body);
     let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| ApiError::json(&e))?;
     de.end().map_err(|e| {
@@ -276,46 +278,51 @@ impl PoseSpec {
     }
 }
 
-/// Colour of a view.
+/// Colour of a view. The base64 fields borrow from the request body (they hold no JSON
+/// escapes), so megabytes of image data are not copied before decoding.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct RgbSpec {
+pub(super) struct RgbSpec<'a> {
     /// `png` or `jpeg`; guessed from the bytes when absent.
     #[serde(default)]
     pub format: Option<RgbFormat>,
     /// Base64 (or a `data:` URL).
-    pub data: String,
+    #[serde(borrow)]
+    pub data: Cow<'a, str>,
 }
 
 /// Depth of a view.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct DepthSpec {
+pub(super) struct DepthSpec<'a> {
     /// `f32le` (metres) or `png16_mm` (millimetres).
     pub encoding: DepthEncoding,
     /// Base64 (or a `data:` URL).
-    pub data: String,
+    #[serde(borrow)]
+    pub data: Cow<'a, str>,
 }
 
 /// One of the six views.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct ViewSpec {
+pub(super) struct ViewSpec<'a> {
     /// The view's angle in degrees: 30, 90, 150, 210, 270 or 330.
     pub label: i64,
     /// Colour.
-    pub rgb: RgbSpec,
+    #[serde(borrow)]
+    pub rgb: RgbSpec<'a>,
     /// Depth.
-    pub depth: DepthSpec,
+    #[serde(borrow)]
+    pub depth: DepthSpec<'a>,
     /// Instance ids (base64 little-endian uint32; for the oracle backends only).
-    #[serde(default)]
-    pub semantics: Option<String>,
+    #[serde(default, borrow)]
+    pub semantics: Option<Cow<'a, str>>,
 }
 
 /// `POST /v1/episodes/{id}/step`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct StepRequest {
+pub(super) struct StepRequest<'a> {
     /// The step this request is for (0 first). Optional; when given, a repeat of the last step
     /// returns its answer again (a safe retry) and any other mismatch is a 409.
     #[serde(default)]
@@ -323,7 +330,8 @@ pub(super) struct StepRequest {
     /// The agent's pose.
     pub pose: PoseSpec,
     /// The six views, in any order.
-    pub views: Vec<ViewSpec>,
+    #[serde(borrow)]
+    pub views: Vec<ViewSpec<'a>>,
     /// Add the full step record (every query, candidate and fallback) to the answer.
     #[serde(default)]
     pub include_record: bool,
@@ -337,7 +345,7 @@ pub(super) struct Expect<'a> {
     pub max_side_px: u32,
 }
 
-impl StepRequest {
+impl StepRequest<'_> {
     /// The observation of step `step`.
     pub(super) fn observation(
         &self,
@@ -355,53 +363,49 @@ impl StepRequest {
             ));
         }
         let size = (expect.intrinsics.width(), expect.intrinsics.height());
-        let mut slots: [Option<(ViewObservation, Option<SemanticImage>)>; 6] = Default::default();
+        // Labels first (cheap), then the six views decoded in parallel; the first error in
+        // request order is the one reported, whatever the threads' timing.
+        let mut order: [Option<usize>; 6] = [None; 6];
         for (i, spec) in self.views.iter().enumerate() {
-            let field = format!("views[{i}]");
             let view = ViewLabel::from_degrees(spec.label).map_err(|_| {
                 ApiError::field(
-                    format!("{field}.label"),
+                    format!("views[{i}].label"),
                     format!("expected 30, 90, 150, 210, 270 or 330, got {}", spec.label),
                 )
             })?;
-            if slots[view.index()].is_some() {
+            if order[view.index()].replace(i).is_some() {
                 return Err(ApiError::field(
-                    format!("{field}.label"),
+                    format!("views[{i}].label"),
                     format!("view {} appears twice", view.degrees()),
                 ));
             }
-            let rgb = decode::rgb(
-                &format!("{field}.rgb"),
-                &spec.rgb.data,
-                spec.rgb.format,
-                size,
-                expect.max_side_px,
-            )?;
-            let depth = decode::depth(
-                &format!("{field}.depth"),
-                &spec.depth.data,
-                spec.depth.encoding,
-                size,
-                expect.max_side_px,
-            )?;
-            let semantics = match (&spec.semantics, expect.instance_categories) {
-                (None, _) => None,
-                (Some(_), None) => {
-                    return Err(ApiError::field(
-                        format!("{field}.semantics"),
-                        "instance ids need the episode's instance_categories (give them when \
-                         creating the episode)",
-                    ));
-                }
-                (Some(data), Some(categories)) => Some(decode::semantics(
-                    &format!("{field}.semantics"),
-                    data,
-                    size,
-                    categories.len(),
-                )?),
-            };
-            slots[view.index()] =
-                Some((ViewObservation { view, rgb: LazyRgbImage::ready(rgb), depth }, semantics));
+        }
+        let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> =
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = self
+                    .views
+                    .iter()
+                    .enumerate()
+                    .map(|(i, spec)| scope.spawn(move || decode_view(i, spec, size, expect)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| {
+                        h.join().unwrap_or_else(|_| {
+                            Err(ApiError::new(
+                                axum::http::StatusCode::INTERNAL_SERVER_ERROR,
+                                "internal",
+                                "decoding a view failed",
+                            ))
+                        })
+                    })
+                    .collect()
+            });
+        let mut decoded: Vec<Option<(ViewObservation, Option<SemanticImage>)>> =
+            decoded.into_iter().map(|r| r.map(Some)).collect::<Result<_, _>>()?;
+        let mut slots: [Option<(ViewObservation, Option<SemanticImage>)>; 6] = Default::default();
+        for (slot, index) in slots.iter_mut().zip(order) {
+            *slot = index.and_then(|i| decoded[i].take());
         }
         let mut views = Vec::with_capacity(6);
         let mut semantic = Vec::with_capacity(6);
@@ -442,6 +446,46 @@ impl StepRequest {
             privileged,
         })
     }
+}
+
+/// View `i` of a request, decoded and checked against the episode's camera and semantics.
+fn decode_view(
+    i: usize,
+    spec: &ViewSpec<'_>,
+    size: (u32, u32),
+    expect: &Expect<'_>,
+) -> Result<(ViewObservation, Option<SemanticImage>), ApiError> {
+    let field = format!("views[{i}]");
+    let view = ViewLabel::from_degrees(spec.label)
+        .map_err(|e| ApiError::field(format!("{field}.label"), e.to_string()))?;
+    let rgb = decode::rgb(
+        &format!("{field}.rgb"),
+        &spec.rgb.data,
+        spec.rgb.format,
+        size,
+        expect.max_side_px,
+    )?;
+    let depth = decode::depth(
+        &format!("{field}.depth"),
+        &spec.depth.data,
+        spec.depth.encoding,
+        size,
+        expect.max_side_px,
+    )?;
+    let semantics = match (&spec.semantics, expect.instance_categories) {
+        (None, _) => None,
+        (Some(_), None) => {
+            return Err(ApiError::field(
+                format!("{field}.semantics"),
+                "instance ids need the episode's instance_categories (give them when creating \
+                 the episode)",
+            ));
+        }
+        (Some(data), Some(categories)) => {
+            Some(decode::semantics(&format!("{field}.semantics"), data, size, categories.len())?)
+        }
+    };
+    Ok((ViewObservation { view, rgb: LazyRgbImage::ready(rgb), depth }, semantics))
 }
 
 /// The action to execute.

@@ -1,0 +1,218 @@
+//! `rememnav serve`'s overhead and concurrency (`cargo bench -p rememnav --bench serve`).
+//!
+//! The release binary runs on a free loopback port; this process is the client, on the same
+//! cores. Step bodies are encoded once before timing (the client's own encoding is not the
+//! service's cost).
+//!
+//! (a) Service overhead per step, no model time: the oracle reasoner and tagger (no HTTP), six
+//!     640×480 views (colour as PNG or JPEG q90, depth as float32 or 16-bit PNG millimetres,
+//!     instance ids as uint32), one episode
+//!     stepped in turn. Printed: the end-to-end request time (median of 60, after 5 warm-up
+//!     steps; it includes loopback HTTP), and its parts from the answers' `timings_ms`:
+//!     `decode` (JSON, base64, six images) and `decision` (the agent's step).
+//! (b) Concurrency: the VLM reasoner against a stand-in chat server answering every request
+//!     after 200 ms (`--tagger none`: two VLM calls per step), JPEG colour and 16-bit PNG depth
+//!     (what a robot sends). The step rate of 64
+//!     episodes stepped at once (one client thread each, 6 steps) against 64 × the rate of one.
+//!     On a machine with few cores this is CPU-bound: each step JPEG-encodes the panorama and a
+//!     view for the VLM and decodes six images; the CPU time per step is printed.
+
+#![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs, reason = "benchmark")]
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use base64::Engine;
+use common::service::Server;
+use rememnav_geometry::Environment;
+use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment, builtin};
+use serde_json::{Value, json};
+
+fn b64(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+/// The first observation of the first built-in episode (640×480) as a step body, and the
+/// episode's target and instance categories.
+fn first_step(jpeg: bool, png_depth: bool, semantics: bool) -> (Value, String, Vec<String>) {
+    let seed = builtin::SCENE_SEEDS[0];
+    let scene = Arc::new(builtin::scene(seed).unwrap());
+    let mut config = builtin::episode_config();
+    config.per_scene = 1;
+    let eps = rememnav_sim::generate_episodes(&builtin::scene_id(seed), &scene, &config).unwrap();
+    let sim = SimConfig::default();
+    let runtime = Arc::new(SceneRuntime::new(scene, &sim).unwrap());
+    let episode = eps.episodes[0].clone();
+    let goals = eps.goals[&episode.object_category].clone();
+    let mut env = SimEnvironment::new(runtime, sim, episode.clone(), &goals).unwrap();
+    let obs = env.reset().unwrap();
+    let p = obs.privileged.as_ref().unwrap();
+    let views: Vec<Value> = obs
+        .views
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let rgb = v.rgb.get();
+            let img = image::RgbImage::from_raw(
+                rgb.width(),
+                rgb.height(),
+                rgb.as_slice().as_flattened().to_vec(),
+            )
+            .unwrap();
+            let mut encoded = Vec::new();
+            let mut cursor = std::io::Cursor::new(&mut encoded);
+            if jpeg {
+                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut cursor, 90)
+                    .encode_image(&img)
+                    .unwrap();
+            } else {
+                img.write_to(&mut cursor, image::ImageFormat::Png).unwrap();
+            }
+            let depth = if png_depth {
+                let mm: Vec<u16> =
+                    v.depth.as_slice().iter().map(|d| (d * 1000.0).round() as u16).collect();
+                let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
+                    rgb.width(),
+                    rgb.height(),
+                    mm,
+                )
+                .unwrap();
+                let mut png = Vec::new();
+                img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+                json!({"encoding": "png16_mm", "data": b64(&png)})
+            } else {
+                let f: Vec<u8> = v.depth.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
+                json!({"encoding": "f32le", "data": b64(&f)})
+            };
+            let mut view = json!({
+                "label": v.view.degrees(),
+                "rgb": {"format": if jpeg { "jpeg" } else { "png" }, "data": b64(&encoded)},
+                "depth": depth,
+            });
+            if semantics {
+                let ids: Vec<u8> =
+                    p.semantic[i].as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
+                view["semantics"] = json!(b64(&ids));
+            }
+            view
+        })
+        .collect();
+    let pose = obs.pose;
+    let body = json!({
+        "pose": {"x": pose.position.x, "y": pose.position.y, "z": pose.position.z, "yaw_rad": pose.yaw_rad},
+        "views": views,
+    });
+    (body, episode.object_category.as_str().to_owned(), p.instance_categories.as_ref().clone())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// CPU seconds of process `pid` (user + system) from `/proc/<pid>/stat`; 0 where there is none.
+fn cpu_seconds(pid: u32) -> f64 {
+    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else { return 0.0 };
+    let Some((_, rest)) = stat.rsplit_once(')') else { return 0.0 };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// Creates an episode; returns its step path.
+fn create(server: &Server, target: &str, categories: Option<&[String]>) -> String {
+    let mut body = json!({"target": target, "config": {"max_steps": 100_000}});
+    if let Some(c) = categories {
+        body["instance_categories"] = json!(c);
+    }
+    let (status, created) = server.call("POST", "/v1/episodes", Some(&body), None);
+    assert_eq!(status, 201, "{created}");
+    format!("/v1/episodes/{}/step", created["episode_id"].as_str().unwrap())
+}
+
+fn overhead(server: &Server, body: &[u8], target: &str, categories: &[String]) -> (f64, f64, f64) {
+    let mut path = create(server, target, Some(categories));
+    let (mut total, mut decode, mut decision) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..65 {
+        let begun = Instant::now();
+        let (status, reply) = server.raw("POST", &path, body, None);
+        let ms = begun.elapsed().as_secs_f64() * 1e3;
+        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
+        let reply: Value = serde_json::from_slice(&reply).unwrap();
+        if i >= 5 {
+            total.push(ms);
+            decode.push(reply["decision"]["timings_ms"]["decode"].as_f64().unwrap());
+            decision.push(reply["decision"]["timings_ms"]["decision"].as_f64().unwrap());
+        }
+        if reply["done"].as_bool().unwrap() {
+            path = create(server, target, Some(categories));
+        }
+    }
+    (median(total), median(decode), median(decision))
+}
+
+fn main() {
+    // (a)
+    let server = Server::start(&[], &[]);
+    for (jpeg, png_depth) in [(false, false), (true, false), (true, true)] {
+        let (body, target, categories) = first_step(jpeg, png_depth, true);
+        let body = body.to_string().into_bytes();
+        let (total, decode, decision) = overhead(&server, &body, &target, &categories);
+        println!(
+            "(a) service overhead per step, oracle, six 640×480 views ({} colour, {} depth, {:.1} MB body): \
+             median {total:.1} ms end to end (limit 20 ms) = decode {decode:.1} ms + decision \
+             {decision:.1} ms + HTTP and the answer",
+            if jpeg { "JPEG" } else { "PNG" },
+            if png_depth { "16-bit PNG" } else { "float32" },
+            body.len() as f64 / 1e6,
+        );
+    }
+    drop(server);
+
+    // (b)
+    let (url, seen) = common::stand_in::stand_in();
+    seen.delay_ms.store(200, Ordering::SeqCst);
+    let server = Arc::new(Server::start(
+        &["--reasoner", "openai", "--vlm-url", &format!("{url}/v1"), "--tagger", "none"],
+        &[],
+    ));
+    let (body, target, _) = first_step(true, true, false);
+    let body = Arc::new(body.to_string().into_bytes());
+    let steps = 6u32;
+    let run = |episodes: usize| {
+        let paths: Vec<String> = (0..episodes).map(|_| create(&server, &target, None)).collect();
+        let cpu = cpu_seconds(server.child.id());
+        let begun = Instant::now();
+        let handles: Vec<_> = paths
+            .into_iter()
+            .map(|path| {
+                let (server, body) = (Arc::clone(&server), Arc::clone(&body));
+                std::thread::spawn(move || {
+                    for _ in 0..steps {
+                        let (status, reply) = server.raw("POST", &path, &body, None);
+                        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
+                    }
+                })
+            })
+            .collect();
+        for h in handles {
+            h.join().unwrap();
+        }
+        let n = f64::from(steps) * episodes as f64;
+        let rate = n / begun.elapsed().as_secs_f64();
+        (rate, (cpu_seconds(server.child.id()) - cpu) / n * 1e3)
+    };
+    let (single, single_cpu) = run(1);
+    let (many, many_cpu) = run(64);
+    println!(
+        "(b) 200 ms VLM stand-in, two calls per step: 1 episode {single:.2} steps/s, 64 episodes \
+         {many:.1} steps/s = {:.3} × 64 × single (target ≥ 0.9); service CPU per step {single_cpu:.1} \
+         ms alone, {many_cpu:.1} ms with 64 in flight, on {} cores",
+        many / (64.0 * single),
+        std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+    );
+}
