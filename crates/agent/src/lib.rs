@@ -59,6 +59,7 @@ mod backend;
 mod config;
 mod episode;
 mod error;
+mod jpeg;
 pub mod http;
 pub mod openai;
 pub mod oracle;

@@ -1,4 +1,5 @@
-//! Images as data URLs: JPEG (jpeg-encoder) or PNG (image), downscaled to a maximum side.
+//! Images as data URLs: JPEG (our own encoder, [`crate::jpeg`]) or PNG (image), downscaled to a
+//! maximum side.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -45,12 +46,12 @@ pub(crate) struct EncodedImage {
 /// `rgb` as a data URL, downscaled (aspect kept, triangle filter) so that neither side exceeds
 /// `max_side_px` (0: no limit).
 ///
-/// JPEG is baseline, 4:2:0 chroma subsampling below quality 90 and 4:4:4 from 90 up
-/// (jpeg-encoder's choice), standard Huffman tables, a restart marker after every row of
-/// blocks; a large image is encoded in horizontal strips on several threads and joined when no
-/// other encoding is running ([`encode_jpeg`]: the bytes do not depend on the number of
-/// threads). The encoded bytes go
-/// into a buffer sized for a typical image and are base64-encoded once into the data URL.
+/// JPEG is baseline, 4:2:0 chroma subsampling below quality 90 and 4:4:4 from 90 up, Annex K
+/// quantisation and Huffman tables, a restart marker after every row of MCUs; a large image is
+/// encoded in horizontal strips on several threads when no other encoding is running
+/// ([`crate::jpeg::encode`]: the bytes do not depend on the number of threads). The encoded
+/// bytes go into a buffer sized for a typical image and are base64-encoded once into the data
+/// URL.
 ///
 /// # Errors
 /// A message when the encoder refuses the image (e.g. a side above 65535 px for JPEG).
@@ -79,12 +80,9 @@ pub(crate) fn encode_image(
     let mut out = Vec::with_capacity(pixels.len() / 6 + 1024);
     match format {
         ImageFormat::Jpeg => {
-            let too_big = || format!("a {width}×{height} image is too large for JPEG");
-            let jw = u16::try_from(width).map_err(|_| too_big())?;
-            let jh = u16::try_from(height).map_err(|_| too_big())?;
             let (_slot, alone) = EncodeSlot::take();
             let strips = jpeg_threads(pixels, alone);
-            encode_jpeg(&mut out, pixels, jw, jh, jpeg_quality.clamp(1, 100), strips)
+            crate::jpeg::encode(&mut out, pixels, width, height, jpeg_quality, strips)
                 .map_err(|e| format!("JPEG encoding failed: {e}"))?;
         }
         ImageFormat::Png => {
@@ -143,134 +141,6 @@ fn jpeg_threads(pixels: &[u8], alone: bool) -> usize {
     })
 }
 
-/// Baseline JPEG of `rgb` (`width × height`, row-major RGB) at `quality`, appended to `out`,
-/// with a restart interval of one row of MCUs, encoded as up to `strips` horizontal strips in
-/// parallel.
-///
-/// Each strip (whole MCU rows) is encoded as its own JPEG with the same settings; the first
-/// strip's headers get the full height, and the strips' entropy-coded data are joined with the
-/// restart markers renumbered as in one pass. Because every strip starts at a restart
-/// boundary (DC predictions reset, bit buffer flushed) and jpeg-encoder pads only the image's
-/// last row and column, the result is byte for byte the single-pass encoding with the same
-/// restart interval, whatever `strips` is. Restart markers change only the entropy coding, not
-/// the quantised coefficients: a decoder shows exactly the pixels of an encoding without them.
-fn encode_jpeg(
-    out: &mut Vec<u8>,
-    rgb: &[u8],
-    width: u16,
-    height: u16,
-    quality: u8,
-    strips: usize,
-) -> Result<(), jpeg_encoder::EncodingError> {
-    // jpeg-encoder's own default, made explicit so that the MCU height is known here.
-    let (sampling, mcu) = if quality < 90 {
-        (jpeg_encoder::SamplingFactor::F_2_2, 16usize)
-    } else {
-        (jpeg_encoder::SamplingFactor::F_1_1, 8usize)
-    };
-    let encode = |out: &mut Vec<u8>, rows: &[u8], h: u16| {
-        let mut encoder = jpeg_encoder::Encoder::new(out, quality);
-        encoder.set_sampling_factor(sampling);
-        encoder.set_restart_interval(u16::try_from(usize::from(width).div_ceil(mcu)).unwrap_or(0));
-        encoder.encode(rows, width, h, jpeg_encoder::ColorType::Rgb)
-    };
-    let mcu_rows = usize::from(height).div_ceil(mcu);
-    let strips = strips.clamp(1, mcu_rows.max(1));
-    if strips == 1 || usize::from(width) * 3 * usize::from(height) != rgb.len() {
-        return encode(out, rgb, height);
-    }
-    let row_bytes = usize::from(width) * 3;
-    // Strip k holds MCU rows [first_row(k), first_row(k + 1)).
-    let first_row = |k: usize| k * mcu_rows / strips;
-    let encoded: Vec<Result<Vec<u8>, jpeg_encoder::EncodingError>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (1..strips)
-            .map(|k| {
-                let y0 = first_row(k) * mcu;
-                let y1 = (first_row(k + 1) * mcu).min(usize::from(height));
-                let rows = &rgb[y0 * row_bytes..y1 * row_bytes];
-                let encode = &encode;
-                scope.spawn(move || {
-                    let mut strip = Vec::with_capacity(rows.len() / 6 + 1024);
-                    encode(&mut strip, rows, (y1 - y0) as u16).map(|()| strip)
-                })
-            })
-            .collect();
-        let y1 = first_row(1) * mcu;
-        let first = encode(out, &rgb[..y1 * row_bytes], y1 as u16).map(|()| Vec::new());
-        std::iter::once(first)
-            .chain(
-                handles
-                    .into_iter()
-                    .map(|h| h.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))),
-            )
-            .collect()
-    });
-    let mut strips_out = Vec::with_capacity(strips);
-    for strip in encoded {
-        strips_out.push(strip?);
-    }
-    join_strips(out, &strips_out[1..], height, |k| first_row(k + 1));
-    Ok(())
-}
-
-/// Appends `rest` (complete JPEGs of the strips after the first, already in `out`) to `out`:
-/// drops `out`'s EOI, sets its frame height to `height`, then for each strip adds the restart
-/// marker that precedes its first MCU row (`first_row(k)` is strip `k`'s, counted in the whole
-/// image) and its entropy-coded data with the restart markers renumbered.
-fn join_strips(
-    out: &mut Vec<u8>,
-    rest: &[Vec<u8>],
-    height: u16,
-    first_row: impl Fn(usize) -> usize,
-) {
-    const EOI: [u8; 2] = [0xFF, 0xD9];
-    if let Some(sof) = segment(out, 0xC0) {
-        out[sof + 5..sof + 7].copy_from_slice(&height.to_be_bytes());
-    }
-    out.truncate(out.len() - 2);
-    for (k, strip) in rest.iter().enumerate() {
-        let offset = first_row(k);
-        // The marker before MCU row j (j ≥ 1) is RST((j - 1) mod 8).
-        out.extend_from_slice(&[0xFF, 0xD0 + ((offset - 1) % 8) as u8]);
-        let data_start = segment(strip, 0xDA).map_or(strip.len(), |sos| {
-            sos + 2 + usize::from(u16::from_be_bytes([strip[sos + 2], strip[sos + 3]]))
-        });
-        let data = &strip[data_start..strip.len() - 2];
-        out.reserve(data.len());
-        let mut i = 0;
-        while i < data.len() {
-            let byte = data[i];
-            out.push(byte);
-            if byte == 0xFF && i + 1 < data.len() {
-                let next = data[i + 1];
-                out.push(if (0xD0..=0xD7).contains(&next) {
-                    0xD0 + ((usize::from(next - 0xD0) + offset) % 8) as u8
-                } else {
-                    next
-                });
-                i += 1;
-            }
-            i += 1;
-        }
-    }
-    out.extend_from_slice(&EOI);
-}
-
-/// The position of the first header segment with marker `0xFF marker` (before the scan data).
-fn segment(jpeg: &[u8], marker: u8) -> Option<usize> {
-    let mut at = 2; // after SOI
-    while at + 4 <= jpeg.len() && jpeg[at] == 0xFF {
-        if jpeg[at + 1] == marker {
-            return Some(at);
-        }
-        if jpeg[at + 1] == 0xDA {
-            return None;
-        }
-        at += 2 + usize::from(u16::from_be_bytes([jpeg[at + 2], jpeg[at + 3]]));
-    }
-    None
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,31 +163,5 @@ mod tests {
         let img = decode(&png.data_url).to_rgb8();
         assert_eq!((img.width(), img.height()), (32, 24));
         assert_eq!(img.get_pixel(5, 5).0, [200, 10, 10]);
-    }
-
-    #[test]
-    fn strips_give_the_bytes_of_one_pass_and_the_pixels_of_no_restarts() {
-        // A textured image whose height is not a multiple of 16, with more than 8 MCU rows
-        // (restart numbers wrap).
-        let (w, h) = (100u16, 203u16);
-        let rgb: Vec<u8> = (0..usize::from(w) * usize::from(h) * 3)
-            .map(|i| ((i * 7919) % 251 + (i / 300) % 5) as u8)
-            .collect();
-        for quality in [85, 95] {
-            let mut one = Vec::new();
-            encode_jpeg(&mut one, &rgb, w, h, quality, 1).unwrap_or_else(|e| panic!("{e}"));
-            for strips in [2, 3, 4, 50] {
-                let mut many = Vec::new();
-                encode_jpeg(&mut many, &rgb, w, h, quality, strips)
-                    .unwrap_or_else(|e| panic!("{e}"));
-                assert!(one == many, "quality {quality}, {strips} strips");
-            }
-            let mut plain = Vec::new();
-            jpeg_encoder::Encoder::new(&mut plain, quality)
-                .encode(&rgb, w, h, jpeg_encoder::ColorType::Rgb)
-                .unwrap_or_else(|e| panic!("{e}"));
-            let load = |b: &[u8]| image::load_from_memory(b).unwrap_or_else(|e| panic!("{e}"));
-            assert!(load(&one).to_rgb8() == load(&plain).to_rgb8(), "quality {quality}");
-        }
     }
 }

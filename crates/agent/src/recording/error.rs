@@ -23,17 +23,6 @@ pub enum RecordingError {
         #[source]
         source: mcap::McapError,
     },
-    /// An image could not be encoded.
-    #[error("cannot encode the {what} image for recording: {}", path.display())]
-    Image {
-        /// Which image (e.g. `"view 90"`).
-        what: String,
-        /// The file.
-        path: PathBuf,
-        /// The encoder's error.
-        #[source]
-        source: jpeg_encoder::EncodingError,
-    },
     /// An image is larger than JPEG allows (65535 pixels a side).
     #[error("the {what} image is {width}×{height}, too large for JPEG: {}", path.display())]
     ImageSize {

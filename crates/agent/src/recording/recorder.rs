@@ -441,23 +441,23 @@ impl EpisodeRecorder {
     }
 
     fn jpeg(&self, rgb: &RgbImage, what: &str) -> Result<Vec<u8>, RecordingError> {
-        let mut out = Vec::new();
-        let quality = self.options.jpeg_quality.clamp(1, 100);
-        let too_big = || RecordingError::ImageSize {
+        let pixels = rgb.as_slice().as_flattened();
+        let mut out = Vec::with_capacity(pixels.len() / 6 + 1024);
+        // An `RgbImage` always holds `width × height` pixels, so the size is all that can fail.
+        crate::jpeg::encode(
+            &mut out,
+            pixels,
+            rgb.width(),
+            rgb.height(),
+            self.options.jpeg_quality,
+            1,
+        )
+        .map_err(|_| RecordingError::ImageSize {
             what: what.to_owned(),
             path: self.path.clone(),
             width: rgb.width(),
             height: rgb.height(),
-        };
-        let width = u16::try_from(rgb.width()).map_err(|_| too_big())?;
-        let height = u16::try_from(rgb.height()).map_err(|_| too_big())?;
-        jpeg_encoder::Encoder::new(&mut out, quality)
-            .encode(rgb.as_slice().as_flattened(), width, height, jpeg_encoder::ColorType::Rgb)
-            .map_err(|source| RecordingError::Image {
-                what: what.to_owned(),
-                path: self.path.clone(),
-                source,
-            })?;
+        })?;
         Ok(out)
     }
 
