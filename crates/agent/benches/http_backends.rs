@@ -13,12 +13,14 @@
 //!       client's whole work *plus* two loopback HTTP round trips and the stand-in's (tiny)
 //!       work, so it is an upper bound of the client's overhead;
 //!     * its parts measured alone in the same process, median of 60: tiling, JPEG encoding of
-//!       the panorama and of the view in one pass on one thread (jpeg-encoder at the same
-//!       quality: the CPU work; the client itself splits an image of ≥ 512 K pixels — here the
-//!       panorama — into strips encoded on up to 4 threads when no other encoding is
-//!       running, as here, so its wall time is shorter),
+//!       the panorama and of the view in one pass on one thread (the agent's own encoder,
+//!       `src/jpeg`, compiled into this bench: the CPU work; the client itself splits an image
+//!       of ≥ 512 K pixels — here the panorama — into strips encoded on up to 4 threads when no
+//!       other encoding is running, as here, so its wall time is shorter),
 //!       base64 of both. The rest of the step (request building, HTTP on loopback, response
-//!       parsing, the stand-in) is roughly the difference, less what the strips save.
+//!       parsing, the stand-in) is roughly the difference, less what the strips save;
+//!     * for comparison, jpeg-encoder 0.7.1 (the encoder the agent used before) on the same
+//!       panorama at the same quality, one thread, median of 60.
 //! (b) Step rate with 32 episodes in flight vs 1, against the stand-in answering each request
 //!     after 200 ms (each step = navigate + select-action = two requests, 10 steps per
 //!     episode, all episodes started at once), and the ratio to 32 × the single rate. Episodes
@@ -37,6 +39,11 @@
 
 #[path = "../tests/common/mod.rs"]
 mod common;
+// The agent's encoder is crate-private; the bench compiles its own copy of the module (its
+// unit tests come along, unused).
+#[path = "../src/jpeg/mod.rs"]
+#[allow(dead_code, unused_imports, reason = "only `encode` is benchmarked")]
+mod jpeg;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -142,7 +149,16 @@ fn time_ms(n: usize, mut f: impl FnMut()) -> f64 {
     .0
 }
 
-fn jpeg(rgb: &rememnav_geometry::RgbImage, quality: u8) -> Vec<u8> {
+/// The agent's JPEG of `rgb`, one thread.
+fn ours(rgb: &rememnav_geometry::RgbImage, quality: u8) -> Vec<u8> {
+    let mut out = Vec::with_capacity(rgb.as_slice().len() / 2);
+    jpeg::encode(&mut out, rgb.as_slice().as_flattened(), rgb.width(), rgb.height(), quality, 1)
+        .unwrap();
+    out
+}
+
+/// jpeg-encoder's JPEG of `rgb`.
+fn jpeg_encoder(rgb: &rememnav_geometry::RgbImage, quality: u8) -> Vec<u8> {
     let mut out = Vec::with_capacity(rgb.as_slice().len() / 2);
     jpeg_encoder::Encoder::new(&mut out, quality)
         .encode(
@@ -200,12 +216,16 @@ fn main() {
         std::hint::black_box(draw::tile_panorama(views, draw::PANORAMA_GAP_PX, true).unwrap());
     });
     let pano_ms = time_ms(60, || {
-        std::hint::black_box(jpeg(&panorama, quality));
+        std::hint::black_box(ours(&panorama, quality));
     });
     let view_ms = time_ms(60, || {
-        std::hint::black_box(jpeg(view, quality));
+        std::hint::black_box(ours(view, quality));
     });
-    let (pano_jpeg, view_jpeg) = (jpeg(&panorama, quality), jpeg(view, quality));
+    let reference_ms = time_ms(60, || {
+        std::hint::black_box(jpeg_encoder(&panorama, quality));
+    });
+    let (pano_jpeg, view_jpeg) = (ours(&panorama, quality), ours(view, quality));
+    let reference_kb = jpeg_encoder(&panorama, quality).len() / 1000;
     let base64_ms = time_ms(60, || {
         let b64 = base64::engine::general_purpose::STANDARD;
         std::hint::black_box((b64.encode(&pano_jpeg), b64.encode(&view_jpeg)));
@@ -229,6 +249,12 @@ fn main() {
         view_jpeg.len() / 1000,
         overhead_ms - parts,
         std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(4),
+    );
+    println!(
+        "    JPEG panorama, one thread: ours {pano_ms:.2} ms ({} KB), jpeg-encoder 0.7.1 \
+         {reference_ms:.2} ms ({reference_kb} KB): {:.2}× faster",
+        pano_jpeg.len() / 1000,
+        reference_ms / pano_ms,
     );
 
     // (b) Concurrency against a 200 ms server.

@@ -85,10 +85,7 @@ impl Band {
                 let cr_rows = self.cr.chunks_exact_mut(self.chroma_stride);
                 for (j, ((luma, cb), cr)) in luma_rows.zip(cb_rows).zip(cr_rows).enumerate() {
                     let (top, bottom) = (row(y0 + 2 * j), row(y0 + 2 * j + 1));
-                    let (luma_top, luma_bottom) = luma.split_at_mut(self.luma_stride);
-                    luma_row(top, luma_top);
-                    luma_row(bottom, luma_bottom);
-                    chroma_pairs(top, bottom, cb, cr);
+                    subsampled_rows((top, bottom), luma.split_at_mut(self.luma_stride), cb, cr);
                 }
             }
             Sampling::Full => {
@@ -112,43 +109,46 @@ fn replicate(out: &mut [u8], filled: usize) {
     }
 }
 
-/// Luma of one row of RGB pixels into `out` (padded by replication).
-fn luma_row(rgb: &[u8], out: &mut [u8]) {
-    let n = rgb.len() / 3;
-    for (y, p) in out.iter_mut().zip(rgb.chunks_exact(3)) {
-        let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
-        *y = convert(Y_WEIGHTS, r, g, b, 16, 0);
-    }
-    replicate(out, n);
-}
-
-/// Cb and Cr of the 2×2 blocks of two rows (`top`, `bottom`) into `cb` and `cr` (padded by
-/// replication; an odd last column counts twice).
-fn chroma_pairs(top: &[u8], bottom: &[u8], cb: &mut [u8], cr: &mut [u8]) {
+/// Luma of two rows (`top`, `bottom`) into `luma_top` and `luma_bottom`, and Cb and Cr of
+/// their 2×2 blocks into `cb` and `cr`, each pixel read once (padded by replication; an odd last
+/// column counts twice in its block).
+fn subsampled_rows(
+    (top, bottom): (&[u8], &[u8]),
+    (luma_top, luma_bottom): (&mut [u8], &mut [u8]),
+    cb: &mut [u8],
+    cr: &mut [u8],
+) {
     let n = top.len() / 3;
     let pairs = n / 2;
-    let sums = |t: &[u8], b: &[u8]| {
-        let s = |i: usize| i32::from(t[i]) + i32::from(t[i + 3]) + i32::from(b[i]) + i32::from(b[i + 3]);
-        (s(0), s(1), s(2))
-    };
-    let quads = top.chunks_exact(6).zip(bottom.chunks_exact(6));
-    for ((cb, cr), (t, b)) in cb.iter_mut().zip(cr.iter_mut()).zip(quads) {
-        let (r, g, b) = sums(t, b);
+    let luma = luma_top.chunks_exact_mut(2).zip(luma_bottom.chunks_exact_mut(2));
+    let chroma = cb.iter_mut().zip(cr.iter_mut());
+    let pixels = top.chunks_exact(6).zip(bottom.chunks_exact(6));
+    for (((yt, yb), (cb, cr)), (t, b)) in luma.zip(chroma).zip(pixels) {
+        let px =
+            |p: &[u8], at: usize| (i32::from(p[at]), i32::from(p[at + 1]), i32::from(p[at + 2]));
+        let quad = [px(t, 0), px(t, 3), px(b, 0), px(b, 3)];
+        let [y0, y1, y2, y3] = quad.map(|(r, g, b)| convert(Y_WEIGHTS, r, g, b, 16, 0));
+        (yt[0], yt[1], yb[0], yb[1]) = (y0, y1, y2, y3);
+        let (r, g, b) = quad.iter().fold((0, 0, 0), |s, p| (s.0 + p.0, s.1 + p.1, s.2 + p.2));
         *cb = convert(CB_WEIGHTS, r, g, b, 18, 1);
         *cr = convert(CR_WEIGHTS, r, g, b, 18, 1);
     }
-    let mut filled = pairs;
     if n % 2 == 1 {
-        // The last pixel alone: doubled horizontally.
+        // The last pixel alone: its block repeats it horizontally.
         let (t, b) = (&top[3 * (n - 1)..], &bottom[3 * (n - 1)..]);
-        let s = |i: usize| 2 * (i32::from(t[i]) + i32::from(b[i]));
-        let (r, g, b) = (s(0), s(1), s(2));
-        cb[pairs] = convert(CB_WEIGHTS, r, g, b, 18, 1);
-        cr[pairs] = convert(CR_WEIGHTS, r, g, b, 18, 1);
-        filled += 1;
+        let s = |c: usize| 2 * (i32::from(t[c]) + i32::from(b[c]));
+        let (r, g, bl) = (s(0), s(1), s(2));
+        cb[pairs] = convert(CB_WEIGHTS, r, g, bl, 18, 1);
+        cr[pairs] = convert(CR_WEIGHTS, r, g, bl, 18, 1);
+        luma_top[n - 1] =
+            convert(Y_WEIGHTS, i32::from(t[0]), i32::from(t[1]), i32::from(t[2]), 16, 0);
+        luma_bottom[n - 1] =
+            convert(Y_WEIGHTS, i32::from(b[0]), i32::from(b[1]), i32::from(b[2]), 16, 0);
     }
-    replicate(cb, filled);
-    replicate(cr, filled);
+    replicate(luma_top, n);
+    replicate(luma_bottom, n);
+    replicate(cb, n.div_ceil(2));
+    replicate(cr, n.div_ceil(2));
 }
 
 /// Y, Cb and Cr of one row of RGB pixels (padded by replication).

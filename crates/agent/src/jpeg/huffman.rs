@@ -1,5 +1,6 @@
 //! Huffman coding of quantised blocks into a byte-stuffed entropy-coded segment.
 
+use super::block::{Coefficients, ZIGZAG_TRANSPOSED};
 use super::tables::HuffmanSpec;
 
 /// The code of every symbol of a [`HuffmanSpec`], as `(code, length in bits)`; length 0 for a
@@ -85,21 +86,22 @@ impl BitWriter {
         }
     }
 
-    /// Codes one block (`zigzag`: quantised coefficients in zigzag order) with DC prediction
-    /// `previous_dc` (updated).
+    /// Codes one block with DC prediction `previous_dc` (updated).
     #[inline]
-    pub(super) fn block(&mut self, zigzag: &[i32; 64], previous_dc: &mut i32, codes: &ComponentCodes) {
-        let (size, bits) = category(zigzag[0] - *previous_dc);
-        *previous_dc = zigzag[0];
+    pub(super) fn block(
+        &mut self,
+        block: &Coefficients,
+        previous_dc: &mut i32,
+        codes: &ComponentCodes,
+    ) {
+        let dc = i32::from(block.values[0]);
+        let (size, bits) = category(dc - *previous_dc);
+        *previous_dc = dc;
         let (code, length) = codes.dc.0[size as usize];
         self.put((code << size) | bits, length + size);
 
-        let mut nonzero = 0u64;
-        for (k, &c) in zigzag.iter().enumerate() {
-            nonzero |= u64::from(c != 0) << k;
-        }
-        nonzero &= !1;
-        let mut last = 0;
+        let nonzero = block.nonzero_zigzag & !1;
+        let (mut nonzero, mut last) = (nonzero, 0);
         while nonzero != 0 {
             let k = nonzero.trailing_zeros();
             nonzero &= nonzero - 1;
@@ -109,7 +111,8 @@ impl BitWriter {
                 self.put(code, length);
                 run -= 16;
             }
-            let (size, bits) = category(zigzag[k as usize]);
+            let value = block.values[usize::from(ZIGZAG_TRANSPOSED[k as usize & 63] & 63)];
+            let (size, bits) = category(i32::from(value));
             let (code, length) = codes.ac.0[((run << 4) | size) as usize];
             self.put((code << size) | bits, length + size);
             last = k;

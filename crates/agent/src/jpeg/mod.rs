@@ -15,7 +15,7 @@ mod tables;
 #[cfg(test)]
 mod tests;
 
-use block::Quantiser;
+use block::{Coefficients, Quantiser};
 use color::{Band, Sampling};
 use huffman::{BitWriter, CodeTable, ComponentCodes};
 
@@ -231,6 +231,7 @@ impl<'a> Frame<'a> {
         let luma = ComponentCodes { dc: &self.codes[0], ac: &self.codes[1] };
         let chroma = ComponentCodes { dc: &self.codes[2], ac: &self.codes[3] };
         let mcu = self.sampling.mcu_px();
+        let mut block = Coefficients::new();
         for row in rows {
             if row > 0 {
                 writer.out.extend_from_slice(&[0xFF, 0xD0 + ((row - 1) % 8) as u8]);
@@ -243,17 +244,22 @@ impl<'a> Frame<'a> {
                 match self.sampling {
                     Sampling::Subsampled => {
                         for offset in [x, x + 8, 8 * ys + x, 8 * ys + x + 8] {
-                            let block = self.luma.block(&band.luma, offset, ys);
+                            self.luma.block(&band.luma, offset, ys, &mut block);
                             writer.block(&block, &mut dc[0], &luma);
                         }
                         let c = mx * 8;
-                        writer.block(&self.chroma.block(&band.cb, c, cs), &mut dc[1], &chroma);
-                        writer.block(&self.chroma.block(&band.cr, c, cs), &mut dc[2], &chroma);
+                        self.chroma.block(&band.cb, c, cs, &mut block);
+                        writer.block(&block, &mut dc[1], &chroma);
+                        self.chroma.block(&band.cr, c, cs, &mut block);
+                        writer.block(&block, &mut dc[2], &chroma);
                     }
                     Sampling::Full => {
-                        writer.block(&self.luma.block(&band.luma, x, ys), &mut dc[0], &luma);
-                        writer.block(&self.chroma.block(&band.cb, x, cs), &mut dc[1], &chroma);
-                        writer.block(&self.chroma.block(&band.cr, x, cs), &mut dc[2], &chroma);
+                        self.luma.block(&band.luma, x, ys, &mut block);
+                        writer.block(&block, &mut dc[0], &luma);
+                        self.chroma.block(&band.cb, x, cs, &mut block);
+                        writer.block(&block, &mut dc[1], &chroma);
+                        self.chroma.block(&band.cr, x, cs, &mut block);
+                        writer.block(&block, &mut dc[2], &chroma);
                     }
                 }
             }

@@ -145,7 +145,8 @@ fn strips_give_the_bytes_of_one_pass() {
         let rgb = rendered(w, h);
         for quality in [85, 95] {
             let mut one = Vec::new();
-            encode(&mut one, &rgb, w as u32, h as u32, quality, 1).unwrap_or_else(|e| panic!("{e}"));
+            encode(&mut one, &rgb, w as u32, h as u32, quality, 1)
+                .unwrap_or_else(|e| panic!("{e}"));
             for strips in [2, 3, 4, 50] {
                 let mut many = Vec::new();
                 encode(&mut many, &rgb, w as u32, h as u32, quality, strips)
@@ -201,7 +202,13 @@ fn quality_and_size_match_jpeg_encoder() {
     let (w, h) = (320usize, 240usize);
     let rgb = rendered(w, h);
     for quality in [50, 85, 95] {
-        let ours = jpeg(&rgb, w, h, quality, if quality < 90 { Sampling::Subsampled } else { Sampling::Full });
+        let ours = jpeg(
+            &rgb,
+            w,
+            h,
+            quality,
+            if quality < 90 { Sampling::Subsampled } else { Sampling::Full },
+        );
         let mut theirs = Vec::new();
         jpeg_encoder::Encoder::new(&mut theirs, quality)
             .encode(&rgb, w as u16, h as u16, jpeg_encoder::ColorType::Rgb)
