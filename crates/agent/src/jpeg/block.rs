@@ -30,13 +30,13 @@ const FIX_2_562915447: i32 = 20995;
 const FIX_3_072711026: i32 = 25172;
 
 /// `x / 2^n`, rounded (half up), as a coefficient.
-#[inline(always)]
+#[inline]
 fn descale(x: i32, n: u32) -> i16 {
     ((x + (1 << (n - 1))) >> n) as i16
 }
 
 /// `a × c` in 32 bits (16-bit operands, so that the compiler multiplies 16-bit lanes).
-#[inline(always)]
+#[inline]
 fn mul(a: i16, c: i32) -> i32 {
     i32::from(a) * c
 }
@@ -50,7 +50,7 @@ fn mul(a: i16, c: i32) -> i32 {
 /// Ranges (the reason 16 bits suffice): first-pass inputs are level-shifted samples
 /// (−128..=127) and its outputs at most 4096 in magnitude, so second-pass sums of four inputs
 /// stay within ±16384 and the final coefficients within ±8192.
-#[inline(always)]
+#[inline]
 fn dct_pass<const FIRST: bool>(d: &Lanes) -> Lanes {
     let mut out = [[0i16; 8]; 8];
     let odd_bits = if FIRST { CONST_BITS - PASS1_BITS } else { CONST_BITS + PASS1_BITS };
@@ -106,7 +106,7 @@ fn dct_pass<const FIRST: bool>(d: &Lanes) -> Lanes {
 /// `divisor` (8..=2040) rounding to nearest, exactly (libjpeg-turbo's `compute_reciprocal`):
 /// `q = (((m + correction) × reciprocal) >> 16) × scale >> 16`.
 fn reciprocal(divisor: u32) -> (u16, u16, u16) {
-    let floor_log2 = 31 - divisor.leading_zeros();
+    let floor_log2 = divisor.ilog2();
     let mut bits = 16 + floor_log2;
     let mut reciprocal = (1u32 << bits) / divisor;
     let remainder = (1u32 << bits) % divisor;
@@ -200,7 +200,7 @@ impl Coefficients {
 }
 
 /// Bit `i` set where `values[i] != 0`.
-#[inline(always)]
+#[inline]
 fn nonzero_mask(values: &[i16; 64]) -> u64 {
     // One byte 0 or 1 per coefficient (vectorised compares), then each 8 bytes gathered into
     // 8 bits by one multiplication: byte i (value b) times 2^(56 − 7i) puts b at bit 56 + i,
@@ -215,7 +215,7 @@ fn nonzero_mask(values: &[i16; 64]) -> u64 {
 }
 
 /// `mask` (bits in transposed order) in zigzag order.
-#[inline(always)]
+#[inline]
 fn to_zigzag(mask: u64) -> u64 {
     let mut out = 0;
     for (n, bits) in ZIGZAG_BITS.iter().enumerate() {
@@ -225,7 +225,7 @@ fn to_zigzag(mask: u64) -> u64 {
 }
 
 /// Rows of 16-bit lanes interleaved: `a0 b0 a1 b1 a2 b2 a3 b3` from the low halves…
-#[inline(always)]
+#[inline]
 fn interleave_16(a: [i16; 8], b: [i16; 8]) -> ([i16; 8], [i16; 8]) {
     (
         [a[0], b[0], a[1], b[1], a[2], b[2], a[3], b[3]],
@@ -234,7 +234,7 @@ fn interleave_16(a: [i16; 8], b: [i16; 8]) -> ([i16; 8], [i16; 8]) {
 }
 
 /// … of pairs of lanes …
-#[inline(always)]
+#[inline]
 fn interleave_32(a: [i16; 8], b: [i16; 8]) -> ([i16; 8], [i16; 8]) {
     (
         [a[0], a[1], b[0], b[1], a[2], a[3], b[2], b[3]],
@@ -243,7 +243,7 @@ fn interleave_32(a: [i16; 8], b: [i16; 8]) -> ([i16; 8], [i16; 8]) {
 }
 
 /// … and of halves (the three stages of an 8×8 transpose by unpacking).
-#[inline(always)]
+#[inline]
 fn interleave_64(a: [i16; 8], b: [i16; 8]) -> ([i16; 8], [i16; 8]) {
     (
         [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]],
@@ -252,7 +252,7 @@ fn interleave_64(a: [i16; 8], b: [i16; 8]) -> ([i16; 8], [i16; 8]) {
 }
 
 /// The transpose of `r`.
-#[inline(always)]
+#[inline]
 fn transpose(r: &Lanes) -> Lanes {
     let (t0, t1) = interleave_16(r[0], r[1]);
     let (t2, t3) = interleave_16(r[2], r[3]);
@@ -299,6 +299,7 @@ impl Quantiser {
         // Vertical pass (lanes are columns), transpose, horizontal pass (lanes are rows).
         let coefficients = dct_pass::<false>(&transpose(&dct_pass::<true>(&rows)));
         let flat = coefficients.as_flattened();
+        #[allow(clippy::needless_range_loop, reason = "six arrays in step read clearer indexed")]
         for i in 0..64 {
             let c = flat[i];
             let sign = c >> 15;

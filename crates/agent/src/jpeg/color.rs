@@ -30,7 +30,7 @@ const CR_WEIGHTS: [i32; 3] = [32_768, -27_439, -5_329];
 /// `weights · (r, g, b)` in 2^`shift` fixed point plus 128 × `offset_128` (0 for luma, 1 for
 /// chroma), rounded; the rounding is just under a half for chroma so that the result stays
 /// within 0..=255 with no clamp.
-#[inline(always)]
+#[inline]
 fn convert(weights: [i32; 3], r: i32, g: i32, b: i32, shift: u32, offset_128: i32) -> u8 {
     let bias = (offset_128 << (shift + 7)) + (1 << (shift - 1)) - offset_128;
     ((weights[0] * r + weights[1] * g + weights[2] * b + bias) >> shift) as u8

@@ -44,7 +44,7 @@ pub(super) struct BitWriter {
 
 /// The number of bits of `v`'s magnitude (its JPEG size category) and its `size` low bits as
 /// coded (one's complement for negative values).
-#[inline(always)]
+#[inline]
 fn category(v: i32) -> (u32, u32) {
     let size = 32 - v.unsigned_abs().leading_zeros();
     let bits = (v + (v >> 31)) as u32 & ((1u32 << size) - 1);
@@ -58,7 +58,7 @@ impl BitWriter {
     }
 
     /// Appends the low `length` (≤ 32) bits of `code`.
-    #[inline(always)]
+    #[inline]
     fn put(&mut self, code: u32, length: u32) {
         self.acc = (self.acc << length) | u64::from(code);
         self.bits += length;

@@ -223,7 +223,7 @@ impl<'a> Frame<'a> {
     }
 
     /// Appends the entropy-coded data of MCU rows `rows` to `out`, each row after the first of
-    /// the image preceded by its restart marker (RSTn before row j is n = (j − 1) mod 8).
+    /// the image preceded by its restart marker (`RSTn` before row j is n = (j − 1) mod 8).
     fn encode_rows(&self, out: &mut Vec<u8>, rows: std::ops::Range<usize>) {
         let mut band = Band::new(self.mcus_x, self.sampling);
         let mut writer = BitWriter::new(std::mem::take(out));
