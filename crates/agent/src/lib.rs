@@ -60,6 +60,7 @@ mod config;
 mod episode;
 mod error;
 pub mod http;
+mod jpeg;
 pub mod openai;
 pub mod oracle;
 pub mod ram;
