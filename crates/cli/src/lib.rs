@@ -8,6 +8,7 @@ mod output;
 
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Parser;
 
 /// Parses the process's arguments, sets up logging to stderr and runs the command; the error,
@@ -37,4 +38,29 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Runs `rememnav eval` with `args`, the words after `eval` (`["--limit", "5", "--out", DIR]`),
+/// exactly as the command line does (run directory, resumption, `summary.json`; the table on
+/// stdout, progress on stderr unless `--quiet`), and returns the `summary.json` it wrote. This is
+/// the library entry point of the Python wheel's `evaluate`.
+///
+/// # Errors
+/// When the words do not parse as `rememnav eval` options, when `--out` is missing (the summary
+/// is read back from the run directory), and whenever `rememnav eval` would fail.
+pub fn evaluate(args: &[String]) -> anyhow::Result<serde_json::Value> {
+    let words = ["rememnav", "eval"].into_iter().map(str::to_owned).chain(args.iter().cloned());
+    let cli = cli::Cli::try_parse_from(words)
+        .map_err(|e| anyhow::anyhow!("{}", e.to_string().trim_end()))?;
+    let cli::Command::Eval(eval) = cli.command else {
+        anyhow::bail!("not an eval command: {args:?}");
+    };
+    let Some(out) = eval.out.clone() else {
+        anyhow::bail!("evaluate needs --out DIR (the summary is read from DIR/summary.json)");
+    };
+    commands::run(cli::Command::Eval(eval), cli.quiet)?;
+    let path = out.join("summary.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
 }

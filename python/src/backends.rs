@@ -1,0 +1,270 @@
+//! Reasoner and tagger backends: the seeded oracles and the HTTP clients (OpenAI-compatible VLM,
+//! RAM tagging service), configured as `rememnav eval` configures them.
+//!
+//! Settings are the fields of the Rust configs (`OracleConfig`, `OpenAiConfig`, `RamConfig`:
+//! `docs/backends.md` lists them); the API key is only ever named by its environment variable,
+//! and reprs show the backend's `info` (URL without credentials, model, settings).
+
+use std::sync::Arc;
+
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rememnav_agent::oracle::{OracleConfig, OracleNoise, OracleReasoner, OracleTagger};
+use rememnav_agent::{OpenAiConfig, OpenAiReasoner, RamConfig, RamTagger, Reasoner, Tagger};
+
+use crate::errors::{SetupError, agent_error};
+use crate::pyjson::{merged, to_json, to_py};
+use crate::runtime::runtime;
+
+/// The oracle configuration of `seed`, `noise` ("default" or "none") and `settings`.
+fn oracle_config(
+    seed: u64,
+    noise: &str,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<OracleConfig> {
+    let noise = match noise {
+        "default" => OracleNoise::default(),
+        "none" => OracleNoise::none(),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "noise must be \"default\" or \"none\", got {other:?}"
+            )));
+        }
+    };
+    let settings = settings.map(|s| to_json(s.as_any(), "settings")).transpose()?;
+    let config =
+        merged(&OracleConfig { seed, noise, ..OracleConfig::default() }, settings, "settings")?;
+    config.validate().map_err(|e| agent_error(&e))?;
+    Ok(config)
+}
+
+/// The `info` of a backend as a repr: `Name(kind=…, model=…, settings=…)`.
+fn info_repr(name: &str, info: &rememnav_agent::BackendInfo) -> String {
+    format!("{name}(kind={:?}, model={:?}, settings={})", info.kind, info.model, info.settings)
+}
+
+/// The reasoner that answers from the simulator's semantic channel with a seeded look-alike
+/// noise model (`noise="none"`: a perfect oracle). Needs observations with the privileged
+/// channel (`Simulator(..., privileged=True)`). Its numbers are not VLM results.
+#[pyclass(module = "rememnav._native", name = "OracleReasoner", frozen)]
+pub(crate) struct PyOracleReasoner {
+    reasoner: Arc<OracleReasoner>,
+}
+
+#[pymethods]
+impl PyOracleReasoner {
+    #[new]
+    #[pyo3(signature = (seed = 0, noise = "default", **settings))]
+    fn new(seed: u64, noise: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let config = oracle_config(seed, noise, settings)?;
+        let reasoner = OracleReasoner::new(config).map_err(|e| agent_error(&e))?;
+        Ok(Self { reasoner: Arc::new(reasoner) })
+    }
+
+    /// What this backend is (kind, model, settings), as result files record it.
+    #[getter]
+    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.reasoner.info())
+    }
+
+    fn __repr__(&self) -> String {
+        info_repr("OracleReasoner", &self.reasoner.info())
+    }
+}
+
+/// The tagger that reads each view's categories from the semantic channel.
+#[pyclass(module = "rememnav._native", name = "OracleTagger", frozen)]
+pub(crate) struct PyOracleTagger {
+    tagger: Arc<OracleTagger>,
+}
+
+#[pymethods]
+impl PyOracleTagger {
+    #[new]
+    #[pyo3(signature = (seed = 0, noise = "default", **settings))]
+    fn new(seed: u64, noise: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let config = oracle_config(seed, noise, settings)?;
+        let tagger = OracleTagger::new(config).map_err(|e| agent_error(&e))?;
+        Ok(Self { tagger: Arc::new(tagger) })
+    }
+
+    /// What this backend is (kind, model, settings).
+    #[getter]
+    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.tagger.info())
+    }
+
+    fn __repr__(&self) -> String {
+        info_repr("OracleTagger", &self.tagger.info())
+    }
+}
+
+/// A client of an OpenAI-compatible chat-completions server (vLLM, SGLang, Ollama, Gemini,
+/// OpenAI) for the four VLM queries. `base_url` goes up to `/v1`; the API key is read from the
+/// environment variable named by `api_key_env` (unset or empty: no key). Further settings
+/// (`temperature`, `structured_output`, `max_tokens`, `image_format`, `http={...}`, …) are the
+/// fields of `[openai]` in a `rememnav eval --config` file.
+#[pyclass(module = "rememnav._native", name = "OpenAiReasoner", frozen)]
+pub(crate) struct PyOpenAiReasoner {
+    reasoner: Arc<OpenAiReasoner>,
+}
+
+#[pymethods]
+impl PyOpenAiReasoner {
+    #[new]
+    #[pyo3(signature = (base_url = None, model = None, api_key_env = None, **settings))]
+    fn new(
+        base_url: Option<String>,
+        model: Option<String>,
+        api_key_env: Option<String>,
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let defaults = OpenAiConfig::default();
+        let mut config = merged(
+            &defaults,
+            settings.map(|s| to_json(s.as_any(), "settings")).transpose()?,
+            "settings",
+        )?;
+        if let Some(url) = base_url {
+            config.base_url = url;
+        }
+        if let Some(model) = model {
+            config.model = model;
+        }
+        if let Some(var) = api_key_env {
+            config.api_key_env = var;
+        }
+        // reqwest's client is built inside the module's runtime.
+        let runtime = runtime()?;
+        let _guard = runtime.enter();
+        let reasoner = OpenAiReasoner::new(config).map_err(|e| match e {
+            rememnav_agent::AgentError::Config { .. } => agent_error(&e),
+            other => {
+                SetupError::new_err(format!("setting up the OpenAI-compatible client: {other}"))
+            }
+        })?;
+        Ok(Self { reasoner: Arc::new(reasoner) })
+    }
+
+    /// What this backend is (kind, model, URL without credentials, settings that change answers).
+    #[getter]
+    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.reasoner.info())
+    }
+
+    fn __repr__(&self) -> String {
+        info_repr("OpenAiReasoner", &self.reasoner.info())
+    }
+}
+
+/// A client of a RAM tagging service (`POST {url}/tag`, README § The RAM contract). Further
+/// settings (`threshold`, `max_tags_per_view`, `api_key_env`, `http={...}`, …) are the fields of
+/// `[ram]` in a `rememnav eval --config` file.
+#[pyclass(module = "rememnav._native", name = "RamTagger", frozen)]
+pub(crate) struct PyRamTagger {
+    tagger: Arc<RamTagger>,
+}
+
+#[pymethods]
+impl PyRamTagger {
+    #[new]
+    #[pyo3(signature = (url = None, **settings))]
+    fn new(url: Option<String>, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let mut config = merged(
+            &RamConfig::default(),
+            settings.map(|s| to_json(s.as_any(), "settings")).transpose()?,
+            "settings",
+        )?;
+        if let Some(url) = url {
+            config.url = url;
+        }
+        let runtime = runtime()?;
+        let _guard = runtime.enter();
+        let tagger = RamTagger::new(config).map_err(|e| match e {
+            rememnav_agent::AgentError::Config { .. } => agent_error(&e),
+            other => SetupError::new_err(format!("setting up the RAM client: {other}")),
+        })?;
+        Ok(Self { tagger: Arc::new(tagger) })
+    }
+
+    /// What this backend is (kind, URL without credentials, settings).
+    #[getter]
+    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.tagger.info())
+    }
+
+    fn __repr__(&self) -> String {
+        info_repr("RamTagger", &self.tagger.info())
+    }
+}
+
+/// The reasoner named or given by `value` (None or "oracle": the default oracle).
+pub(crate) fn reasoner_from_py(value: Option<&Bound<'_, PyAny>>) -> PyResult<Arc<dyn Reasoner>> {
+    let Some(value) = value else {
+        return oracle_reasoner();
+    };
+    if let Ok(name) = value.extract::<String>() {
+        return match name.as_str() {
+            "oracle" => oracle_reasoner(),
+            other => Err(PyValueError::new_err(format!(
+                "reasoner must be \"oracle\", an OracleReasoner or an OpenAiReasoner, got {other:?}"
+            ))),
+        };
+    }
+    if let Ok(r) = value.cast::<PyOracleReasoner>() {
+        return Ok(Arc::clone(&r.get().reasoner) as Arc<dyn Reasoner>);
+    }
+    if let Ok(r) = value.cast::<PyOpenAiReasoner>() {
+        return Ok(Arc::clone(&r.get().reasoner) as Arc<dyn Reasoner>);
+    }
+    Err(PyTypeError::new_err(format!(
+        "reasoner must be \"oracle\", an OracleReasoner or an OpenAiReasoner, got {}",
+        type_name(value)
+    )))
+}
+
+fn oracle_reasoner() -> PyResult<Arc<dyn Reasoner>> {
+    Ok(Arc::new(OracleReasoner::new(OracleConfig::default()).map_err(|e| agent_error(&e))?))
+}
+
+/// The tagger named or given by `value` ("oracle", the default when left out, or None: no
+/// tagger).
+pub(crate) fn tagger_from_py(
+    value: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<Arc<dyn Tagger>>> {
+    let Some(value) = value else {
+        return oracle_tagger().map(Some);
+    };
+    if value.is_none() {
+        return Ok(None);
+    }
+    if let Ok(name) = value.extract::<String>() {
+        return match name.as_str() {
+            "oracle" => oracle_tagger().map(Some),
+            "none" => Ok(None),
+            other => Err(PyValueError::new_err(format!(
+                "tagger must be \"oracle\", \"none\", None, an OracleTagger or a RamTagger, got {other:?}"
+            ))),
+        };
+    }
+    if let Ok(t) = value.cast::<PyOracleTagger>() {
+        return Ok(Some(Arc::clone(&t.get().tagger) as Arc<dyn Tagger>));
+    }
+    if let Ok(t) = value.cast::<PyRamTagger>() {
+        return Ok(Some(Arc::clone(&t.get().tagger) as Arc<dyn Tagger>));
+    }
+    Err(PyTypeError::new_err(format!(
+        "tagger must be \"oracle\", \"none\", None, an OracleTagger or a RamTagger, got {}",
+        type_name(value)
+    )))
+}
+
+fn oracle_tagger() -> PyResult<Arc<dyn Tagger>> {
+    Ok(Arc::new(OracleTagger::new(OracleConfig::default()).map_err(|e| agent_error(&e))?))
+}
+
+/// The Python type name of `value`, for messages.
+pub(crate) fn type_name(value: &Bound<'_, PyAny>) -> String {
+    value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string())
+}
