@@ -18,7 +18,7 @@ import tempfile
 import threading
 from typing import Any, Dict, Optional, Sequence, Union
 
-from . import _native
+from . import _native, habitat
 from ._native import (
     Agent,
     AgentConfig,

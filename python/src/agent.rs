@@ -211,17 +211,32 @@ pub(crate) struct PyAgent {
 #[pymethods]
 impl PyAgent {
     #[new]
-    #[pyo3(signature = (target, *, config = None, reasoner = None, tagger = None, seed = 0))]
+    // `tagger` comes through `**options` because left out (the oracle) and None (no tagger)
+    // differ, which a pyo3 default cannot express.
+    #[pyo3(signature = (target, *, config = None, reasoner = None, seed = 0, **options))]
     fn new(
         target: &str,
         config: Option<PyAgentConfig>,
         reasoner: Option<&Bound<'_, PyAny>>,
-        tagger: Option<&Bound<'_, PyAny>>,
         seed: u64,
+        options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
+        let mut tagger_arg = None;
+        if let Some(options) = options {
+            for (key, value) in options.iter() {
+                match key.extract::<String>()?.as_str() {
+                    "tagger" => tagger_arg = Some(value),
+                    other => {
+                        return Err(PyTypeError::new_err(format!(
+                            "Agent() got an unexpected keyword argument '{other}'"
+                        )));
+                    }
+                }
+            }
+        }
         let mut config = config.map_or_else(AgentConfig::default, |c| c.config);
         let reasoner: Arc<dyn Reasoner> = reasoner_from_py(reasoner)?;
-        let tagger: Option<Arc<dyn Tagger>> = tagger_from_py(tagger)?;
+        let tagger: Option<Arc<dyn Tagger>> = tagger_from_py(tagger_arg.as_ref())?;
         if tagger.is_none() {
             // As `rememnav eval --tagger none`: no tagger, no grounding.
             config.modules.semantic_grounding = false;
@@ -306,10 +321,10 @@ impl PyAgent {
     fn __repr__(&self) -> String {
         let info = self.agent.reasoner().info();
         format!(
-            "Agent(target={:?}, reasoner={:?}, tagger={:?}, memory={})",
+            "Agent(target={:?}, reasoner={:?}, tagger={}, memory={})",
             self.agent.target(),
             info.kind,
-            self.agent.tagger().map(|t| t.info().kind),
+            self.agent.tagger().map_or_else(|| "None".to_owned(), |t| format!("{:?}", t.info().kind)),
             self.agent.memory().len()
         )
     }

@@ -147,9 +147,9 @@ impl PyScene {
     fn __repr__(&self) -> String {
         let meta = self.scene.meta();
         format!(
-            "Scene(name={:?}, seed={:?}, objects={}, rooms={})",
+            "Scene(name={:?}, seed={}, objects={}, rooms={})",
             meta.name,
-            meta.seed,
+            meta.seed.map_or_else(|| "None".to_owned(), |s| s.to_string()),
             self.scene.objects().len(),
             self.scene.rooms().len()
         )

@@ -179,9 +179,12 @@ impl PySimulator {
 
     fn __repr__(&self) -> String {
         let meta = self.runtime.scene().meta();
-        let episode = self.env.as_ref().map(|e| e.episode().episode_id.clone());
+        let episode = self
+            .env
+            .as_ref()
+            .map_or_else(|| "None".to_owned(), |e| format!("{:?}", e.episode().episode_id));
         format!(
-            "Simulator(scene={:?}, size_px=({}, {}), episode={:?}, done={})",
+            "Simulator(scene={:?}, size_px=({}, {}), episode={}, done={})",
             meta.name,
             self.config.intrinsics.width(),
             self.config.intrinsics.height(),

@@ -1,0 +1,125 @@
+"""The agent: full episodes, determinism, user-built observations, memory and goal buffer."""
+
+import math
+
+import numpy as np
+import pytest
+
+import rememnav
+
+
+def run_episode(scene, episode, **agent_args):
+    sim = rememnav.Simulator(scene)
+    agent = rememnav.Agent(episode.object_category, **agent_args)
+    obs = sim.reset(episode)
+    actions, records = [], []
+    while not obs.done:
+        action, record = agent.act(obs)
+        actions.append(action)
+        records.append(record)
+        obs = sim.step(action)
+    return sim, agent, actions, records
+
+
+def test_a_full_episode(scene, episodes):
+    sim, agent, actions, records = run_episode(scene, episodes[0])
+    m = sim.metrics()
+    assert sim.done and 1 <= len(actions) <= 40
+    assert [r["step"] for r in records] == list(range(len(records)))
+    assert all(isinstance(a, (rememnav.MoveAction, rememnav.StopAction)) for a in actions)
+    # The last action ended the episode: STOP, or the 40th step.
+    assert isinstance(actions[-1], rememnav.StopAction) or len(actions) == 40
+    assert m["stop_called"] == isinstance(actions[-1], rememnav.StopAction)
+    assert m["path_length"] > 0 and m["start_distance"] == pytest.approx(episodes[0].geodesic_distance_m)
+    assert m["spl"] == pytest.approx(rememnav.spl(m["success"], m["start_distance"], m["path_length"]))
+    assert m["success"] == rememnav.success(m["stop_called"], m["distance_to_goal"])
+    # Memory: one node per non-stop step, at the step's position, K = 10 at most.
+    moves = [r for r in records if r["action"]["type"] == "move"]
+    assert len(agent.memory) == min(len(moves), 10)
+    assert agent.memory[0]["step"] == moves[-len(agent.memory)]["step"]
+    assert all(r["target"] == episodes[0].object_category for r in records)
+    for action, record in zip(actions, records):
+        if isinstance(action, rememnav.MoveAction):
+            assert record["action"] == {"type": "move", "r_m": action.r_m, "theta_rad": action.theta_rad}
+        else:
+            assert record["action"] == {"type": "stop"}
+    buffer = agent.goal_buffer
+    if buffer["estimates"]:
+        assert buffer["mean"] == pytest.approx(np.mean(buffer["estimates"], axis=0).tolist())
+
+
+def test_same_seed_same_episode(scene, episodes):
+    a = run_episode(scene, episodes[5], seed=3)
+    b = run_episode(scene, episodes[5], seed=3)
+    assert a[2] == b[2]
+    assert a[0].metrics() == b[0].metrics()
+    strip = lambda r: {k: v for k, v in r.items() if k != "timings"}
+    assert [strip(r) for r in a[3]] == [strip(r) for r in b[3]]
+
+
+def test_user_built_observation_gives_the_same_decision(scene, episodes):
+    # The habitat-lab case: the agent on arrays the caller built (copies of the simulator's).
+    sim = rememnav.Simulator(scene)
+    obs = sim.reset(episodes[2])
+    mine = rememnav.Observation(
+        rememnav.Pose(obs.pose.x, obs.pose.y, obs.pose.yaw_rad),
+        [np.array(v.rgb) for v in obs.views],
+        [np.array(v.depth) for v in obs.views],
+        semantic=[np.array(v.semantic) for v in obs.views],
+        instance_categories=obs.instance_categories,
+        step=obs.step,
+    )
+    assert mine.views[4].depth.tobytes() == obs.views[4].depth.tobytes()
+    target = episodes[2].object_category
+    a_action, a_record = rememnav.Agent(target).act(obs)
+    b_action, b_record = rememnav.Agent(target).act(mine)
+    assert a_action == b_action
+    assert a_record["navigate"]["answer"] == b_record["navigate"]["answer"]
+
+
+def test_non_contiguous_arrays_are_accepted(scene, episodes):
+    sim = rememnav.Simulator(scene, width=160, height=120)
+    obs = sim.reset(episodes[0])
+    flipped = [np.asarray(v.depth)[::-1, ::-1] for v in obs.views]
+    mine = rememnav.Observation(obs.pose, [v.rgb for v in obs.views], flipped, hfov_deg=79.0)
+    assert mine.views[0].depth.tobytes() == np.ascontiguousarray(flipped[0]).tobytes()
+
+
+def test_habitat_observation_helper(scene, episodes):
+    sim = rememnav.Simulator(scene, width=160, height=120)
+    obs = sim.reset(episodes[0])
+    position, rotation = obs.pose.to_habitat()
+    rgba = [np.concatenate([v.rgb, np.full((120, 160, 1), 255, np.uint8)], axis=2) for v in obs.views]
+    depth = [np.where(v.depth == 0, 10.0, v.depth)[..., None] / 10.0 for v in obs.views]  # normalised, clipped
+    mine = rememnav.habitat.observation_from_habitat(
+        position, rotation, rgba, depth, max_depth_m=10.0, normalized_depth=True
+    )
+    assert math.isclose(mine.pose.yaw_rad, obs.pose.yaw_rad, abs_tol=1e-9)
+    assert mine.views[0].rgb.tobytes() == obs.views[0].rgb.tobytes()
+    np.testing.assert_allclose(mine.views[3].depth, obs.views[3].depth, atol=1e-5)
+    action, _ = rememnav.Agent(episodes[0].object_category, tagger=None, reasoner=rememnav.OracleReasoner()).act(obs)
+    assert isinstance(action, (rememnav.MoveAction, rememnav.StopAction))
+
+
+def test_config_and_ablations(scene, episodes):
+    config = rememnav.AgentConfig(memory_capacity=3, tau_theta_deg=30.0, memory_correction=False,
+                                  sampling={"ray_count": 30})
+    assert config.memory_capacity == 3 and math.isclose(config.tau_theta_rad, math.radians(30))
+    assert config.to_dict()["sampling"]["ray_count"] == 30
+    assert config == rememnav.AgentConfig(memory_capacity=3, tau_theta_deg=30.0, memory_correction=False,
+                                          sampling={"ray_count": 30})
+    _, agent, actions, records = run_episode(scene, episodes[1], config=config)
+    assert len(agent.memory) <= 3
+    assert all(r["trigger"] is None and r["correction"] is None for r in records)
+    # No tagger: grounding is off, as `rememnav eval --tagger none`.
+    no_tags = rememnav.Agent("chair", tagger=None)
+    assert not no_tags.config.semantic_grounding
+
+
+def test_backend_reprs_never_show_a_key(monkeypatch):
+    monkeypatch.setenv("MY_VLM_KEY", "sk-secret-123")
+    vlm = rememnav.OpenAiReasoner("http://user:pw@localhost:9/v1", "qwen", api_key_env="MY_VLM_KEY")
+    ram = rememnav.RamTagger("http://localhost:9", api_key_env="MY_VLM_KEY")
+    for text in (repr(vlm), str(vlm.info), repr(ram), str(ram.info)):
+        assert "sk-secret-123" not in text and "pw@" not in text
+    assert vlm.info["kind"] == "openai" and vlm.info["model"] == "qwen"
