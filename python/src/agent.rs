@@ -324,7 +324,9 @@ impl PyAgent {
             "Agent(target={:?}, reasoner={:?}, tagger={}, memory={})",
             self.agent.target(),
             info.kind,
-            self.agent.tagger().map_or_else(|| "None".to_owned(), |t| format!("{:?}", t.info().kind)),
+            self.agent
+                .tagger()
+                .map_or_else(|| "None".to_owned(), |t| format!("{:?}", t.info().kind)),
             self.agent.memory().len()
         )
     }

@@ -44,158 +44,120 @@ fn info_repr(name: &str, info: &rememnav_agent::BackendInfo) -> String {
     format!("{name}(kind={:?}, model={:?}, settings={})", info.kind, info.model, info.settings)
 }
 
-/// The reasoner that answers from the simulator's semantic channel with a seeded look-alike
-/// noise model (`noise="none"`: a perfect oracle). Needs observations with the privileged
-/// channel (`Simulator(..., privileged=True)`). Its numbers are not VLM results.
-#[pyclass(module = "rememnav._native", name = "OracleReasoner", frozen)]
-pub(crate) struct PyOracleReasoner {
-    reasoner: Arc<OracleReasoner>,
+/// A Rust config from its defaults and the `**settings` of a constructor.
+fn config_from<T: serde::Serialize + serde::de::DeserializeOwned>(
+    defaults: &T,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<T> {
+    merged(defaults, settings.map(|s| to_json(s.as_any(), "settings")).transpose()?, "settings")
 }
 
-#[pymethods]
-impl PyOracleReasoner {
-    #[new]
+/// Builds an HTTP backend inside the module's runtime (reqwest's client is made there); a
+/// config error is a `ValueError`, anything else a `SetupError` naming `what`.
+fn http_backend<T>(
+    what: &str,
+    build: impl FnOnce() -> Result<T, rememnav_agent::AgentError>,
+) -> PyResult<Arc<T>> {
+    let runtime = runtime()?;
+    let _guard = runtime.enter();
+    build().map(Arc::new).map_err(|e| match e {
+        rememnav_agent::AgentError::Config { .. } => agent_error(&e),
+        other => SetupError::new_err(format!("setting up the {what}: {other}")),
+    })
+}
+
+/// A backend class: the Rust backend in an `Arc`, its constructor (whose body gives the
+/// backend), and the `info` getter and repr that every backend shares.
+macro_rules! backend_class {
+    (
+        $(#[$doc:meta])*
+        $name:ident($py_name:literal) holds $field:ident: $ty:ty;
+        #[pyo3(signature = $sig:tt)]
+        fn new($($args:tt)*) $body:block
+    ) => {
+        $(#[$doc])*
+        #[pyclass(module = "rememnav._native", name = $py_name, frozen)]
+        pub(crate) struct $name {
+            $field: Arc<$ty>,
+        }
+
+        #[pymethods]
+        impl $name {
+            #[new]
+            #[pyo3(signature = $sig)]
+            fn new($($args)*) -> PyResult<Self> {
+                let $field: PyResult<Arc<$ty>> = $body;
+                Ok(Self { $field: $field? })
+            }
+
+            /// What this backend is (kind, model, settings that change answers; URLs without
+            /// credentials, never a key), as result files record it.
+            #[getter]
+            fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+                to_py(py, &self.$field.info())
+            }
+
+            fn __repr__(&self) -> String {
+                info_repr($py_name, &self.$field.info())
+            }
+        }
+    };
+}
+
+backend_class! {
+    /// The reasoner that answers from the simulator's semantic channel with a seeded look-alike
+    /// noise model (`noise="none"`: a perfect oracle). Needs observations with the privileged
+    /// channel (`Simulator(..., privileged=True)`). Its numbers are not VLM results.
+    PyOracleReasoner("OracleReasoner") holds reasoner: OracleReasoner;
     #[pyo3(signature = (seed = 0, noise = "default", **settings))]
-    fn new(seed: u64, noise: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(seed: u64, noise: &str, settings: Option<&Bound<'_, PyDict>>) {
         let config = oracle_config(seed, noise, settings)?;
-        let reasoner = OracleReasoner::new(config).map_err(|e| agent_error(&e))?;
-        Ok(Self { reasoner: Arc::new(reasoner) })
-    }
-
-    /// What this backend is (kind, model, settings), as result files record it.
-    #[getter]
-    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        to_py(py, &self.reasoner.info())
-    }
-
-    fn __repr__(&self) -> String {
-        info_repr("OracleReasoner", &self.reasoner.info())
+        OracleReasoner::new(config).map(Arc::new).map_err(|e| agent_error(&e))
     }
 }
 
-/// The tagger that reads each view's categories from the semantic channel.
-#[pyclass(module = "rememnav._native", name = "OracleTagger", frozen)]
-pub(crate) struct PyOracleTagger {
-    tagger: Arc<OracleTagger>,
-}
-
-#[pymethods]
-impl PyOracleTagger {
-    #[new]
+backend_class! {
+    /// The tagger that reads each view's categories from the semantic channel.
+    PyOracleTagger("OracleTagger") holds tagger: OracleTagger;
     #[pyo3(signature = (seed = 0, noise = "default", **settings))]
-    fn new(seed: u64, noise: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(seed: u64, noise: &str, settings: Option<&Bound<'_, PyDict>>) {
         let config = oracle_config(seed, noise, settings)?;
-        let tagger = OracleTagger::new(config).map_err(|e| agent_error(&e))?;
-        Ok(Self { tagger: Arc::new(tagger) })
-    }
-
-    /// What this backend is (kind, model, settings).
-    #[getter]
-    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        to_py(py, &self.tagger.info())
-    }
-
-    fn __repr__(&self) -> String {
-        info_repr("OracleTagger", &self.tagger.info())
+        OracleTagger::new(config).map(Arc::new).map_err(|e| agent_error(&e))
     }
 }
 
-/// A client of an OpenAI-compatible chat-completions server (vLLM, SGLang, Ollama, Gemini,
-/// OpenAI) for the four VLM queries. `base_url` goes up to `/v1`; the API key is read from the
-/// environment variable named by `api_key_env` (unset or empty: no key). Further settings
-/// (`temperature`, `structured_output`, `max_tokens`, `image_format`, `http={...}`, …) are the
-/// fields of `[openai]` in a `rememnav eval --config` file.
-#[pyclass(module = "rememnav._native", name = "OpenAiReasoner", frozen)]
-pub(crate) struct PyOpenAiReasoner {
-    reasoner: Arc<OpenAiReasoner>,
-}
-
-#[pymethods]
-impl PyOpenAiReasoner {
-    #[new]
+backend_class! {
+    /// A client of an OpenAI-compatible chat-completions server (vLLM, SGLang, Ollama, Gemini,
+    /// OpenAI) for the four VLM queries. `base_url` goes up to `/v1`; the API key is read from the
+    /// environment variable named by `api_key_env` (unset or empty: no key). Further settings
+    /// (`temperature`, `structured_output`, `max_tokens`, `image_format`, `http={...}`, …) are the
+    /// fields of `[openai]` in a `rememnav eval --config` file.
+    PyOpenAiReasoner("OpenAiReasoner") holds reasoner: OpenAiReasoner;
     #[pyo3(signature = (base_url = None, model = None, api_key_env = None, **settings))]
     fn new(
         base_url: Option<String>,
         model: Option<String>,
         api_key_env: Option<String>,
         settings: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        let defaults = OpenAiConfig::default();
-        let mut config = merged(
-            &defaults,
-            settings.map(|s| to_json(s.as_any(), "settings")).transpose()?,
-            "settings",
-        )?;
-        if let Some(url) = base_url {
-            config.base_url = url;
-        }
-        if let Some(model) = model {
-            config.model = model;
-        }
-        if let Some(var) = api_key_env {
-            config.api_key_env = var;
-        }
-        // reqwest's client is built inside the module's runtime.
-        let runtime = runtime()?;
-        let _guard = runtime.enter();
-        let reasoner = OpenAiReasoner::new(config).map_err(|e| match e {
-            rememnav_agent::AgentError::Config { .. } => agent_error(&e),
-            other => {
-                SetupError::new_err(format!("setting up the OpenAI-compatible client: {other}"))
-            }
-        })?;
-        Ok(Self { reasoner: Arc::new(reasoner) })
-    }
-
-    /// What this backend is (kind, model, URL without credentials, settings that change answers).
-    #[getter]
-    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        to_py(py, &self.reasoner.info())
-    }
-
-    fn __repr__(&self) -> String {
-        info_repr("OpenAiReasoner", &self.reasoner.info())
+    ) {
+        let mut config = config_from(&OpenAiConfig::default(), settings)?;
+        config.base_url = base_url.unwrap_or(config.base_url);
+        config.model = model.unwrap_or(config.model);
+        config.api_key_env = api_key_env.unwrap_or(config.api_key_env);
+        http_backend("OpenAI-compatible client", || OpenAiReasoner::new(config))
     }
 }
 
-/// A client of a RAM tagging service (`POST {url}/tag`, README § The RAM contract). Further
-/// settings (`threshold`, `max_tags_per_view`, `api_key_env`, `http={...}`, …) are the fields of
-/// `[ram]` in a `rememnav eval --config` file.
-#[pyclass(module = "rememnav._native", name = "RamTagger", frozen)]
-pub(crate) struct PyRamTagger {
-    tagger: Arc<RamTagger>,
-}
-
-#[pymethods]
-impl PyRamTagger {
-    #[new]
+backend_class! {
+    /// A client of a RAM tagging service (`POST {url}/tag`, README § The RAM contract). Further
+    /// settings (`threshold`, `max_tags_per_view`, `api_key_env`, `http={...}`, …) are the fields
+    /// of `[ram]` in a `rememnav eval --config` file.
+    PyRamTagger("RamTagger") holds tagger: RamTagger;
     #[pyo3(signature = (url = None, **settings))]
-    fn new(url: Option<String>, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut config = merged(
-            &RamConfig::default(),
-            settings.map(|s| to_json(s.as_any(), "settings")).transpose()?,
-            "settings",
-        )?;
-        if let Some(url) = url {
-            config.url = url;
-        }
-        let runtime = runtime()?;
-        let _guard = runtime.enter();
-        let tagger = RamTagger::new(config).map_err(|e| match e {
-            rememnav_agent::AgentError::Config { .. } => agent_error(&e),
-            other => SetupError::new_err(format!("setting up the RAM client: {other}")),
-        })?;
-        Ok(Self { tagger: Arc::new(tagger) })
-    }
-
-    /// What this backend is (kind, URL without credentials, settings).
-    #[getter]
-    fn info(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        to_py(py, &self.tagger.info())
-    }
-
-    fn __repr__(&self) -> String {
-        info_repr("RamTagger", &self.tagger.info())
+    fn new(url: Option<String>, settings: Option<&Bound<'_, PyDict>>) {
+        let mut config = config_from(&RamConfig::default(), settings)?;
+        config.url = url.unwrap_or(config.url);
+        http_backend("RAM client", || RamTagger::new(config))
     }
 }
 

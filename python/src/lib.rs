@@ -5,7 +5,7 @@
 //! The pure-Python package `rememnav` (python/rememnav/) re-exports everything from here and adds
 //! `evaluate`'s keyword arguments; `.pyi` stubs sit next to it. Nothing here panics on user input:
 //! bad arguments raise `ValueError`/`TypeError`, failures raise a `RememnavError` subclass
-//! ([`errors`]). The GIL is released while rendering, stepping, deciding and waiting on HTTP.
+//! (see `errors.rs`). The GIL is released while rendering, stepping, deciding and waiting on HTTP.
 
 // pyo3 extracts Python arguments into owned values (`PathBuf`, `Vec`), and methods take `&self`
 // whatever the type's size: these are the shapes of a Python API, not choices to lint.

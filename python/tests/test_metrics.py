@@ -1,6 +1,7 @@
 """Habitat's metrics on plain numbers, and `evaluate` against `rememnav eval`."""
 
 import json
+import re
 import subprocess
 
 import pytest
@@ -45,8 +46,12 @@ def test_metrics_reject_bad_numbers():
 
 
 def comparable(summary):
-    # Wall-clock latencies differ between any two runs; everything else must be equal.
-    return {k: v for k, v in summary.items() if k != "latency_ms"}
+    # Wall-clock latencies differ between any two runs; the protocol stamp ends with the git
+    # revision each binary was built at (the same in scripts/test, not after a partial rebuild).
+    # Everything else must be equal.
+    same = {k: v for k, v in summary.items() if k != "latency_ms"}
+    same["protocol"] = re.sub(r" \([0-9a-f]+[^)]*\)$", "", same["protocol"])
+    return same
 
 
 def test_evaluate_equals_the_cli_summary(cli, tmp_path):
