@@ -5,14 +5,14 @@
 //! service's cost).
 //!
 //! (a) Service overhead per step, no model time: the oracle reasoner and tagger (no HTTP), six
-//!     640×480 views (colour as PNG or JPEG q90, depth as float32 or 16-bit PNG millimetres,
-//!     instance ids as uint32), one episode
+//!     640×480 views (as JSON with base64: colour as PNG or JPEG q90, depth as float32 or 16-bit
+//!     PNG millimetres, instance ids as uint32; and as multipart raw arrays), one episode
 //!     stepped in turn. Printed: the end-to-end request time (median of 60, after 5 warm-up
 //!     steps; it includes loopback HTTP), and its parts from the answers' `timings_ms`:
 //!     `decode` (JSON, base64, six images) and `decision` (the agent's step).
 //! (b) Concurrency: the VLM reasoner against a stand-in chat server answering every request
-//!     after 200 ms (`--tagger none`: two VLM calls per step), JPEG colour and 16-bit PNG depth
-//!     (what a robot sends). The step rate of 64
+//!     after 200 ms (`--tagger none`: two VLM calls per step), views as multipart raw arrays.
+//!     The step rate of 64
 //!     episodes stepped at once (one client thread each, 6 steps) against 64 × the rate of one.
 //!     On a machine with few cores this is CPU-bound: each step JPEG-encodes the panorama and a
 //!     view for the VLM and decodes six images; the CPU time per step is printed.
@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use base64::Engine;
 use common::service::Server;
-use rememnav_geometry::Environment;
+use rememnav_geometry::{Environment, Observation};
 use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment, builtin};
 use serde_json::{Value, json};
 
@@ -38,7 +38,11 @@ fn b64(bytes: &[u8]) -> String {
 
 /// The first observation of the first built-in episode (640×480) as a step body, and the
 /// episode's target and instance categories.
-fn first_step(jpeg: bool, png_depth: bool, semantics: bool) -> (Value, String, Vec<String>) {
+fn first_step(
+    jpeg: bool,
+    png_depth: bool,
+    semantics: bool,
+) -> (Value, String, Vec<String>, Observation) {
     let seed = builtin::SCENE_SEEDS[0];
     let scene = Arc::new(builtin::scene(seed).unwrap());
     let mut config = builtin::episode_config();
@@ -106,7 +110,8 @@ fn first_step(jpeg: bool, png_depth: bool, semantics: bool) -> (Value, String, V
         "pose": {"x": pose.position.x, "y": pose.position.y, "z": pose.position.z, "yaw_rad": pose.yaw_rad},
         "views": views,
     });
-    (body, episode.object_category.as_str().to_owned(), p.instance_categories.as_ref().clone())
+    let categories = p.instance_categories.as_ref().clone();
+    (body, episode.object_category.as_str().to_owned(), categories, obs)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -134,12 +139,17 @@ fn create(server: &Server, target: &str, categories: Option<&[String]>) -> Strin
     format!("/v1/episodes/{}/step", created["episode_id"].as_str().unwrap())
 }
 
-fn overhead(server: &Server, body: &[u8], target: &str, categories: &[String]) -> (f64, f64, f64) {
+fn overhead(
+    server: &Server,
+    (content_type, body): (&str, &[u8]),
+    target: &str,
+    categories: &[String],
+) -> (f64, f64, f64) {
     let mut path = create(server, target, Some(categories));
     let (mut total, mut decode, mut decision) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..65 {
         let begun = Instant::now();
-        let (status, reply) = server.raw("POST", &path, body, None);
+        let (status, reply) = server.send("POST", &path, content_type, body, None);
         let ms = begun.elapsed().as_secs_f64() * 1e3;
         assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
         let reply: Value = serde_json::from_slice(&reply).unwrap();
@@ -159,18 +169,28 @@ fn main() {
     // (a)
     let server = Server::start(&[], &[]);
     for (jpeg, png_depth) in [(false, false), (true, false), (true, true)] {
-        let (body, target, categories) = first_step(jpeg, png_depth, true);
+        let (body, target, categories, _) = first_step(jpeg, png_depth, true);
         let body = body.to_string().into_bytes();
-        let (total, decode, decision) = overhead(&server, &body, &target, &categories);
+        let (total, decode, decision) =
+            overhead(&server, ("application/json", &body), &target, &categories);
         println!(
-            "(a) service overhead per step, oracle, six 640×480 views ({} colour, {} depth, {:.1} MB body): \
-             median {total:.1} ms end to end (limit 20 ms) = decode {decode:.1} ms + decision \
-             {decision:.1} ms + HTTP and the answer",
+            "(a) service overhead per step, oracle, six 640×480 views as JSON ({} colour, {} \
+             depth, base64; {:.1} MB): median {total:.1} ms end to end (limit 20 ms) = decode \
+             {decode:.1} ms + decision {decision:.1} ms + HTTP and the answer",
             if jpeg { "JPEG" } else { "PNG" },
             if png_depth { "16-bit PNG" } else { "float32" },
             body.len() as f64 / 1e6,
         );
     }
+    let (_, target, categories, obs) = first_step(false, false, true);
+    let (content_type, body) = common::service::multipart_step(&obs, true, false);
+    let (total, decode, decision) = overhead(&server, (&content_type, &body), &target, &categories);
+    println!(
+        "(a) service overhead per step, oracle, six 640×480 views as multipart raw arrays (RGB8, \
+         float32 depth, uint32 ids; {:.1} MB): median {total:.1} ms end to end (limit 20 ms) = \
+         decode {decode:.1} ms + decision {decision:.1} ms + HTTP and the answer",
+        body.len() as f64 / 1e6,
+    );
     drop(server);
 
     // (b)
@@ -180,8 +200,9 @@ fn main() {
         &["--reasoner", "openai", "--vlm-url", &format!("{url}/v1"), "--tagger", "none"],
         &[],
     ));
-    let (body, target, _) = first_step(true, true, false);
-    let body = Arc::new(body.to_string().into_bytes());
+    let (_, target, _, obs) = first_step(false, false, false);
+    let (content_type, body) = common::service::multipart_step(&obs, false, false);
+    let (content_type, body) = (Arc::new(content_type), Arc::new(body));
     let steps = 6u32;
     let run = |episodes: usize| {
         let paths: Vec<String> = (0..episodes).map(|_| create(&server, &target, None)).collect();
@@ -190,10 +211,12 @@ fn main() {
         let handles: Vec<_> = paths
             .into_iter()
             .map(|path| {
-                let (server, body) = (Arc::clone(&server), Arc::clone(&body));
+                let (server, body, content_type) =
+                    (Arc::clone(&server), Arc::clone(&body), Arc::clone(&content_type));
                 std::thread::spawn(move || {
                     for _ in 0..steps {
-                        let (status, reply) = server.raw("POST", &path, &body, None);
+                        let (status, reply) =
+                            server.send("POST", &path, &content_type, &body, None);
                         assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
                     }
                 })

@@ -223,6 +223,44 @@ fn an_episode_over_http_takes_the_in_process_loops_actions_and_is_recorded() {
 }
 
 #[test]
+fn a_multipart_step_with_raw_arrays_decides_as_the_json_one() {
+    let server = Server::start(&[], &[]);
+    let (mut env, target) = environment();
+    let obs = env.reset().unwrap();
+    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
+    let create = || {
+        let body = json!({"target": target, "episode_seed": 3, "camera": camera(), "instance_categories": categories});
+        let (status, c) = server.call("POST", "/v1/episodes", Some(&body), None);
+        assert_eq!(status, 201, "{c}");
+        format!("/v1/episodes/{}/step", c["episode_id"].as_str().unwrap())
+    };
+    let (json_path, multipart_path) = (create(), create());
+    let (status, from_json) = server.call("POST", &json_path, Some(&step_body(&obs, true)), None);
+    assert_eq!(status, 200, "{from_json}");
+    let (content_type, body) = common::service::multipart_step(&obs, true, true);
+    let (status, bytes) = server.send("POST", &multipart_path, &content_type, &body, None);
+    let from_multipart: Value = serde_json::from_slice(&bytes).unwrap();
+    assert_eq!(status, 200, "{from_multipart}");
+    assert_eq!(from_multipart["action"], from_json["action"]);
+    assert_eq!(
+        from_multipart["decision"]["final_direction"],
+        from_json["decision"]["final_direction"]
+    );
+    // A reference to a part that is not there names the field; no `request` part is refused.
+    let (content_type, body) = common::service::multipart(&[(
+        "request",
+        br#"{"pose": {"x": 0, "y": 0, "z": 0, "yaw_rad": 0}, "views": [{"label": 30, "rgb": {"data": {"part": "nope"}}, "depth": {"encoding": "f32le", "data": "AAAA"}}, {"label": 90, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 150, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 210, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 270, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 330, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}]}"#,
+    )]);
+    let (status, err) = server.send("POST", &multipart_path, &content_type, &body, None);
+    let err: Value = serde_json::from_slice(&err).unwrap();
+    assert_eq!((status, err["error"]["field"].as_str()), (400, Some("views[0].rgb.data")), "{err}");
+    let (content_type, body) = common::service::multipart(&[("rgb_30", b"xyz")]);
+    let (status, err) = server.send("POST", &multipart_path, &content_type, &body, None);
+    let err: Value = serde_json::from_slice(&err).unwrap();
+    assert_eq!((status, err["error"]["field"].as_str()), (400, Some("request")), "{err}");
+}
+
+#[test]
 fn a_retried_step_gets_the_same_answer_and_a_skipped_one_is_refused() {
     let server = Server::start(&[], &[]);
     let (mut env, target) = environment();

@@ -6,7 +6,8 @@ use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use serde_json::Value;
+use rememnav_geometry::Observation;
+use serde_json::{Value, json};
 
 /// A running `rememnav serve`; killed when dropped.
 pub(crate) struct Server {
@@ -56,11 +57,23 @@ impl Server {
         body: &[u8],
         token: Option<&str>,
     ) -> (u16, Vec<u8>) {
+        self.send(method, path, "application/json", body, token)
+    }
+
+    /// `method path` with a body of `content_type` → status and body bytes.
+    pub(crate) fn send(
+        &self,
+        method: &str,
+        path: &str,
+        content_type: &str,
+        body: &[u8],
+        token: Option<&str>,
+    ) -> (u16, Vec<u8>) {
         let mut stream = TcpStream::connect(&self.addr).unwrap();
         stream.set_read_timeout(Some(Duration::from_mins(1))).unwrap();
         let auth = token.map(|t| format!("authorization: Bearer {t}\r\n")).unwrap_or_default();
         let head = format!(
-            "{method} {path} HTTP/1.1\r\nhost: {}\r\nconnection: close\r\ncontent-type: application/json\r\n{auth}content-length: {}\r\n\r\n",
+            "{method} {path} HTTP/1.1\r\nhost: {}\r\nconnection: close\r\ncontent-type: {content_type}\r\n{auth}content-length: {}\r\n\r\n",
             self.addr,
             body.len()
         );
@@ -99,4 +112,68 @@ fn dechunk(mut data: &[u8]) -> Vec<u8> {
         out.extend_from_slice(&data[end + 2..end + 2 + size]);
         data = &data[end + 4 + size..];
     }
+}
+
+/// A `multipart/form-data` body of named parts; returns its content type and bytes.
+pub(crate) fn multipart(parts: &[(&str, &[u8])]) -> (String, Vec<u8>) {
+    let boundary = "rememnav-test-boundary-7f3a9c";
+    let mut body = Vec::new();
+    for (name, bytes) in parts {
+        body.extend_from_slice(
+            format!("--{boundary}\r\ncontent-disposition: form-data; name=\"{name}\"\r\ncontent-type: application/octet-stream\r\n\r\n").as_bytes(),
+        );
+        body.extend_from_slice(bytes);
+        body.extend_from_slice(b"\r\n");
+    }
+    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
+    (format!("multipart/form-data; boundary={boundary}"), body)
+}
+
+/// The multipart form of `obs`: the JSON in `request`, raw RGB, float32 depth and (when
+/// `semantics`) instance ids as binary parts; with `with_step`, the step number too.
+pub(crate) fn multipart_step(
+    obs: &Observation,
+    semantics: bool,
+    with_step: bool,
+) -> (String, Vec<u8>) {
+    let mut blobs: Vec<(String, Vec<u8>)> = Vec::new();
+    let views: Vec<Value> = obs
+        .views
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let deg = v.view.degrees();
+            blobs.push((format!("rgb_{deg}"), v.rgb.get().as_slice().as_flattened().to_vec()));
+            blobs.push((
+                format!("depth_{deg}"),
+                v.depth.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect(),
+            ));
+            let mut view = json!({
+                "label": deg,
+                "rgb": {"format": "raw", "data": {"part": format!("rgb_{deg}")}},
+                "depth": {"encoding": "f32le", "data": {"part": format!("depth_{deg}")}},
+            });
+            if semantics {
+                let ids = &obs.privileged.as_ref().unwrap().semantic[i];
+                blobs.push((
+                    format!("sem_{deg}"),
+                    ids.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect(),
+                ));
+                view["semantics"] = json!({"part": format!("sem_{deg}")});
+            }
+            view
+        })
+        .collect();
+    let pose = obs.pose;
+    let mut request = json!({
+        "pose": {"x": pose.position.x, "y": pose.position.y, "z": pose.position.z, "yaw_rad": pose.yaw_rad},
+        "views": views,
+    });
+    if with_step {
+        request["step"] = json!(obs.step);
+    }
+    let request = request.to_string();
+    let mut parts: Vec<(&str, &[u8])> = vec![("request", request.as_bytes())];
+    parts.extend(blobs.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
+    multipart(&parts)
 }

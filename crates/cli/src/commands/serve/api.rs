@@ -1,7 +1,6 @@
 //! The wire types of the service (`openapi.json` describes them) and their checks: a request
 //! becomes an agent configuration or an [`Observation`], or an error naming the field.
 
-use std::borrow::Cow;
 use std::sync::Arc;
 
 use rememnav_agent::{ActionMode, AgentConfig, AgentError, Fallback, StepRecord};
@@ -12,7 +11,7 @@ use rememnav_geometry::{
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use super::decode::{self, DepthEncoding, RgbFormat};
+use super::decode::{self, DepthEncoding, Parts, Payload, RgbFormat};
 use super::error::ApiError;
 
 /// Parses `body` as `T` (which may borrow from it); the error names the JSON path of the first
@@ -286,9 +285,9 @@ pub(super) struct RgbSpec<'a> {
     /// `png` or `jpeg`; guessed from the bytes when absent.
     #[serde(default)]
     pub format: Option<RgbFormat>,
-    /// Base64 (or a `data:` URL).
+    /// Base64 (or a `data:` URL), or `{"part": name}` in a multipart body.
     #[serde(borrow)]
-    pub data: Cow<'a, str>,
+    pub data: Payload<'a>,
 }
 
 /// Depth of a view.
@@ -297,9 +296,9 @@ pub(super) struct RgbSpec<'a> {
 pub(super) struct DepthSpec<'a> {
     /// `f32le` (metres) or `png16_mm` (millimetres).
     pub encoding: DepthEncoding,
-    /// Base64 (or a `data:` URL).
+    /// Base64 (or a `data:` URL), or `{"part": name}` in a multipart body.
     #[serde(borrow)]
-    pub data: Cow<'a, str>,
+    pub data: Payload<'a>,
 }
 
 /// One of the six views.
@@ -314,9 +313,10 @@ pub(super) struct ViewSpec<'a> {
     /// Depth.
     #[serde(borrow)]
     pub depth: DepthSpec<'a>,
-    /// Instance ids (base64 little-endian uint32; for the oracle backends only).
+    /// Instance ids (little-endian uint32, as base64 or `{"part": name}`; for the oracle
+    /// backends only).
     #[serde(default, borrow)]
-    pub semantics: Option<Cow<'a, str>>,
+    pub semantics: Option<Payload<'a>>,
 }
 
 /// `POST /v1/episodes/{id}/step`.
@@ -343,6 +343,8 @@ pub(super) struct Expect<'a> {
     pub mount: &'a CameraMount,
     pub instance_categories: Option<&'a Arc<Vec<String>>>,
     pub max_side_px: u32,
+    /// The binary parts of a multipart body (empty for JSON).
+    pub parts: &'a Parts,
 }
 
 impl StepRequest<'_> {
@@ -458,16 +460,19 @@ fn decode_view(
     let field = format!("views[{i}]");
     let view = ViewLabel::from_degrees(spec.label)
         .map_err(|e| ApiError::field(format!("{field}.label"), e.to_string()))?;
+    let rgb_bytes = spec.rgb.data.bytes(&format!("{field}.rgb.data"), expect.parts)?;
     let rgb = decode::rgb(
         &format!("{field}.rgb"),
-        &spec.rgb.data,
+        &rgb_bytes,
         spec.rgb.format,
         size,
         expect.max_side_px,
     )?;
+    drop(rgb_bytes);
+    let depth_bytes = spec.depth.data.bytes(&format!("{field}.depth.data"), expect.parts)?;
     let depth = decode::depth(
         &format!("{field}.depth"),
-        &spec.depth.data,
+        &depth_bytes,
         spec.depth.encoding,
         size,
         expect.max_side_px,
@@ -482,7 +487,8 @@ fn decode_view(
             ));
         }
         (Some(data), Some(categories)) => {
-            Some(decode::semantics(&format!("{field}.semantics"), data, size, categories.len())?)
+            let bytes = data.bytes(&format!("{field}.semantics"), expect.parts)?;
+            Some(decode::semantics(&format!("{field}.semantics"), &bytes, size, categories.len())?)
         }
     };
     Ok((ViewObservation { view, rgb: LazyRgbImage::ready(rgb), depth }, semantics))

@@ -12,7 +12,7 @@ use std::time::Instant;
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, MatchedPath, Path, Request, State};
+use axum::extract::{DefaultBodyLimit, FromRequest, MatchedPath, Multipart, Path, Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
@@ -25,6 +25,7 @@ use serde_json::{Value, json};
 use super::api::{
     self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
 };
+use super::decode::Parts;
 use super::error::ApiError;
 use super::metrics::Metrics;
 use super::state::{Episode, Registry};
@@ -299,14 +300,71 @@ fn create_episode(
     Ok(created)
 }
 
+/// A step request's body: the JSON, and the binary parts of a multipart body.
+struct StepBody {
+    json: Bytes,
+    parts: Parts,
+}
+
+/// Reads a step body: `application/json`, or `multipart/form-data` with the JSON in a part named
+/// `request` and binary parts that its `{"part": name}` fields refer to.
+async fn read_step_body(request: Request) -> Result<StepBody, ApiError> {
+    let multipart =
+        request.headers().get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).is_some_and(
+            |v| v.trim_start().to_ascii_lowercase().starts_with("multipart/form-data"),
+        );
+    if !multipart {
+        let json = Bytes::from_request(request, &()).await.map_err(|e| body_error(&e))?;
+        return Ok(StepBody { json, parts: Parts::new() });
+    }
+    let mut form = Multipart::from_request(request, &())
+        .await
+        .map_err(|e| ApiError::new(e.status(), "invalid_multipart", e.body_text()))?;
+    let mut json = None;
+    let mut parts = Parts::new();
+    loop {
+        let field = form.next_field().await.map_err(|e| multipart_error(&e))?;
+        let Some(field) = field else { break };
+        let Some(name) = field.name().map(str::to_owned) else {
+            return Err(ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "invalid_multipart",
+                "a multipart part has no name",
+            ));
+        };
+        let bytes = field.bytes().await.map_err(|e| multipart_error(&e))?;
+        if name == "request" {
+            json = Some(bytes);
+        } else if parts.insert(name.clone(), bytes).is_some() {
+            return Err(ApiError::field(name, "two multipart parts have this name"));
+        }
+    }
+    let json = json.ok_or_else(|| {
+        ApiError::field("request", "a multipart step needs a part named `request` holding the JSON")
+    })?;
+    Ok(StepBody { json, parts })
+}
+
+fn multipart_error(error: &axum::extract::multipart::MultipartError) -> ApiError {
+    if error.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body_too_large",
+            "the request body exceeds the service's --max-body-mib",
+        )
+    } else {
+        ApiError::new(error.status(), "invalid_multipart", error.body_text())
+    }
+}
+
 async fn step(
     State(service): State<Arc<Service>>,
     Path(id): Path<String>,
-    body: Result<Bytes, BytesRejection>,
+    request: Request,
 ) -> Response {
-    let body = match body {
+    let body = match read_step_body(request).await {
         Ok(body) => body,
-        Err(e) => return error_response(body_error(&e)),
+        Err(e) => return error_response(e),
     };
     let Some(slot) = service.registry.get(&id) else { return error_response(unknown(&id)) };
     let Ok(guard) = Arc::clone(&slot.episode).try_lock_owned() else {
@@ -337,10 +395,10 @@ fn run_step(
     runtime: &tokio::runtime::Handle,
     episode: &mut Episode,
     id: &str,
-    body: &[u8],
+    body: &StepBody,
 ) -> Result<Vec<u8>, ApiError> {
     let began = Instant::now();
-    let request: StepRequest = api::parse(body)?;
+    let request: StepRequest = api::parse(&body.json)?;
     if let (Some(asked), Some((last, bytes))) = (request.step, &episode.last_reply)
         && asked == *last
     {
@@ -381,6 +439,7 @@ fn run_step(
         mount: &episode.mount,
         instance_categories: episode.instance_categories.as_ref(),
         max_side_px: service.max_image_side_px,
+        parts: &body.parts,
     };
     let observation = request.observation(episode.steps, &expect)?;
     if service.needs_semantics && observation.privileged.is_none() {
