@@ -58,7 +58,8 @@ impl BitWriter {
     }
 
     /// Appends the low `length` (≤ 32) bits of `code`.
-    #[inline]
+    #[allow(clippy::inline_always, reason = "called per symbol; left out of line it costs ~5%")]
+    #[inline(always)]
     fn put(&mut self, code: u32, length: u32) {
         self.acc = (self.acc << length) | u64::from(code);
         self.bits += length;
