@@ -365,8 +365,8 @@ impl StepRequest<'_> {
             ));
         }
         let size = (expect.intrinsics.width(), expect.intrinsics.height());
-        // Labels first (cheap), then the six views decoded in parallel; the first error in
-        // request order is the one reported, whatever the threads' timing.
+        // Labels first (cheap), then the six views; the first error in request order is the one
+        // reported.
         let mut order: [Option<usize>; 6] = [None; 6];
         for (i, spec) in self.views.iter().enumerate() {
             let view = ViewLabel::from_degrees(spec.label).map_err(|_| {
@@ -382,27 +382,15 @@ impl StepRequest<'_> {
                 ));
             }
         }
-        let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> =
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = self
-                    .views
-                    .iter()
-                    .enumerate()
-                    .map(|(i, spec)| scope.spawn(move || decode_view(i, spec, size, expect)))
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| {
-                        h.join().unwrap_or_else(|_| {
-                            Err(ApiError::new(
-                                axum::http::StatusCode::INTERNAL_SERVER_ERROR,
-                                "internal",
-                                "decoding a view failed",
-                            ))
-                        })
-                    })
-                    .collect()
-            });
+        // One view after the other on the step's thread: threads spawned per step would each
+        // start a fresh allocator heap and fault in (and zero) new pages for every image,
+        // which cost more CPU than the parallelism saved (measured with `perf`).
+        let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> = self
+            .views
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| decode_view(i, spec, size, expect))
+            .collect();
         let mut decoded: Vec<Option<(ViewObservation, Option<SemanticImage>)>> =
             decoded.into_iter().map(|r| r.map(Some)).collect::<Result<_, _>>()?;
         let mut slots: [Option<(ViewObservation, Option<SemanticImage>)>; 6] = Default::default();
