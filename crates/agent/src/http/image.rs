@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use base64::Engine;
 use image::ImageEncoder;
-use rememnav_geometry::RgbImage;
+use rememnav_geometry::{LazyRgbImage, RgbImage};
 use serde::{Deserialize, Serialize};
 
 /// How images are encoded in `image_url` data URLs.
@@ -99,6 +99,40 @@ pub(crate) fn encode_image(
     data_url.push_str(";base64,");
     base64::engine::general_purpose::STANDARD.encode_string(&out, &mut data_url);
     Ok(EncodedImage { data_url, width, height, bytes: out.len() })
+}
+
+/// Image work (shading a lazy image, encoding it) takes turns here, first come first served, at
+/// most one image per core at a time.
+///
+/// Without it every episode in flight encodes at once and the OS shares the cores among them
+/// all, so a burst of panoramas finishes *together*, late, and the episodes stay in step; in
+/// turn, the first encodings finish early and their requests leave at once. The permit is held
+/// only while the synchronous work runs, never across an await. Measured with the
+/// `http_backends` bench's part (b) on 2 idle cores: 0.91–0.94 of the ideal rate in turn,
+/// 0.85–0.89 without.
+fn image_gate() -> &'static tokio::sync::Semaphore {
+    static GATE: std::sync::OnceLock<tokio::sync::Semaphore> = std::sync::OnceLock::new();
+    GATE.get_or_init(|| {
+        tokio::sync::Semaphore::new(
+            std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        )
+    })
+}
+
+/// [`encode_image`] of `image` (computing its pixels first when they are deferred), once this
+/// call's turn at the [`image_gate`] has come.
+///
+/// # Errors
+/// As [`encode_image`].
+pub(crate) async fn encode_in_turn(
+    image: &LazyRgbImage,
+    format: ImageFormat,
+    jpeg_quality: u8,
+    max_side_px: u32,
+) -> Result<EncodedImage, String> {
+    // The gate is never closed; were acquiring to fail, encoding without a turn is still right.
+    let _turn = image_gate().acquire().await.ok();
+    encode_image(image.get(), format, jpeg_quality, max_side_px)
 }
 
 /// Images with at least this many pixels are JPEG-encoded on several threads.

@@ -19,5 +19,5 @@ pub use secret::ApiKey;
 pub use url::redact_url;
 
 pub(crate) use client::{ImageStats, PostJson};
-pub(crate) use image::{EncodedImage, encode_image};
+pub(crate) use image::{EncodedImage, encode_in_turn};
 pub(crate) use join::join_all;

@@ -17,7 +17,7 @@ use crate::backend::{
 };
 use crate::error::{AgentError, BackendError, QueryKind};
 use crate::http::{
-    ApiKey, EncodedImage, HttpClient, ImageStats, PostJson, encode_image, redact_url,
+    ApiKey, EncodedImage, HttpClient, ImageStats, PostJson, encode_in_turn, redact_url,
 };
 use crate::usage::QueryUsage;
 
@@ -147,16 +147,21 @@ impl OpenAiReasoner {
 
     /// `image` encoded per the config; the panorama, sent by both navigate and correct in one
     /// step, is encoded once ([`EncodedCache`]).
-    fn encode(&self, query: QueryKind, image: &LazyRgbImage) -> BackendResult<Arc<EncodedImage>> {
+    async fn encode(
+        &self,
+        query: QueryKind,
+        image: &LazyRgbImage,
+    ) -> BackendResult<Arc<EncodedImage>> {
         if let Some(hit) = self.cache.get(image) {
             return Ok(hit);
         }
-        let encoded = encode_image(
-            image.get(),
+        let encoded = encode_in_turn(
+            image,
             self.config.image_format,
             self.config.jpeg_quality,
             self.config.max_image_side_px,
         )
+        .await
         .map_err(|message| BackendError::Unsupported { query, message })?;
         let encoded = Arc::new(encoded);
         if matches!(query, QueryKind::Navigate | QueryKind::Correct) {
@@ -177,7 +182,7 @@ impl OpenAiReasoner {
         let mut stats = ImageStats::default();
         let mut encoded = Vec::with_capacity(images.len());
         for image in images {
-            let image = self.encode(query, image)?;
+            let image = self.encode(query, image).await?;
             stats.images += 1;
             stats.pixels += u64::from(image.width) * u64::from(image.height);
             stats.bytes += image.bytes as u64;

@@ -10,7 +10,7 @@ use super::config::RamConfig;
 use super::synonyms::map_tags;
 use crate::backend::{BackendInfo, BackendResult, BoxFuture, TagRequest, Tagger, ViewTags};
 use crate::error::{AgentError, BackendError, QueryKind};
-use crate::http::{ApiKey, HttpClient, ImageStats, PostJson, encode_image, join_all, redact_url};
+use crate::http::{ApiKey, HttpClient, ImageStats, PostJson, encode_in_turn, join_all, redact_url};
 use crate::usage::QueryUsage;
 
 /// A [`Tagger`] backed by a RAM service (`docs/backends.md`, `scripts/ram_server.py`).
@@ -160,13 +160,13 @@ impl Tagger for RamTagger {
         Box::pin(async move {
             let mut futures = Vec::with_capacity(6);
             for view in ViewLabel::ALL {
-                let rgb = request.observation.view(view).rgb.get();
-                let encoded = encode_image(
-                    rgb,
+                let encoded = encode_in_turn(
+                    &request.observation.view(view).rgb,
                     self.config.image_format,
                     self.config.jpeg_quality,
                     self.config.max_image_side_px,
                 )
+                .await
                 .map_err(|message| BackendError::Unsupported { query: QueryKind::Tag, message })?;
                 let images = ImageStats {
                     images: 1,
