@@ -142,7 +142,7 @@ def evaluate(
     * ``out``: the run directory (kept; an existing one is resumed). Without it the run goes to a
       temporary directory that is removed afterwards, and recordings and maps default to off.
 
-    Like the command line, it prints the summary table on stdout, and progress on stderr unless
+    It prints nothing on stdout (the summary is the return value); progress goes to stderr unless
     ``quiet``. The GIL is released while it runs. Errors raise a :class:`RememnavError`
     subclass (a setup problem, such as an unknown option value, raises :class:`SetupError`).
     """

@@ -54,13 +54,16 @@ def comparable(summary):
     return same
 
 
-def test_evaluate_equals_the_cli_summary(cli, tmp_path):
+def test_evaluate_equals_the_cli_summary(cli, tmp_path, capfd):
     options = ["--limit", "4", "--scenes", "builtin-02", "--seed", "5", "--no-record", "--no-maps"]
     cli_out = tmp_path / "cli"
     subprocess.run([str(cli), "eval", *options, "--quiet", "--out", str(cli_out)], check=True,
                    stdout=subprocess.DEVNULL)
     expected = json.loads((cli_out / "summary.json").read_text())
+    capfd.readouterr()
     summary = rememnav.evaluate(limit=4, scenes=["builtin-02"], seed=5, concurrency=2)
+    # The summary is the return value: nothing goes to stdout (the process's, not just Python's).
+    assert capfd.readouterr().out == ""
     assert summary["episodes"] == 4 and summary["complete"]
     assert comparable(summary) == comparable(expected)
     assert set(summary["latency_ms"]) == set(expected["latency_ms"])

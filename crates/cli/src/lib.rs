@@ -41,9 +41,10 @@ pub fn main() -> ExitCode {
 }
 
 /// Runs `rememnav eval` with `args`, the words after `eval` (`["--limit", "5", "--out", DIR]`),
-/// exactly as the command line does (run directory, resumption, `summary.json`; the table on
-/// stdout, progress on stderr unless `--quiet`), and returns the `summary.json` it wrote. This is
-/// the library entry point of the Python wheel's `evaluate`.
+/// exactly as the command line does (run directory, resumption, `summary.json`) but with no
+/// table on stdout (progress still goes to stderr unless `--quiet`), and returns the
+/// `summary.json` it wrote.
+/// This is the library entry point of the Python wheel's `evaluate`.
 ///
 /// # Errors
 /// When the words do not parse as `rememnav eval` options, when `--out` is missing (the summary
@@ -58,7 +59,7 @@ pub fn evaluate(args: &[String]) -> anyhow::Result<serde_json::Value> {
     let Some(out) = eval.out.clone() else {
         anyhow::bail!("evaluate needs --out DIR (the summary is read from DIR/summary.json)");
     };
-    commands::run(cli::Command::Eval(eval), cli.quiet)?;
+    commands::evaluate_silently(&eval, cli.quiet)?;
     let path = out.join("summary.json");
     let text =
         std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;

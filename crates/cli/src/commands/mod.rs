@@ -12,6 +12,15 @@ mod sources;
 
 use crate::cli::{BenchCommand, Command, EpisodesCommand, ScenesCommand};
 
+/// `rememnav eval` for a library caller: the run directory is written, nothing is printed on
+/// stdout, progress goes to stderr unless `quiet`.
+///
+/// # Errors
+/// The evaluation's error.
+pub(crate) fn evaluate_silently(args: &crate::cli::EvalArgs, quiet: bool) -> anyhow::Result<()> {
+    eval::run_silently(args, quiet)
+}
+
 /// Runs a parsed command.
 pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
     match command {

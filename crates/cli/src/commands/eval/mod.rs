@@ -155,8 +155,19 @@ pub(super) fn print_stdout(text: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-#[allow(clippy::too_many_lines, reason = "the run's steps in order; each is a call")]
+/// `rememnav eval`: runs, writes the run directory and prints the summary on stdout.
 pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
+    run_and_print(args, quiet, true)
+}
+
+/// The evaluation for a library caller (the Python wheel): the run directory is written as by
+/// `rememnav eval`, nothing is printed on stdout, and progress goes to stderr unless `quiet`.
+pub(crate) fn run_silently(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
+    run_and_print(args, quiet, false)
+}
+
+#[allow(clippy::too_many_lines, reason = "the run's steps in order; each is a call")]
+fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()> {
     if let Some(crate::cli::EvalAction::Merge(merge_args)) = &args.action {
         return merge::run(merge_args);
     }
@@ -364,10 +375,12 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     summary.protocol = Some(settings::protocol_stamp(&config));
     summary.served_models = served_models(&shared.reasoner.info());
     write_json(&out.join(SUMMARY_FILE), &summary)?;
-    if settings.json {
-        print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
-    } else {
-        print_stdout(&table(&summary))?;
+    if print {
+        if settings.json {
+            print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
+        } else {
+            print_stdout(&table(&summary))?;
+        }
     }
     if let Some(err) = gave_up {
         bail!(
