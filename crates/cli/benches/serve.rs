@@ -8,8 +8,10 @@
 //!     640×480 views (as JSON with base64: colour as PNG or JPEG q90, depth as float32 or 16-bit
 //!     PNG millimetres, instance ids as uint32; and as multipart raw arrays), one episode
 //!     stepped in turn. Printed: the end-to-end request time (median of 60, after 5 warm-up
-//!     steps; it includes loopback HTTP), and its parts from the answers' `timings_ms`:
-//!     `decode` (JSON, base64, six images) and `decision` (the agent's step).
+//!     steps; it includes the client's upload on the same cores), and from the answers'
+//!     `timings_ms`: `service` (what the 20 ms limit covers: decode six images, run the step,
+//!     build the answer) = `decode` (JSON, base64, images) + `decision` + the answer, and
+//!     `receive` (reading the body off the loopback connection).
 //! (b) Concurrency: the VLM reasoner against a stand-in chat server answering every request
 //!     after 200 ms (`--tagger none`: two VLM calls per step), views as multipart raw arrays.
 //!     The step rate of 64
@@ -139,14 +141,15 @@ fn create(server: &Server, target: &str, categories: Option<&[String]>) -> Strin
     format!("/v1/episodes/{}/step", created["episode_id"].as_str().unwrap())
 }
 
+/// Medians of: end-to-end ms, and the answers' `receive`, `decode`, `decision` and `service` ms.
 fn overhead(
     server: &Server,
     (content_type, body): (&str, &[u8]),
     target: &str,
     categories: &[String],
-) -> (f64, f64, f64) {
+) -> [f64; 5] {
     let mut path = create(server, target, Some(categories));
-    let (mut total, mut decode, mut decision) = (Vec::new(), Vec::new(), Vec::new());
+    let mut columns: [Vec<f64>; 5] = Default::default();
     for i in 0..65 {
         let begun = Instant::now();
         let (status, reply) = server.send("POST", &path, content_type, body, None);
@@ -154,15 +157,18 @@ fn overhead(
         assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
         let reply: Value = serde_json::from_slice(&reply).unwrap();
         if i >= 5 {
-            total.push(ms);
-            decode.push(reply["decision"]["timings_ms"]["decode"].as_f64().unwrap());
-            decision.push(reply["decision"]["timings_ms"]["decision"].as_f64().unwrap());
+            columns[0].push(ms);
+            for (column, key) in
+                columns[1..].iter_mut().zip(["receive", "decode", "decision", "service"])
+            {
+                column.push(reply["decision"]["timings_ms"][key].as_f64().unwrap());
+            }
         }
         if reply["done"].as_bool().unwrap() {
             path = create(server, target, Some(categories));
         }
     }
-    (median(total), median(decode), median(decision))
+    columns.map(median)
 }
 
 fn main() {
@@ -171,12 +177,13 @@ fn main() {
     for (jpeg, png_depth) in [(false, false), (true, false), (true, true)] {
         let (body, target, categories, _) = first_step(jpeg, png_depth, true);
         let body = body.to_string().into_bytes();
-        let (total, decode, decision) =
+        let [total, receive, decode, decision, service] =
             overhead(&server, ("application/json", &body), &target, &categories);
         println!(
             "(a) service overhead per step, oracle, six 640×480 views as JSON ({} colour, {} \
-             depth, base64; {:.1} MB): median {total:.1} ms end to end (limit 20 ms) = decode \
-             {decode:.1} ms + decision {decision:.1} ms + HTTP and the answer",
+             depth, base64; {:.1} MB): medians: service {service:.1} ms (decode {decode:.1} + \
+             decision {decision:.1} + answer; limit 20 ms), receiving the body {receive:.1} ms, \
+             {total:.1} ms end to end",
             if jpeg { "JPEG" } else { "PNG" },
             if png_depth { "16-bit PNG" } else { "float32" },
             body.len() as f64 / 1e6,
@@ -184,11 +191,13 @@ fn main() {
     }
     let (_, target, categories, obs) = first_step(false, false, true);
     let (content_type, body) = common::service::multipart_step(&obs, true, false);
-    let (total, decode, decision) = overhead(&server, (&content_type, &body), &target, &categories);
+    let [total, receive, decode, decision, service] =
+        overhead(&server, (&content_type, &body), &target, &categories);
     println!(
         "(a) service overhead per step, oracle, six 640×480 views as multipart raw arrays (RGB8, \
-         float32 depth, uint32 ids; {:.1} MB): median {total:.1} ms end to end (limit 20 ms) = \
-         decode {decode:.1} ms + decision {decision:.1} ms + HTTP and the answer",
+         float32 depth, uint32 ids; {:.1} MB): medians: service {service:.1} ms (decode \
+         {decode:.1} + decision {decision:.1} + answer; limit 20 ms), receiving the body \
+         {receive:.1} ms, {total:.1} ms end to end",
         body.len() as f64 / 1e6,
     );
     drop(server);

@@ -538,15 +538,23 @@ pub(super) struct Decision {
     pub goal_mean: Option<Point3>,
     /// Model-server requests the step made (VLM and tagging, retries included).
     pub model_requests: u64,
-    /// Milliseconds: `decode` (parsing and decoding the request), `decision` (the agent's
-    /// step, model time included), and the agent's modules.
+    /// Milliseconds: `receive` (reading the body off the connection), `decode` (parsing and
+    /// decoding the request), `decision` (the agent's step, model time included), `service`
+    /// (everything after `receive` until the answer is built: the service's own overhead plus
+    /// model time), and the agent's modules.
     pub timings_ms: serde_json::Map<String, Value>,
 }
 
 impl Decision {
-    pub(super) fn of(record: &StepRecord, decode_ms: f64) -> Self {
+    pub(super) fn of(
+        record: &StepRecord,
+        decode_ms: f64,
+        receive_ms: f64,
+        began: std::time::Instant,
+    ) -> Self {
         let mut timings_ms = serde_json::Map::new();
         let ms = |s: f64| Value::from((s * 1e6).round() / 1e3);
+        timings_ms.insert("receive".into(), Value::from((receive_ms * 1e3).round() / 1e3));
         timings_ms.insert("decode".into(), Value::from((decode_ms * 1e3).round() / 1e3));
         timings_ms.insert("decision".into(), ms(record.timings.decision_s));
         for (module, s) in record.timings.entries() {
@@ -575,7 +583,11 @@ impl Decision {
             goal_estimates: record.goal_buffer.estimates.len(),
             goal_mean: record.goal_buffer.mean,
             model_requests,
-            timings_ms,
+            timings_ms: {
+                // Last, so that it covers building this summary too.
+                timings_ms.insert("service".into(), ms(began.elapsed().as_secs_f64()));
+                timings_ms
+            },
         }
     }
 }

@@ -7,7 +7,6 @@ use std::borrow::Cow;
 use std::collections::HashMap;
 
 use axum::body::Bytes;
-use base64::Engine;
 use rememnav_geometry::{DepthImage, RgbImage, SemanticImage};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
@@ -107,9 +106,9 @@ fn bytes(field: &str, data: &str) -> Result<Vec<u8>, ApiError> {
         })?,
         None => data,
     };
-    base64::engine::general_purpose::STANDARD
-        .decode(payload.trim())
-        .map_err(|e| ApiError::field(field, format!("not standard base64 ({e})")))
+    base64_simd::STANDARD
+        .decode_to_vec(payload.trim())
+        .map_err(|e| ApiError::field(field, format!("not standard base64 with padding ({e})")))
 }
 
 /// Decodes an encoded image after checking that its header says `width × height` and that
@@ -296,6 +295,8 @@ pub(super) fn semantics(
 
 #[cfg(test)]
 mod tests {
+    use base64::Engine;
+
     use super::*;
 
     fn b64(bytes: &[u8]) -> String {

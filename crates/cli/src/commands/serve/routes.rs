@@ -300,10 +300,12 @@ fn create_episode(
     Ok(created)
 }
 
-/// A step request's body: the JSON, and the binary parts of a multipart body.
+/// A step request's body: the JSON, the binary parts of a multipart body, and how long reading
+/// it took.
 struct StepBody {
     json: Bytes,
     parts: Parts,
+    receive_s: f64,
 }
 
 /// Reads a step body: `application/json`, or `multipart/form-data` with the JSON in a part named
@@ -314,9 +316,15 @@ async fn read_step_body(request: Request) -> Result<StepBody, ApiError> {
             |v| v.trim_start().to_ascii_lowercase().starts_with("multipart/form-data"),
         );
     if !multipart {
+        let began = Instant::now();
         let json = Bytes::from_request(request, &()).await.map_err(|e| body_error(&e))?;
-        return Ok(StepBody { json, parts: Parts::new() });
+        return Ok(StepBody {
+            json,
+            parts: Parts::new(),
+            receive_s: began.elapsed().as_secs_f64(),
+        });
     }
+    let began = Instant::now();
     let mut form = Multipart::from_request(request, &())
         .await
         .map_err(|e| ApiError::new(e.status(), "invalid_multipart", e.body_text()))?;
@@ -342,7 +350,7 @@ async fn read_step_body(request: Request) -> Result<StepBody, ApiError> {
     let json = json.ok_or_else(|| {
         ApiError::field("request", "a multipart step needs a part named `request` holding the JSON")
     })?;
-    Ok(StepBody { json, parts })
+    Ok(StepBody { json, parts, receive_s: began.elapsed().as_secs_f64() })
 }
 
 fn multipart_error(error: &axum::extract::multipart::MultipartError) -> ApiError {
@@ -484,7 +492,7 @@ fn run_step(
         action: record.action.into(),
         done: episode.end.is_some(),
         end: episode.end,
-        decision: Decision::of(&record, decode_s * 1e3),
+        decision: Decision::of(&record, decode_s * 1e3, body.receive_s * 1e3, began),
         record: if request.include_record { serde_json::to_value(&record).ok() } else { None },
     };
     let bytes = serde_json::to_vec(&reply).map_err(|e| {
