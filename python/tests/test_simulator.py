@@ -105,3 +105,35 @@ def test_habitat_pose_round_trip():
     assert math.isclose(back.yaw_rad, 0.7, abs_tol=1e-12)
     # Habitat: Y up, −Z forward. rememnav +X is Habitat −Z.
     assert position == pytest.approx([2.0, 0.0, -1.5])
+
+
+def test_the_gil_is_released_while_rendering(scene, episodes):
+    """A Python thread keeps running while the simulator renders on another: were the GIL held
+    for the whole native call, the counter could not move during it."""
+    import threading
+    import time
+
+    sim = rememnav.Simulator(scene)
+    obs = sim.reset(episodes[0])
+    counter = [0]
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            counter[0] += 1
+
+    thread = threading.Thread(target=spin)
+    thread.start()
+    try:
+        time.sleep(0.05)
+        moved = []
+        for _ in range(5):
+            before = counter[0]
+            sim.render(obs.pose)  # six views, tens of milliseconds of native work
+            moved.append(counter[0] - before)
+    finally:
+        stop.set()
+        thread.join()
+    # With the GIL held the spinning thread gets at most a switch or two per call (a handful
+    # of increments); released, it runs throughout (thousands).
+    assert max(moved) > 1000, moved
