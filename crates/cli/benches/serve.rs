@@ -172,7 +172,15 @@ fn overhead(
 }
 
 fn main() {
-    // (a)
+    // `cargo bench -p rememnav --bench serve -- b` runs part (b) alone (e.g. under a profiler).
+    let only_b = std::env::args().skip(1).any(|a| a == "b");
+    if !only_b {
+        part_a();
+    }
+    part_b();
+}
+
+fn part_a() {
     let server = Server::start(&[], &[]);
     for (jpeg, png_depth) in [(false, false), (true, false), (true, true)] {
         let (body, target, categories, _) = first_step(jpeg, png_depth, true);
@@ -200,9 +208,9 @@ fn main() {
          {receive:.1} ms, {total:.1} ms end to end",
         body.len() as f64 / 1e6,
     );
-    drop(server);
+}
 
-    // (b)
+fn part_b() {
     let (url, seen) = common::stand_in::stand_in();
     seen.delay_ms.store(200, Ordering::SeqCst);
     let server = Arc::new(Server::start(

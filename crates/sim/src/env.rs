@@ -169,9 +169,14 @@ pub struct SimEnvironment {
 impl SimEnvironment {
     /// An environment for `episode`, whose target instances are `goals`.
     ///
+    /// The caller pairs the episode with its scene's runtime (`episode.scene_id` names the scene
+    /// file or built-in house; a scene does not carry that id, so it is not checked here). An
+    /// episode of another house whose start happens to be free would run there, with meaningless
+    /// metrics.
+    ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] when the episode belongs to another scene, its target has no
-    /// view point, or its start is not a free spot for the body.
+    /// [`SimError::InvalidParameter`] when the target has no view point or the start is not a
+    /// free spot for the body.
     pub fn new(
         runtime: Arc<SceneRuntime>,
         config: SimConfig,
