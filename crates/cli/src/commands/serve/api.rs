@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use rayon::prelude::*;
 use rememnav_agent::{ActionMode, AgentConfig, AgentError, Fallback, StepRecord};
 use rememnav_geometry::{
     Action, AgentPose, CameraIntrinsics, CameraMount, LazyRgbImage, Observation, Point3,
@@ -382,12 +383,12 @@ impl StepRequest<'_> {
                 ));
             }
         }
-        // One view after the other on the step's thread: threads spawned per step would each
-        // start a fresh allocator heap and fault in (and zero) new pages for every image,
-        // which cost more CPU than the parallelism saved (measured with `perf`).
+        // In parallel on rayon's persistent pool (one thread per core). Threads spawned per step
+        // instead would each start a fresh allocator heap and fault in (and zero) new pages for
+        // every image, which cost more CPU than the parallelism saved (measured with `perf`).
         let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> = self
             .views
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, spec)| decode_view(i, spec, size, expect))
             .collect();
