@@ -28,91 +28,20 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use base64::Engine;
-use common::service::Server;
+use common::service::{JsonViews, Server, first_builtin_episode, json_step};
 use rememnav_geometry::{Environment, Observation};
-use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment, builtin};
+use rememnav_sim::{SimConfig, SimEnvironment};
 use serde_json::{Value, json};
 
-fn b64(bytes: &[u8]) -> String {
-    base64::engine::general_purpose::STANDARD.encode(bytes)
-}
-
-/// The first observation of the first built-in episode (640×480) as a step body, and the
-/// episode's target and instance categories.
-fn first_step(
-    jpeg: bool,
-    png_depth: bool,
-    semantics: bool,
-) -> (Value, String, Vec<String>, Observation) {
-    let seed = builtin::SCENE_SEEDS[0];
-    let scene = Arc::new(builtin::scene(seed).unwrap());
-    let mut config = builtin::episode_config();
-    config.per_scene = 1;
-    let eps = rememnav_sim::generate_episodes(&builtin::scene_id(seed), &scene, &config).unwrap();
+/// The first observation of the first built-in episode (640×480) as a JSON step body, the
+/// episode's target and instance categories, and the observation.
+fn first_step(encoding: JsonViews) -> (Value, String, Vec<String>, Observation) {
     let sim = SimConfig::default();
-    let runtime = Arc::new(SceneRuntime::new(scene, &sim).unwrap());
-    let episode = eps.episodes[0].clone();
-    let goals = eps.goals[&episode.object_category].clone();
+    let (runtime, episode, goals) = first_builtin_episode(&sim);
     let mut env = SimEnvironment::new(runtime, sim, episode.clone(), &goals).unwrap();
     let obs = env.reset().unwrap();
-    let p = obs.privileged.as_ref().unwrap();
-    let views: Vec<Value> = obs
-        .views
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let rgb = v.rgb.get();
-            let img = image::RgbImage::from_raw(
-                rgb.width(),
-                rgb.height(),
-                rgb.as_slice().as_flattened().to_vec(),
-            )
-            .unwrap();
-            let mut encoded = Vec::new();
-            let mut cursor = std::io::Cursor::new(&mut encoded);
-            if jpeg {
-                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut cursor, 90)
-                    .encode_image(&img)
-                    .unwrap();
-            } else {
-                img.write_to(&mut cursor, image::ImageFormat::Png).unwrap();
-            }
-            let depth = if png_depth {
-                let mm: Vec<u16> =
-                    v.depth.as_slice().iter().map(|d| (d * 1000.0).round() as u16).collect();
-                let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(
-                    rgb.width(),
-                    rgb.height(),
-                    mm,
-                )
-                .unwrap();
-                let mut png = Vec::new();
-                img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
-                json!({"encoding": "png16_mm", "data": b64(&png)})
-            } else {
-                let f: Vec<u8> = v.depth.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
-                json!({"encoding": "f32le", "data": b64(&f)})
-            };
-            let mut view = json!({
-                "label": v.view.degrees(),
-                "rgb": {"format": if jpeg { "jpeg" } else { "png" }, "data": b64(&encoded)},
-                "depth": depth,
-            });
-            if semantics {
-                let ids: Vec<u8> =
-                    p.semantic[i].as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
-                view["semantics"] = json!(b64(&ids));
-            }
-            view
-        })
-        .collect();
-    let pose = obs.pose;
-    let body = json!({
-        "pose": {"x": pose.position.x, "y": pose.position.y, "z": pose.position.z, "yaw_rad": pose.yaw_rad},
-        "views": views,
-    });
-    let categories = p.instance_categories.as_ref().clone();
+    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
+    let body = json_step(&obs, encoding, false);
     (body, episode.object_category.as_str().to_owned(), categories, obs)
 }
 
@@ -183,7 +112,8 @@ fn main() {
 fn part_a() {
     let server = Server::start(&[], &[]);
     for (jpeg, png_depth) in [(false, false), (true, false), (true, true)] {
-        let (body, target, categories, _) = first_step(jpeg, png_depth, true);
+        let (body, target, categories, _) =
+            first_step(JsonViews { jpeg, png_depth, semantics: true });
         let body = body.to_string().into_bytes();
         let [total, receive, decode, decision, service] =
             overhead(&server, ("application/json", &body), &target, &categories);
@@ -197,7 +127,8 @@ fn part_a() {
             body.len() as f64 / 1e6,
         );
     }
-    let (_, target, categories, obs) = first_step(false, false, true);
+    let (_, target, categories, obs) =
+        first_step(JsonViews { jpeg: false, png_depth: false, semantics: true });
     let (content_type, body) = common::service::multipart_step(&obs, true, false);
     let [total, receive, decode, decision, service] =
         overhead(&server, (&content_type, &body), &target, &categories);
@@ -217,7 +148,8 @@ fn part_b() {
         &["--reasoner", "openai", "--vlm-url", &format!("{url}/v1"), "--tagger", "none"],
         &[],
     ));
-    let (_, target, _, obs) = first_step(false, false, false);
+    let (_, target, _, obs) =
+        first_step(JsonViews { jpeg: false, png_depth: false, semantics: false });
     let (content_type, body) = common::service::multipart_step(&obs, false, false);
     let (content_type, body) = (Arc::new(content_type), Arc::new(body));
     let steps = 6u32;

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::service::Server;
+use common::service::{JsonViews, Server, b64, first_builtin_episode, json_step};
 
 use std::path::Path;
 use std::process::Command;
@@ -15,11 +15,10 @@ use std::sync::atomic::Ordering;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
-use base64::Engine;
 use rememnav_agent::oracle::{OracleConfig, OracleReasoner, OracleTagger};
 use rememnav_agent::{Agent, AgentConfig, run_episode};
 use rememnav_geometry::{Action, CameraIntrinsics, Environment, Observation};
-use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment, builtin};
+use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment};
 use serde_json::{Value, json};
 
 const TOKEN: &str = "serve-test-token-4b1f";
@@ -32,68 +31,39 @@ fn sim_config() -> SimConfig {
     }
 }
 
-/// A fresh environment on the first built-in episode of the first house.
+/// A fresh environment on the first built-in episode of the first house (the scene built once).
 fn environment() -> (SimEnvironment, String) {
     type Case = (Arc<SceneRuntime>, rememnav_sim::Episode, Vec<rememnav_sim::GoalObject>);
     static CASE: OnceLock<Case> = OnceLock::new();
-    let (runtime, episode, goals) = CASE.get_or_init(|| {
-        let seed = builtin::SCENE_SEEDS[0];
-        let scene = Arc::new(builtin::scene(seed).unwrap());
-        let mut config = builtin::episode_config();
-        config.per_scene = 2;
-        let eps =
-            rememnav_sim::generate_episodes(&builtin::scene_id(seed), &scene, &config).unwrap();
-        let runtime = Arc::new(SceneRuntime::new(scene, &sim_config()).unwrap());
-        let episode = eps.episodes[0].clone();
-        let goals = eps.goals[&episode.object_category].clone();
-        (runtime, episode, goals)
-    });
+    let (runtime, episode, goals) = CASE.get_or_init(|| first_builtin_episode(&sim_config()));
     let env =
         SimEnvironment::new(Arc::clone(runtime), sim_config(), episode.clone(), goals).unwrap();
     (env, episode.object_category.as_str().to_owned())
 }
 
-fn b64(bytes: &[u8]) -> String {
-    base64::engine::general_purpose::STANDARD.encode(bytes)
+/// The wire form of `obs`: PNG colour, float32 depth, the step number, and the instance ids
+/// when `semantics`.
+fn step_body(obs: &Observation, semantics: bool) -> Value {
+    json_step(obs, JsonViews { jpeg: false, png_depth: false, semantics }, true)
 }
 
-/// The wire form of `obs`: PNG colour, float32 depth, and the instance ids when `semantics`.
-fn step_body(obs: &Observation, semantics: bool) -> Value {
-    let views: Vec<Value> = obs
-        .views
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let rgb = v.rgb.get();
-            let img = image::RgbImage::from_raw(
-                rgb.width(),
-                rgb.height(),
-                rgb.as_slice().as_flattened().to_vec(),
-            )
-            .unwrap();
-            let mut png = Vec::new();
-            img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
-            let depth: Vec<u8> = v.depth.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
-            let mut view = json!({
-                "label": v.view.degrees(),
-                "rgb": {"format": "png", "data": b64(&png)},
-                "depth": {"encoding": "f32le", "data": b64(&depth)},
-            });
-            if semantics {
-                let p = obs.privileged.as_ref().unwrap();
-                let ids: Vec<u8> =
-                    p.semantic[i].as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
-                view["semantics"] = json!(b64(&ids));
-            }
-            view
-        })
-        .collect();
-    let p = obs.pose;
-    json!({
-        "step": obs.step,
-        "pose": {"x": p.position.x, "y": p.position.y, "z": p.position.z, "yaw_rad": p.yaw_rad},
-        "views": views,
-    })
+/// Creates an episode for `obs`'s house (the test camera and `obs`'s instance categories, for the
+/// oracle) with `target` and the fields of `extra`; returns its id.
+fn create_episode(
+    server: &Server,
+    target: &str,
+    obs: &Observation,
+    extra: &Value,
+    token: Option<&str>,
+) -> String {
+    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
+    let mut body = json!({"target": target, "camera": camera(), "instance_categories": categories});
+    for (key, value) in extra.as_object().unwrap() {
+        body[key] = value.clone();
+    }
+    let (status, created) = server.call("POST", "/v1/episodes", Some(&body), token);
+    assert_eq!(status, 201, "{created}");
+    created["episode_id"].as_str().unwrap().to_owned()
 }
 
 fn camera() -> Value {
@@ -137,18 +107,8 @@ fn drive(
 ) -> (Vec<Action>, String) {
     let (mut env, target) = environment();
     let mut obs = env.reset().unwrap();
-    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
-    let (status, created) = server.call(
-        "POST",
-        "/v1/episodes",
-        Some(&json!({
-            "target": target, "episode_seed": 7, "camera": camera(),
-            "config": {"max_steps": max_steps}, "instance_categories": categories, "record": record,
-        })),
-        token,
-    );
-    assert_eq!(status, 201, "{created}");
-    let id = created["episode_id"].as_str().unwrap().to_owned();
+    let extra = json!({"episode_seed": 7, "config": {"max_steps": max_steps}, "record": record});
+    let id = create_episode(server, &target, &obs, &extra, token);
     let mut actions = Vec::new();
     loop {
         let (status, reply) = server.call(
@@ -227,12 +187,9 @@ fn a_multipart_step_with_raw_arrays_decides_as_the_json_one() {
     let server = Server::start(&[], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
-    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
     let create = || {
-        let body = json!({"target": target, "episode_seed": 3, "camera": camera(), "instance_categories": categories});
-        let (status, c) = server.call("POST", "/v1/episodes", Some(&body), None);
-        assert_eq!(status, 201, "{c}");
-        format!("/v1/episodes/{}/step", c["episode_id"].as_str().unwrap())
+        let id = create_episode(&server, &target, &obs, &json!({"episode_seed": 3}), None);
+        format!("/v1/episodes/{id}/step")
     };
     let (json_path, multipart_path) = (create(), create());
     let (status, from_json) = server.call("POST", &json_path, Some(&step_body(&obs, true)), None);
@@ -265,14 +222,7 @@ fn a_retried_step_gets_the_same_answer_and_a_skipped_one_is_refused() {
     let server = Server::start(&[], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
-    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
-    let (_, created) = server.call(
-        "POST",
-        "/v1/episodes",
-        Some(&json!({"target": target, "camera": camera(), "instance_categories": categories})),
-        None,
-    );
-    let id = created["episode_id"].as_str().unwrap();
+    let id = create_episode(&server, &target, &obs, &json!({}), None);
     let path = format!("/v1/episodes/{id}/step");
     let body = step_body(&obs, true);
     let (s1, first) = server.call("POST", &path, Some(&body), None);
@@ -301,14 +251,7 @@ fn bad_requests_get_4xx_with_the_field_named() {
     );
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
-    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
-    let (_, created) = server.call(
-        "POST",
-        "/v1/episodes",
-        Some(&json!({"target": target, "camera": camera(), "instance_categories": categories})),
-        None,
-    );
-    let id = created["episode_id"].as_str().unwrap().to_owned();
+    let id = create_episode(&server, &target, &obs, &json!({}), None);
     let step = format!("/v1/episodes/{id}/step");
     let good = step_body(&obs, true);
     let with = |f: &dyn Fn(&mut Value)| {
@@ -683,9 +626,7 @@ fn sigterm_stops_the_service_and_finishes_live_recordings() {
     let mut server = Server::start(&["--record-dir", record_dir.to_str().unwrap()], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
-    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
-    let (_, c) = server.call("POST", "/v1/episodes", Some(&json!({"target": target, "camera": camera(), "record": true, "instance_categories": categories})), None);
-    let id = c["episode_id"].as_str().unwrap().to_owned();
+    let id = create_episode(&server, &target, &obs, &json!({"record": true}), None);
     assert_eq!(
         server
             .call("POST", &format!("/v1/episodes/{id}/step"), Some(&step_body(&obs, true)), None)

@@ -6,7 +6,11 @@ use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
+use std::sync::Arc;
+
+use base64::Engine;
 use rememnav_geometry::Observation;
+use rememnav_sim::{Episode, GoalObject, SceneRuntime, SimConfig, builtin};
 use serde_json::{Value, json};
 
 /// A running `rememnav serve`; killed when dropped.
@@ -176,4 +180,91 @@ pub(crate) fn multipart_step(
     let mut parts: Vec<(&str, &[u8])> = vec![("request", request.as_bytes())];
     parts.extend(blobs.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
     multipart(&parts)
+}
+
+/// The first built-in episode of built-in house 1 with the scene's runtime at `sim`: what the
+/// service tests and benchmark drive.
+pub(crate) fn first_builtin_episode(
+    sim: &SimConfig,
+) -> (Arc<SceneRuntime>, Episode, Vec<GoalObject>) {
+    let seed = builtin::SCENE_SEEDS[0];
+    let scene = Arc::new(builtin::scene(seed).unwrap());
+    let mut config = builtin::episode_config();
+    config.per_scene = 2;
+    let eps = rememnav_sim::generate_episodes(&builtin::scene_id(seed), &scene, &config).unwrap();
+    let runtime = Arc::new(SceneRuntime::new(scene, sim).unwrap());
+    let episode = eps.episodes[0].clone();
+    let goals = eps.goals[&episode.object_category].clone();
+    (runtime, episode, goals)
+}
+
+/// Standard base64 with padding.
+pub(crate) fn b64(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+/// How a JSON step body encodes its views.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct JsonViews {
+    /// JPEG (quality 90) colour instead of PNG.
+    pub jpeg: bool,
+    /// 16-bit PNG millimetre depth instead of float32.
+    pub png_depth: bool,
+    /// The instance ids too (for the oracle backends).
+    pub semantics: bool,
+}
+
+/// The JSON wire form of `obs` (base64 fields); with `with_step`, the step number too.
+pub(crate) fn json_step(obs: &Observation, encoding: JsonViews, with_step: bool) -> Value {
+    let views: Vec<Value> = obs
+        .views
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let rgb = v.rgb.get();
+            let (w, h) = (rgb.width(), rgb.height());
+            let img =
+                image::RgbImage::from_raw(w, h, rgb.as_slice().as_flattened().to_vec()).unwrap();
+            let mut colour = Vec::new();
+            let mut cursor = std::io::Cursor::new(&mut colour);
+            if encoding.jpeg {
+                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut cursor, 90)
+                    .encode_image(&img)
+                    .unwrap();
+            } else {
+                img.write_to(&mut cursor, image::ImageFormat::Png).unwrap();
+            }
+            let depth = if encoding.png_depth {
+                let mm: Vec<u16> =
+                    v.depth.as_slice().iter().map(|d| (d * 1000.0).round() as u16).collect();
+                let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, mm).unwrap();
+                let mut png = Vec::new();
+                img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+                json!({"encoding": "png16_mm", "data": b64(&png)})
+            } else {
+                let f: Vec<u8> = v.depth.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
+                json!({"encoding": "f32le", "data": b64(&f)})
+            };
+            let mut view = json!({
+                "label": v.view.degrees(),
+                "rgb": {"format": if encoding.jpeg { "jpeg" } else { "png" }, "data": b64(&colour)},
+                "depth": depth,
+            });
+            if encoding.semantics {
+                let ids = &obs.privileged.as_ref().unwrap().semantic[i];
+                let ids: Vec<u8> = ids.as_slice().iter().flat_map(|d| d.to_le_bytes()).collect();
+                view["semantics"] = json!(b64(&ids));
+            }
+            view
+        })
+        .collect();
+    let p = obs.pose;
+    let mut body = json!({
+        "pose": {"x": p.position.x, "y": p.position.y, "z": p.position.z, "yaw_rad": p.yaw_rad},
+        "views": views,
+    });
+    if with_step {
+        body["step"] = json!(obs.step);
+    }
+    body
 }

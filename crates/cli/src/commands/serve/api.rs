@@ -369,6 +369,7 @@ impl StepRequest<'_> {
         // Labels first (cheap), then the six views; the first error in request order is the one
         // reported.
         let mut order: [Option<usize>; 6] = [None; 6];
+        let mut labels = Vec::with_capacity(6);
         for (i, spec) in self.views.iter().enumerate() {
             let view = ViewLabel::from_degrees(spec.label).map_err(|_| {
                 ApiError::field(
@@ -382,6 +383,7 @@ impl StepRequest<'_> {
                     format!("view {} appears twice", view.degrees()),
                 ));
             }
+            labels.push(view);
         }
         // In parallel on rayon's persistent pool (one thread per core). Threads spawned per step
         // instead would each start a fresh allocator heap and fault in (and zero) new pages for
@@ -389,25 +391,23 @@ impl StepRequest<'_> {
         let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> = self
             .views
             .par_iter()
+            .zip(labels.par_iter())
             .enumerate()
-            .map(|(i, spec)| decode_view(i, spec, size, expect))
+            .map(|(i, (spec, &view))| decode_view(i, spec, view, size, expect))
             .collect();
         let mut decoded: Vec<Option<(ViewObservation, Option<SemanticImage>)>> =
             decoded.into_iter().map(|r| r.map(Some)).collect::<Result<_, _>>()?;
-        let mut slots: [Option<(ViewObservation, Option<SemanticImage>)>; 6] = Default::default();
-        for (slot, index) in slots.iter_mut().zip(order) {
-            *slot = index.and_then(|i| decoded[i].take());
-        }
-        let mut views = Vec::with_capacity(6);
-        let mut semantic = Vec::with_capacity(6);
-        for slot in slots {
-            // Six distinct valid labels fill the six slots.
-            let Some((view, s)) = slot else {
-                return Err(ApiError::field("views", "expected each of the six views once"));
-            };
-            views.push(view);
-            semantic.push(s);
-        }
+        // Six views with six distinct labels: `order` names a view for every label.
+        let (views, semantic): (Vec<ViewObservation>, Vec<Option<SemanticImage>>) = order
+            .iter()
+            .map(|index| {
+                index
+                    .and_then(|i| decoded[i].take())
+                    .ok_or_else(|| ApiError::field("views", "expected each of the six views once"))
+            })
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter()
+            .unzip();
         let privileged = if semantic.iter().all(Option::is_some) {
             let semantic: Vec<SemanticImage> = semantic.into_iter().flatten().collect();
             match (<[SemanticImage; 6]>::try_from(semantic), expect.instance_categories) {
@@ -439,16 +439,16 @@ impl StepRequest<'_> {
     }
 }
 
-/// View `i` of a request, decoded and checked against the episode's camera and semantics.
+/// View `i` of a request (labelled `view`), decoded and checked against the episode's camera and
+/// semantics.
 fn decode_view(
     i: usize,
     spec: &ViewSpec<'_>,
+    view: ViewLabel,
     size: (u32, u32),
     expect: &Expect<'_>,
 ) -> Result<(ViewObservation, Option<SemanticImage>), ApiError> {
     let field = format!("views[{i}]");
-    let view = ViewLabel::from_degrees(spec.label)
-        .map_err(|e| ApiError::field(format!("{field}.label"), e.to_string()))?;
     let rgb_bytes = spec.rgb.data.bytes(&format!("{field}.rgb.data"), expect.parts)?;
     let rgb = decode::rgb(
         &format!("{field}.rgb"),
