@@ -14,10 +14,15 @@
 //!     `receive` (reading the body off the loopback connection).
 //! (b) Concurrency: the VLM reasoner against a stand-in chat server answering every request
 //!     after 200 ms (`--tagger none`: two VLM calls per step), views as multipart raw arrays.
-//!     The step rate of 64
-//!     episodes stepped at once (one client thread each, 6 steps) against 64 × the rate of one.
-//!     On a machine with few cores this is CPU-bound: each step JPEG-encodes the panorama and a
-//!     view for the VLM and decodes six images; the CPU time per step is printed.
+//!     Every episode sends the same six observations, taken along a path through the first
+//!     built-in house, so that each step sees a new pose. First one episode alone (its
+//!     per-step breakdown is printed), then the step rate of 64 episodes stepped at once (one
+//!     client thread each) against 64 × the rate of one. On a machine with few cores this is
+//!     CPU-bound: each step JPEG-encodes the panorama and a view for the VLM and decodes six
+//!     images; the service's CPU time per step is printed.
+//!
+//! `-- a` or `-- b` runs one part alone; `POOL=<MiB>` sets the service's `--buffer-pool-mib`
+//! (e.g. `POOL=0` to compare without buffer reuse).
 
 #![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs, reason = "benchmark")]
 
@@ -29,7 +34,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use common::service::{JsonViews, Server, first_builtin_episode, json_step};
-use rememnav_geometry::{Environment, Observation};
+use rememnav_geometry::{Action, Environment, Observation, PolarAction};
 use rememnav_sim::{SimConfig, SimEnvironment};
 use serde_json::{Value, json};
 
@@ -43,6 +48,20 @@ fn first_step(encoding: JsonViews) -> (Value, String, Vec<String>, Observation) 
     let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
     let body = json_step(&obs, encoding, false);
     (body, episode.object_category.as_str().to_owned(), categories, obs)
+}
+
+/// The first built-in episode's target and its first `n` observations along a path that turns
+/// left a little and walks 0.75 m each step (the simulator stops a move at obstacles).
+fn trajectory(n: usize) -> (String, Vec<Observation>) {
+    let sim = SimConfig::default();
+    let (runtime, episode, goals) = first_builtin_episode(&sim);
+    let mut env = SimEnvironment::new(runtime, sim, episode.clone(), &goals).unwrap();
+    let mut observations = vec![env.reset().unwrap()];
+    let walk = Action::Move(PolarAction::new(0.75, 0.4).unwrap());
+    while observations.len() < n {
+        observations.push(env.step(&walk).unwrap().observation);
+    }
+    (episode.object_category.as_str().to_owned(), observations)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -101,16 +120,27 @@ fn overhead(
 }
 
 fn main() {
-    // `cargo bench -p rememnav --bench serve -- b` runs part (b) alone (e.g. under a profiler).
-    let only_b = std::env::args().skip(1).any(|a| a == "b");
-    if !only_b {
+    // `cargo bench -p rememnav --bench serve -- a` (or `-- b`) runs one part alone (e.g. under
+    // a profiler).
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let only = |part: &str| args.iter().any(|a| a == part);
+    if !only("b") {
         part_a();
     }
-    part_b();
+    if !only("a") {
+        part_b();
+    }
+}
+
+fn pool_args() -> Vec<&'static str> {
+    match std::env::var("POOL") {
+        Ok(p) => vec!["--buffer-pool-mib", p.leak()],
+        Err(_) => vec![],
+    }
 }
 
 fn part_a() {
-    let server = Server::start(&[], &[]);
+    let server = Server::start(&pool_args(), &[]);
     for (jpeg, png_depth) in [(false, false), (true, false), (true, true)] {
         let (body, target, categories, _) =
             first_step(JsonViews { jpeg, png_depth, semantics: true });
@@ -145,14 +175,22 @@ fn part_b() {
     let (url, seen) = common::stand_in::stand_in();
     seen.delay_ms.store(200, Ordering::SeqCst);
     let server = Arc::new(Server::start(
-        &["--reasoner", "openai", "--vlm-url", &format!("{url}/v1"), "--tagger", "none"],
+        &[
+            &["--reasoner", "openai", "--vlm-url", &format!("{url}/v1"), "--tagger", "none"][..],
+            &pool_args(),
+        ]
+        .concat(),
         &[],
     ));
-    let (_, target, _, obs) =
-        first_step(JsonViews { jpeg: false, png_depth: false, semantics: false });
-    let (content_type, body) = common::service::multipart_step(&obs, false, false);
-    let (content_type, body) = (Arc::new(content_type), Arc::new(body));
-    let steps = 6u32;
+    // Six observations along a path (turn left, walk), sent in turn by every episode: each step
+    // is at a new pose, as in an episode. (One observation sent over and over would leave the
+    // agent no unexplored candidate after the first steps.)
+    let (target, trajectory) = trajectory(6);
+    let bodies: Vec<(String, Vec<u8>)> =
+        trajectory.iter().map(|obs| common::service::multipart_step(obs, false, false)).collect();
+    let bodies = Arc::new(bodies);
+    let steps = u32::try_from(bodies.len()).unwrap();
+    // → steps per second, service CPU ms per step, and the answers' `decision`s.
     let run = |episodes: usize| {
         let paths: Vec<String> = (0..episodes).map(|_| create(&server, &target, None)).collect();
         let cpu = cpu_seconds(server.child.id());
@@ -160,26 +198,50 @@ fn part_b() {
         let handles: Vec<_> = paths
             .into_iter()
             .map(|path| {
-                let (server, body, content_type) =
-                    (Arc::clone(&server), Arc::clone(&body), Arc::clone(&content_type));
+                let (server, bodies) = (Arc::clone(&server), Arc::clone(&bodies));
                 std::thread::spawn(move || {
-                    for _ in 0..steps {
-                        let (status, reply) =
-                            server.send("POST", &path, &content_type, &body, None);
-                        assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
-                    }
+                    bodies
+                        .iter()
+                        .map(|(content_type, body)| {
+                            let (status, reply) =
+                                server.send("POST", &path, content_type, body, None);
+                            assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
+                            let reply: Value = serde_json::from_slice(&reply).unwrap();
+                            reply["decision"].clone()
+                        })
+                        .collect::<Vec<Value>>()
                 })
             })
             .collect();
-        for h in handles {
-            h.join().unwrap();
-        }
+        let timings: Vec<Value> = handles.into_iter().flat_map(|h| h.join().unwrap()).collect();
         let n = f64::from(steps) * episodes as f64;
         let rate = n / begun.elapsed().as_secs_f64();
-        (rate, (cpu_seconds(server.child.id()) - cpu) / n * 1e3)
+        (rate, (cpu_seconds(server.child.id()) - cpu) / n * 1e3, timings)
     };
-    let (single, single_cpu) = run(1);
-    let (many, many_cpu) = run(64);
+    let (single, single_cpu, decisions) = run(1);
+    // A module that did not run is absent from `timings_ms`: 0.
+    let column = |key: &str| {
+        median(decisions.iter().map(|d| d["timings_ms"][key].as_f64().unwrap_or(0.0)).collect())
+    };
+    let fallback = decisions
+        .iter()
+        .filter(|d| d["fallbacks"].as_array().is_some_and(|f| !f.is_empty()))
+        .count();
+    let service = column("service");
+    let model = column("navigate") + column("selection") + column("verification");
+    println!(
+        "(b) one episode alone, medians per step: {:.1} ms end to end = receiving {:.1} + \
+         service {service:.1} (model queries {model:.1}, of which 400 is the stand-in's delay; \
+         decode {:.1}; sampling {:.1}; drawing {:.1}) + the rest (client, loopback); {fallback} of \
+         {} steps fell back to another view (the stand-in always answers direction 30)",
+        1e3 / single,
+        column("receive"),
+        column("decode"),
+        column("sampling"),
+        column("drawing"),
+        decisions.len(),
+    );
+    let (many, many_cpu, _) = run(64);
     println!(
         "(b) 200 ms VLM stand-in, two calls per step: 1 episode {single:.2} steps/s, 64 episodes \
          {many:.1} steps/s = {:.3} × 64 × single (target ≥ 0.9); service CPU per step {single_cpu:.1} \

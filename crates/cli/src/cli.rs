@@ -65,6 +65,12 @@ pub(crate) struct ServeArgs {
     /// Largest request body, in MiB.
     #[arg(long, value_name = "MIB", default_value_t = 64)]
     pub max_body_mib: usize,
+    /// Free buffers kept for the next steps, in MiB (0: none). Each step's body and images
+    /// (10–20 MB for six 640×480 views) go back to a pool when the step is answered; reusing
+    /// them spares the kernel faulting in and zeroing fresh memory every step. Up to this much
+    /// stays allocated after a burst of concurrent steps.
+    #[arg(long, value_name = "MIB", default_value_t = 1024)]
+    pub buffer_pool_mib: usize,
     /// Largest image width or height accepted, in pixels.
     #[arg(long, value_name = "PX", default_value_t = 4096)]
     pub max_image_side: u32,

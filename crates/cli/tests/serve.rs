@@ -41,6 +41,19 @@ fn environment() -> (SimEnvironment, String) {
     (env, episode.object_category.as_str().to_owned())
 }
 
+/// What a step body's views are to a plain `serde_json` parse (for comparing error messages).
+#[derive(Debug, serde::Deserialize)]
+struct Probe {
+    #[allow(dead_code, reason = "only the error matters")]
+    views: Vec<ProbeView>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct ProbeView {
+    #[allow(dead_code, reason = "only the error matters")]
+    label: i64,
+}
+
 /// The wire form of `obs`: PNG colour, float32 depth, the step number, and the instance ids
 /// when `semantics`.
 fn step_body(obs: &Observation, semantics: bool) -> Value {
@@ -439,6 +452,17 @@ fn bad_requests_get_4xx_with_the_field_named() {
     let (status, err) = server.raw("POST", &step, b"{\"pose\": ", None);
     let err: Value = serde_json::from_slice(&err).unwrap();
     assert_eq!((status, err["error"]["code"].as_str()), (400, Some("invalid_json")), "{err}");
+    // Errors after long (lifted) base64 strings are serde_json's for the body as sent: the
+    // same message and position as a plain parse of that text.
+    let text = with(&|b| b["views"][5]["label"] = json!("x")).to_string();
+    let cut = &text[..text.rfind("\"data\":\"").unwrap() + 5000];
+    for body in [text.as_str(), cut] {
+        let expected = serde_json::from_str::<Probe>(body).unwrap_err().to_string();
+        let (status, err) = server.raw("POST", &step, body.as_bytes(), None);
+        let err: Value = serde_json::from_slice(&err).unwrap();
+        assert_eq!(status, 400, "{err}");
+        assert_eq!(err["error"]["message"].as_str(), Some(expected.as_str()), "{err}");
+    }
     let big = vec![b' '; 3 << 20];
     let (status, err) = server.raw("POST", &step, &big, None);
     assert_eq!(status, 413, "{}", String::from_utf8_lossy(&err));

@@ -113,6 +113,13 @@ impl<T: Send + Sync> LazyImage<T> {
     pub fn is_ready(&self) -> bool {
         self.inner.image.get().is_some()
     }
+
+    /// The computed image, taken out, when this is its last handle (no clone is alive) and it
+    /// was computed; `None` otherwise (the image stays with the other handles, or is never
+    /// computed). For reusing an image's buffer once every reader is done with it.
+    pub fn into_image(self) -> Option<ImageBuf<T>> {
+        Arc::into_inner(self.inner).and_then(|inner| inner.image.into_inner())
+    }
 }
 
 impl<T: Send + Sync> From<ImageBuf<T>> for LazyImage<T> {
@@ -168,6 +175,16 @@ mod tests {
         assert_eq!(lazy.get().as_slice(), &[7; 6]);
         assert_eq!(calls.load(Ordering::SeqCst), 1);
         assert!(copy.is_ready());
+    }
+
+    #[test]
+    fn the_last_handle_of_a_computed_image_takes_it_out() {
+        let ready = LazyImage::ready(ImageBuf::filled(2, 1, 5u8).unwrap());
+        let clone = ready.clone();
+        assert!(ready.into_image().is_none(), "a clone is alive");
+        assert_eq!(clone.into_image().unwrap().as_slice(), &[5, 5]);
+        let never = LazyImage::deferred(2, 1, || ImageBuf::filled(2, 1, 1u8).unwrap());
+        assert!(never.into_image().is_none(), "never computed");
     }
 
     #[test]

@@ -38,6 +38,7 @@ fn chat_answer(body: &Value) -> Value {
 }
 
 fn serve(mut stream: TcpStream, seen: &Seen) {
+    let _ = stream.set_nodelay(true);
     let mut reader = BufReader::new(stream.try_clone().unwrap());
     loop {
         let mut request_line = String::new();
@@ -81,12 +82,13 @@ fn serve(mut stream: TcpStream, seen: &Seen) {
             json!({"error": {"message": "not found"}})
         };
         let text = reply.to_string();
-        let head = format!(
-            "HTTP/1.1 200 OK\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n",
+        // One write: a head and a body written apart would wait for the client's delayed ACK
+        // (Nagle's algorithm), 40 ms an answer.
+        let answer = format!(
+            "HTTP/1.1 200 OK\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{text}",
             text.len()
         );
-        if stream.write_all(head.as_bytes()).is_err() || stream.write_all(text.as_bytes()).is_err()
-        {
+        if stream.write_all(answer.as_bytes()).is_err() {
             return;
         }
     }

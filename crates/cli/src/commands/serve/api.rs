@@ -14,6 +14,7 @@ use serde_json::{Map, Value};
 
 use super::decode::{self, DepthEncoding, Parts, Payload, RgbFormat};
 use super::error::ApiError;
+use super::pool::Pools;
 
 /// Parses `body` as `T` (which may borrow from it); the error names the JSON path of the first
 /// bad field.
@@ -345,7 +346,9 @@ pub(super) struct Expect<'a> {
     pub instance_categories: Option<&'a Arc<Vec<String>>>,
     pub max_side_px: u32,
     /// The binary parts of a multipart body (empty for JSON).
-    pub parts: &'a Parts,
+    pub parts: Parts<'a>,
+    /// Where decoded images' buffers come from.
+    pub pools: &'a Pools,
 }
 
 impl StepRequest<'_> {
@@ -449,23 +452,28 @@ fn decode_view(
     expect: &Expect<'_>,
 ) -> Result<(ViewObservation, Option<SemanticImage>), ApiError> {
     let field = format!("views[{i}]");
-    let rgb_bytes = spec.rgb.data.bytes(&format!("{field}.rgb.data"), expect.parts)?;
+    let pools = expect.pools;
+    let rgb_bytes = spec.rgb.data.bytes(&format!("{field}.rgb.data"), &expect.parts, pools)?;
     let rgb = decode::rgb(
         &format!("{field}.rgb"),
         &rgb_bytes,
         spec.rgb.format,
         size,
         expect.max_side_px,
+        pools,
     )?;
     drop(rgb_bytes);
-    let depth_bytes = spec.depth.data.bytes(&format!("{field}.depth.data"), expect.parts)?;
+    let depth_bytes =
+        spec.depth.data.bytes(&format!("{field}.depth.data"), &expect.parts, pools)?;
     let depth = decode::depth(
         &format!("{field}.depth"),
         &depth_bytes,
         spec.depth.encoding,
         size,
         expect.max_side_px,
+        pools,
     )?;
+    drop(depth_bytes);
     let semantics = match (&spec.semantics, expect.instance_categories) {
         (None, _) => None,
         (Some(_), None) => {
@@ -476,8 +484,14 @@ fn decode_view(
             ));
         }
         (Some(data), Some(categories)) => {
-            let bytes = data.bytes(&format!("{field}.semantics"), expect.parts)?;
-            Some(decode::semantics(&format!("{field}.semantics"), &bytes, size, categories.len())?)
+            let bytes = data.bytes(&format!("{field}.semantics"), &expect.parts, pools)?;
+            Some(decode::semantics(
+                &format!("{field}.semantics"),
+                &bytes,
+                size,
+                categories.len(),
+                pools,
+            )?)
         }
     };
     Ok((ViewObservation { view, rgb: LazyRgbImage::ready(rgb), depth }, semantics))

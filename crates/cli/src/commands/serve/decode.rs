@@ -5,16 +5,47 @@
 
 use std::borrow::Cow;
 use std::collections::HashMap;
+use std::ops::Range;
 
-use axum::body::Bytes;
 use rememnav_geometry::{DepthImage, RgbImage, SemanticImage};
 use serde::Deserialize;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 
 use super::error::ApiError;
+use super::lift::Lifted;
+use super::pool::Pools;
 
-/// The binary parts of a multipart body, by name (empty for a JSON body).
-pub(super) type Parts = HashMap<String, Bytes>;
+/// Where a field's bytes can be besides the JSON itself: the binary parts of a multipart body
+/// by name (ranges of the body), and the long strings lifted out of the JSON before parsing
+/// ([`super::lift`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Parts<'b> {
+    body: &'b [u8],
+    ranges: Option<&'b HashMap<String, Range<usize>>>,
+    lifted: Option<&'b Lifted<'b>>,
+}
+
+impl<'b> Parts<'b> {
+    /// No parts, nothing lifted.
+    #[cfg(test)]
+    pub(super) const NONE: Parts<'static> = Parts { body: &[], ranges: None, lifted: None };
+
+    /// The parts `ranges` of `body` (a multipart body), when there are any, and the strings
+    /// `lifted` out of the JSON.
+    pub(super) fn of(
+        body: &'b [u8],
+        ranges: Option<&'b HashMap<String, Range<usize>>>,
+        lifted: &'b Lifted<'b>,
+    ) -> Self {
+        Self { body, ranges, lifted: Some(lifted) }
+    }
+
+    /// The content of part `name`.
+    fn get(&self, name: &str) -> Option<&'b [u8]> {
+        let range = self.ranges?.get(name)?;
+        self.body.get(range.clone())
+    }
+}
 
 /// Where a field's bytes are: base64 in the JSON (`"data": "…"`), or a part of a multipart body
 /// (`"data": {"part": "rgb_30"}`).
@@ -59,19 +90,50 @@ impl<'de: 'a, 'a> Deserialize<'de> for Payload<'a> {
 }
 
 impl Payload<'_> {
-    /// The bytes of `field`: base64-decoded, or the named part of `parts`.
+    /// The bytes of `field`: base64-decoded into a buffer from `pools`, or the named part of
+    /// `parts`.
     pub(super) fn bytes<'p>(
         &self,
         field: &str,
-        parts: &'p Parts,
-    ) -> Result<Cow<'p, [u8]>, ApiError> {
+        parts: &Parts<'p>,
+        pools: &'p Pools,
+    ) -> Result<FieldBytes<'p>, ApiError> {
         match self {
-            Payload::Base64(data) => bytes(field, data).map(Cow::Owned),
-            Payload::Part(name) => {
-                parts.get(name).map(|b| Cow::Borrowed(b.as_ref())).ok_or_else(|| {
-                    ApiError::field(field, format!("the body has no multipart part named {name:?}"))
-                })
+            Payload::Base64(data) => {
+                let text = parts.lifted.and_then(|l| l.resolve(data));
+                base64(field, text.unwrap_or(data.as_bytes()), pools)
             }
+            Payload::Part(name) => parts.get(name).map(FieldBytes::Part).ok_or_else(|| {
+                ApiError::field(field, format!("the body has no multipart part named {name:?}"))
+            }),
+        }
+    }
+}
+
+/// A field's bytes: a multipart part, or base64 decoded into a pooled buffer (given back when
+/// dropped).
+#[derive(Debug)]
+pub(super) enum FieldBytes<'p> {
+    /// A range of the body.
+    Part(&'p [u8]),
+    /// Decoded base64.
+    Decoded(Vec<u8>, &'p Pools),
+}
+
+impl std::ops::Deref for FieldBytes<'_> {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            FieldBytes::Part(bytes) => bytes,
+            FieldBytes::Decoded(bytes, _) => bytes,
+        }
+    }
+}
+
+impl Drop for FieldBytes<'_> {
+    fn drop(&mut self) {
+        if let FieldBytes::Decoded(bytes, pools) = self {
+            pools.bytes.give(std::mem::take(bytes));
         }
     }
 }
@@ -98,32 +160,52 @@ pub(super) enum DepthEncoding {
     Png16Mm,
 }
 
-/// The bytes of a base64 field, which may be a `data:…;base64,` URL.
-fn bytes(field: &str, data: &str) -> Result<Vec<u8>, ApiError> {
-    let payload = match data.strip_prefix("data:") {
-        Some(url) => url.split_once(";base64,").map(|(_, b64)| b64).ok_or_else(|| {
-            ApiError::field(field, "a data URL must be `data:<mime>;base64,<data>`")
-        })?,
+/// The bytes of a base64 field, which may be a `data:…;base64,` URL, decoded into a buffer
+/// from `pools`.
+fn base64<'p>(field: &str, data: &[u8], pools: &'p Pools) -> Result<FieldBytes<'p>, ApiError> {
+    let payload = match data.strip_prefix(b"data:") {
+        Some(url) => {
+            memchr::memmem::find(url, b";base64,").map(|i| &url[i + 8..]).ok_or_else(|| {
+                ApiError::field(field, "a data URL must be `data:<mime>;base64,<data>`")
+            })?
+        }
         None => data,
     };
-    base64_simd::STANDARD
-        .decode_to_vec(payload.trim())
-        .map_err(|e| ApiError::field(field, format!("not standard base64 with padding ({e})")))
+    let payload = payload.trim_ascii();
+    let invalid = |e: base64_simd::Error| {
+        ApiError::field(field, format!("not standard base64 with padding ({e})"))
+    };
+    let length = base64_simd::STANDARD.decoded_length(payload).map_err(invalid)?;
+    let mut bytes = pools.bytes.take(length);
+    bytes.resize(length, 0);
+    let decoded = base64_simd::STANDARD
+        .decode(payload, base64_simd::Out::from_slice(&mut bytes))
+        .map_err(invalid)?
+        .len();
+    bytes.truncate(decoded);
+    Ok(FieldBytes::Decoded(bytes, pools))
 }
 
-/// Decodes an encoded image after checking that its header says `width × height` and that
-/// neither side exceeds `max_side_px`.
-fn decode_encoded(
+/// A decoder of an encoded image whose header says `width × height`, neither side over
+/// `max_side_px`.
+fn decoder<'e>(
     field: &str,
-    encoded: &[u8],
+    encoded: &'e [u8],
     format: image::ImageFormat,
     (width, height): (u32, u32),
     max_side_px: u32,
-) -> Result<image::DynamicImage, ApiError> {
-    let reader = || image::ImageReader::with_format(std::io::Cursor::new(encoded), format);
-    let (w, h) = reader().into_dimensions().map_err(|e| {
-        ApiError::field(field, format!("not a readable {} image ({e})", format_name(format)))
-    })?;
+) -> Result<impl image::ImageDecoder + 'e, ApiError> {
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(encoded), format);
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(max_side_px);
+    limits.max_image_height = Some(max_side_px);
+    reader.limits(limits);
+    // The header is read with no limits first, so that an oversized image is named as such.
+    let (w, h) = image::ImageReader::with_format(std::io::Cursor::new(encoded), format)
+        .into_dimensions()
+        .map_err(|e| {
+            ApiError::field(field, format!("not a readable {} image ({e})", format_name(format)))
+        })?;
     if w.max(h) > max_side_px {
         return Err(ApiError::field(
             field,
@@ -137,14 +219,11 @@ fn decode_encoded(
             format!("the image is {w}×{h}; the episode's camera is {width}×{height}"),
         ));
     }
-    let mut reader = reader();
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(max_side_px);
-    limits.max_image_height = Some(max_side_px);
-    reader.limits(limits);
-    reader.decode().map_err(|e| {
-        ApiError::field(field, format!("the {} image does not decode ({e})", format_name(format)))
-    })
+    reader.into_decoder().map_err(|e| undecodable(field, format, &e))
+}
+
+fn undecodable(field: &str, format: image::ImageFormat, e: &image::ImageError) -> ApiError {
+    ApiError::field(field, format!("the {} image does not decode ({e})", format_name(format)))
 }
 
 fn format_name(format: image::ImageFormat) -> &'static str {
@@ -156,18 +235,20 @@ fn format_name(format: image::ImageFormat) -> &'static str {
 }
 
 /// The colour image of `field` from its bytes (`format`: from the request, else guessed from the
-/// bytes).
+/// bytes), in a buffer from `pools`.
 pub(super) fn rgb(
     field: &str,
     encoded: &[u8],
     format: Option<RgbFormat>,
     (width, height): (u32, u32),
     max_side_px: u32,
+    pools: &Pools,
 ) -> Result<RgbImage, ApiError> {
     let size = (width, height);
+    let pixels = width as usize * height as usize;
     let format = match format {
         Some(RgbFormat::Raw) => {
-            let expected = width as usize * height as usize * 3;
+            let expected = pixels * 3;
             if encoded.len() != expected {
                 return Err(ApiError::field(
                     format!("{field}.data"),
@@ -177,8 +258,10 @@ pub(super) fn rgb(
                     ),
                 ));
             }
-            let pixels = encoded.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
-            return RgbImage::from_vec(width, height, pixels)
+            // A copy at memcpy speed (the length was checked: no remainder).
+            let mut rgb = pools.rgb.take(pixels);
+            rgb.extend_from_slice(encoded.as_chunks::<3>().0);
+            return RgbImage::from_vec(width, height, rgb)
                 .map_err(|e| ApiError::field(field, e.to_string()));
         }
         Some(RgbFormat::Png) => image::ImageFormat::Png,
@@ -193,25 +276,50 @@ pub(super) fn rgb(
             }
         },
     };
-    let decoded = decode_encoded(&format!("{field}.data"), encoded, format, size, max_side_px)?;
-    let rgb = decoded.into_rgb8();
-    let (w, h) = rgb.dimensions();
-    let pixels: Vec<[u8; 3]> = rgb.into_raw().chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
-    RgbImage::from_vec(w, h, pixels).map_err(|e| ApiError::field(field, e.to_string()))
+    let data_field = format!("{field}.data");
+    let decoder = decoder(&data_field, encoded, format, size, max_side_px)?;
+    let mut rgb = pools.rgb.take(pixels);
+    match image::ImageDecoder::color_type(&decoder) {
+        // 8-bit RGB (every colour JPEG, most PNGs): decoded straight into the image's buffer.
+        image::ColorType::Rgb8 => {
+            rgb.resize(pixels, [0; 3]);
+            image::ImageDecoder::read_image(decoder, rgb.as_flattened_mut())
+                .map_err(|e| undecodable(&data_field, format, &e))?;
+        }
+        // 8-bit RGBA: through a scratch buffer, alpha dropped.
+        image::ColorType::Rgba8 => {
+            let mut rgba = pools.bytes.take(pixels * 4);
+            rgba.resize(pixels * 4, 0);
+            image::ImageDecoder::read_image(decoder, &mut rgba)
+                .map_err(|e| undecodable(&data_field, format, &e))?;
+            rgb.extend(rgba.as_chunks::<4>().0.iter().map(|&[r, g, b, _]| [r, g, b]));
+            pools.bytes.give(rgba);
+        }
+        // Anything else (grey, 16-bit): converted by the image crate.
+        _ => {
+            let decoded = image::DynamicImage::from_decoder(decoder)
+                .map_err(|e| undecodable(&data_field, format, &e))?;
+            rgb.extend_from_slice(decoded.into_rgb8().as_raw().as_chunks::<3>().0);
+        }
+    }
+    RgbImage::from_vec(width, height, rgb).map_err(|e| ApiError::field(field, e.to_string()))
 }
 
-/// The depth image of `field` from its bytes, in metres (0 = no hit).
+/// The depth image of `field` from its bytes, in metres (0 = no hit), in a buffer from `pools`.
 pub(super) fn depth(
     field: &str,
     encoded: &[u8],
     encoding: DepthEncoding,
     (width, height): (u32, u32),
     max_side_px: u32,
+    pools: &Pools,
 ) -> Result<DepthImage, ApiError> {
     let data_field = format!("{field}.data");
-    let metres: Vec<f32> = match encoding {
+    let pixels = width as usize * height as usize;
+    let mut metres = pools.depth.take(pixels);
+    match encoding {
         DepthEncoding::F32le => {
-            let expected = width as usize * height as usize * 4;
+            let expected = pixels * 4;
             if encoded.len() != expected {
                 return Err(ApiError::field(
                     data_field,
@@ -221,11 +329,13 @@ pub(super) fn depth(
                     ),
                 ));
             }
-            let metres: Vec<f32> = encoded
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
-            if let Some(i) = metres.iter().position(|d| !d.is_finite() || *d < 0.0) {
+            metres.extend(encoded.as_chunks::<4>().0.iter().map(|&b| f32::from_le_bytes(b)));
+            // One branch-free pass (it vectorises) over the whole image; the position of a bad
+            // value is looked for only when there is one. NaN is outside every range.
+            let bad = metres.iter().filter(|d| !(0.0..=f32::MAX).contains(*d)).count();
+            if bad > 0
+                && let Some(i) = metres.iter().position(|d| !d.is_finite() || *d < 0.0)
+            {
                 return Err(ApiError::field(
                     data_field,
                     format!(
@@ -236,38 +346,39 @@ pub(super) fn depth(
                     ),
                 ));
             }
-            metres
         }
         DepthEncoding::Png16Mm => {
-            let decoded = decode_encoded(
-                &data_field,
-                encoded,
-                image::ImageFormat::Png,
-                (width, height),
-                max_side_px,
-            )?;
-            let image::DynamicImage::ImageLuma16(mm) = decoded else {
+            let format = image::ImageFormat::Png;
+            let decoder = decoder(&data_field, encoded, format, (width, height), max_side_px)?;
+            let colour = image::ImageDecoder::color_type(&decoder);
+            if colour != image::ColorType::L16 {
                 return Err(ApiError::field(
                     data_field,
-                    format!(
-                        "a png16_mm depth image must be 16-bit greyscale, found {:?}",
-                        decoded.color()
-                    ),
+                    format!("a png16_mm depth image must be 16-bit greyscale, found {colour:?}"),
                 ));
-            };
-            mm.into_raw().into_iter().map(|v| f32::from(v) / 1000.0).collect()
+            }
+            let mut mm = pools.bytes.take(pixels * 2);
+            mm.resize(pixels * 2, 0);
+            image::ImageDecoder::read_image(decoder, &mut mm)
+                .map_err(|e| undecodable(&data_field, format, &e))?;
+            // The decoder writes 16-bit samples in native byte order.
+            metres.extend(
+                mm.as_chunks::<2>().0.iter().map(|&b| f32::from(u16::from_ne_bytes(b)) / 1000.0),
+            );
+            pools.bytes.give(mm);
         }
-    };
+    }
     DepthImage::from_vec(width, height, metres).map_err(|e| ApiError::field(field, e.to_string()))
 }
 
-/// The instance-id image of `field` from its bytes (little-endian uint32, 0 = nothing); every
-/// id must name one of `categories` (index 0 is nothing).
+/// The instance-id image of `field` from its bytes (little-endian uint32, 0 = nothing), in a
+/// buffer from `pools`; every id must name one of `categories` (index 0 is nothing).
 pub(super) fn semantics(
     field: &str,
     encoded: &[u8],
     (width, height): (u32, u32),
     categories: usize,
+    pools: &Pools,
 ) -> Result<SemanticImage, ApiError> {
     let expected = width as usize * height as usize * 4;
     if encoded.len() != expected {
@@ -279,9 +390,15 @@ pub(super) fn semantics(
             ),
         ));
     }
-    let ids: Vec<u32> =
-        encoded.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
-    if let Some(bad) = ids.iter().find(|&&id| id as usize >= categories.max(1)) {
+    let mut ids = pools.ids.take(expected / 4);
+    ids.extend(encoded.as_chunks::<4>().0.iter().map(|&b| u32::from_le_bytes(b)));
+    // One pass for the largest id (it vectorises); the first bad one is looked for only when
+    // there is one.
+    let limit = u32::try_from(categories.max(1)).unwrap_or(u32::MAX);
+    let largest = ids.iter().fold(0, |m, &id| m.max(id));
+    if largest >= limit
+        && let Some(bad) = ids.iter().find(|&&id| id >= limit)
+    {
         return Err(ApiError::field(
             field,
             format!(
@@ -297,6 +414,8 @@ pub(super) fn semantics(
 mod tests {
     use base64::Engine;
 
+    use std::sync::Arc;
+
     use super::*;
 
     fn b64(bytes: &[u8]) -> String {
@@ -305,22 +424,30 @@ mod tests {
 
     /// The bytes of a base64 field, as the request handler gets them.
     fn of(field: &str, data: &str) -> Vec<u8> {
-        Payload::Base64(Cow::Borrowed(data)).bytes(field, &Parts::new()).unwrap().into_owned()
+        let pools = Pools::new(1 << 20);
+        Payload::Base64(Cow::Borrowed(data)).bytes(field, &Parts::NONE, &pools).unwrap().to_vec()
+    }
+
+    /// Pools for a test.
+    fn fresh() -> Arc<Pools> {
+        Pools::new(1 << 20)
     }
 
     #[test]
     fn float_depth_round_trips_and_refuses_nan_and_wrong_lengths() {
         let values = [0.0f32, 1.5, 2.25, 10.0, 0.125, 3.0];
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let d = depth("views[0].depth", &bytes, DepthEncoding::F32le, (3, 2), 64).unwrap();
+        let d =
+            depth("views[0].depth", &bytes, DepthEncoding::F32le, (3, 2), 64, &fresh()).unwrap();
         assert_eq!(d.as_slice(), &values);
-        let err =
-            depth("views[0].depth", &bytes[..20], DepthEncoding::F32le, (3, 2), 64).unwrap_err();
+        let err = depth("views[0].depth", &bytes[..20], DepthEncoding::F32le, (3, 2), 64, &fresh())
+            .unwrap_err();
         assert_eq!(err.field.as_deref(), Some("views[0].depth.data"));
         assert!(err.message.contains("needs 24"), "{}", err.message);
         let mut nan = bytes.clone();
         nan[4..8].copy_from_slice(&f32::NAN.to_le_bytes());
-        let err = depth("views[0].depth", &nan, DepthEncoding::F32le, (3, 2), 64).unwrap_err();
+        let err =
+            depth("views[0].depth", &nan, DepthEncoding::F32le, (3, 2), 64, &fresh()).unwrap_err();
         assert!(err.message.contains("pixel (1, 0)"), "{}", err.message);
     }
 
@@ -330,13 +457,13 @@ mod tests {
             image::ImageBuffer::<image::Luma<u16>, _>::from_raw(2, 1, vec![0u16, 1234]).unwrap();
         let mut png = Vec::new();
         mm.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
-        let d = depth("d", &png, DepthEncoding::Png16Mm, (2, 1), 64).unwrap();
+        let d = depth("d", &png, DepthEncoding::Png16Mm, (2, 1), 64, &fresh()).unwrap();
         assert_eq!(d.as_slice(), &[0.0, 1.234]);
         // An 8-bit PNG is not millimetres.
         let grey = image::GrayImage::from_raw(2, 1, vec![0, 9]).unwrap();
         let mut png8 = Vec::new();
         grey.write_to(&mut std::io::Cursor::new(&mut png8), image::ImageFormat::Png).unwrap();
-        let err = depth("d", &png8, DepthEncoding::Png16Mm, (2, 1), 64).unwrap_err();
+        let err = depth("d", &png8, DepthEncoding::Png16Mm, (2, 1), 64, &fresh()).unwrap_err();
         assert!(err.message.contains("16-bit"), "{}", err.message);
     }
 
@@ -346,42 +473,83 @@ mod tests {
         let mut png = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
         let url = format!("data:image/png;base64,{}", b64(&png));
-        let image = rgb("views[1].rgb", &of("views[1].rgb.data", &url), None, (2, 2), 64).unwrap();
+        let image = rgb("views[1].rgb", &of("views[1].rgb.data", &url), None, (2, 2), 64, &fresh())
+            .unwrap();
         assert_eq!(image.as_slice()[3], [9, 10, 11]);
-        let err = rgb("views[1].rgb", &png, None, (4, 4), 64).unwrap_err();
+        let err = rgb("views[1].rgb", &png, None, (4, 4), 64, &fresh()).unwrap_err();
         assert!(err.message.contains("2×2") && err.message.contains("4×4"), "{}", err.message);
-        let err = rgb("views[1].rgb", &png, None, (2, 2), 1).unwrap_err();
+        let err = rgb("views[1].rgb", &png, None, (2, 2), 1, &fresh()).unwrap_err();
         assert_eq!(err.status, axum::http::StatusCode::PAYLOAD_TOO_LARGE);
-        let none = Parts::new();
-        let err = Payload::Base64(Cow::Borrowed("!!!")).bytes("views[1].rgb.data", &none);
+        let (none, pools) = (Parts::NONE, fresh());
+        let err = Payload::Base64(Cow::Borrowed("!!!")).bytes("views[1].rgb.data", &none, &pools);
         let err = err.unwrap_err();
         assert!(err.message.contains("base64"), "{}", err.message);
-        let err = rgb("views[1].rgb", b"GIF89a....", None, (2, 2), 64).unwrap_err();
+        let err = rgb("views[1].rgb", b"GIF89a....", None, (2, 2), 64, &fresh()).unwrap_err();
         assert!(err.message.contains("neither PNG nor JPEG"), "{}", err.message);
+    }
+
+    #[test]
+    fn every_colour_layout_decodes_to_rgb_in_reused_buffers() {
+        let encode = |img: image::DynamicImage, format| {
+            let mut out = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut out), format).unwrap();
+            out
+        };
+        let rgb8 =
+            image::RgbImage::from_fn(4, 2, |x, y| image::Rgb([x as u8 * 60, y as u8 * 90, 7]));
+        let expected: Vec<[u8; 3]> = rgb8.pixels().map(|p| p.0).collect();
+        let pools = fresh();
+        let png = encode(rgb8.clone().into(), image::ImageFormat::Png);
+        let decoded = rgb("c", &png, Some(RgbFormat::Png), (4, 2), 64, &pools).unwrap();
+        assert_eq!(decoded.as_slice(), expected.as_slice());
+        // RGBA: alpha dropped.
+        let rgba = image::DynamicImage::ImageRgb8(rgb8.clone()).into_rgba8();
+        let png = encode(rgba.into(), image::ImageFormat::Png);
+        let from_rgba = rgb("c", &png, None, (4, 2), 64, &pools).unwrap();
+        assert_eq!(from_rgba.as_slice(), expected.as_slice());
+        // Grey: through the image crate's conversion.
+        let grey = image::GrayImage::from_raw(4, 2, (0..8).map(|v| v * 30).collect()).unwrap();
+        let png = encode(grey.into(), image::ImageFormat::Png);
+        let from_grey = rgb("c", &png, None, (4, 2), 64, &pools).unwrap();
+        assert_eq!(from_grey.as_slice()[3], [90, 90, 90]);
+        // JPEG (lossy: close, not equal).
+        let jpeg = encode(rgb8.into(), image::ImageFormat::Jpeg);
+        let from_jpeg = rgb("c", &jpeg, None, (4, 2), 64, &pools).unwrap();
+        for (got, want) in from_jpeg.as_slice().iter().zip(&expected) {
+            assert!(got.iter().zip(want).all(|(a, b)| a.abs_diff(*b) <= 40), "{got:?} {want:?}");
+        }
+        // A finished image's buffer is taken again by the next decode of the same size.
+        let address = decoded.as_slice().as_ptr();
+        pools.rgb.give(decoded.into_vec());
+        let raw: Vec<u8> = expected.as_flattened().to_vec();
+        let again = rgb("c", &raw, Some(RgbFormat::Raw), (4, 2), 64, &pools).unwrap();
+        assert_eq!(again.as_slice().as_ptr(), address);
     }
 
     #[test]
     fn instance_ids_must_have_a_category() {
         let ids: Vec<u8> = [0u32, 2, 1, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
-        let s = semantics("s", &ids, (2, 2), 3).unwrap();
+        let s = semantics("s", &ids, (2, 2), 3, &fresh()).unwrap();
         assert_eq!(s.as_slice(), &[0, 2, 1, 0]);
-        let err = semantics("s", &ids, (2, 2), 2).unwrap_err();
+        let err = semantics("s", &ids, (2, 2), 2, &fresh()).unwrap_err();
         assert!(err.message.contains("instance id 2"), "{}", err.message);
     }
 
     #[test]
     fn raw_colour_and_multipart_parts() {
         let raw: Vec<u8> = (0..12).collect();
-        let image = rgb("v", &raw, Some(RgbFormat::Raw), (2, 2), 64).unwrap();
+        let image = rgb("v", &raw, Some(RgbFormat::Raw), (2, 2), 64, &fresh()).unwrap();
         assert_eq!(image.as_slice()[1], [3, 4, 5]);
-        let err = rgb("v", &raw[..11], Some(RgbFormat::Raw), (2, 2), 64).unwrap_err();
+        let err = rgb("v", &raw[..11], Some(RgbFormat::Raw), (2, 2), 64, &fresh()).unwrap_err();
         assert!(err.message.contains("needs 12"), "{}", err.message);
-        let mut parts = Parts::new();
-        parts.insert("rgb_30".into(), Bytes::from(raw.clone()));
+        let ranges = HashMap::from([("rgb_30".to_owned(), 0..raw.len())]);
+        let lifted = super::super::lift::lift(b"{}");
+        let parts = Parts::of(&raw, Some(&ranges), &lifted);
         let payload: Payload<'_> = serde_json::from_str(r#"{"part": "rgb_30"}"#).unwrap();
-        assert_eq!(payload.bytes("v.data", &parts).unwrap().as_ref(), raw.as_slice());
+        assert_eq!(payload.bytes("v.data", &parts, &fresh()).unwrap().to_vec(), raw);
         let missing: Payload<'_> = serde_json::from_str(r#"{"part": "depth_30"}"#).unwrap();
-        let err = missing.bytes("v.data", &parts).unwrap_err();
+        let pools = fresh();
+        let err = missing.bytes("v.data", &parts, &pools).unwrap_err();
         assert_eq!(err.field.as_deref(), Some("v.data"));
         assert!(err.message.contains("depth_30"), "{}", err.message);
         assert!(serde_json::from_str::<Payload<'_>>(r#"{"name": "x"}"#).is_err());

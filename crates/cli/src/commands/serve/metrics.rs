@@ -119,8 +119,8 @@ impl Metrics {
         self.with(|m| m.episodes_expired += n);
     }
 
-    /// The exposition text, with the live-episode gauge.
-    pub(super) fn render(&self, live_episodes: usize) -> String {
+    /// The exposition text, with the live-episode and buffer-pool gauges.
+    pub(super) fn render(&self, live_episodes: usize, pooled_bytes: usize) -> String {
         let mut out = String::with_capacity(4096);
         self.with(|m| {
             out.push_str("# HELP rememnav_http_requests_total HTTP requests by route, method and status.\n");
@@ -166,6 +166,10 @@ impl Metrics {
             out,
             "# HELP rememnav_live_episodes Episodes alive now.\n# TYPE rememnav_live_episodes gauge\nrememnav_live_episodes {live_episodes}"
         );
+        let _ = writeln!(
+            out,
+            "# HELP rememnav_buffer_pool_bytes Free buffers kept for the next steps (--buffer-pool-mib).\n# TYPE rememnav_buffer_pool_bytes gauge\nrememnav_buffer_pool_bytes {pooled_bytes}"
+        );
         out
     }
 }
@@ -196,12 +200,13 @@ mod tests {
         m.request("/v1/episodes", "POST", 201, 0.002);
         m.request("/v1/episodes", "POST", 201, 0.004);
         m.error("unknown_episode");
-        let text = m.render(3);
+        let text = m.render(3, 4096);
         assert!(
             text.contains("rememnav_http_requests_total{route=\"/v1/episodes\",method=\"POST\",status=\"201\"} 2\n"),
             "{text}"
         );
         assert!(text.contains("rememnav_errors_total{code=\"unknown_episode\"} 1\n"), "{text}");
         assert!(text.contains("rememnav_live_episodes 3\n"), "{text}");
+        assert!(text.contains("rememnav_buffer_pool_bytes 4096\n"), "{text}");
     }
 }

@@ -5,9 +5,12 @@
 //! `/openapi.json`); docs/service.md walks through it.
 
 mod api;
+mod body;
 mod decode;
 mod error;
+mod lift;
 mod metrics;
+mod pool;
 mod routes;
 mod state;
 
@@ -15,12 +18,33 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
+use axum::serve::ListenerExt;
 use rememnav_agent::AgentConfig;
 use rememnav_sim::SimConfig;
 use serde_json::json;
 
 use super::eval::{BackendSettings, load_backend_file, print_stdout};
 use crate::cli::{ReasonerChoice, ServeArgs, TaggerChoice};
+
+/// Refuses limits out of their ranges.
+fn check_limits(args: &ServeArgs) -> anyhow::Result<()> {
+    if args.max_body_mib == 0 || args.max_body_mib > 4096 {
+        bail!("--max-body-mib expects 1 to 4096 MiB, got {}", args.max_body_mib);
+    }
+    if args.buffer_pool_mib > 1 << 20 {
+        bail!("--buffer-pool-mib expects 0 to 1048576 MiB, got {}", args.buffer_pool_mib);
+    }
+    if args.max_image_side == 0 || args.max_image_side > 16_384 {
+        bail!("--max-image-side expects 1 to 16384 px, got {}", args.max_image_side);
+    }
+    if args.max_episodes == 0 {
+        bail!("--max-episodes expects at least 1 episode, got 0");
+    }
+    if args.idle_timeout_s == 0 {
+        bail!("--idle-timeout-s expects at least 1 second, got 0");
+    }
+    Ok(())
+}
 
 /// Runs the service until SIGTERM or Ctrl-C.
 pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
@@ -32,18 +56,7 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         None => super::eval::FileConfig::default(),
     };
     let backends = BackendSettings::resolve(&args.backends, &file, args.seed.or(file.seed()))?;
-    if args.max_body_mib == 0 || args.max_body_mib > 4096 {
-        bail!("--max-body-mib expects 1 to 4096 MiB, got {}", args.max_body_mib);
-    }
-    if args.max_image_side == 0 || args.max_image_side > 16_384 {
-        bail!("--max-image-side expects 1 to 16384 px, got {}", args.max_image_side);
-    }
-    if args.max_episodes == 0 {
-        bail!("--max-episodes expects at least 1 episode, got 0");
-    }
-    if args.idle_timeout_s == 0 {
-        bail!("--idle-timeout-s expects at least 1 second, got 0");
-    }
+    check_limits(args)?;
     let token = match &args.token_env {
         Some(var) => match std::env::var(var) {
             Ok(token) if !token.trim().is_empty() => Some(token.trim().to_owned()),
@@ -63,10 +76,12 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         "tagger": tagger.as_ref().map(|t| t.info()),
         "auth": token.is_some(),
         "max_body_mib": args.max_body_mib,
+        "buffer_pool_mib": args.buffer_pool_mib,
         "max_image_side_px": args.max_image_side,
         "max_episodes": args.max_episodes,
         "idle_timeout_s": args.idle_timeout_s,
     });
+    let max_body = args.max_body_mib << 20;
     let service = Arc::new(routes::Service {
         registry: state::Registry::new(args.max_episodes),
         metrics: metrics::Metrics::default(),
@@ -75,6 +90,8 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         agent,
         camera: (sim.intrinsics, sim.mount),
         token,
+        max_body_bytes: max_body,
+        pools: pool::Pools::new(args.buffer_pool_mib << 20),
         max_image_side_px: args.max_image_side,
         record_dir: args.record_dir.clone(),
         needs_semantics: backends.reasoner == ReasonerChoice::Oracle
@@ -86,7 +103,6 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         .thread_name("rememnav-serve")
         .build()
         .context("starting the service's runtime")?;
-    let max_body = args.max_body_mib << 20;
     let idle = Duration::from_secs(args.idle_timeout_s);
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(args.addr)
@@ -109,6 +125,12 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
                         service.metrics.expired(n);
                     }
                 }
+            }
+        });
+        // Answers leave at once instead of waiting on Nagle's algorithm.
+        let listener = listener.tap_io(|tcp| {
+            if let Err(e) = tcp.set_nodelay(true) {
+                tracing::debug!("TCP_NODELAY not set on a connection: {e}");
             }
         });
         axum::serve(listener, routes::router(Arc::clone(&service), max_body))

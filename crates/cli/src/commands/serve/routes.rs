@@ -5,6 +5,8 @@
 //! service's runtime, as `rememnav eval` runs an episode: the runtime's workers stay free for
 //! connections and timers while episodes decode and decide.
 
+use std::collections::HashMap;
+use std::ops::Range;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -12,7 +14,7 @@ use std::time::Instant;
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, FromRequest, MatchedPath, Multipart, Path, Request, State};
+use axum::extract::{DefaultBodyLimit, MatchedPath, Path, Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
@@ -25,9 +27,12 @@ use serde_json::{Value, json};
 use super::api::{
     self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
 };
+use super::body::{self, PooledBuffer};
 use super::decode::Parts;
 use super::error::ApiError;
+use super::lift;
 use super::metrics::Metrics;
+use super::pool::Pools;
 use super::state::{Episode, Registry};
 
 /// The `OpenAPI` document (kept in the repository next to this crate's manifest).
@@ -49,6 +54,10 @@ pub(super) struct Service {
     pub camera: (CameraIntrinsics, CameraMount),
     /// The bearer token every request must carry, when set.
     pub token: Option<String>,
+    /// Largest request body accepted, in bytes.
+    pub max_body_bytes: usize,
+    /// Buffers reused from step to step (bodies, base64 scratch, decoded images).
+    pub pools: Arc<Pools>,
     /// Largest image side accepted.
     pub max_image_side_px: u32,
     /// Where recordings go, when they are allowed.
@@ -300,69 +309,49 @@ fn create_episode(
     Ok(created)
 }
 
-/// A step request's body: the JSON, the binary parts of a multipart body, and how long reading
-/// it took.
+/// A step request's body: its bytes, where the JSON is in them, the binary parts of a
+/// multipart body, and how long reading it took.
 struct StepBody {
-    json: Bytes,
-    parts: Parts,
+    bytes: PooledBuffer,
+    json: Range<usize>,
+    parts: Option<HashMap<String, Range<usize>>>,
     receive_s: f64,
 }
 
 /// Reads a step body: `application/json`, or `multipart/form-data` with the JSON in a part named
 /// `request` and binary parts that its `{"part": name}` fields refer to.
-async fn read_step_body(request: Request) -> Result<StepBody, ApiError> {
-    let multipart =
-        request.headers().get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).is_some_and(
-            |v| v.trim_start().to_ascii_lowercase().starts_with("multipart/form-data"),
-        );
-    if !multipart {
-        let began = Instant::now();
-        let json = Bytes::from_request(request, &()).await.map_err(|e| body_error(&e))?;
-        return Ok(StepBody {
-            json,
-            parts: Parts::new(),
-            receive_s: began.elapsed().as_secs_f64(),
-        });
-    }
+async fn read_step_body(service: &Service, request: Request) -> Result<StepBody, ApiError> {
     let began = Instant::now();
-    let mut form = Multipart::from_request(request, &())
-        .await
-        .map_err(|e| ApiError::new(e.status(), "invalid_multipart", e.body_text()))?;
-    let mut json = None;
-    let mut parts = Parts::new();
-    loop {
-        let field = form.next_field().await.map_err(|e| multipart_error(&e))?;
-        let Some(field) = field else { break };
-        let Some(name) = field.name().map(str::to_owned) else {
-            return Err(ApiError::new(
-                StatusCode::BAD_REQUEST,
-                "invalid_multipart",
-                "a multipart part has no name",
-            ));
-        };
-        let bytes = field.bytes().await.map_err(|e| multipart_error(&e))?;
-        if name == "request" {
-            json = Some(bytes);
-        } else if parts.insert(name.clone(), bytes).is_some() {
-            return Err(ApiError::field(name, "two multipart parts have this name"));
+    let content_type = request
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_owned)
+        .unwrap_or_default();
+    let multipart = content_type.trim_start().to_ascii_lowercase().starts_with("multipart/");
+    let boundary = if multipart { Some(body::boundary(&content_type)?) } else { None };
+    let content_length = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    let bytes =
+        body::read(request.into_body(), content_length, service.max_body_bytes, &service.pools)
+            .await?;
+    let (json, parts) = match boundary {
+        None => (0..bytes.len(), None),
+        Some(boundary) => {
+            let mut form = body::parse_form(&bytes, &boundary)?;
+            let json = form.parts.remove("request").ok_or_else(|| {
+                ApiError::field(
+                    "request",
+                    "a multipart step needs a part named `request` holding the JSON",
+                )
+            })?;
+            (json, Some(form.parts))
         }
-    }
-    let json = json.ok_or_else(|| {
-        ApiError::field("request", "a multipart step needs a part named `request` holding the JSON")
-    })?;
-    Ok(StepBody { json, parts, receive_s: began.elapsed().as_secs_f64() })
-}
-
-fn multipart_error(error: &axum::extract::multipart::MultipartError) -> ApiError {
-    if error.status() == StatusCode::PAYLOAD_TOO_LARGE {
-        ApiError::new(
-            StatusCode::PAYLOAD_TOO_LARGE,
-            "body_too_large",
-            "the request body exceeds the service's --max-body-mib",
-        )
-    } else {
-        ApiError::new(error.status(), "invalid_multipart", error.body_text())
-    }
+    };
+    Ok(StepBody { bytes, json, parts, receive_s: began.elapsed().as_secs_f64() })
 }
 
 async fn step(
@@ -370,7 +359,7 @@ async fn step(
     Path(id): Path<String>,
     request: Request,
 ) -> Response {
-    let body = match read_step_body(request).await {
+    let body = match read_step_body(&service, request).await {
         Ok(body) => body,
         Err(e) => return error_response(e),
     };
@@ -382,7 +371,7 @@ async fn step(
     let shared = Arc::clone(&service);
     let task = tokio::task::spawn_blocking(move || {
         let mut guard = guard;
-        run_step(&shared, &handle, &mut guard, &id, &body)
+        run_step(&shared, &handle, &mut guard, &id, body)
     });
     let result = task.await;
     slot.touch();
@@ -397,21 +386,15 @@ async fn step(
     }
 }
 
-/// One step of `episode`: parse, check, decode, decide, record; the answer's bytes.
-fn run_step(
-    service: &Service,
-    runtime: &tokio::runtime::Handle,
-    episode: &mut Episode,
-    id: &str,
-    body: &StepBody,
-) -> Result<Vec<u8>, ApiError> {
-    let began = Instant::now();
-    let request: StepRequest = api::parse(&body.json)?;
-    if let (Some(asked), Some((last, bytes))) = (request.step, &episode.last_reply)
+/// Whether a step request numbered `step` (if it says) can run on `episode` now: `Some` answer
+/// for a retry of the step just answered, an error when the episode is over or expects
+/// another step, `None` to go on.
+fn settled(episode: &Episode, id: &str, step: Option<u32>) -> Result<Option<Vec<u8>>, ApiError> {
+    if let (Some(asked), Some((last, bytes))) = (step, &episode.last_reply)
         && asked == *last
     {
         // A retry of the step just answered (the answer was lost): the same answer again.
-        return Ok(bytes.clone());
+        return Ok(Some(bytes.clone()));
     }
     if let Some(end) = episode.end {
         return Err(ApiError::new(
@@ -427,7 +410,7 @@ fn run_step(
             ),
         ));
     }
-    if let Some(asked) = request.step
+    if let Some(asked) = step
         && asked != episode.steps
     {
         return Err(ApiError {
@@ -442,14 +425,46 @@ fn run_step(
             )
         });
     }
+    Ok(None)
+}
+
+/// One step of `episode`: parse, check, decode, decide, record; the answer's bytes.
+fn run_step(
+    service: &Service,
+    runtime: &tokio::runtime::Handle,
+    episode: &mut Episode,
+    id: &str,
+    body: StepBody,
+) -> Result<Vec<u8>, ApiError> {
+    let began = Instant::now();
+    let json = &body.bytes[body.json.clone()];
+    let lifted = lift::lift(json);
+    let request: StepRequest = match api::parse(lifted.json()) {
+        Ok(request) => request,
+        // The error of the body as sent (positions, values), not of its skeleton.
+        Err(e) if lifted.lifted_any() => {
+            return Err(api::parse::<StepRequest>(json).err().unwrap_or(e));
+        }
+        Err(e) => return Err(e),
+    };
+    if let Some(answer) = settled(episode, id, request.step)? {
+        return Ok(answer);
+    }
     let expect = Expect {
         intrinsics: &episode.intrinsics,
         mount: &episode.mount,
         instance_categories: episode.instance_categories.as_ref(),
         max_side_px: service.max_image_side_px,
-        parts: &body.parts,
+        parts: Parts::of(&body.bytes, body.parts.as_ref(), &lifted),
+        pools: &service.pools,
     };
     let observation = request.observation(episode.steps, &expect)?;
+    let include_record = request.include_record;
+    // The body's buffer goes back to the pool now, not after the model calls.
+    drop(request);
+    drop(lifted);
+    let receive_s = body.receive_s;
+    drop(body);
     if service.needs_semantics && observation.privileged.is_none() {
         return Err(ApiError::field(
             "views[0].semantics",
@@ -485,6 +500,7 @@ fn run_step(
         );
     }
     record.drop_images();
+    service.pools.recycle(observation);
     service.metrics.step(&record, decode_s);
     let reply = StepReply {
         episode_id: id.to_owned(),
@@ -492,8 +508,8 @@ fn run_step(
         action: record.action.into(),
         done: episode.end.is_some(),
         end: episode.end,
-        decision: Decision::of(&record, decode_s * 1e3, body.receive_s * 1e3, began),
-        record: if request.include_record { serde_json::to_value(&record).ok() } else { None },
+        decision: Decision::of(&record, decode_s * 1e3, receive_s * 1e3, began),
+        record: if include_record { serde_json::to_value(&record).ok() } else { None },
     };
     let bytes = serde_json::to_vec(&reply).map_err(|e| {
         ApiError::new(
@@ -560,7 +576,8 @@ async fn healthz(State(service): State<Arc<Service>>) -> Response {
 }
 
 async fn metrics(State(service): State<Arc<Service>>) -> Response {
-    let mut response = service.metrics.render(service.registry.len()).into_response();
+    let mut response =
+        service.metrics.render(service.registry.len(), service.pools.held_bytes()).into_response();
     response.headers_mut().insert(
         header::CONTENT_TYPE,
         HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
