@@ -241,12 +241,23 @@ fn part_b() {
         column("drawing"),
         decisions.len(),
     );
+    // Fewer episodes first: while the cores keep up, the rate scales with the episodes.
+    for episodes in [8, 16] {
+        let (rate, cpu, _) = run(episodes);
+        println!(
+            "(b) {episodes} episodes: {rate:.1} steps/s = {:.3} × {episodes} × single; service \
+             CPU per step {cpu:.1} ms",
+            rate / (episodes as f64 * single),
+        );
+    }
     let (many, many_cpu, _) = run(64);
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     println!(
         "(b) 200 ms VLM stand-in, two calls per step: 1 episode {single:.2} steps/s, 64 episodes \
-         {many:.1} steps/s = {:.3} × 64 × single (target ≥ 0.9); service CPU per step {single_cpu:.1} \
-         ms alone, {many_cpu:.1} ms with 64 in flight, on {} cores",
+         {many:.1} steps/s = {:.3} × 64 × single (target ≥ 0.9); service CPU per step \
+         {single_cpu:.1} ms alone, {many_cpu:.1} ms with 64 in flight, on {cores} cores: 0.9 × \
+         64 × single needs ≈ {:.1} cores at that CPU per step",
         many / (64.0 * single),
-        std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        0.9 * 64.0 * single * many_cpu / 1e3,
     );
 }
