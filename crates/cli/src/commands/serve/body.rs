@@ -123,7 +123,7 @@ pub(super) fn boundary(content_type: &str) -> Result<String, ApiError> {
 /// holds its content.
 #[derive(Debug, Default, PartialEq, Eq)]
 pub(super) struct Form {
-    /// Part name → content range, in body order.
+    /// Part name → content range.
     pub parts: HashMap<String, Range<usize>>,
 }
 

@@ -5,7 +5,6 @@
 //! service's runtime, as `rememnav eval` runs an episode: the runtime's workers stay free for
 //! connections and timers while episodes decode and decide.
 
-use std::collections::HashMap;
 use std::ops::Range;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -27,7 +26,7 @@ use serde_json::{Value, json};
 use super::api::{
     self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
 };
-use super::body::{self, PooledBuffer};
+use super::body::{self, Form, PooledBuffer};
 use super::decode::Parts;
 use super::error::ApiError;
 use super::lift;
@@ -309,17 +308,33 @@ fn create_episode(
     Ok(created)
 }
 
-/// A step request's body: its bytes, where the JSON is in them, the binary parts of a
-/// multipart body, and how long reading it took.
+/// A step request's body: its bytes, the boundary when it is `multipart/form-data`, and how
+/// long reading it took.
 struct StepBody {
     bytes: PooledBuffer,
-    json: Range<usize>,
-    parts: Option<HashMap<String, Range<usize>>>,
+    boundary: Option<String>,
     receive_s: f64,
 }
 
+impl StepBody {
+    /// Where the JSON is in the body, and the binary parts of a multipart body (split here, on
+    /// the step's blocking thread: it scans the whole body).
+    fn split(&self) -> Result<(Range<usize>, Option<Form>), ApiError> {
+        let Some(boundary) = &self.boundary else { return Ok((0..self.bytes.len(), None)) };
+        let mut form = body::parse_form(&self.bytes, boundary)?;
+        let json = form.parts.remove("request").ok_or_else(|| {
+            ApiError::field(
+                "request",
+                "a multipart step needs a part named `request` holding the JSON",
+            )
+        })?;
+        Ok((json, Some(form)))
+    }
+}
+
 /// Reads a step body: `application/json`, or `multipart/form-data` with the JSON in a part named
-/// `request` and binary parts that its `{"part": name}` fields refer to.
+/// `request` and binary parts that its `{"part": name}` fields refer to (a content type without
+/// a usable boundary is refused before the body is read).
 async fn read_step_body(service: &Service, request: Request) -> Result<StepBody, ApiError> {
     let began = Instant::now();
     let content_type = request
@@ -338,20 +353,7 @@ async fn read_step_body(service: &Service, request: Request) -> Result<StepBody,
     let bytes =
         body::read(request.into_body(), content_length, service.max_body_bytes, &service.pools)
             .await?;
-    let (json, parts) = match boundary {
-        None => (0..bytes.len(), None),
-        Some(boundary) => {
-            let mut form = body::parse_form(&bytes, &boundary)?;
-            let json = form.parts.remove("request").ok_or_else(|| {
-                ApiError::field(
-                    "request",
-                    "a multipart step needs a part named `request` holding the JSON",
-                )
-            })?;
-            (json, Some(form.parts))
-        }
-    };
-    Ok(StepBody { bytes, json, parts, receive_s: began.elapsed().as_secs_f64() })
+    Ok(StepBody { bytes, boundary, receive_s: began.elapsed().as_secs_f64() })
 }
 
 async fn step(
@@ -437,7 +439,8 @@ fn run_step(
     body: StepBody,
 ) -> Result<Vec<u8>, ApiError> {
     let began = Instant::now();
-    let json = &body.bytes[body.json.clone()];
+    let (json, parts) = body.split()?;
+    let json = &body.bytes[json];
     let lifted = lift::lift(json);
     let request: StepRequest = match api::parse(lifted.json()) {
         Ok(request) => request,
@@ -455,7 +458,7 @@ fn run_step(
         mount: &episode.mount,
         instance_categories: episode.instance_categories.as_ref(),
         max_side_px: service.max_image_side_px,
-        parts: Parts::of(&body.bytes, body.parts.as_ref(), &lifted),
+        parts: Parts::of(&body.bytes, parts.as_ref().map(|form| &form.parts), &lifted),
         pools: &service.pools,
     };
     let observation = request.observation(episode.steps, &expect)?;
