@@ -34,7 +34,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use common::service::{JsonViews, Server, first_builtin_episode, json_step};
-use rememnav_geometry::{Action, Environment, Observation, PolarAction};
+use rememnav_geometry::{Action, Environment, Observation, PolarAction, ViewLabel};
 use rememnav_sim::{SimConfig, SimEnvironment};
 use serde_json::{Value, json};
 
@@ -50,16 +50,52 @@ fn first_step(encoding: JsonViews) -> (Value, String, Vec<String>, Observation) 
     (body, episode.object_category.as_str().to_owned(), categories, obs)
 }
 
-/// The first built-in episode's target and its first `n` observations along a path that turns
-/// left a little and walks 0.75 m each step (the simulator stops a move at obstacles).
+/// The first built-in episode's target and `n` observations along a path through its house:
+/// each step turns to where the next observation's 30° view (the direction the stand-in VLM
+/// always answers) looks at the most open floor, then walks 0.5 m, as an agent whose VLM chose
+/// sensible directions would. (A path that ignores the answer sends the agent into views with
+/// no navigable candidate, and every step takes the all-views fallback.)
 fn trajectory(n: usize) -> (String, Vec<Observation>) {
     let sim = SimConfig::default();
     let (runtime, episode, goals) = first_builtin_episode(&sim);
-    let mut env = SimEnvironment::new(runtime, sim, episode.clone(), &goals).unwrap();
-    let mut observations = vec![env.reset().unwrap()];
-    let walk = Action::Move(PolarAction::new(0.75, 0.4).unwrap());
+    // Mean depth (no hit: 10 m) of the lower middle of the 30° view, where the floor ahead is.
+    let openness = |obs: &Observation| {
+        let depth = &obs.view(ViewLabel::Deg30).depth;
+        let (w, h) = (depth.width(), depth.height());
+        let mut sum = 0.0;
+        let mut count = 0.0;
+        for row in h * 55 / 100..h * 75 / 100 {
+            for &d in &depth.row(row)[(w * 2 / 5) as usize..(w * 3 / 5) as usize] {
+                sum += f64::from(if d > 0.0 { d } else { 10.0 });
+                count += 1.0;
+            }
+        }
+        sum / count
+    };
+    let replay = |actions: &[Action]| {
+        let mut env =
+            SimEnvironment::new(Arc::clone(&runtime), sim.clone(), episode.clone(), &goals)
+                .unwrap();
+        let mut obs = env.reset().unwrap();
+        for action in actions {
+            obs = env.step(action).unwrap().observation;
+        }
+        obs
+    };
+    let mut actions: Vec<Action> = Vec::new();
+    let mut observations = Vec::new();
     while observations.len() < n {
-        observations.push(env.step(&walk).unwrap().observation);
+        let (action, obs) = (-5..=5)
+            .map(|k| {
+                let r = if actions.is_empty() { 0.0 } else { 0.5 };
+                let action = Action::Move(PolarAction::new(r, f64::from(k) * 0.3).unwrap());
+                let obs = replay(&[actions.as_slice(), &[action]].concat());
+                (action, obs)
+            })
+            .max_by(|a, b| openness(&a.1).total_cmp(&openness(&b.1)))
+            .unwrap();
+        actions.push(action);
+        observations.push(obs);
     }
     (episode.object_category.as_str().to_owned(), observations)
 }
@@ -182,9 +218,9 @@ fn part_b() {
         .concat(),
         &[],
     ));
-    // Six observations along a path (turn left, walk), sent in turn by every episode: each step
-    // is at a new pose, as in an episode. (One observation sent over and over would leave the
-    // agent no unexplored candidate after the first steps.)
+    // Six observations along a path, sent in turn by every episode: each step is at a new pose,
+    // as in an episode. (One observation sent over and over would leave the agent no unexplored
+    // candidate after the first steps.)
     let (target, trajectory) = trajectory(6);
     let bodies: Vec<(String, Vec<u8>)> =
         trajectory.iter().map(|obs| common::service::multipart_step(obs, false, false)).collect();
@@ -233,7 +269,7 @@ fn part_b() {
         "(b) one episode alone, medians per step: {:.1} ms end to end = receiving {:.1} + \
          service {service:.1} (model queries {model:.1}, of which 400 is the stand-in's delay; \
          decode {:.1}; sampling {:.1}; drawing {:.1}) + the rest (client, loopback); {fallback} of \
-         {} steps fell back to another view (the stand-in always answers direction 30)",
+         {} steps fell back to another view",
         1e3 / single,
         column("receive"),
         column("decode"),
