@@ -140,13 +140,26 @@ pub(super) fn parse_form(body: &[u8], boundary: &str) -> Result<Form, ApiError> 
     let invalid = |why: String| ApiError::new(StatusCode::BAD_REQUEST, "invalid_multipart", why);
     let delimiter = format!("--{boundary}");
     let delimiter = delimiter.as_bytes();
-    // A part's content ends at CRLF + delimiter.
-    let next_line = format!("\r\n--{boundary}");
-    let finder = memchr::memmem::Finder::new(next_line.as_bytes());
+    // A part's content ends at CRLF + delimiter. The delimiter is searched without the CRLF:
+    // memchr's prefilter keys on the needle's rarest bytes, and CR and LF, rare in text, are
+    // common in binary parts (searching for CRLF + delimiter ran at a third of the speed over
+    // float32 depth).
+    let finder = memchr::memmem::Finder::new(delimiter);
+    let next_line = |from: usize| {
+        let mut at = from;
+        loop {
+            let hit = at + finder.find(body.get(at..)?)?;
+            if hit >= from + 2 && &body[hit - 2..hit] == b"\r\n" {
+                return Some(hit - 2);
+            }
+            at = hit + 1;
+        }
+    };
+    let line = 2 + delimiter.len();
     let mut pos = if body.starts_with(delimiter) {
         delimiter.len()
     } else {
-        finder.find(body).map(|i| i + next_line.len()).ok_or_else(|| {
+        next_line(0).map(|i| i + line).ok_or_else(|| {
             invalid(format!("the body has no boundary line --{boundary} (the Content-Type's)"))
         })?
     };
@@ -197,11 +210,10 @@ pub(super) fn parse_form(body: &[u8], boundary: &str) -> Result<Form, ApiError> 
                 ))
             })?;
         let start = pos + consumed;
-        let end = start
-            + finder.find(&body[start..]).ok_or_else(|| {
-                invalid(format!("the body ends inside part {name:?} (no boundary after it)"))
-            })?;
-        pos = end + next_line.len();
+        let end = next_line(start).ok_or_else(|| {
+            invalid(format!("the body ends inside part {name:?} (no boundary after it)"))
+        })?;
+        pos = end + line;
         if form.parts.insert(name.clone(), start..end).is_some() {
             return Err(ApiError::field(name, "two multipart parts have this name"));
         }
@@ -267,8 +279,8 @@ mod tests {
 
     #[test]
     fn parts_are_ranges_of_the_body() {
-        // Binary content with CR, LF and a near-boundary inside.
-        let content: Vec<u8> = b"a\r\n--XyQ\r\n--Xy\0\xff".to_vec();
+        // Binary content with CR, LF, a near-boundary and the delimiter not at a line start.
+        let content: Vec<u8> = b"a\r\n--XyQ\r\n--Xy\0\xffb--XyZ\r\n\n--XyZ".to_vec();
         let mut body = b"preamble to ignore\r\n".to_vec();
         body.extend(part("request", br#"{"a": 1}"#));
         body.extend(part("rgb_30", &content));
