@@ -254,6 +254,9 @@ fn part_b() {
         let rate = n / begun.elapsed().as_secs_f64();
         (rate, (cpu_seconds(server.child.id()) - cpu) / n * 1e3, timings)
     };
+    // A warm-up round first, as a service that has been running a while: the first steps of a
+    // fresh service allocate its reused buffers (--buffer-pool-mib) and the model connections.
+    run(64);
     let (single, single_cpu, decisions) = run(1);
     // A module that did not run is absent from `timings_ms`: 0.
     let column = |key: &str| {
