@@ -142,7 +142,7 @@ pub(super) fn parse_form(body: &[u8], boundary: &str) -> Result<Form, ApiError> 
     let delimiter = delimiter.as_bytes();
     // A part's content ends at CRLF + delimiter. The delimiter is searched without the CRLF:
     // memchr's prefilter keys on the needle's rarest bytes, and CR and LF, rare in text, are
-    // common in binary parts (searching for CRLF + delimiter ran at a third of the speed over
+    // common in binary parts (searching for CRLF + delimiter ran at half the speed over
     // float32 depth).
     let finder = memchr::memmem::Finder::new(delimiter);
     let next_line = |from: usize| {
