@@ -168,15 +168,7 @@ pub(crate) fn multipart_step(
             view
         })
         .collect();
-    let pose = obs.pose;
-    let mut request = json!({
-        "pose": {"x": pose.position.x, "y": pose.position.y, "z": pose.position.z, "yaw_rad": pose.yaw_rad},
-        "views": views,
-    });
-    if with_step {
-        request["step"] = json!(obs.step);
-    }
-    let request = request.to_string();
+    let request = step_request(obs, &views, with_step).to_string();
     let mut parts: Vec<(&str, &[u8])> = vec![("request", request.as_bytes())];
     parts.extend(blobs.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
     multipart(&parts)
@@ -258,13 +250,18 @@ pub(crate) fn json_step(obs: &Observation, encoding: JsonViews, with_step: bool)
             view
         })
         .collect();
+    step_request(obs, &views, with_step)
+}
+
+/// A step request of `obs`'s pose (our frame) and `views`; with `with_step`, the step number.
+fn step_request(obs: &Observation, views: &[Value], with_step: bool) -> Value {
     let p = obs.pose;
-    let mut body = json!({
+    let mut request = json!({
         "pose": {"x": p.position.x, "y": p.position.y, "z": p.position.z, "yaw_rad": p.yaw_rad},
         "views": views,
     });
     if with_step {
-        body["step"] = json!(obs.step);
+        request["step"] = json!(obs.step);
     }
-    body
+    request
 }

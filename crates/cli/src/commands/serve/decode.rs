@@ -187,7 +187,7 @@ fn base64<'p>(field: &str, data: &[u8], pools: &'p Pools) -> Result<FieldBytes<'
 }
 
 /// A decoder of an encoded image whose header says `width × height`, neither side over
-/// `max_side_px`.
+/// `max_side_px` (the header is read once; the pixels when the decoder is read).
 fn decoder<'e>(
     field: &str,
     encoded: &'e [u8],
@@ -195,17 +195,12 @@ fn decoder<'e>(
     (width, height): (u32, u32),
     max_side_px: u32,
 ) -> Result<impl image::ImageDecoder + 'e, ApiError> {
-    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(encoded), format);
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(max_side_px);
-    limits.max_image_height = Some(max_side_px);
-    reader.limits(limits);
-    // The header is read with no limits first, so that an oversized image is named as such.
-    let (w, h) = image::ImageReader::with_format(std::io::Cursor::new(encoded), format)
-        .into_dimensions()
+    let decoder = image::ImageReader::with_format(std::io::Cursor::new(encoded), format)
+        .into_decoder()
         .map_err(|e| {
             ApiError::field(field, format!("not a readable {} image ({e})", format_name(format)))
         })?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if w.max(h) > max_side_px {
         return Err(ApiError::field(
             field,
@@ -219,7 +214,7 @@ fn decoder<'e>(
             format!("the image is {w}×{h}; the episode's camera is {width}×{height}"),
         ));
     }
-    reader.into_decoder().map_err(|e| undecodable(field, format, &e))
+    Ok(decoder)
 }
 
 fn undecodable(field: &str, format: image::ImageFormat, e: &image::ImageError) -> ApiError {
