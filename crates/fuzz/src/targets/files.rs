@@ -1,0 +1,6 @@
+//! Targets for the files parsers.
+
+use crate::Target;
+
+/// This module's targets.
+pub const TARGETS: &[Target] = &[];
