@@ -4,7 +4,10 @@
 
 mod cli;
 mod commands;
+#[doc(hidden)]
+pub mod fuzzing;
 mod output;
+mod paths;
 
 use std::process::ExitCode;
 

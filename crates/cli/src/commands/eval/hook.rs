@@ -29,7 +29,7 @@ impl EpisodeHook {
     ) -> Self {
         let episode_id = episode.episode_id.clone();
         let recorder = recordings_dir.and_then(|dir| {
-            let path = dir.join(format!("{episode_id}.mcap"));
+            let path = dir.join(crate::paths::file_name_for_id(&episode_id, "mcap"));
             let created = std::fs::create_dir_all(dir)
                 .with_context(|| format!("creating {}", dir.display()))
                 .and_then(|()| Ok(EpisodeRecorder::create(&path, &meta(), options)?));

@@ -273,7 +273,7 @@ fn run_recorded(
         StopReason::Timeout
     };
     if let Some(dir) = &shared.maps_dir {
-        let path = dir.join(format!("{}.png", e.episode_id));
+        let path = dir.join(crate::paths::file_name_for_id(&e.episode_id, "png"));
         if let Err(err) =
             write_map(&path, &runtime, &item.goals, &run.records, Some(final_position))
         {

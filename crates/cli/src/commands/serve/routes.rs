@@ -247,7 +247,7 @@ fn create_episode(
                 "this service records nothing: start it with --record-dir DIR",
             )
         })?;
-        let path = dir.join(format!("{id}.mcap"));
+        let path = dir.join(crate::paths::file_name_for_id(&id, "mcap"));
         let meta = RecordingMeta {
             episode_id: id.clone(),
             scene_id: request.name.clone().unwrap_or_else(|| "service".into()),

@@ -1,0 +1,1 @@
+//! The evaluation's file readers (results lines, run files).

@@ -1,0 +1,1 @@
+//! The service's parsers (request bodies, multipart, JSON lifting, image decoding).
