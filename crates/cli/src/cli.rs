@@ -80,6 +80,35 @@ pub(crate) struct ServeArgs {
     /// An episode with no request for this many seconds is dropped (its recording finished).
     #[arg(long, value_name = "S", default_value_t = 600)]
     pub idle_timeout_s: u64,
+    /// Most connections open at once (1 to 65536); one more is answered 503 and closed. Keep it
+    /// below the process's file-descriptor limit (`ulimit -n`), which recordings and the model
+    /// clients share.
+    #[arg(long, value_name = "N", default_value_t = 512)]
+    pub max_connections: usize,
+    /// A request's headers must arrive within this many seconds of its first byte (1 to 3600),
+    /// or the connection is dropped.
+    #[arg(long, value_name = "S", default_value_t = 10)]
+    pub header_timeout_s: u64,
+    /// A request's whole body must arrive within this many seconds (1 to 3600), or it is
+    /// refused with 408 and the connection closed.
+    #[arg(long, value_name = "S", default_value_t = 60)]
+    pub body_timeout_s: u64,
+    /// A keep-alive connection with no request for this many seconds is closed (1 to 3600).
+    #[arg(long, value_name = "S", default_value_t = 60)]
+    pub connection_idle_timeout_s: u64,
+    /// On SIGTERM or Ctrl-C, requests in progress may finish for this many seconds (1 to 3600);
+    /// then the process exits whatever is left.
+    #[arg(long, value_name = "S", default_value_t = 30)]
+    pub shutdown_timeout_s: u64,
+    /// Most memory one step's images may take while decoded, in MiB (1 to 65536): the decoded
+    /// images and the decoders' scratch space, reckoned from the camera and the image headers
+    /// before any pixel is decoded. A camera over it is refused when the episode is created.
+    #[arg(long, value_name = "MIB", default_value_t = 512)]
+    pub max_step_decode_mib: usize,
+    /// Most decoding memory all steps in flight may hold together, in MiB (at least
+    /// --max-step-decode-mib, at most 1048576); a step that does not fit gets 429.
+    #[arg(long, value_name = "MIB", default_value_t = 2048)]
+    pub decode_budget_mib: usize,
     /// Directory for the MCAP recordings of episodes created with `"record": true`
     /// (`<episode_id>.mcap`); without it such a create is refused.
     #[arg(long, value_name = "DIR")]

@@ -39,3 +39,6 @@ pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
         Command::Serve(args) => serve::run(&args, quiet),
     }
 }
+
+/// The service's parsers, for `crate::fuzzing::serve`.
+pub(crate) use serve::fuzzing as serve_fuzzing;

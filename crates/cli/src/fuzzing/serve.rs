@@ -1,1 +1,7 @@
-//! The service's parsers (request bodies, multipart, JSON lifting, image decoding).
+//! The service's parsers (request bodies, multipart, JSON lifting, image decoding), as the
+//! service runs them.
+
+pub use crate::commands::serve_fuzzing::{
+    ImageKind, MAX_PART_NAME_BYTES, STEP_CAMERA_PX, STEP_CATEGORIES, StepSummary, create, image,
+    lift_then_parse, multipart, plain_parse, step,
+};

@@ -12,9 +12,44 @@ use rememnav_geometry::{
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
+use super::bounded::{BoundedObject, BoundedString, BoundedVec};
+use super::budget::{DecodeBudget, Reservation};
 use super::decode::{self, DepthEncoding, Parts, Payload, RgbFormat};
 use super::error::ApiError;
 use super::pool::Pools;
+
+/// The most entries of `instance_categories` (instance ids 0 to this minus one).
+pub(super) const MAX_INSTANCE_CATEGORIES: usize = 65_536;
+/// The longest category name, bytes.
+pub(super) const MAX_CATEGORY_BYTES: usize = 128;
+/// The longest `target` as sent (before trimming), bytes.
+pub(super) const MAX_TARGET_BYTES: usize = 256;
+/// The longest `name`, bytes.
+pub(super) const MAX_NAME_BYTES: usize = 256;
+/// The largest pose coordinate, metres, either sign: far beyond any building, and small enough
+/// that every map cell index and distance computed from it stays exact.
+pub(super) const MAX_COORDINATE_M: f64 = 1e6;
+/// The largest yaw, radians, either sign: wrapping it into (−π, π] stays exact to 1e-9 rad.
+pub(super) const MAX_YAW_RAD: f64 = 1e6;
+/// The largest component of a Habitat rotation quaternion (it is normalised; larger ones
+/// overflow its norm).
+pub(super) const MAX_QUATERNION_COMPONENT: f64 = 1e6;
+/// The highest camera mount, metres.
+pub(super) const MAX_CAMERA_HEIGHT_M: f64 = 100.0;
+
+/// `value` finite and within `±max`, or a 400 naming `field`.
+fn bounded(field: &str, value: f64, max: f64, unit: &str) -> Result<f64, ApiError> {
+    if !value.is_finite() {
+        return Err(ApiError::field(field, format!("must be a finite number, got {value}")));
+    }
+    if value.abs() > max {
+        return Err(ApiError::field(
+            field,
+            format!("must be within ±{max:e} {unit}, got {value:e}"),
+        ));
+    }
+    Ok(value)
+}
 
 /// Parses `body` as `T` (which may borrow from it); the error names the JSON path of the first
 /// bad field.
@@ -32,27 +67,28 @@ pub(super) fn parse<'a, T: Deserialize<'a>>(body: &'a [u8]) -> Result<T, ApiErro
 #[serde(deny_unknown_fields)]
 pub(super) struct CreateEpisode {
     /// The target category in words (`bed`, `tv_monitor`).
-    pub target: String,
+    pub target: BoundedString<MAX_TARGET_BYTES>,
     /// Seeds the backends' draws for this episode (the oracle's noise), as `rememnav eval`'s
     /// per-episode seed does.
     #[serde(default)]
     pub episode_seed: u64,
     /// Overrides of the agent configuration (`AgentConfig`'s fields, nested objects merged).
     #[serde(default)]
-    pub config: Option<Map<String, Value>>,
+    pub config: Option<BoundedObject>,
     /// Overrides of the camera.
     #[serde(default)]
     pub camera: Option<CameraSpec>,
     /// Category of each instance id sent in `views[].semantics` (index 0: nothing); needed by
     /// the oracle backends only.
     #[serde(default)]
-    pub instance_categories: Option<Vec<String>>,
+    pub instance_categories:
+        Option<BoundedVec<BoundedString<MAX_CATEGORY_BYTES>, MAX_INSTANCE_CATEGORIES>>,
     /// Record the episode to MCAP in the service's `--record-dir`.
     #[serde(default)]
     pub record: bool,
     /// A name for the episode (recording metadata), e.g. the caller's episode id.
     #[serde(default)]
-    pub name: Option<String>,
+    pub name: Option<BoundedString<MAX_NAME_BYTES>>,
 }
 
 /// The camera shared by the six views.
@@ -88,7 +124,7 @@ fn merge(base: &mut Value, overrides: &Map<String, Value>) {
 impl CreateEpisode {
     /// The agent configuration: `base` with the request's overrides, checked.
     pub(super) fn agent_config(&self, base: &AgentConfig) -> Result<AgentConfig, ApiError> {
-        let Some(overrides) = &self.config else { return Ok(*base) };
+        let Some(BoundedObject(overrides)) = &self.config else { return Ok(*base) };
         let mut value = serde_json::to_value(base).map_err(|e| {
             ApiError::new(axum::http::StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string())
         })?;
@@ -127,30 +163,78 @@ impl CreateEpisode {
                 .with(axum::http::StatusCode::PAYLOAD_TOO_LARGE, "image_too_large"));
             }
         }
-        let intrinsics =
-            CameraIntrinsics::new(width, height, spec.hfov_rad.unwrap_or(intrinsics.hfov_rad()))
-                .map_err(|e| ApiError::field("camera", e.to_string()))?;
-        let mount = CameraMount::new(
-            spec.height_m.unwrap_or(mount.height_m),
-            spec.tilt_rad.unwrap_or(mount.tilt_rad),
-        )
-        .map_err(|e| ApiError::field("camera", e.to_string()))?;
+        for (field, side) in [("camera.width_px", width), ("camera.height_px", height)] {
+            if side == 0 {
+                return Err(ApiError::field(field, "must be at least 1 px"));
+            }
+        }
+        let hfov_rad = spec.hfov_rad.unwrap_or(intrinsics.hfov_rad());
+        if !(hfov_rad.is_finite() && hfov_rad > 0.0 && hfov_rad < std::f64::consts::PI) {
+            return Err(ApiError::field(
+                "camera.hfov_rad",
+                format!("must be in (0, π) radians, got {hfov_rad}"),
+            ));
+        }
+        let height_m = spec.height_m.unwrap_or(mount.height_m);
+        if !(height_m.is_finite() && height_m > 0.0 && height_m <= MAX_CAMERA_HEIGHT_M) {
+            return Err(ApiError::field(
+                "camera.height_m",
+                format!("must be in (0, {MAX_CAMERA_HEIGHT_M}] metres, got {height_m}"),
+            ));
+        }
+        let tilt_rad = spec.tilt_rad.unwrap_or(mount.tilt_rad);
+        if !(tilt_rad.is_finite() && tilt_rad.abs() < std::f64::consts::FRAC_PI_2) {
+            return Err(ApiError::field(
+                "camera.tilt_rad",
+                format!("must be in (−π/2, π/2) radians, got {tilt_rad}"),
+            ));
+        }
+        let intrinsics = CameraIntrinsics::new(width, height, hfov_rad)
+            .map_err(|e| ApiError::field("camera", e.to_string()))?;
+        let mount = CameraMount::new(height_m, tilt_rad)
+            .map_err(|e| ApiError::field("camera", e.to_string()))?;
         Ok((intrinsics, mount))
     }
 
     /// The target, trimmed; an empty or overlong one names the field.
     pub(super) fn target(&self) -> Result<String, ApiError> {
-        let target = self.target.trim();
+        let target = self.target.0.trim();
         if target.is_empty() || target.len() > 64 || target.chars().any(char::is_control) {
             return Err(ApiError::field(
                 "target",
                 format!(
-                    "expected a category name of 1 to 64 printable characters, got {:?}",
-                    self.target
+                    "expected a category name of 1 to 64 printable bytes, got {:?}",
+                    self.target.0
                 ),
             ));
         }
         Ok(target.to_owned())
+    }
+
+    /// The episode's name (recording metadata); one with control characters names the field.
+    pub(super) fn name(&self) -> Result<Option<String>, ApiError> {
+        match &self.name {
+            Some(BoundedString(name)) if name.chars().any(char::is_control) => {
+                Err(ApiError::field("name", format!("must be printable, got {name:?}")))
+            }
+            Some(BoundedString(name)) => Ok(Some(name.clone())),
+            None => Ok(None),
+        }
+    }
+
+    /// The instance categories (index 0 must be `""`: id 0 is nothing).
+    pub(super) fn instance_categories(&self) -> Result<Option<Vec<String>>, ApiError> {
+        let Some(BoundedVec(categories)) = &self.instance_categories else { return Ok(None) };
+        if categories.first().is_some_and(|c| !c.0.is_empty()) {
+            return Err(ApiError::field(
+                "instance_categories",
+                "entry 0 is instance id 0, which is nothing: it must be \"\"",
+            ));
+        }
+        if let Some(i) = categories.iter().position(|c| c.0.chars().any(char::is_control)) {
+            return Err(ApiError::field(format!("instance_categories[{i}]"), "must be printable"));
+        }
+        Ok(Some(categories.iter().map(|c| c.0.clone()).collect()))
     }
 }
 
@@ -240,14 +324,20 @@ impl PoseSpec {
                          \"habitat\", or x, y, z, yaw_rad",
                     ));
                 }
-                let need = |name: &str, v: Option<f64>| {
-                    v.ok_or_else(|| {
-                        ApiError::field(format!("pose.{name}"), "missing (metres / radians)")
-                    })
+                let coordinate = |name: &str, v: Option<f64>| {
+                    let field = format!("pose.{name}");
+                    let v = v.ok_or_else(|| ApiError::field(&field, "missing (metres)"))?;
+                    bounded(&field, v, MAX_COORDINATE_M, "m")
                 };
-                let position =
-                    Point3::new(need("x", self.x)?, need("y", self.y)?, need("z", self.z)?);
-                AgentPose::new(position, need("yaw_rad", self.yaw_rad)?)
+                let position = Point3::new(
+                    coordinate("x", self.x)?,
+                    coordinate("y", self.y)?,
+                    coordinate("z", self.z)?,
+                );
+                let yaw = self
+                    .yaw_rad
+                    .ok_or_else(|| ApiError::field("pose.yaw_rad", "missing (radians)"))?;
+                AgentPose::new(position, bounded("pose.yaw_rad", yaw, MAX_YAW_RAD, "rad")?)
             }
             Frame::Habitat => {
                 if self.x.is_some()
@@ -267,8 +357,11 @@ impl PoseSpec {
                 let rotation = self.rotation.ok_or_else(|| {
                     ApiError::field("pose.rotation", "missing: quaternion [x, y, z, w]")
                 })?;
-                if !position.iter().all(|c| c.is_finite()) {
-                    return Err(ApiError::field("pose.position", "must be finite"));
+                for (i, c) in position.iter().enumerate() {
+                    bounded(&format!("pose.position[{i}]"), *c, MAX_COORDINATE_M, "m")?;
+                }
+                for (i, c) in rotation.iter().enumerate() {
+                    bounded(&format!("pose.rotation[{i}]"), *c, MAX_QUATERNION_COMPONENT, "")?;
                 }
                 let yaw = habitat::yaw_from_habitat_rotation(rotation)
                     .map_err(|e| ApiError::field("pose.rotation", e.to_string()))?;
@@ -333,7 +426,7 @@ pub(super) struct StepRequest<'a> {
     pub pose: PoseSpec,
     /// The six views, in any order.
     #[serde(borrow)]
-    pub views: Vec<ViewSpec<'a>>,
+    pub views: BoundedVec<ViewSpec<'a>, 6>,
     /// Add the full step record (every query, candidate and fallback) to the answer.
     #[serde(default)]
     pub include_record: bool,
@@ -349,23 +442,52 @@ pub(super) struct Expect<'a> {
     pub parts: Parts<'a>,
     /// Where decoded images' buffers come from.
     pub pools: &'a Pools,
+    /// The backend answers from the instance ids: every step must send them.
+    pub needs_semantics: bool,
+    /// What decoding may take.
+    pub budget: &'a Arc<DecodeBudget>,
+}
+
+/// The decoding memory of a camera's six views (colour, depth and instance ids), bytes: what a
+/// step keeps until it is answered.
+pub(super) fn decoded_view_bytes(width: u32, height: u32, semantics: bool) -> usize {
+    let pixels = width as usize * height as usize;
+    let per_pixel = 3 + 4 + if semantics { 4 } else { 0 };
+    6 * pixels * per_pixel
+}
+
+/// The scratch space of decoding one encoded colour image, per pixel, at worst: a 16-bit RGBA
+/// PNG decoded (8 bytes a pixel) and converted to 8-bit RGB (3 more).
+const ENCODED_COLOUR_SCRATCH_PER_PX: usize = 11;
+
+/// The scratch space of decoding one 16-bit PNG depth image, per pixel.
+const PNG_DEPTH_SCRATCH_PER_PX: usize = 2;
+
+/// What one view's decoding takes, reckoned before decoding.
+#[derive(Debug, Default, Clone, Copy)]
+struct ViewCost {
+    /// Freed once the view is decoded (base64 output, decoders' buffers).
+    scratch: usize,
+    /// Kept until the step is answered (the decoded images).
+    kept: usize,
 }
 
 impl StepRequest<'_> {
-    /// The observation of step `step`.
+    /// The observation of step `step`, and the decoding memory it holds until it is answered.
+    /// Everything that needs no decoding is checked first (the pose, the labels, which views
+    /// carry instance ids, every array's length), then the step's decoding memory is reserved,
+    /// and only then are the images decoded.
     pub(super) fn observation(
         &self,
         step: u32,
         expect: &Expect<'_>,
-    ) -> Result<Observation, ApiError> {
+    ) -> Result<(Observation, Reservation), ApiError> {
         let pose = self.pose.pose()?;
-        if self.views.len() != 6 {
+        let views = &self.views.0;
+        if views.len() != 6 {
             return Err(ApiError::field(
                 "views",
-                format!(
-                    "expected the six views 30, 90, 150, 210, 270, 330; got {}",
-                    self.views.len()
-                ),
+                format!("expected the six views 30, 90, 150, 210, 270, 330; got {}", views.len()),
             ));
         }
         let size = (expect.intrinsics.width(), expect.intrinsics.height());
@@ -373,7 +495,7 @@ impl StepRequest<'_> {
         // reported.
         let mut order: [Option<usize>; 6] = [None; 6];
         let mut labels = Vec::with_capacity(6);
-        for (i, spec) in self.views.iter().enumerate() {
+        for (i, spec) in views.iter().enumerate() {
             let view = ViewLabel::from_degrees(spec.label).map_err(|_| {
                 ApiError::field(
                     format!("views[{i}].label"),
@@ -388,16 +510,44 @@ impl StepRequest<'_> {
             }
             labels.push(view);
         }
+        let with_semantics = views.iter().filter(|v| v.semantics.is_some()).count();
+        if with_semantics != 0 && with_semantics != 6 {
+            return Err(ApiError::field(
+                "views",
+                "semantics must be sent for all six views or none",
+            ));
+        }
+        if with_semantics == 6 && expect.instance_categories.is_none() {
+            return Err(ApiError::field(
+                "views[0].semantics",
+                "instance ids need the episode's instance_categories (give them when creating \
+                 the episode)",
+            ));
+        }
+        if expect.needs_semantics && with_semantics == 0 {
+            return Err(ApiError::field(
+                "views[0].semantics",
+                "this service runs an oracle backend, which answers from the instance ids: send \
+                 `semantics` with every view (and instance_categories when creating the episode)",
+            ));
+        }
+        let mut cost = ViewCost::default();
+        for (i, spec) in views.iter().enumerate() {
+            let view = view_cost(i, spec, size, &expect.parts)?;
+            cost.scratch = cost.scratch.saturating_add(view.scratch);
+            cost.kept = cost.kept.saturating_add(view.kept);
+        }
+        let mut reservation = expect.budget.reserve(cost.scratch.saturating_add(cost.kept))?;
         // In parallel on rayon's persistent pool (one thread per core). Threads spawned per step
         // instead would each start a fresh allocator heap and fault in (and zero) new pages for
         // every image, which cost more CPU than the parallelism saved (measured with `perf`).
-        let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> = self
-            .views
+        let decoded: Vec<Result<(ViewObservation, Option<SemanticImage>), ApiError>> = views
             .par_iter()
             .zip(labels.par_iter())
             .enumerate()
             .map(|(i, (spec, &view))| decode_view(i, spec, view, size, expect))
             .collect();
+        reservation.shrink_to(cost.kept);
         let mut decoded: Vec<Option<(ViewObservation, Option<SemanticImage>)>> =
             decoded.into_iter().map(|r| r.map(Some)).collect::<Result<_, _>>()?;
         // Six views with six distinct labels: `order` names a view for every label.
@@ -420,26 +570,78 @@ impl StepRequest<'_> {
                 }),
                 _ => None,
             }
-        } else if semantic.iter().any(Option::is_some) {
-            return Err(ApiError::field(
-                "views",
-                "semantics must be sent for all six views or none",
-            ));
         } else {
             None
         };
         let views: [ViewObservation; 6] = views
             .try_into()
             .map_err(|_| ApiError::field("views", "expected each of the six views once"))?;
-        Ok(Observation {
+        let observation = Observation {
             step,
             pose,
             intrinsics: *expect.intrinsics,
             mount: *expect.mount,
             views,
             privileged,
-        })
+        };
+        Ok((observation, reservation))
     }
+}
+
+/// The length `field` must have, or a 400 naming it.
+fn exact_length(
+    field: &str,
+    what: &str,
+    got: usize,
+    expected: usize,
+    size: (u32, u32),
+) -> Result<(), ApiError> {
+    if got != expected {
+        return Err(ApiError::field(
+            field,
+            format!("{got} bytes of {what}; a {}×{} camera needs {expected}", size.0, size.1),
+        ));
+    }
+    Ok(())
+}
+
+/// What view `i` takes to decode, from its fields' lengths alone (no decoding); an array of
+/// the wrong length, bad base64 padding or a missing part names its field.
+fn view_cost(
+    i: usize,
+    spec: &ViewSpec<'_>,
+    size: (u32, u32),
+    parts: &Parts<'_>,
+) -> Result<ViewCost, ApiError> {
+    let pixels = size.0 as usize * size.1 as usize;
+    let mut cost = ViewCost::default();
+    let rgb_field = format!("views[{i}].rgb.data");
+    let (rgb_len, rgb_base64) = spec.rgb.data.encoded_len(&rgb_field, parts)?;
+    cost.scratch += if rgb_base64 { rgb_len } else { 0 };
+    if spec.rgb.format == Some(RgbFormat::Raw) {
+        exact_length(&rgb_field, "raw RGB", rgb_len, pixels * 3, size)?;
+    } else {
+        cost.scratch += pixels * ENCODED_COLOUR_SCRATCH_PER_PX;
+    }
+    cost.kept += pixels * 3;
+    let depth_field = format!("views[{i}].depth.data");
+    let (depth_len, depth_base64) = spec.depth.data.encoded_len(&depth_field, parts)?;
+    cost.scratch += if depth_base64 { depth_len } else { 0 };
+    match spec.depth.encoding {
+        DepthEncoding::F32le => {
+            exact_length(&depth_field, "float32 depth", depth_len, pixels * 4, size)?;
+        }
+        DepthEncoding::Png16Mm => cost.scratch += pixels * PNG_DEPTH_SCRATCH_PER_PX,
+    }
+    cost.kept += pixels * 4;
+    if let Some(semantics) = &spec.semantics {
+        let field = format!("views[{i}].semantics");
+        let (len, base64) = semantics.encoded_len(&field, parts)?;
+        cost.scratch += if base64 { len } else { 0 };
+        exact_length(&field, "uint32 instance ids", len, pixels * 4, size)?;
+        cost.kept += pixels * 4;
+    }
+    Ok(cost)
 }
 
 /// View `i` of a request (labelled `view`), decoded and checked against the episode's camera and

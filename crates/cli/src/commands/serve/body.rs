@@ -11,6 +11,7 @@
 use std::collections::HashMap;
 use std::ops::{Deref, Range};
 use std::sync::Arc;
+use std::time::Duration;
 
 use axum::body::Body;
 use axum::http::StatusCode;
@@ -47,18 +48,31 @@ fn too_large() -> ApiError {
     )
 }
 
+/// How a body is read: its size limit and how long it may take to arrive.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct BodyLimits {
+    /// Largest body, bytes.
+    pub max_bytes: usize,
+    /// The whole body must arrive within this (`--body-timeout-s`).
+    pub timeout: Duration,
+}
+
 /// Reads `body` (announced as `content_length` bytes, when the request says) into a buffer from
-/// `pools`; a body over `limit` bytes is refused (413) before any of it is read when its length
-/// is announced, else as soon as it passes the limit.
+/// `pools`; a body over the limit is refused (413) before any of it is read when its length
+/// is announced, else as soon as it passes the limit; a body that has not arrived whole within
+/// the timeout is refused (408), however slowly it was trickling in.
 ///
 /// # Errors
-/// 413 `body_too_large`; 400 `unreadable_body` when the connection fails mid-body.
+/// 413 `body_too_large`; 408 `body_timeout`; 400 `unreadable_body` when the connection fails
+/// mid-body.
 pub(super) async fn read(
     body: Body,
     content_length: Option<u64>,
-    limit: usize,
+    limits: BodyLimits,
     pools: &Arc<Pools>,
 ) -> Result<PooledBuffer, ApiError> {
+    let deadline = tokio::time::Instant::now() + limits.timeout;
+    let limit = limits.max_bytes;
     let announced = match content_length {
         Some(n) => Some(usize::try_from(n).ok().filter(|&n| n <= limit).ok_or_else(too_large)?),
         None => None,
@@ -66,7 +80,19 @@ pub(super) async fn read(
     let mut buffer =
         PooledBuffer { bytes: pools.bytes.take(announced.unwrap_or(0)), pools: Arc::clone(pools) };
     let mut body = body;
-    while let Some(frame) = body.frame().await {
+    let timed_out = || {
+        ApiError::new(
+            StatusCode::REQUEST_TIMEOUT,
+            "body_timeout",
+            format!(
+                "the request body did not arrive within the service's --body-timeout-s ({} s)",
+                limits.timeout.as_secs_f64()
+            ),
+        )
+    };
+    while let Some(frame) =
+        tokio::time::timeout_at(deadline, body.frame()).await.map_err(|_| timed_out())?
+    {
         let frame = frame.map_err(|e| {
             ApiError::new(
                 StatusCode::BAD_REQUEST,
@@ -76,7 +102,7 @@ pub(super) async fn read(
         })?;
         // Trailers carry nothing a step needs.
         let Ok(chunk) = frame.into_data() else { continue };
-        if buffer.bytes.len() + chunk.len() > limit {
+        if buffer.bytes.len().saturating_add(chunk.len()) > limit {
             return Err(too_large());
         }
         buffer.bytes.extend_from_slice(&chunk);
@@ -129,6 +155,9 @@ pub(super) struct Form {
 
 /// At most this many parts in one body (a step has one JSON part and up to 18 arrays).
 const MAX_PARTS: usize = 256;
+
+/// The longest part name, bytes.
+pub(super) const MAX_PART_NAME_BYTES: usize = 256;
 
 /// Parses a `multipart/form-data` body (RFC 7578 over RFC 2046: a preamble, then parts between
 /// `--boundary` lines each with a `Content-Disposition: form-data; name="…"` header, closed by
@@ -209,6 +238,13 @@ pub(super) fn parse_form(body: &[u8], boundary: &str) -> Result<Form, ApiError> 
                     form.parts.len() + 1
                 ))
             })?;
+        if name.len() > MAX_PART_NAME_BYTES {
+            return Err(invalid(format!(
+                "part {} has a name of {} bytes; at most {MAX_PART_NAME_BYTES}",
+                form.parts.len() + 1,
+                name.len()
+            )));
+        }
         let start = pos + consumed;
         let end = next_line(start).ok_or_else(|| {
             invalid(format!("the body ends inside part {name:?} (no boundary after it)"))
@@ -364,9 +400,10 @@ mod tests {
     #[test]
     fn bodies_are_read_into_pooled_buffers_within_the_limit() {
         let pools = Pools::new(1 << 20);
-        let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
         let read = |body: &'static [u8], length: Option<u64>, limit: usize| {
-            runtime.block_on(super::read(Body::from(body), length, limit, &pools))
+            let limits = BodyLimits { max_bytes: limit, timeout: Duration::from_secs(5) };
+            runtime.block_on(super::read(Body::from(body), length, limits, &pools))
         };
         let first = read(b"hello", Some(5), 16).unwrap();
         assert_eq!(&*first, b"hello");
@@ -379,5 +416,27 @@ mod tests {
         // Announced too large: refused before reading; too large while streaming: refused too.
         assert_eq!(read(b"x", Some(17), 16).unwrap_err().code, "body_too_large");
         assert_eq!(read(b"0123456789abcdefg", None, 16).unwrap_err().code, "body_too_large");
+    }
+
+    #[test]
+    fn a_body_that_stops_arriving_is_refused_at_the_timeout() {
+        let pools = Pools::new(0);
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+        // One chunk, then nothing: the sender is kept alive, so the body never ends.
+        let (mut sender, channel) =
+            http_body_util::channel::Channel::<axum::body::Bytes, std::io::Error>::new(1);
+        let body = Body::new(channel);
+        let limits = BodyLimits { max_bytes: 1 << 20, timeout: Duration::from_millis(300) };
+        let err = runtime.block_on(async {
+            sender.send_data(axum::body::Bytes::from_static(b"half")).await.unwrap();
+            let began = tokio::time::Instant::now();
+            let err = super::read(body, Some(100), limits, &pools).await.unwrap_err();
+            let waited = began.elapsed();
+            assert!(waited >= limits.timeout && waited < Duration::from_secs(3), "{waited:?}");
+            err
+        });
+        drop(sender);
+        assert_eq!((err.status, err.code), (StatusCode::REQUEST_TIMEOUT, "body_timeout"));
+        assert!(err.message.contains("--body-timeout-s (0.3 s)"), "{}", err.message);
     }
 }

@@ -90,6 +90,43 @@ impl<'de: 'a, 'a> Deserialize<'de> for Payload<'a> {
 }
 
 impl Payload<'_> {
+    /// The length of `field`'s bytes without decoding them, and whether they are base64 (and
+    /// so take a buffer of that length to decode into); bad base64 padding or a missing part
+    /// names the field.
+    pub(super) fn encoded_len(
+        &self,
+        field: &str,
+        parts: &Parts<'_>,
+    ) -> Result<(usize, bool), ApiError> {
+        match self {
+            Payload::Base64(data) => {
+                let text = parts.lifted.and_then(|l| l.resolve(data));
+                let payload = base64_payload(field, text.unwrap_or(data.as_bytes()))?;
+                let length = base64_simd::STANDARD
+                    .decoded_length(payload)
+                    .map_err(|e| invalid_base64(field, &e))?;
+                Ok((length, true))
+            }
+            Payload::Part(name) => parts.get(name).map(|b| (b.len(), false)).ok_or_else(|| {
+                // A name that long was lifted out of the JSON: say so, not its placeholder.
+                match parts.lifted.and_then(|l| l.resolve(name)) {
+                    Some(long) => ApiError::field(
+                        format!("{field}.part"),
+                        format!(
+                            "a part name of {} bytes; multipart part names have at most {} bytes",
+                            long.len(),
+                            super::body::MAX_PART_NAME_BYTES
+                        ),
+                    ),
+                    None => ApiError::field(
+                        field,
+                        format!("the body has no multipart part named {name:?}"),
+                    ),
+                }
+            }),
+        }
+    }
+
     /// The bytes of `field`: base64-decoded into a buffer from `pools`, or the named part of
     /// `parts`.
     pub(super) fn bytes<'p>(
@@ -160,9 +197,8 @@ pub(super) enum DepthEncoding {
     Png16Mm,
 }
 
-/// The bytes of a base64 field, which may be a `data:…;base64,` URL, decoded into a buffer
-/// from `pools`.
-fn base64<'p>(field: &str, data: &[u8], pools: &'p Pools) -> Result<FieldBytes<'p>, ApiError> {
+/// The base64 text of a field, which may be a `data:…;base64,` URL.
+fn base64_payload<'d>(field: &str, data: &'d [u8]) -> Result<&'d [u8], ApiError> {
     let payload = match data.strip_prefix(b"data:") {
         Some(url) => {
             memchr::memmem::find(url, b";base64,").map(|i| &url[i + 8..]).ok_or_else(|| {
@@ -171,17 +207,29 @@ fn base64<'p>(field: &str, data: &[u8], pools: &'p Pools) -> Result<FieldBytes<'
         }
         None => data,
     };
-    let payload = payload.trim_ascii();
-    let invalid = |e: base64_simd::Error| {
-        ApiError::field(field, format!("not standard base64 with padding ({e})"))
-    };
+    Ok(payload.trim_ascii())
+}
+
+fn invalid_base64(field: &str, e: &base64_simd::Error) -> ApiError {
+    ApiError::field(field, format!("not standard base64 with padding ({e})"))
+}
+
+/// The bytes of a base64 field, which may be a `data:…;base64,` URL, decoded into a buffer
+/// from `pools`.
+fn base64<'p>(field: &str, data: &[u8], pools: &'p Pools) -> Result<FieldBytes<'p>, ApiError> {
+    let payload = base64_payload(field, data)?;
+    let invalid = |e: base64_simd::Error| invalid_base64(field, &e);
     let length = base64_simd::STANDARD.decoded_length(payload).map_err(invalid)?;
     let mut bytes = pools.bytes.take(length);
     bytes.resize(length, 0);
-    let decoded = base64_simd::STANDARD
-        .decode(payload, base64_simd::Out::from_slice(&mut bytes))
-        .map_err(invalid)?
-        .len();
+    let decoded =
+        match base64_simd::STANDARD.decode(payload, base64_simd::Out::from_slice(&mut bytes)) {
+            Ok(decoded) => decoded.len(),
+            Err(e) => {
+                pools.bytes.give(bytes);
+                return Err(invalid(e));
+            }
+        };
     bytes.truncate(decoded);
     Ok(FieldBytes::Decoded(bytes, pools))
 }
@@ -195,23 +243,33 @@ fn decoder<'e>(
     (width, height): (u32, u32),
     max_side_px: u32,
 ) -> Result<impl image::ImageDecoder + 'e, ApiError> {
-    let decoder = image::ImageReader::with_format(std::io::Cursor::new(encoded), format)
-        .into_decoder()
-        .map_err(|e| {
-            ApiError::field(field, format!("not a readable {} image ({e})", format_name(format)))
-        })?;
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(encoded), format);
+    // The decoders' own allocations (ancillary chunks, row buffers) are bounded too: at most
+    // what the largest image decoded here could take, sixteen bytes a pixel.
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(u64::from(width) * u64::from(height) * 16 + (1 << 20));
+    reader.limits(limits);
+    let decoder = reader.into_decoder().map_err(|e| {
+        ApiError::field(field, format!("not a readable {} image ({e})", format_name(format)))
+    })?;
     let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if w.max(h) > max_side_px {
         return Err(ApiError::field(
             field,
-            format!("the image is {w}×{h}; the service accepts at most {max_side_px} px a side"),
+            format!(
+                "the image's header says {w}×{h}; the service's --max-image-side is \
+                 {max_side_px} px (nothing was decoded)"
+            ),
         )
         .with(axum::http::StatusCode::PAYLOAD_TOO_LARGE, "image_too_large"));
     }
     if (w, h) != (width, height) {
         return Err(ApiError::field(
             field,
-            format!("the image is {w}×{h}; the episode's camera is {width}×{height}"),
+            format!(
+                "the image's header says {w}×{h}; the episode's camera is {width}×{height} \
+                 (nothing was decoded)"
+            ),
         ));
     }
     Ok(decoder)

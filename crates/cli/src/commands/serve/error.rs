@@ -26,12 +26,23 @@ pub(super) struct ApiError {
     /// The query that failed (`navigate`, `tag`, …), for a backend failure.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub query: Option<String>,
+    /// Seconds after which the same request may succeed (the `Retry-After` header).
+    #[serde(skip)]
+    pub retry_after_s: Option<u32>,
 }
 
 impl ApiError {
     /// An error without a field.
     pub(super) fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> Self {
-        Self { status, code, message: message.into(), field: None, kind: None, query: None }
+        Self {
+            status,
+            code,
+            message: message.into(),
+            field: None,
+            kind: None,
+            query: None,
+            retry_after_s: None,
+        }
     }
 
     /// A 400 `invalid_field` naming `field`.
@@ -46,6 +57,12 @@ impl ApiError {
     pub(super) fn with(mut self, status: StatusCode, code: &'static str) -> Self {
         self.status = status;
         self.code = code;
+        self
+    }
+
+    /// The same error with a `Retry-After` of `seconds`.
+    pub(super) fn retry_after(mut self, seconds: u32) -> Self {
+        self.retry_after_s = Some(seconds);
         self
     }
 
@@ -113,6 +130,14 @@ impl IntoResponse for ApiError {
             response
                 .headers_mut()
                 .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+        }
+        if let Some(seconds) = self.retry_after_s {
+            response.headers_mut().insert(header::RETRY_AFTER, HeaderValue::from(seconds));
+        }
+        // A body refused before it was read whole (too large, too slow) leaves the rest of it on
+        // the connection: it cannot carry another request.
+        if matches!(self.status, StatusCode::PAYLOAD_TOO_LARGE | StatusCode::REQUEST_TIMEOUT) {
+            response.headers_mut().insert(header::CONNECTION, HeaderValue::from_static("close"));
         }
         response
     }

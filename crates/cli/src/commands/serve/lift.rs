@@ -61,8 +61,28 @@ impl<'b> Lifted<'b> {
     }
 }
 
-/// `body` with every string of at least [`LONG_BYTES`] bytes and no backslash replaced by a
-/// placeholder (a JSON string that deserialises to the marker and the string's index).
+/// Whether the string closed at `close` is an object key (a colon follows it): keys stay, so
+/// that the parsed skeleton has the body's keys.
+fn is_key(body: &[u8], close: usize) -> bool {
+    body.get(close + 1..)
+        .and_then(|rest| rest.iter().find(|b| !matches!(b, b' ' | b'\t' | b'\n' | b'\r')))
+        == Some(&b':')
+}
+
+/// Whether a string's content (between its quotes, no backslash) is what `serde_json` would read
+/// as it is: printable ASCII (no control character, which JSON forbids unescaped, and nothing
+/// that could be invalid UTF-8). Only such strings are lifted, so that a lifted body parses to
+/// exactly the value and the errors of the body as sent; base64 is always such a string.
+fn verbatim(content: &[u8]) -> bool {
+    // Branch-free over each chunk so that it vectorises; a string that fails is rare.
+    content
+        .chunks(256)
+        .all(|chunk| chunk.iter().fold(true, |ok, &b| ok & (b.wrapping_sub(0x20) < 0x60)))
+}
+
+/// `body` with every string of at least [`LONG_BYTES`] bytes of printable ASCII without a
+/// backslash, other than object keys, replaced by a placeholder (a JSON string that
+/// deserialises to the marker and the string's index).
 pub(super) fn lift(body: &[u8]) -> Lifted<'_> {
     let mut strings = Vec::new();
     let mut json = Vec::new();
@@ -85,7 +105,11 @@ pub(super) fn lift(body: &[u8]) -> Lifted<'_> {
         };
         // An unterminated string: the rest is left to serde_json, which reports it.
         let Some(close) = close else { break };
-        if !escaped && close - start >= LONG_BYTES {
+        if !escaped
+            && close - start >= LONG_BYTES
+            && !is_key(body, close)
+            && verbatim(&body[start..close])
+        {
             json.extend_from_slice(&body[copied..start]);
             // The marker's NUL, escaped as JSON requires, then the rest of the marker and the
             // index; the closing quote is copied with what follows.
@@ -129,6 +153,26 @@ mod tests {
         assert_eq!(lifted.resolve("short"), None);
         assert_eq!(lifted.resolve(&format!("{}9", marker())), None);
         assert_eq!(lifted.resolve("\0lifted-0000000000000000-0"), None);
+    }
+
+    #[test]
+    fn keys_and_strings_json_would_refuse_as_they_are_stay() {
+        let long = "K".repeat(LONG_BYTES);
+        let control = format!("{}\u{1}", "x".repeat(LONG_BYTES));
+        let non_ascii = format!("{}é", "x".repeat(LONG_BYTES));
+        for body in [
+            format!(r#"{{"{long}" : 1}}"#),
+            format!(r#"["{control}"]"#),
+            format!(r#"["{non_ascii}"]"#),
+        ] {
+            let lifted = lift(body.as_bytes());
+            assert!(!lifted.lifted_any(), "{:?}", &body[..20]);
+        }
+        // A long value after a long key is lifted; the key is not.
+        let body = format!(r#"{{"{long}": "{long}"}}"#);
+        let lifted = lift(body.as_bytes());
+        assert_eq!(lifted.strings.len(), 1);
+        assert!(lifted.json().starts_with(format!("{{\"{long}\": ").as_bytes()));
     }
 
     #[test]

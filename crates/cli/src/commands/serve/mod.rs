@@ -6,8 +6,12 @@
 
 mod api;
 mod body;
+mod bounded;
+mod budget;
+mod conn;
 mod decode;
 mod error;
+pub(crate) mod fuzzing;
 mod lift;
 mod metrics;
 mod pool;
@@ -18,7 +22,6 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use axum::serve::ListenerExt;
 use rememnav_agent::AgentConfig;
 use rememnav_sim::SimConfig;
 use serde_json::json;
@@ -26,22 +29,42 @@ use serde_json::json;
 use super::eval::{BackendSettings, load_backend_file, print_stdout};
 use crate::cli::{ReasonerChoice, ServeArgs, TaggerChoice};
 
+/// The longest bearer token accepted, bytes (the comparison pads to this length).
+const MAX_TOKEN_BYTES: usize = routes::MAX_TOKEN_BYTES;
+
+/// `value` within `range`, or an error naming `flag` and its unit.
+fn in_range<T: PartialOrd + std::fmt::Display + Copy>(
+    flag: &str,
+    value: T,
+    range: std::ops::RangeInclusive<T>,
+    unit: &str,
+) -> anyhow::Result<()> {
+    if !range.contains(&value) {
+        bail!("{flag} expects {} to {} {unit}, got {value}", range.start(), range.end());
+    }
+    Ok(())
+}
+
 /// Refuses limits out of their ranges.
 fn check_limits(args: &ServeArgs) -> anyhow::Result<()> {
-    if args.max_body_mib == 0 || args.max_body_mib > 4096 {
-        bail!("--max-body-mib expects 1 to 4096 MiB, got {}", args.max_body_mib);
-    }
-    if args.buffer_pool_mib > 1 << 20 {
-        bail!("--buffer-pool-mib expects 0 to 1048576 MiB, got {}", args.buffer_pool_mib);
-    }
-    if args.max_image_side == 0 || args.max_image_side > 16_384 {
-        bail!("--max-image-side expects 1 to 16384 px, got {}", args.max_image_side);
-    }
-    if args.max_episodes == 0 {
-        bail!("--max-episodes expects at least 1 episode, got 0");
-    }
-    if args.idle_timeout_s == 0 {
-        bail!("--idle-timeout-s expects at least 1 second, got 0");
+    in_range("--max-body-mib", args.max_body_mib, 1..=4096, "MiB")?;
+    in_range("--buffer-pool-mib", args.buffer_pool_mib, 0..=1 << 20, "MiB")?;
+    in_range("--max-image-side", args.max_image_side, 1..=16_384, "px")?;
+    in_range("--max-episodes", args.max_episodes, 1..=1 << 20, "episodes")?;
+    in_range("--idle-timeout-s", args.idle_timeout_s, 1..=30 * 86_400, "seconds")?;
+    in_range("--max-connections", args.max_connections, 1..=65_536, "connections")?;
+    in_range("--header-timeout-s", args.header_timeout_s, 1..=3600, "seconds")?;
+    in_range("--body-timeout-s", args.body_timeout_s, 1..=3600, "seconds")?;
+    in_range("--connection-idle-timeout-s", args.connection_idle_timeout_s, 1..=3600, "seconds")?;
+    in_range("--shutdown-timeout-s", args.shutdown_timeout_s, 1..=3600, "seconds")?;
+    in_range("--max-step-decode-mib", args.max_step_decode_mib, 1..=65_536, "MiB")?;
+    in_range("--decode-budget-mib", args.decode_budget_mib, 1..=1 << 20, "MiB")?;
+    if args.decode_budget_mib < args.max_step_decode_mib {
+        bail!(
+            "--decode-budget-mib {} is below --max-step-decode-mib {}: no step could ever decode",
+            args.decode_budget_mib,
+            args.max_step_decode_mib
+        );
     }
     Ok(())
 }
@@ -59,6 +82,10 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
     check_limits(args)?;
     let token = match &args.token_env {
         Some(var) => match std::env::var(var) {
+            Ok(token) if token.trim().len() > MAX_TOKEN_BYTES => bail!(
+                "--token-env {var}: the token is {} bytes; at most {MAX_TOKEN_BYTES}",
+                token.trim().len()
+            ),
             Ok(token) if !token.trim().is_empty() => Some(token.trim().to_owned()),
             _ => bail!(
                 "--token-env {var}: the variable is unset or empty; export the token, or drop \
@@ -80,31 +107,52 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         "max_image_side_px": args.max_image_side,
         "max_episodes": args.max_episodes,
         "idle_timeout_s": args.idle_timeout_s,
+        "max_connections": args.max_connections,
+        "header_timeout_s": args.header_timeout_s,
+        "body_timeout_s": args.body_timeout_s,
+        "connection_idle_timeout_s": args.connection_idle_timeout_s,
+        "shutdown_timeout_s": args.shutdown_timeout_s,
+        "max_step_decode_mib": args.max_step_decode_mib,
+        "decode_budget_mib": args.decode_budget_mib,
     });
     let max_body = args.max_body_mib << 20;
+    let body_timeout = Duration::from_secs(args.body_timeout_s);
+    let open = Arc::new(conn::OpenConnections::default());
     let service = Arc::new(routes::Service {
         registry: state::Registry::new(args.max_episodes),
-        metrics: metrics::Metrics::default(),
+        metrics: Arc::new(metrics::Metrics::new()),
         reasoner,
         tagger,
         agent,
         camera: (sim.intrinsics, sim.mount),
-        token,
-        max_body_bytes: max_body,
+        token: token.map(|t| routes::Token::new(t.as_bytes())),
+        body: body::BodyLimits { max_bytes: max_body, timeout: body_timeout },
         pools: pool::Pools::new(args.buffer_pool_mib << 20),
         max_image_side_px: args.max_image_side,
         record_dir: args.record_dir.clone(),
         needs_semantics: backends.reasoner == ReasonerChoice::Oracle
             || backends.tagger == TaggerChoice::Oracle,
         settings,
+        decode_budget: budget::DecodeBudget::new(
+            args.max_step_decode_mib << 20,
+            args.decode_budget_mib << 20,
+        ),
+        steps_in_flight: Arc::new(state::StepsInFlight::default()),
+        open_connections: Arc::clone(&open),
     });
+    let limits = conn::ConnLimits {
+        header_timeout: Duration::from_secs(args.header_timeout_s),
+        idle_timeout: Duration::from_secs(args.connection_idle_timeout_s),
+        max_connections: args.max_connections,
+    };
+    let shutdown_deadline = Duration::from_secs(args.shutdown_timeout_s);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("rememnav-serve")
         .build()
         .context("starting the service's runtime")?;
     let idle = Duration::from_secs(args.idle_timeout_s);
-    runtime.block_on(async move {
+    let deadline = runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(args.addr)
             .await
             .with_context(|| format!("binding {}", args.addr))?;
@@ -127,22 +175,47 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
                 }
             }
         });
-        // Answers leave at once instead of waiting on Nagle's algorithm.
-        let listener = listener.tap_io(|tcp| {
-            if let Err(e) = tcp.set_nodelay(true) {
-                tracing::debug!("TCP_NODELAY not set on a connection: {e}");
+        let router = routes::router(Arc::clone(&service));
+        let stopping = Arc::new(std::sync::Mutex::new(None));
+        let signal = {
+            let stopping = Arc::clone(&stopping);
+            async move {
+                shutdown_signal().await;
+                *stopping.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
+                    Some(tokio::time::Instant::now());
+                tracing::info!(
+                    "stopping: requests in progress have {} s to finish",
+                    shutdown_deadline.as_secs()
+                );
             }
-        });
-        axum::serve(listener, routes::router(Arc::clone(&service), max_body))
-            .with_graceful_shutdown(shutdown_signal())
-            .await
-            .context("serving")?;
+        };
+        let metrics = Arc::clone(&service.metrics);
+        let dropped =
+            conn::serve(listener, router, limits, metrics, open, signal, shutdown_deadline).await;
         expiry.abort();
-        // Requests in flight have finished; recordings of live episodes end here.
-        service.registry.drain("shutdown");
+        let began = stopping
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .unwrap_or_else(tokio::time::Instant::now);
+        let deadline = began + shutdown_deadline;
+        // A step whose connection was dropped still runs on its blocking thread, holding its
+        // episode; it may finish (and its recording be finished) until the deadline.
+        let steps_done =
+            tokio::time::timeout_at(deadline, service.steps_in_flight.wait_idle()).await.is_ok();
+        let unfinished = service.registry.drain("shutdown");
+        if dropped > 0 || !steps_done || unfinished > 0 {
+            tracing::warn!(
+                "the shutdown deadline passed: {dropped} connections dropped, {unfinished} \
+                 recordings left unfinished (their steps still ran)"
+            );
+        }
         tracing::info!("stopped");
-        anyhow::Ok(())
-    })
+        anyhow::Ok(deadline)
+    })?;
+    // Blocking threads still running a step are not waited for past the deadline.
+    let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+    runtime.shutdown_timeout(left);
+    Ok(())
 }
 
 /// Resolves on SIGTERM or Ctrl-C (SIGINT).

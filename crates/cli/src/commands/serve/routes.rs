@@ -11,8 +11,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use axum::Router;
-use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Path, Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
@@ -22,17 +20,20 @@ use rememnav_agent::recording::{EpisodeRecorder, RecordingMeta, RecordingOptions
 use rememnav_agent::{Agent, AgentConfig, Reasoner, Tagger};
 use rememnav_geometry::{Action, CameraIntrinsics, CameraMount};
 use serde_json::{Value, json};
+use subtle::ConstantTimeEq;
 
 use super::api::{
     self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
 };
-use super::body::{self, Form, PooledBuffer};
+use super::body::{self, BodyLimits, Form, PooledBuffer};
+use super::budget::DecodeBudget;
+use super::conn::OpenConnections;
 use super::decode::Parts;
 use super::error::ApiError;
 use super::lift;
-use super::metrics::Metrics;
+use super::metrics::{Gauges, MethodLabel, Metrics, Route};
 use super::pool::Pools;
-use super::state::{Episode, Registry};
+use super::state::{Episode, Registry, StepsInFlight};
 
 /// The `OpenAPI` document (kept in the repository next to this crate's manifest).
 pub(super) const OPENAPI: &str = include_str!("../../../openapi.json");
@@ -42,7 +43,7 @@ pub(super) struct Service {
     /// Live episodes.
     pub registry: Registry,
     /// Counters for `/metrics`.
-    pub metrics: Metrics,
+    pub metrics: Arc<Metrics>,
     /// The reasoner shared by every episode (one HTTP client and connection pool).
     pub reasoner: Arc<dyn Reasoner>,
     /// The tagger, when one is configured.
@@ -52,9 +53,9 @@ pub(super) struct Service {
     /// The camera episodes start from.
     pub camera: (CameraIntrinsics, CameraMount),
     /// The bearer token every request must carry, when set.
-    pub token: Option<String>,
-    /// Largest request body accepted, in bytes.
-    pub max_body_bytes: usize,
+    pub token: Option<Token>,
+    /// How request bodies are read (size, time).
+    pub body: BodyLimits,
     /// Buffers reused from step to step (bodies, base64 scratch, decoded images).
     pub pools: Arc<Pools>,
     /// Largest image side accepted.
@@ -65,6 +66,58 @@ pub(super) struct Service {
     pub needs_semantics: bool,
     /// The service's settings (never secrets), for `/healthz` and recordings.
     pub settings: Value,
+    /// What decoding steps' images may take.
+    pub decode_budget: Arc<DecodeBudget>,
+    /// Steps running now, for the shutdown.
+    pub steps_in_flight: Arc<StepsInFlight>,
+    /// Connections open now, for `/metrics`.
+    pub open_connections: Arc<OpenConnections>,
+}
+
+/// The longest bearer token, bytes: tokens are compared padded to this length, so that the
+/// comparison takes the same time whatever either length is.
+pub(super) const MAX_TOKEN_BYTES: usize = 1024;
+
+/// The largest `POST /v1/episodes` body, bytes (a create is a few kilobytes; this leaves room
+/// for the longest `instance_categories`).
+pub(super) const MAX_CREATE_BODY_BYTES: usize = 8 << 20;
+
+/// The service's bearer token, padded to [`MAX_TOKEN_BYTES`].
+pub(super) struct Token {
+    padded: Box<[u8; MAX_TOKEN_BYTES]>,
+    len: u64,
+}
+
+impl Token {
+    /// The token `bytes` (at most [`MAX_TOKEN_BYTES`]; the caller checks, longer is cut).
+    pub(super) fn new(bytes: &[u8]) -> Self {
+        let mut padded = Box::new([0u8; MAX_TOKEN_BYTES]);
+        let len = bytes.len().min(MAX_TOKEN_BYTES);
+        padded[..len].copy_from_slice(&bytes[..len]);
+        Self { padded, len: len as u64 }
+    }
+
+    /// Whether `sent` is the token, in time independent of where they differ and of both
+    /// lengths (a token longer than any accepted is refused on its public bound alone).
+    pub(super) fn matches(&self, sent: &[u8]) -> bool {
+        if sent.len() > MAX_TOKEN_BYTES {
+            return false;
+        }
+        let mut padded = [0u8; MAX_TOKEN_BYTES];
+        padded[..sent.len()].copy_from_slice(sent);
+        let same_bytes = padded.ct_eq(&self.padded[..]);
+        let same_len = (sent.len() as u64).ct_eq(&self.len);
+        (same_bytes & same_len).into()
+    }
+}
+
+/// The credentials of an `Authorization: Bearer <token>` header value (the scheme in any case,
+/// RFC 9110 §11.1); `None` for another scheme.
+fn bearer(value: &[u8]) -> Option<&[u8]> {
+    let value = value.trim_ascii();
+    let split = value.iter().position(|b| *b == b' ' || *b == b'\t')?;
+    let (scheme, rest) = value.split_at(split);
+    scheme.eq_ignore_ascii_case(b"bearer").then(|| rest.trim_ascii())
 }
 
 /// The error code of an error answer, for the metrics layer.
@@ -100,7 +153,8 @@ fn json_value(status: StatusCode, value: &impl serde::Serialize) -> Response {
 }
 
 /// The router with every route, the body limit and the auth/metrics layer.
-pub(super) fn router(service: Arc<Service>, max_body_bytes: usize) -> Router {
+pub(super) fn router(service: Arc<Service>) -> Router {
+    let max_body_bytes = service.body.max_bytes;
     Router::new()
         .route("/v1/episodes", post(create))
         .route("/v1/episodes/{id}", get(show).delete(delete))
@@ -127,55 +181,36 @@ pub(super) fn router(service: Arc<Service>, max_body_bytes: usize) -> Router {
         .with_state(service)
 }
 
-/// Whether `a` equals `b`, in time independent of where they differ.
-fn same_secret(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
-
-/// Authentication (when a token is set) and metrics, around every route.
+/// Authentication (when a token is set) and metrics, around every route. A request refused by
+/// authentication is counted by one unlabelled counter only: whatever its path and method, it
+/// creates no series.
 async fn guard(State(service): State<Arc<Service>>, request: Request, next: Next) -> Response {
     let began = Instant::now();
-    let method = request.method().to_string();
-    let route = request
-        .extensions()
-        .get::<MatchedPath>()
-        .map_or_else(|| "unmatched".to_owned(), |p| p.as_str().to_owned());
-    let authorised = service.token.as_deref().is_none_or(|token| {
+    let method = MethodLabel::of(request.method());
+    let route = Route::of(request.extensions().get::<MatchedPath>().map(MatchedPath::as_str));
+    let authorised = service.token.as_ref().is_none_or(|token| {
         request
             .headers()
             .get(header::AUTHORIZATION)
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .is_some_and(|sent| same_secret(sent.trim().as_bytes(), token.as_bytes()))
+            .and_then(|v| bearer(v.as_bytes()))
+            .is_some_and(|sent| token.matches(sent))
     });
-    let response = if authorised {
-        next.run(request).await
-    } else {
-        error_response(ApiError::new(
+    if !authorised {
+        service.metrics.unauthorized();
+        return ApiError::new(
             StatusCode::UNAUTHORIZED,
             "unauthorized",
             "this service needs `Authorization: Bearer <token>` (the token of its --token-env)",
-        ))
-    };
+        )
+        .into_response();
+    }
+    let response = next.run(request).await;
     let status = response.status().as_u16();
-    service.metrics.request(&route, &method, status, began.elapsed().as_secs_f64());
+    service.metrics.request(route, method, status, began.elapsed().as_secs_f64());
     if let Some(ErrorCode(code)) = response.extensions().get::<ErrorCode>() {
         service.metrics.error(code);
     }
     response
-}
-
-/// A body the extractor could not read: too large (413) or broken.
-fn body_error(rejection: &BytesRejection) -> ApiError {
-    if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-        ApiError::new(
-            StatusCode::PAYLOAD_TOO_LARGE,
-            "body_too_large",
-            "the request body exceeds the service's --max-body-mib",
-        )
-    } else {
-        ApiError::new(rejection.status(), "unreadable_body", rejection.body_text())
-    }
 }
 
 fn unknown(id: &str) -> ApiError {
@@ -194,11 +229,14 @@ fn busy(id: &str) -> ApiError {
     )
 }
 
-async fn create(
-    State(service): State<Arc<Service>>,
-    body: Result<Bytes, BytesRejection>,
-) -> Response {
-    match create_episode(&service, body) {
+async fn create(State(service): State<Arc<Service>>, request: Request) -> Response {
+    let limits =
+        BodyLimits { max_bytes: service.body.max_bytes.min(MAX_CREATE_BODY_BYTES), ..service.body };
+    let body = match read_body(&service, request, limits).await {
+        Ok(body) => body,
+        Err(e) => return error_response(e),
+    };
+    match create_episode(&service, &body) {
         Ok(created) => {
             service.metrics.created();
             json_value(StatusCode::CREATED, &created)
@@ -207,15 +245,36 @@ async fn create(
     }
 }
 
-fn create_episode(
+/// Reads a request's body within `limits` into a pooled buffer.
+async fn read_body(
     service: &Service,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Created, ApiError> {
-    let body = body.map_err(|e| body_error(&e))?;
-    let request: CreateEpisode = api::parse(&body)?;
+    request: Request,
+    limits: BodyLimits,
+) -> Result<PooledBuffer, ApiError> {
+    let content_length = request
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    body::read(request.into_body(), content_length, limits, &service.pools).await
+}
+
+fn create_episode(service: &Service, body: &[u8]) -> Result<Created, ApiError> {
+    let request: CreateEpisode = api::parse(body)?;
     let target = request.target()?;
+    let name = request.name()?;
+    let instance_categories = request.instance_categories()?;
     let config = request.agent_config(&service.agent)?;
     let (intrinsics, mount) = request.camera(service.camera, service.max_image_side_px)?;
+    // The decoded views alone of a step of this camera must fit one step's decoding limit.
+    service.decode_budget.check_step(
+        api::decoded_view_bytes(
+            intrinsics.width(),
+            intrinsics.height(),
+            instance_categories.is_some(),
+        ),
+        "camera",
+    )?;
     let tagger = if config.modules.semantic_grounding {
         Some(service.tagger.clone().ok_or_else(|| {
             ApiError::field(
@@ -226,14 +285,6 @@ fn create_episode(
     } else {
         None
     };
-    if let Some(categories) = &request.instance_categories
-        && categories.first().is_some_and(|c| !c.is_empty())
-    {
-        return Err(ApiError::field(
-            "instance_categories",
-            "entry 0 is instance id 0, which is nothing: it must be \"\"",
-        ));
-    }
     let mut agent = Agent::new(config, Arc::clone(&service.reasoner), tagger)
         .map_err(|e| ApiError::agent(&e).with(StatusCode::BAD_REQUEST, "invalid_field"))?;
     agent
@@ -250,7 +301,7 @@ fn create_episode(
         let path = dir.join(crate::paths::file_name_for_id(&id, "mcap"));
         let meta = RecordingMeta {
             episode_id: id.clone(),
-            scene_id: request.name.clone().unwrap_or_else(|| "service".into()),
+            scene_id: name.unwrap_or_else(|| "service".into()),
             target: target.clone(),
             reasoner: service.reasoner.info(),
             tagger: agent.tagger().map(|t| t.info()),
@@ -288,7 +339,7 @@ fn create_episode(
         agent,
         intrinsics,
         mount,
-        instance_categories: request.instance_categories.map(Arc::new),
+        instance_categories: instance_categories.map(Arc::new),
         steps: 0,
         end: None,
         last_reply: None,
@@ -345,14 +396,7 @@ async fn read_step_body(service: &Service, request: Request) -> Result<StepBody,
         .unwrap_or_default();
     let multipart = content_type.trim_start().to_ascii_lowercase().starts_with("multipart/");
     let boundary = if multipart { Some(body::boundary(&content_type)?) } else { None };
-    let content_length = request
-        .headers()
-        .get(header::CONTENT_LENGTH)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.trim().parse::<u64>().ok());
-    let bytes =
-        body::read(request.into_body(), content_length, service.max_body_bytes, &service.pools)
-            .await?;
+    let bytes = read_body(service, request, service.body).await?;
     Ok(StepBody { bytes, boundary, receive_s: began.elapsed().as_secs_f64() })
 }
 
@@ -371,7 +415,9 @@ async fn step(
     };
     let handle = tokio::runtime::Handle::current();
     let shared = Arc::clone(&service);
+    let in_flight = service.steps_in_flight.enter();
     let task = tokio::task::spawn_blocking(move || {
+        let _in_flight = in_flight;
         let mut guard = guard;
         run_step(&shared, &handle, &mut guard, &id, body)
     });
@@ -460,21 +506,16 @@ fn run_step(
         max_side_px: service.max_image_side_px,
         parts: Parts::of(&body.bytes, parts.as_ref().map(|form| &form.parts), &lifted),
         pools: &service.pools,
+        needs_semantics: service.needs_semantics,
+        budget: &service.decode_budget,
     };
-    let observation = request.observation(episode.steps, &expect)?;
+    let (observation, reservation) = request.observation(episode.steps, &expect)?;
     let include_record = request.include_record;
     // The body's buffer goes back to the pool now, not after the model calls.
     drop(request);
     drop(lifted);
     let receive_s = body.receive_s;
     drop(body);
-    if service.needs_semantics && observation.privileged.is_none() {
-        return Err(ApiError::field(
-            "views[0].semantics",
-            "this service runs an oracle backend, which answers from the instance ids: send \
-             `semantics` with every view (and instance_categories when creating the episode)",
-        ));
-    }
     let decode_s = began.elapsed().as_secs_f64();
     let mut record =
         runtime.block_on(episode.agent.step(&observation)).map_err(|e| ApiError::agent(&e))?;
@@ -504,6 +545,7 @@ fn run_step(
     }
     record.drop_images();
     service.pools.recycle(observation);
+    drop(reservation);
     service.metrics.step(&record, decode_s);
     let reply = StepReply {
         episode_id: id.to_owned(),
@@ -579,12 +621,18 @@ async fn healthz(State(service): State<Arc<Service>>) -> Response {
 }
 
 async fn metrics(State(service): State<Arc<Service>>) -> Response {
-    let mut response =
-        service.metrics.render(service.registry.len(), service.pools.held_bytes()).into_response();
-    response.headers_mut().insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
-    );
+    let mut response = service
+        .metrics
+        .render(Gauges {
+            live_episodes: service.registry.len(),
+            pooled_bytes: service.pools.held_bytes(),
+            open_connections: service.open_connections.get(),
+            decode_reserved_bytes: service.decode_budget.reserved_bytes(),
+        })
+        .into_response();
+    response
+        .headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(super::metrics::CONTENT_TYPE));
     response
 }
 
@@ -597,11 +645,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn secrets_compare_by_content_and_length() {
-        assert!(same_secret(b"s3cret", b"s3cret"));
-        assert!(!same_secret(b"s3cret", b"s3cres"));
-        assert!(!same_secret(b"s3cret", b"s3cret!"));
-        assert!(!same_secret(b"", b"x"));
+    fn tokens_compare_by_content_and_length() {
+        let token = Token::new(b"s3cret");
+        assert!(token.matches(b"s3cret"));
+        assert!(!token.matches(b"s3cres"));
+        assert!(!token.matches(b"s3cret!"));
+        assert!(!token.matches(b"s3cre"));
+        assert!(!token.matches(b""));
+        // Padding is not content: the token followed by NULs is another token.
+        assert!(!token.matches(b"s3cret\0"));
+        assert!(!token.matches(&[b'x'; MAX_TOKEN_BYTES + 1]));
+        let longest = Token::new(&[b'y'; MAX_TOKEN_BYTES]);
+        assert!(longest.matches(&[b'y'; MAX_TOKEN_BYTES]));
+    }
+
+    #[test]
+    fn the_bearer_scheme_is_matched_in_any_case() {
+        for value in ["Bearer abc", "bearer abc", "BEARER abc", "BeArEr \t abc  ", "  Bearer abc"] {
+            assert_eq!(bearer(value.as_bytes()), Some(&b"abc"[..]), "{value:?}");
+        }
+        for value in ["Basic abc", "Bearerabc", "Bearer", "", "Bear abc", "Bearer: abc"] {
+            assert!(bearer(value.as_bytes()).is_none_or(<[u8]>::is_empty), "{value:?}");
+        }
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -168,13 +168,55 @@ impl Registry {
         expired.len() as u64
     }
 
-    /// Removes every episode, finishing their recordings (at shutdown, once no request runs).
-    pub(super) fn drain(&self, reason: &str) {
+    /// Removes every episode, finishing their recordings (at shutdown, once no request runs);
+    /// returns how many recordings could not be finished (a step still held their episode).
+    pub(super) fn drain(&self, reason: &str) -> usize {
         let all: Vec<(String, Arc<Slot>)> = self.map().drain().collect();
+        let mut unfinished = 0;
         for (id, slot) in all {
-            if let Ok(mut episode) = slot.episode.try_lock() {
-                episode.finish_recording(&id, reason);
+            match slot.episode.try_lock() {
+                Ok(mut episode) => episode.finish_recording(&id, reason),
+                Err(_) => unfinished += 1,
             }
+        }
+        unfinished
+    }
+}
+
+/// Steps running now (on their blocking threads), so that a shutdown can wait for them.
+#[derive(Debug, Default)]
+pub(super) struct StepsInFlight {
+    running: AtomicUsize,
+    idle: tokio::sync::Notify,
+}
+
+impl StepsInFlight {
+    /// Counts a step until the guard is dropped.
+    pub(super) fn enter(self: &Arc<Self>) -> StepGuard {
+        self.running.fetch_add(1, Ordering::AcqRel);
+        StepGuard(Arc::clone(self))
+    }
+
+    /// Resolves once no step runs.
+    pub(super) async fn wait_idle(&self) {
+        loop {
+            let notified = self.idle.notified();
+            if self.running.load(Ordering::Acquire) == 0 {
+                return;
+            }
+            notified.await;
+        }
+    }
+}
+
+/// A step counted by [`StepsInFlight`].
+#[derive(Debug)]
+pub(super) struct StepGuard(Arc<StepsInFlight>);
+
+impl Drop for StepGuard {
+    fn drop(&mut self) {
+        if self.0.running.fetch_sub(1, Ordering::AcqRel) == 1 {
+            self.0.idle.notify_waiters();
         }
     }
 }

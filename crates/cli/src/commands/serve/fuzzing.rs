@@ -1,0 +1,279 @@
+//! Entry points for the fuzz targets (`crates/fuzz`, through `crate::fuzzing::serve`): the
+//! service's parsers run as a request runs them, with their errors as text. Not a stable API.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use rememnav_agent::AgentConfig;
+use rememnav_geometry::{CameraIntrinsics, CameraMount};
+use serde_json::Value;
+
+use super::api::{self, CreateEpisode, Expect, StepRequest};
+use super::budget::DecodeBudget;
+use super::decode::{self, DepthEncoding, Parts, RgbFormat};
+use super::error::ApiError;
+use super::pool::Pools;
+use super::{body, lift};
+
+/// An error as the client would read it: status, code, field and message.
+fn text(error: &ApiError) -> String {
+    format!(
+        "{} {} {} {}",
+        error.status.as_u16(),
+        error.code,
+        error.field.as_deref().unwrap_or("-"),
+        error.message
+    )
+}
+
+/// The parts of a multipart body of `content_type`: names and content ranges, in body order.
+///
+/// # Errors
+/// The service's error, as text.
+pub fn multipart(
+    body: &[u8],
+    content_type: &str,
+) -> Result<(String, Vec<(String, Range<usize>)>), String> {
+    let boundary = body::boundary(content_type).map_err(|e| text(&e))?;
+    let form = body::parse_form(body, &boundary).map_err(|e| text(&e))?;
+    let mut parts: Vec<(String, Range<usize>)> = form.parts.into_iter().collect();
+    parts.sort_by_key(|(_, range)| range.start);
+    Ok((boundary, parts))
+}
+
+/// The longest part name.
+pub const MAX_PART_NAME_BYTES: usize = body::MAX_PART_NAME_BYTES;
+
+/// `body` parsed as the step route parses JSON: its long strings lifted out first, the
+/// placeholders then replaced by the strings they stand for; a body that does not parse gives
+/// the error of the body as sent.
+///
+/// # Errors
+/// The service's error, as text.
+pub fn lift_then_parse(body: &[u8]) -> Result<Value, String> {
+    let lifted = lift::lift(body);
+    match api::parse::<Value>(lifted.json()) {
+        Ok(value) => unlift(value, &lifted),
+        Err(e) if lifted.lifted_any() => Err(text(&api::parse::<Value>(body).err().unwrap_or(e))),
+        Err(e) => Err(text(&e)),
+    }
+}
+
+/// `body` parsed by `serde_json` alone, as the service reports it.
+///
+/// # Errors
+/// The service's error, as text.
+pub fn plain_parse(body: &[u8]) -> Result<Value, String> {
+    api::parse::<Value>(body).map_err(|e| text(&e))
+}
+
+fn unlift(value: Value, lifted: &lift::Lifted<'_>) -> Result<Value, String> {
+    Ok(match value {
+        Value::String(s) => match lifted.resolve(&s) {
+            Some(bytes) => Value::String(
+                String::from_utf8(bytes.to_vec())
+                    .map_err(|_| "a lifted string is not UTF-8".to_owned())?,
+            ),
+            None => Value::String(s),
+        },
+        Value::Array(items) => {
+            Value::Array(items.into_iter().map(|v| unlift(v, lifted)).collect::<Result<_, _>>()?)
+        }
+        Value::Object(map) => {
+            let mut out = serde_json::Map::new();
+            for (key, value) in map {
+                if lifted.resolve(&key).is_some() {
+                    return Err("an object key was lifted".into());
+                }
+                out.insert(key, unlift(value, lifted)?);
+            }
+            Value::Object(out)
+        }
+        other => other,
+    })
+}
+
+/// A `POST /v1/episodes` body checked as the route checks it (everything but building the
+/// agent); the episode's target and camera size.
+///
+/// # Errors
+/// The service's error, as text.
+pub fn create(body: &[u8]) -> Result<(String, u32, u32), String> {
+    let run = || -> Result<(String, u32, u32), ApiError> {
+        let request: CreateEpisode = api::parse(body)?;
+        let target = request.target()?;
+        request.name()?;
+        let categories = request.instance_categories()?;
+        request.agent_config(&AgentConfig::default())?;
+        let sim = rememnav_sim::SimConfig::default();
+        let (intrinsics, _) = request.camera((sim.intrinsics, sim.mount), 4096)?;
+        let budget = DecodeBudget::new(512 << 20, 512 << 20);
+        budget.check_step(
+            api::decoded_view_bytes(intrinsics.width(), intrinsics.height(), categories.is_some()),
+            "camera",
+        )?;
+        Ok((target, intrinsics.width(), intrinsics.height()))
+    };
+    run().map_err(|e| text(&e))
+}
+
+/// The camera of [`step`]: 4×3 px.
+pub const STEP_CAMERA_PX: (u32, u32) = (4, 3);
+
+/// The instance categories of [`step`]'s episode.
+pub const STEP_CATEGORIES: [&str; 3] = ["", "bed", "chair"];
+
+/// What a step body became.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepSummary {
+    /// The pose: x, y, z (metres), yaw (radians).
+    pub pose: [f64; 4],
+    /// Each view's colour and depth sizes, in label order.
+    pub sizes: Vec<((u32, u32), (u32, u32))>,
+    /// Whether the instance ids came.
+    pub semantics: bool,
+    /// Decoding memory still reserved once the step is done (must be 0).
+    pub reserved_after: usize,
+    /// Decoding memory the step held while answered.
+    pub reserved_during: usize,
+}
+
+/// A step body (JSON, or multipart when `content_type` says) run as the step route runs it,
+/// up to the observation, for an episode of a [`STEP_CAMERA_PX`] camera with
+/// [`STEP_CATEGORIES`]; `per_step_bytes` and `total_bytes` are the decoding limits.
+///
+/// # Errors
+/// The service's error, as text.
+pub fn step(
+    body: &[u8],
+    content_type: Option<&str>,
+    per_step_bytes: usize,
+    total_bytes: usize,
+) -> Result<StepSummary, String> {
+    let budget = DecodeBudget::new(per_step_bytes, total_bytes);
+    let pools = Pools::new(1 << 20);
+    let intrinsics = CameraIntrinsics::new(STEP_CAMERA_PX.0, STEP_CAMERA_PX.1, 1.2)
+        .map_err(|e| e.to_string())?;
+    let mount = CameraMount::new(0.88, -0.25).map_err(|e| e.to_string())?;
+    let categories = Arc::new(STEP_CATEGORIES.iter().map(|c| (*c).to_owned()).collect());
+    let run = || -> Result<StepSummary, ApiError> {
+        let (json, form) = match content_type {
+            Some(content_type) => {
+                let boundary = body::boundary(content_type)?;
+                let mut form = body::parse_form(body, &boundary)?;
+                let json = form.parts.remove("request").ok_or_else(|| {
+                    ApiError::field("request", "a multipart step needs a part named `request`")
+                })?;
+                (json, Some(form))
+            }
+            None => (0..body.len(), None),
+        };
+        let json = &body[json];
+        let lifted = lift::lift(json);
+        let request: StepRequest = match api::parse(lifted.json()) {
+            Ok(request) => request,
+            Err(e) if lifted.lifted_any() => {
+                return Err(api::parse::<StepRequest>(json).err().unwrap_or(e));
+            }
+            Err(e) => return Err(e),
+        };
+        let expect = Expect {
+            intrinsics: &intrinsics,
+            mount: &mount,
+            instance_categories: Some(&categories),
+            max_side_px: 16,
+            parts: Parts::of(body, form.as_ref().map(|f| &f.parts), &lifted),
+            pools: &pools,
+            needs_semantics: false,
+            budget: &budget,
+        };
+        let (observation, reservation) = request.observation(0, &expect)?;
+        let reserved_during = budget.reserved_bytes();
+        let summary = StepSummary {
+            pose: [
+                observation.pose.position.x,
+                observation.pose.position.y,
+                observation.pose.position.z,
+                observation.pose.yaw_rad,
+            ],
+            sizes: observation
+                .views
+                .iter()
+                .map(|v| {
+                    let rgb = v.rgb.get();
+                    ((rgb.width(), rgb.height()), (v.depth.width(), v.depth.height()))
+                })
+                .collect(),
+            semantics: observation.privileged.is_some(),
+            reserved_after: 0,
+            reserved_during,
+        };
+        drop(reservation);
+        Ok(summary)
+    };
+    let result = run();
+    let reserved_after = budget.reserved_bytes();
+    match result {
+        Ok(summary) => Ok(StepSummary { reserved_after, ..summary }),
+        Err(e) if reserved_after != 0 => {
+            Err(format!("{} (and {reserved_after} bytes stayed reserved)", text(&e)))
+        }
+        Err(e) => Err(text(&e)),
+    }
+}
+
+/// What [`image`] decodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageKind {
+    /// Colour, PNG.
+    Png,
+    /// Colour, JPEG.
+    Jpeg,
+    /// Colour, raw RGB8.
+    Raw,
+    /// Colour, format guessed from the bytes.
+    Guessed,
+    /// Depth, float32.
+    F32Depth,
+    /// Depth, 16-bit PNG of millimetres.
+    PngDepth,
+    /// Instance ids, uint32.
+    Ids,
+}
+
+/// `encoded` decoded as `kind` for a `width × height` camera with at most `max_side_px` a
+/// side; the decoded image's size.
+///
+/// # Errors
+/// The service's error, as text.
+pub fn image(
+    kind: ImageKind,
+    encoded: &[u8],
+    (width, height): (u32, u32),
+    max_side_px: u32,
+) -> Result<(u32, u32), String> {
+    let pools = Pools::new(1 << 20);
+    let size = (width, height);
+    let colour = |format| {
+        decode::rgb("v", encoded, format, size, max_side_px, &pools)
+            .map(|i| (i.width(), i.height()))
+    };
+    let result = match kind {
+        ImageKind::Png => colour(Some(RgbFormat::Png)),
+        ImageKind::Jpeg => colour(Some(RgbFormat::Jpeg)),
+        ImageKind::Raw => colour(Some(RgbFormat::Raw)),
+        ImageKind::Guessed => colour(None),
+        ImageKind::F32Depth | ImageKind::PngDepth => {
+            let encoding = if kind == ImageKind::F32Depth {
+                DepthEncoding::F32le
+            } else {
+                DepthEncoding::Png16Mm
+            };
+            decode::depth("d", encoded, encoding, size, max_side_px, &pools)
+                .map(|d| (d.width(), d.height()))
+        }
+        ImageKind::Ids => decode::semantics("s", encoded, size, STEP_CATEGORIES.len(), &pools)
+            .map(|s| (s.width(), s.height())),
+    };
+    result.map_err(|e| text(&e))
+}
