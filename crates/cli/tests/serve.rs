@@ -2,6 +2,10 @@
 //! simulator in this process. The oracle reasoner reaches the same actions as the in-process
 //! loop; bad requests get their status codes and named fields; auth on and off; concurrent
 //! episodes; a step while one runs; backend failures as 502/504; SIGTERM finishes recordings.
+//! And clients that misbehave: stalled and half-sent requests, idle connections, the
+//! connection cap, file descriptors nearly exhausted, SIGTERM with a stalled client, image
+//! bombs and the decoding budget, poses that overflow, oversized fields, the bearer scheme in
+//! any case, and a `/metrics` label set that random paths cannot grow.
 
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
@@ -9,11 +13,14 @@ mod common;
 
 use common::service::{JsonViews, Server, b64, first_builtin_episode, json_step};
 
+use std::io::{Read, Write};
+use std::net::TcpStream;
 use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
+use std::time::Instant;
 
 use rememnav_agent::oracle::{OracleConfig, OracleReasoner, OracleTagger};
 use rememnav_agent::{Agent, AgentConfig, run_episode};
@@ -219,7 +226,7 @@ fn a_multipart_step_with_raw_arrays_decides_as_the_json_one() {
     // A reference to a part that is not there names the field; no `request` part is refused.
     let (content_type, body) = common::service::multipart(&[(
         "request",
-        br#"{"pose": {"x": 0, "y": 0, "z": 0, "yaw_rad": 0}, "views": [{"label": 30, "rgb": {"data": {"part": "nope"}}, "depth": {"encoding": "f32le", "data": "AAAA"}}, {"label": 90, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 150, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 210, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 270, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}, {"label": 330, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}}]}"#,
+        br#"{"pose": {"x": 0, "y": 0, "z": 0, "yaw_rad": 0}, "views": [{"label": 30, "rgb": {"data": {"part": "nope"}}, "depth": {"encoding": "f32le", "data": "AAAA"}, "semantics": "AAAA"}, {"label": 90, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}, "semantics": "AAAA"}, {"label": 150, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}, "semantics": "AAAA"}, {"label": 210, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}, "semantics": "AAAA"}, {"label": 270, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}, "semantics": "AAAA"}, {"label": 330, "rgb": {"data": "AA"}, "depth": {"encoding": "f32le", "data": "AA"}, "semantics": "AAAA"}]}"#,
     )]);
     let (status, err) = server.send("POST", &multipart_path, &content_type, &body, None);
     let err: Value = serde_json::from_slice(&err).unwrap();
@@ -306,7 +313,7 @@ fn bad_requests_get_4xx_with_the_field_named() {
             json!({"target": "bed", "camera": {"width_px": 160, "height_px": 120, "hfov_rad": -1.0}}),
             400,
             "invalid_field",
-            Some("camera"),
+            Some("camera.hfov_rad"),
         ),
         (
             "POST",
@@ -447,7 +454,8 @@ fn bad_requests_get_4xx_with_the_field_named() {
         .to_string()
         .replace("12345.678", "1e999");
     let (status, err) = server.raw("POST", &step, overflow.as_bytes(), None);
-    assert_eq!(status, 400, "{}", String::from_utf8_lossy(&err));
+    let err: Value = serde_json::from_slice(&err).unwrap();
+    assert_eq!((status, err["error"]["field"].as_str()), (400, Some("pose.yaw_rad")), "{err}");
     // Malformed JSON and an oversized body.
     let (status, err) = server.raw("POST", &step, b"{\"pose\": ", None);
     let err: Value = serde_json::from_slice(&err).unwrap();
@@ -644,25 +652,550 @@ fn a_backend_that_is_down_is_a_504_with_its_reason() {
 }
 
 #[test]
-fn sigterm_stops_the_service_and_finishes_live_recordings() {
+fn sigterm_with_stalled_clients_exits_within_the_deadline_and_finishes_live_recordings() {
     let dir = tempfile::tempdir().unwrap();
     let record_dir = dir.path().join("rec");
-    let mut server = Server::start(&["--record-dir", record_dir.to_str().unwrap()], &[]);
+    let mut server = Server::start(
+        &[
+            "--record-dir",
+            record_dir.to_str().unwrap(),
+            "--shutdown-timeout-s",
+            "2",
+            "--header-timeout-s",
+            "600",
+            "--body-timeout-s",
+            "600",
+        ],
+        &[],
+    );
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
     let id = create_episode(&server, &target, &obs, &json!({"record": true}), None);
-    assert_eq!(
-        server
-            .call("POST", &format!("/v1/episodes/{id}/step"), Some(&step_body(&obs, true)), None)
-            .0,
-        200
-    );
+    let step = format!("/v1/episodes/{id}/step");
+    assert_eq!(server.call("POST", &step, Some(&step_body(&obs, true)), None).0, 200);
+    // One client stalled inside its headers, one inside the body of the episode's next step:
+    // neither timeout would drop them before the shutdown deadline.
+    let mut stalled_head = server.connect(Duration::from_secs(20));
+    stalled_head.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n").unwrap();
+    let mut stalled_body = server.connect(Duration::from_secs(20));
+    let body = step_body(&obs, true).to_string();
+    stalled_body
+        .write_all(
+            format!(
+                "POST {step} HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\n\
+                 content-length: {}\r\n\r\n{}",
+                body.len(),
+                &body[..body.len() / 2]
+            )
+            .as_bytes(),
+        )
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let began = Instant::now();
     let pid = server.child.id().to_string();
     assert!(Command::new("kill").args(["-TERM", &pid]).status().unwrap().success());
     let status = server.child.wait().unwrap();
+    let took = began.elapsed();
     assert!(status.success(), "{status:?}");
+    assert!(took < Duration::from_millis(3500), "exited {took:?} after SIGTERM (deadline 2 s)");
+    // The connection without a request in progress was closed at once, the other at the deadline.
+    let (answer, _) = read_until_closed(&mut stalled_head);
+    assert!(answer.is_empty(), "{answer:?}");
+    let (answer, _) = read_until_closed(&mut stalled_body);
+    assert!(answer.is_empty(), "{}", String::from_utf8_lossy(&answer));
+    // The recording was finished and reads back whole.
     let path = record_dir.join(format!("{id}.mcap"));
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(&bytes[bytes.len() - 8..], b"\x89MCAP0\r\n", "the recording is not finished");
     assert!(!Path::new(&format!("{}.partial", path.display())).exists());
+    let messages =
+        mcap::MessageStream::new(&bytes).unwrap().collect::<Result<Vec<_>, _>>().unwrap();
+    assert!(!messages.is_empty());
+    assert!(mcap::Summary::read(&bytes).unwrap().is_some(), "no summary section");
+}
+
+/// Reads `stream` until the server closes it (or the read timeout passes, a failure); returns
+/// what arrived and how long the wait took.
+fn read_until_closed(stream: &mut TcpStream) -> (Vec<u8>, Duration) {
+    let began = Instant::now();
+    let mut out = Vec::new();
+    let mut chunk = [0u8; 4096];
+    loop {
+        match stream.read(&mut chunk) {
+            Ok(0) => return (out, began.elapsed()),
+            Ok(n) => out.extend_from_slice(&chunk[..n]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                panic!("the server did not close the connection within the read timeout ({e})")
+            }
+            // A reset is the server closing too (with unread bytes on its side).
+            Err(_) => return (out, began.elapsed()),
+        }
+    }
+}
+
+/// The `error.code` of an HTTP answer's JSON body.
+fn code_of(answer: &[u8]) -> Option<String> {
+    let text = String::from_utf8_lossy(answer);
+    let (_, body) = text.split_once("\r\n\r\n")?;
+    let value: Value = serde_json::from_str(body).ok()?;
+    value["error"]["code"].as_str().map(str::to_owned)
+}
+
+#[test]
+fn stalled_and_half_sent_requests_are_dropped_within_their_timeouts_while_others_are_served() {
+    let server = Server::start(
+        &["--header-timeout-s", "1", "--body-timeout-s", "1", "--connection-idle-timeout-s", "2"],
+        &[],
+    );
+    // Headers never finished.
+    let mut stalled_head = server.connect(Duration::from_secs(10));
+    stalled_head.write_all(b"POST /v1/episodes HTTP/1.1\r\nhost: x\r\ncontent-le").unwrap();
+    // A body announced as 1000 bytes, 10 sent.
+    let mut half_body = server.connect(Duration::from_secs(10));
+    half_body
+        .write_all(
+            b"POST /v1/episodes HTTP/1.1\r\nhost: x\r\ncontent-length: 1000\r\n\r\n{\"target\":",
+        )
+        .unwrap();
+    // A keep-alive connection that goes quiet after one request.
+    let mut idle = server.connect(Duration::from_secs(10));
+    idle.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n\r\n").unwrap();
+    let mut first = [0u8; 512];
+    let n = idle.read(&mut first).unwrap();
+    assert!(first[..n].starts_with(b"HTTP/1.1 200"), "{}", String::from_utf8_lossy(&first[..n]));
+    // Meanwhile everyone else is served at once.
+    for _ in 0..3 {
+        let began = Instant::now();
+        assert_eq!(server.call("GET", "/healthz", None, None).0, 200);
+        assert!(began.elapsed() < Duration::from_millis(500), "{:?}", began.elapsed());
+    }
+    let (answer, waited) = read_until_closed(&mut stalled_head);
+    assert!(answer.is_empty(), "half-sent headers get no answer: {answer:?}");
+    assert!(waited < Duration::from_secs(3), "dropped after {waited:?}");
+    let (answer, waited) = read_until_closed(&mut half_body);
+    assert!(answer.starts_with(b"HTTP/1.1 408"), "{}", String::from_utf8_lossy(&answer));
+    assert_eq!(code_of(&answer).as_deref(), Some("body_timeout"));
+    assert!(waited < Duration::from_secs(3), "answered after {waited:?}");
+    let (_, waited) = read_until_closed(&mut idle);
+    assert!(waited < Duration::from_secs(4), "idle connection closed after {waited:?}");
+    let text = server.metrics(None);
+    for reason in ["header_timeout", "idle_timeout"] {
+        assert!(
+            text.contains(&format!("rememnav_connections_closed_total{{reason=\"{reason}\"}} ")),
+            "{reason}: {text}"
+        );
+    }
+    assert!(text.contains("rememnav_errors_total{code=\"body_timeout\"} 1\n"), "{text}");
+}
+
+#[test]
+fn past_the_connection_cap_a_client_gets_503_and_a_freed_slot_is_reused() {
+    let server = Server::start(&["--max-connections", "2", "--header-timeout-s", "30"], &[]);
+    let holders: Vec<TcpStream> = (0..2).map(|_| server.connect(Duration::from_secs(5))).collect();
+    // The two are accepted before the third arrives.
+    std::thread::sleep(Duration::from_millis(200));
+    let mut third = server.connect(Duration::from_secs(5));
+    let (answer, waited) = read_until_closed(&mut third);
+    assert!(answer.starts_with(b"HTTP/1.1 503"), "{}", String::from_utf8_lossy(&answer));
+    assert_eq!(code_of(&answer).as_deref(), Some("too_many_connections"));
+    assert!(String::from_utf8_lossy(&answer).contains("--max-connections"));
+    assert!(waited < Duration::from_secs(1), "{waited:?}");
+    drop(holders);
+    let began = Instant::now();
+    loop {
+        let mut probe = server.connect(Duration::from_secs(5));
+        probe.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\nconnection: close\r\n\r\n").unwrap();
+        let (answer, _) = read_until_closed(&mut probe);
+        if answer.starts_with(b"HTTP/1.1 200") {
+            break;
+        }
+        assert!(began.elapsed() < Duration::from_secs(3), "no slot freed");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let text = server.metrics(None);
+    assert!(text.contains("rememnav_connections_refused_total "), "{text}");
+    assert!(!text.contains("rememnav_connections_refused_total 0\n"), "{text}");
+}
+
+/// User and system CPU time of process `pid` so far, in clock ticks.
+fn cpu_ticks(pid: u32) -> u64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    // Fields after the parenthesised command name; utime and stime are the 14th and 15th.
+    let after = &stat[stat.rfind(')').unwrap() + 2..];
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap()
+}
+
+#[test]
+fn with_file_descriptors_exhausted_the_service_backs_off_and_stays_reachable() {
+    let mut server =
+        Server::start_with_fd_limit(48, &["--max-connections", "1000", "--header-timeout-s", "1"]);
+    let pid = server.child.id();
+    // Far more stalled clients than the service has descriptors for.
+    let stalled: Vec<TcpStream> = (0..90)
+        .map(|_| {
+            let mut s = server.connect(Duration::from_secs(10));
+            s.write_all(b"GET /healthz HTTP/1.1\r\nhost: x\r\n").unwrap();
+            s
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    // Out of descriptors, the accept loop waits instead of spinning on the failing accept.
+    let before = cpu_ticks(pid);
+    std::thread::sleep(Duration::from_millis(700));
+    let spent = cpu_ticks(pid) - before;
+    assert!(spent < 35, "{spent} ticks of CPU in 0.7 s with descriptors exhausted");
+    // The stalled ones are dropped by the header timeout, and a real client gets through.
+    let began = Instant::now();
+    let (status, health) = server.call("GET", "/healthz", None, None);
+    assert_eq!((status, health["status"].as_str()), (200, Some("ok")), "{health}");
+    assert!(began.elapsed() < Duration::from_secs(8), "{:?}", began.elapsed());
+    drop(stalled);
+    let text = server.metrics(None);
+    assert!(!text.contains("rememnav_accept_errors_total 0\n"), "no accept failed: {text}");
+    assert!(matches!(server.child.try_wait(), Ok(None)), "the service exited");
+}
+
+/// CRC-32 (ISO-HDLC, as PNG chunks use), bit by bit.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xffff_ffffu32;
+    for &byte in bytes {
+        crc ^= u32::from(byte);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+        }
+    }
+    !crc
+}
+
+/// A PNG of a few dozen bytes whose header declares an 8-bit RGB image of `width × height`.
+fn png_declaring(width: u32, height: u32) -> Vec<u8> {
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        png.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        let mut typed = kind.to_vec();
+        typed.extend_from_slice(data);
+        png.extend_from_slice(&typed);
+        png.extend_from_slice(&crc32(&typed).to_be_bytes());
+    };
+    let mut header = Vec::new();
+    header.extend_from_slice(&width.to_be_bytes());
+    header.extend_from_slice(&height.to_be_bytes());
+    header.extend_from_slice(&[8, 2, 0, 0, 0]);
+    chunk(b"IHDR", &header);
+    // An empty zlib stream: no pixel data at all.
+    chunk(b"IDAT", &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
+    chunk(b"IEND", &[]);
+    png
+}
+
+#[test]
+fn an_image_bomb_is_refused_from_its_header_and_decoding_memory_is_budgeted() {
+    // The known answer of the CRC: "123456789" → 0xCBF43926.
+    assert_eq!(crc32(b"123456789"), 0xcbf4_3926);
+    let server = Server::start(&[], &[]);
+    let (mut env, target) = environment();
+    let obs = env.reset().unwrap();
+    let id = create_episode(&server, &target, &obs, &json!({}), None);
+    let step = format!("/v1/episodes/{id}/step");
+    for (width, height, status, code, words) in [
+        (60_000, 60_000, 413, "image_too_large", "--max-image-side is 4096 px"),
+        (161, 120, 400, "invalid_field", "the episode's camera is 160×120"),
+    ] {
+        let bomb = png_declaring(width, height);
+        assert!(bomb.len() < 100);
+        let mut body = step_body(&obs, true);
+        body["views"][2]["rgb"] = json!({"format": "png", "data": b64(&bomb)});
+        let began = Instant::now();
+        let (got, err) = server.call("POST", &step, Some(&body), None);
+        assert!(began.elapsed() < Duration::from_secs(5), "{:?}", began.elapsed());
+        assert_eq!((got, err["error"]["code"].as_str()), (status, Some(code)), "{err}");
+        assert_eq!(err["error"]["field"].as_str(), Some("views[2].rgb.data"), "{err}");
+        let message = err["error"]["message"].as_str().unwrap();
+        assert!(message.contains(words) && message.contains("nothing was decoded"), "{message}");
+    }
+    // The step did not advance: the good body is still step 0.
+    assert_eq!(server.call("POST", &step, Some(&step_body(&obs, true)), None).0, 200);
+
+    // One step's decoded views over --max-step-decode-mib: the camera is refused at create.
+    // Six 160×120 views with ids are 6 × 19200 × 11 = 1 267 200 bytes, over 1 MiB.
+    let small = Server::start(&["--max-step-decode-mib", "1", "--decode-budget-mib", "1"], &[]);
+    let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
+    let (status, err) = small.call(
+        "POST",
+        "/v1/episodes",
+        Some(&json!({"target": target, "camera": camera(), "instance_categories": categories})),
+        None,
+    );
+    assert_eq!((status, err["error"]["code"].as_str()), (413, Some("step_too_large")), "{err}");
+    assert_eq!(err["error"]["field"].as_str(), Some("camera"), "{err}");
+    assert!(err["error"]["message"].as_str().unwrap().contains("--max-step-decode-mib"), "{err}");
+    // Budgets out of range or inconsistent are start-up errors naming the flags.
+    for (args, words) in [
+        (&["--decode-budget-mib", "1", "--max-step-decode-mib", "2"][..], "--decode-budget-mib 1"),
+        (&["--header-timeout-s", "0"][..], "--header-timeout-s expects 1 to 3600"),
+        (&["--max-connections", "0"][..], "--max-connections expects 1 to 65536"),
+        (&["--shutdown-timeout-s", "100000"][..], "--shutdown-timeout-s expects 1 to 3600"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+            .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(words), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn concurrent_steps_over_the_decoding_budget_get_429_naming_it() {
+    let (url, seen) = common::stand_in::stand_in();
+    seen.delay_ms.store(400, Ordering::SeqCst);
+    // Without ids a step's views are 6 × 19200 × 7 = 806 400 bytes; two do not fit in 1 MiB.
+    let server = Arc::new(Server::start(
+        &[
+            "--reasoner",
+            "openai",
+            "--vlm-url",
+            &format!("{url}/v1"),
+            "--tagger",
+            "none",
+            "--max-step-decode-mib",
+            "1",
+            "--decode-budget-mib",
+            "1",
+        ],
+        &[],
+    ));
+    let (mut env, target) = environment();
+    let obs = env.reset().unwrap();
+    let ids: Vec<String> = (0..2)
+        .map(|_| {
+            let (status, c) = server.call(
+                "POST",
+                "/v1/episodes",
+                Some(&json!({"target": target, "camera": camera()})),
+                None,
+            );
+            assert_eq!(status, 201, "{c}");
+            c["episode_id"].as_str().unwrap().to_owned()
+        })
+        .collect();
+    let (content_type, body) = common::service::multipart_step(&obs, false, true);
+    let first = {
+        let (server, path, content_type, body) = (
+            Arc::clone(&server),
+            format!("/v1/episodes/{}/step", ids[0]),
+            content_type.clone(),
+            body.clone(),
+        );
+        std::thread::spawn(move || server.send("POST", &path, &content_type, &body, None))
+    };
+    // The first step holds its decoded views while it waits for the model.
+    std::thread::sleep(Duration::from_millis(200));
+    let path = format!("/v1/episodes/{}/step", ids[1]);
+    let mut stream = server.connect(Duration::from_secs(20));
+    let head = format!(
+        "POST {path} HTTP/1.1\r\nhost: x\r\nconnection: close\r\ncontent-type: {content_type}\r\ncontent-length: {}\r\n\r\n",
+        body.len()
+    );
+    stream.write_all(head.as_bytes()).unwrap();
+    stream.write_all(&body).unwrap();
+    let (answer, _) = read_until_closed(&mut stream);
+    let text = String::from_utf8_lossy(&answer);
+    assert!(text.starts_with("HTTP/1.1 429"), "{text}");
+    assert!(text.to_ascii_lowercase().contains("retry-after: 1\r\n"), "{text}");
+    assert!(text.contains("--decode-budget-mib"), "{text}");
+    assert_eq!(code_of(&answer).as_deref(), Some("decode_budget_exhausted"));
+    let (status, reply) = first.join().unwrap();
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
+    // With the first step answered the budget is free again: the refused step goes through.
+    let (status, reply) = server.send("POST", &path, &content_type, &body, None);
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&reply));
+    assert!(server.metrics(None).contains("rememnav_decode_reserved_bytes 0\n"));
+}
+
+#[test]
+fn poses_that_overflow_or_are_not_finite_and_oversized_fields_name_the_field() {
+    let server = Server::start(&[], &[]);
+    let (mut env, target) = environment();
+    let obs = env.reset().unwrap();
+    let id = create_episode(&server, &target, &obs, &json!({}), None);
+    let step = format!("/v1/episodes/{id}/step");
+    let good = step_body(&obs, true);
+    let habitat = |position: Value, rotation: Value| json!({"frame": "habitat", "position": position, "rotation": rotation});
+    for (pose, field) in [
+        (json!({"x": 0.0, "y": 0.0, "z": 0.0, "yaw_rad": 1e300}), "pose.yaw_rad"),
+        (json!({"x": 0.0, "y": 0.0, "z": 0.0, "yaw_rad": -2e6}), "pose.yaw_rad"),
+        (json!({"x": 1e7, "y": 0.0, "z": 0.0, "yaw_rad": 0.0}), "pose.x"),
+        (json!({"x": 0.0, "y": -1.5e308, "z": 0.0, "yaw_rad": 0.0}), "pose.y"),
+        (habitat(json!([0.0, 1e300, 0.0]), json!([0.0, 0.0, 0.0, 1.0])), "pose.position[1]"),
+        (habitat(json!([0.0, 0.0, 0.0]), json!([0.0, 1e200, 0.0, 1e200])), "pose.rotation[1]"),
+        (habitat(json!([0.0, 0.0, 0.0]), json!([0.0, 0.0, 0.0, 0.0])), "pose.rotation"),
+    ] {
+        let mut body = good.clone();
+        body["pose"] = pose.clone();
+        let (status, err) = server.call("POST", &step, Some(&body), None);
+        assert_eq!((status, err["error"]["field"].as_str()), (400, Some(field)), "{pose}: {err}");
+    }
+    // A yaw beyond one turn but within the bound is wrapped exactly: a step still works.
+    let mut turned = good.clone();
+    turned["pose"]["yaw_rad"] =
+        json!(good["pose"]["yaw_rad"].as_f64().unwrap() + 2.0 * std::f64::consts::TAU);
+    assert_eq!(server.call("POST", &step, Some(&turned), None).0, 200);
+
+    let create = |body: Value| server.call("POST", "/v1/episodes", Some(&body), None);
+    let long = |n: usize| "x".repeat(n);
+    let many_categories: Vec<String> =
+        std::iter::once(String::new()).chain((1..=65_536).map(|i| format!("c{i}"))).collect();
+    let wide_config: serde_json::Map<String, Value> =
+        (0..1100).map(|i| (format!("k{i}"), json!(i))).collect();
+    let (status, err) = create(json!({"target": "bed", "config": wide_config}));
+    assert_eq!(status, 400, "{err}");
+    assert!(err["error"]["field"].as_str().unwrap().starts_with("config."), "{err}");
+    assert!(err["error"]["message"].as_str().unwrap().contains("more than 1024 values"), "{err}");
+    for (body, status, field) in [
+        (json!({"target": long(300)}), 400, "target"),
+        (json!({"target": "bed", "name": long(257)}), 400, "name"),
+        (json!({"target": "bed", "name": "a\u{7}b"}), 400, "name"),
+        (
+            json!({"target": "bed", "instance_categories": many_categories}),
+            400,
+            "instance_categories",
+        ),
+        (
+            json!({"target": "bed", "instance_categories": ["", long(129)]}),
+            400,
+            "instance_categories[1]",
+        ),
+        (json!({"target": "bed", "camera": {"height_m": 1e9}}), 400, "camera.height_m"),
+        (json!({"target": "bed", "camera": {"width_px": 0}}), 400, "camera.width_px"),
+    ] {
+        let (got, err) = create(body);
+        assert_eq!((got, err["error"]["field"].as_str()), (status, Some(field)), "{err}");
+    }
+    // Seven views, refused while parsing (at most six).
+    let mut seven = good.clone();
+    let extra = seven["views"][0].clone();
+    seven["views"].as_array_mut().unwrap().push(extra);
+    let (status, err) = server.call("POST", &step, Some(&seven), None);
+    assert_eq!((status, err["error"]["field"].as_str()), (400, Some("views")), "{err}");
+    assert!(err["error"]["message"].as_str().unwrap().contains("at most 6"), "{err}");
+    // A create body beyond its own cap is refused before it is read.
+    let huge = vec![b' '; 9 << 20];
+    let (status, _) = server.raw("POST", "/v1/episodes", &huge, None);
+    assert_eq!(status, 413);
+    // A multipart part name over its bound.
+    let name = long(300);
+    let (content_type, body) =
+        common::service::multipart(&[(name.as_str(), b"x"), ("request", b"{}")]);
+    let (status, err) = server.send("POST", &step, &content_type, &body, None);
+    let err: Value = serde_json::from_slice(&err).unwrap();
+    assert_eq!((status, err["error"]["code"].as_str()), (400, Some("invalid_multipart")), "{err}");
+}
+
+/// Every `label="value"` of `label` in the exposition's samples.
+fn label_values(text: &str, label: &str) -> std::collections::BTreeSet<String> {
+    let key = format!("{label}=\"");
+    let mut values = std::collections::BTreeSet::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        for (i, _) in line.match_indices(&key) {
+            let rest = &line[i + key.len()..];
+            values.insert(rest[..rest.find('"').unwrap()].to_owned());
+        }
+    }
+    values
+}
+
+/// The sample lines of `name`.
+fn series(text: &str, name: &str) -> usize {
+    text.lines().filter(|l| l.starts_with(&format!("{name}{{"))).count()
+}
+
+#[test]
+fn the_bearer_scheme_matches_in_any_case_and_refused_or_random_requests_create_no_series() {
+    let server = Server::start(
+        &["--token-env", "REMEMNAV_SERVE_TEST_TOKEN"],
+        &[("REMEMNAV_SERVE_TEST_TOKEN", TOKEN)],
+    );
+    let with = |header: &str| {
+        server
+            .send_with_headers("GET", "/healthz", "application/json", b"", &format!("{header}\r\n"))
+            .0
+    };
+    for header in [
+        format!("authorization: Bearer {TOKEN}"),
+        format!("Authorization: bearer {TOKEN}"),
+        format!("AUTHORIZATION: BEARER   {TOKEN}  "),
+        format!("authorization: BeArEr\t{TOKEN}"),
+    ] {
+        assert_eq!(with(&header), 200, "{header}");
+    }
+    for header in [
+        format!("authorization: Basic {TOKEN}"),
+        format!("authorization: Bearer {TOKEN}x"),
+        format!("authorization: Bearer {}", &TOKEN[..TOKEN.len() - 1]),
+        format!("authorization: Bearer{TOKEN}"),
+        "authorization: Bearer ".to_owned(),
+        format!("authorization: Bearer {}", "y".repeat(5000)),
+    ] {
+        assert_eq!(with(&header), 401, "{header}");
+    }
+    let before = server.metrics(Some(TOKEN));
+    // Refused requests to random paths with random methods: counted, but no series.
+    for (i, method) in ["GET", "POST", "BREW", "DELETE", "PATCH"].iter().enumerate() {
+        let path = format!("/random/{i}/{}", "z".repeat(i));
+        let (status, _) = server.send(method, &path, "application/json", b"", Some("wrong"));
+        assert_eq!(status, 401);
+    }
+    let after = server.metrics(Some(TOKEN));
+    assert_eq!(
+        series(&before, "rememnav_http_requests_total"),
+        series(&after, "rememnav_http_requests_total") - 1,
+        "only the /metrics scrape itself may add a series:\n{before}\n{after}"
+    );
+    assert!(after.contains("rememnav_http_unauthorized_requests_total 11\n"), "{after}");
+    assert!(!after.contains("unauthorized\""), "{after}");
+    // Authorised requests to random paths and methods fall in `other`; the set stays fixed.
+    let open = Server::start(&[], &[]);
+    // A first scrape, so that the scrapes' own series exists before the counts.
+    open.metrics(None);
+    let mut counts = Vec::new();
+    for round in 0..2 {
+        for i in 0..20 {
+            let method = ["GET", "POST", "PUT", "BREW", "OPTIONS"][i % 5];
+            let path = format!("/r{round}/{i}/{}", "q".repeat(i));
+            let (status, _) = open.send(method, &path, "application/json", b"", None);
+            assert!(status == 404 || status == 405, "{method} {path}: {status}");
+        }
+        let (status, _) = open.send("BREW", "/v1/episodes", "application/json", b"", None);
+        assert_eq!(status, 405);
+        let text = open.metrics(None);
+        let routes = label_values(&text, "route");
+        let known = [
+            "/v1/episodes",
+            "/v1/episodes/{id}",
+            "/v1/episodes/{id}/step",
+            "/healthz",
+            "/metrics",
+            "/openapi.json",
+            "other",
+        ];
+        assert!(routes.iter().all(|r| known.contains(&r.as_str())), "{routes:?}");
+        let methods = label_values(&text, "method");
+        assert!(
+            methods
+                .iter()
+                .all(|m| ["GET", "HEAD", "POST", "DELETE", "other"].contains(&m.as_str())),
+            "{methods:?}"
+        );
+        counts.push(series(&text, "rememnav_http_requests_total"));
+    }
+    assert_eq!(counts[0], counts[1], "random requests grew the label set");
 }

@@ -27,6 +27,23 @@ impl Server {
         for (k, v) in env {
             command.env(k, v);
         }
+        Self::spawn(command)
+    }
+
+    /// Starts `rememnav serve` with `args` on a free port, allowed at most `max_fds` open file
+    /// descriptors (`ulimit -n`, through `sh`, which then becomes the service).
+    pub(crate) fn start_with_fd_limit(max_fds: u32, args: &[&str]) -> Self {
+        let mut command = Command::new("sh");
+        command
+            .arg("-c")
+            .arg(format!("ulimit -n {max_fds} && exec \"$0\" \"$@\""))
+            .arg(env!("CARGO_BIN_EXE_rememnav"))
+            .args(["-q", "serve", "--addr", "127.0.0.1:0"])
+            .args(args);
+        Self::spawn(command)
+    }
+
+    fn spawn(mut command: Command) -> Self {
         let mut child = command.stdout(Stdio::piped()).stderr(Stdio::inherit()).spawn().unwrap();
         let mut line = String::new();
         BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
@@ -34,6 +51,20 @@ impl Server {
             panic!("unexpected first line {line:?}");
         });
         Self { addr: addr.to_owned(), child }
+    }
+
+    /// A new connection to the service, with a read timeout of `read_timeout`.
+    pub(crate) fn connect(&self, read_timeout: Duration) -> TcpStream {
+        let stream = TcpStream::connect(&self.addr).unwrap();
+        stream.set_read_timeout(Some(read_timeout)).unwrap();
+        stream
+    }
+
+    /// The `/metrics` text (with `token`, when the service needs one).
+    pub(crate) fn metrics(&self, token: Option<&str>) -> String {
+        let (status, text) = self.raw("GET", "/metrics", b"", token);
+        assert_eq!(status, 200);
+        String::from_utf8(text).unwrap()
     }
 
     /// `method path` with a JSON body (or none) → status and body (JSON when it parses).
@@ -73,11 +104,24 @@ impl Server {
         body: &[u8],
         token: Option<&str>,
     ) -> (u16, Vec<u8>) {
+        let auth = token.map(|t| format!("authorization: Bearer {t}\r\n")).unwrap_or_default();
+        self.send_with_headers(method, path, content_type, body, &auth)
+    }
+
+    /// `method path` with a body of `content_type` and the extra header lines `headers` (each
+    /// ending in CRLF) → status and body bytes.
+    pub(crate) fn send_with_headers(
+        &self,
+        method: &str,
+        path: &str,
+        content_type: &str,
+        body: &[u8],
+        headers: &str,
+    ) -> (u16, Vec<u8>) {
         let mut stream = TcpStream::connect(&self.addr).unwrap();
         stream.set_read_timeout(Some(Duration::from_mins(1))).unwrap();
-        let auth = token.map(|t| format!("authorization: Bearer {t}\r\n")).unwrap_or_default();
         let head = format!(
-            "{method} {path} HTTP/1.1\r\nhost: {}\r\nconnection: close\r\ncontent-type: {content_type}\r\n{auth}content-length: {}\r\n\r\n",
+            "{method} {path} HTTP/1.1\r\nhost: {}\r\nconnection: close\r\ncontent-type: {content_type}\r\n{headers}content-length: {}\r\n\r\n",
             self.addr,
             body.len()
         );

@@ -340,17 +340,24 @@ async fn drive(
     let mut closing: Option<(Instant, CloseReason)> = None;
     let mut stopping = false;
     loop {
-        // While a request runs there is no timeout; look again after the shorter of the two, by
-        // when the request may have ended.
+        // The phase can change while this waits (bytes arrive, a request starts or ends), so
+        // it looks again after the shorter timeout at the latest: a deadline that started
+        // since is never later than that, and is then waited for exactly.
         let recheck = Instant::now() + limits.header_timeout.min(limits.idle_timeout);
         let (wake, reason) = match closing {
             Some(at) => at,
-            None => activity.deadline(&limits).unwrap_or((recheck, CloseReason::IdleTimeout)),
+            None => match activity.deadline(&limits) {
+                Some((deadline, reason)) => (deadline.min(recheck), reason),
+                None => (recheck, CloseReason::IdleTimeout),
+            },
         };
         tokio::select! {
             result = connection.as_mut() => {
                 if let Err(e) = result {
                     tracing::debug!("a connection ended with an error: {e}");
+                }
+                if let Some((_, reason)) = closing {
+                    metrics.connection_closed(reason);
                 }
                 return;
             }

@@ -277,3 +277,158 @@ pub fn image(
     };
     result.map_err(|e| text(&e))
 }
+
+/// CRC-32 (ISO-HDLC, as PNG chunks use).
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xffff_ffff_u32;
+    for &byte in bytes {
+        crc ^= u32::from(byte);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+        }
+    }
+    !crc
+}
+
+/// `png` (an encoded PNG) with its header's size replaced by `width × height`: an image bomb
+/// when the size is large, a few dozen bytes either way.
+fn resized_header(mut png: Vec<u8>, width: u32, height: u32) -> Vec<u8> {
+    // Signature (8), IHDR length (4) and type (4), then width and height; the chunk's CRC
+    // covers type and data (17 bytes) and follows them.
+    if png.len() >= 33 {
+        png[16..20].copy_from_slice(&width.to_be_bytes());
+        png[20..24].copy_from_slice(&height.to_be_bytes());
+        let crc = crc32(&png[12..29]);
+        png[29..33].copy_from_slice(&crc.to_be_bytes());
+    }
+    png
+}
+
+fn encoded(image: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
+    let mut out = Vec::new();
+    // Encoding a few pixels in memory does not fail; a seed left empty would only be weaker.
+    let _ = image.write_to(&mut std::io::Cursor::new(&mut out), format);
+    out
+}
+
+/// Valid inputs of [`image`] for a `STEP_CAMERA_PX` camera: every kind, every colour layout the
+/// decoder takes, and a PNG whose header declares 60000×60000 (an image bomb).
+pub fn image_seeds() -> Vec<(ImageKind, Vec<u8>)> {
+    let (w, h) = STEP_CAMERA_PX;
+    let rgb = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8 * 60, y as u8 * 80, 7]));
+    let png = encoded(rgb.clone().into(), image::ImageFormat::Png);
+    let rgba = image::DynamicImage::ImageRgb8(rgb.clone()).into_rgba8();
+    let grey = image::DynamicImage::ImageRgb8(rgb.clone()).into_luma8();
+    let rgb16 = image::DynamicImage::ImageRgb8(rgb.clone()).into_rgb16();
+    let mm = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(w, h, |x, y| {
+        image::Luma([(x * 1000 + y * 250) as u16])
+    });
+    let pixels = (w * h) as usize;
+    vec![
+        (ImageKind::Png, png.clone()),
+        (ImageKind::Png, encoded(rgba.into(), image::ImageFormat::Png)),
+        (ImageKind::Guessed, encoded(grey.into(), image::ImageFormat::Png)),
+        (ImageKind::Png, encoded(rgb16.into(), image::ImageFormat::Png)),
+        (ImageKind::Jpeg, encoded(rgb.clone().into(), image::ImageFormat::Jpeg)),
+        (ImageKind::Guessed, encoded(rgb.clone().into(), image::ImageFormat::Jpeg)),
+        (ImageKind::Raw, rgb.into_raw()),
+        (ImageKind::F32Depth, (0..pixels).flat_map(|i| (i as f32 * 0.5).to_le_bytes()).collect()),
+        (ImageKind::PngDepth, encoded(mm.into(), image::ImageFormat::Png)),
+        (ImageKind::Ids, (0..pixels).flat_map(|i| (i as u32 % 3).to_le_bytes()).collect()),
+        (ImageKind::Png, resized_header(png, 60_000, 60_000)),
+    ]
+}
+
+/// Valid step bodies for [`step`] (a `STEP_CAMERA_PX` camera): JSON with every encoding, a
+/// Habitat pose, data URLs, and a multipart body of raw parts; each with its content type when
+/// it is multipart.
+pub fn step_seeds() -> Vec<(Option<String>, Vec<u8>)> {
+    use base64::Engine;
+    let b64 = |bytes: &[u8]| base64::engine::general_purpose::STANDARD.encode(bytes);
+    let images = image_seeds();
+    let of = |kind: ImageKind| {
+        images.iter().find(|(k, _)| *k == kind).map(|(_, b)| b.clone()).unwrap_or_default()
+    };
+    let labels = [30, 90, 150, 210, 270, 330];
+    let json_body = |colour: (&str, &[u8]), depth: (&str, &[u8]), ids: bool, pose: Value| {
+        let views: Vec<Value> = labels
+            .iter()
+            .map(|label| {
+                let mut view = serde_json::json!({
+                    "label": label,
+                    "rgb": {"format": colour.0, "data": b64(colour.1)},
+                    "depth": {"encoding": depth.0, "data": b64(depth.1)},
+                });
+                if ids {
+                    view["semantics"] = Value::String(b64(&of(ImageKind::Ids)));
+                }
+                view
+            })
+            .collect();
+        serde_json::json!({"step": 0, "pose": pose, "views": views, "include_record": false})
+            .to_string()
+            .into_bytes()
+    };
+    let ours = serde_json::json!({"x": 1.5, "y": -2.0, "z": 0.0, "yaw_rad": 0.7});
+    let habitat = serde_json::json!({"frame": "habitat", "position": [1.0, 0.1, -2.0],
+                                     "rotation": [0.0, 0.382_683_4, 0.0, 0.923_879_5]});
+    let (png, jpeg, raw) = (of(ImageKind::Png), of(ImageKind::Jpeg), of(ImageKind::Raw));
+    let (f32_depth, png_depth) = (of(ImageKind::F32Depth), of(ImageKind::PngDepth));
+    let mut seeds = vec![
+        (None, json_body(("png", &png), ("f32le", &f32_depth), true, ours.clone())),
+        (None, json_body(("jpeg", &jpeg), ("png16_mm", &png_depth), false, habitat)),
+        (None, json_body(("raw", &raw), ("f32le", &f32_depth), true, ours.clone())),
+    ];
+    let data_url =
+        String::from_utf8(json_body(("png", &png), ("f32le", &f32_depth), false, ours.clone()))
+            .unwrap_or_default()
+            .replace("\"data\":\"iVBOR", "\"data\":\"data:image/png;base64,iVBOR");
+    seeds.push((None, data_url.into_bytes()));
+    // Multipart: the JSON in `request`, raw parts for every view.
+    let boundary = "fuzz-boundary-0b5e";
+    let mut parts: Vec<(String, Vec<u8>)> = Vec::new();
+    let views: Vec<Value> = labels
+        .iter()
+        .map(|label| {
+            parts.push((format!("rgb_{label}"), raw.clone()));
+            parts.push((format!("depth_{label}"), f32_depth.clone()));
+            parts.push((format!("ids_{label}"), of(ImageKind::Ids)));
+            serde_json::json!({
+                "label": label,
+                "rgb": {"format": "raw", "data": {"part": format!("rgb_{label}")}},
+                "depth": {"encoding": "f32le", "data": {"part": format!("depth_{label}")}},
+                "semantics": {"part": format!("ids_{label}")},
+            })
+        })
+        .collect();
+    let request = serde_json::json!({"pose": ours, "views": views}).to_string();
+    let mut body = Vec::new();
+    for (name, bytes) in std::iter::once(("request".to_owned(), request.into_bytes())).chain(parts)
+    {
+        body.extend_from_slice(
+            format!("--{boundary}\r\nContent-Disposition: form-data; name=\"{name}\"\r\n\r\n")
+                .as_bytes(),
+        );
+        body.extend_from_slice(&bytes);
+        body.extend_from_slice(b"\r\n");
+    }
+    body.extend_from_slice(format!("--{boundary}--\r\n").as_bytes());
+    seeds.push((Some(format!("multipart/form-data; boundary={boundary}")), body));
+    seeds
+}
+
+/// Valid `POST /v1/episodes` bodies.
+pub fn create_seeds() -> Vec<Vec<u8>> {
+    [
+        r#"{"target": "bed"}"#,
+        r#"{"target": " tv_monitor ", "episode_seed": 18446744073709551615, "record": false,
+            "name": "ep-7", "instance_categories": ["", "bed", "chair", "tv_monitor"]}"#,
+        r#"{"target": "chair", "config": {"max_steps": 60, "modules": {"memory_correction": false}},
+            "camera": {"width_px": 320, "height_px": 240, "hfov_rad": 1.2, "height_m": 0.88,
+                       "tilt_rad": -0.25}}"#,
+        r#"{"target": "sofa", "config": {"memory_capacity": 32}, "camera": {"width_px": 4096}}"#,
+    ]
+    .iter()
+    .map(|s| s.as_bytes().to_vec())
+    .collect()
+}
