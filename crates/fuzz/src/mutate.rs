@@ -171,7 +171,8 @@ impl Mutator {
                 let at = self.below(len);
                 let n = 1 + self.length((len - at - 1).min(4096));
                 let copy = data[at..at + n].to_vec();
-                let times = 1 + self.length(if self.below(8) == 0 { 1024 } else { 4 });
+                let most = if self.below(8) == 0 { 1024 } else { 4 };
+                let times = 1 + self.length(most);
                 let to = self.below(len + 1);
                 let repeated: Vec<u8> = copy.iter().copied().cycle().take(n.saturating_mul(times).min(max_len)).collect();
                 data.splice(to..to, repeated);
