@@ -1,6 +1,6 @@
 //! Running targets: [`fuzz`] (many generated cases), [`replay`] (kept inputs), [`run_one`].
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -36,14 +36,21 @@ pub struct Report {
 
 thread_local! {
     static LAST_PANIC: RefCell<Option<String>> = const { RefCell::new(None) };
+    static CAPTURING: Cell<bool> = const { Cell::new(false) };
 }
 
-/// Replaces the panic hook, once, with one that records the message for [`run_one`] instead
-/// of printing it (a fuzz run panics on purpose, often).
+/// Installs, once, a panic hook that records the message for [`run_one`] instead of printing it
+/// while a target runs on this thread (a fuzz run panics on purpose, often); every other panic
+/// goes to the hook that was there before.
 fn quiet_panics() {
     static HOOK: Once = Once::new();
     HOOK.call_once(|| {
-        std::panic::set_hook(Box::new(|info| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !CAPTURING.with(Cell::get) {
+                previous(info);
+                return;
+            }
             let message = info
                 .payload()
                 .downcast_ref::<&str>()
@@ -60,7 +67,10 @@ fn quiet_panics() {
 /// Runs `target` on `data`: `Err` for a broken property or a panic (with its message).
 pub fn run_one(target: &Target, data: &[u8]) -> Result<(), String> {
     quiet_panics();
-    match catch_unwind(AssertUnwindSafe(|| (target.run)(data))) {
+    CAPTURING.with(|c| c.set(true));
+    let outcome = catch_unwind(AssertUnwindSafe(|| (target.run)(data)));
+    CAPTURING.with(|c| c.set(false));
+    match outcome {
         Ok(result) => result,
         Err(_) => Err(LAST_PANIC
             .with(|p| p.borrow_mut().take())
