@@ -20,14 +20,16 @@ pub(crate) fn file_name_for_id(id: &str, extension: &str) -> String {
         stem.replace_range(..1, "_");
     }
     if stem.is_empty() || stem != id {
-        stem.push_str(&format!("-{:016x}", fnv1a(id.as_bytes())));
+        return format!("{stem}-{:016x}.{extension}", fnv1a(id.as_bytes()));
     }
     format!("{stem}.{extension}")
 }
 
 /// FNV-1a, 64-bit: a stable hash (the same on every platform and build).
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 #[cfg(test)]
@@ -42,7 +44,10 @@ mod tests {
         for id in ["../x", "a/b", "/etc/passwd", "C:\\x", "", ".", "..", ".hidden", "é", "a\0b"] {
             let name = file_name_for_id(id, "png");
             assert!(!name.contains(['/', '\\', '\0']) && !name.starts_with('.'), "{id:?} → {name}");
-            assert!(name.ends_with(".png") && name.len() > 4 + 16, "{id:?} → {name}");
+            assert!(
+                name.to_ascii_lowercase().ends_with(".png") && name.len() > 4 + 16,
+                "{id:?} → {name}"
+            );
         }
         assert_ne!(file_name_for_id("a/b", "png"), file_name_for_id("a_b", "png"));
         assert_ne!(file_name_for_id("a/b", "png"), file_name_for_id("a\\b", "png"));

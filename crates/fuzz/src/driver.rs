@@ -57,14 +57,19 @@ fn quiet_panics() {
                 .map(|s| (*s).to_owned())
                 .or_else(|| info.payload().downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "(no message)".into());
-            let location =
-                info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+            let location = info
+                .location()
+                .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                .unwrap_or_default();
             LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("panic: {message}{location}")));
         }));
     });
 }
 
-/// Runs `target` on `data`: `Err` for a broken property or a panic (with its message).
+/// Runs `target` on `data`.
+///
+/// # Errors
+/// The broken property, or `panic: <message> at <location>` when the target panicked.
 pub fn run_one(target: &Target, data: &[u8]) -> Result<(), String> {
     quiet_panics();
     CAPTURING.with(|c| c.set(true));
@@ -101,7 +106,7 @@ pub fn fuzz(
     // Every seed runs once first, as it is.
     let mut pending = seeds.clone().into_iter();
     while report.cases < cases {
-        if report.cases % 64 == 0 && start.elapsed() > max_time {
+        if report.cases.is_multiple_of(64) && start.elapsed() > max_time {
             report.timed_out = true;
             break;
         }
@@ -155,7 +160,9 @@ fn save(dir: &Path, target: &str, input: &[u8]) -> std::io::Result<PathBuf> {
 
 /// FNV-1a, 64-bit.
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 #[cfg(test)]

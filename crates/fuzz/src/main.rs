@@ -33,7 +33,8 @@ fn parse() -> Result<Option<Options>, String> {
     };
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
-        let mut value = |flag: &str| args.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"));
+        let mut value =
+            |flag: &str| args.next().ok_or_else(|| format!("{flag} needs a value\n{USAGE}"));
         match arg.as_str() {
             "--list" => {
                 for t in rememnav_fuzz::all() {
@@ -53,7 +54,9 @@ fn parse() -> Result<Option<Options>, String> {
             "--max-secs" => {
                 let v: f64 = number(&value("--max-secs")?, "--max-secs")?;
                 if !(v.is_finite() && v > 0.0 && v < 1e7) {
-                    return Err(format!("--max-secs expects a positive number of seconds, got {v}"));
+                    return Err(format!(
+                        "--max-secs expects a positive number of seconds, got {v}"
+                    ));
                 }
                 options.max_secs = v;
             }
@@ -84,14 +87,15 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let queue = Mutex::new(options.targets.iter().copied().collect::<Vec<_>>().into_iter());
+    let queue = Mutex::new(options.targets.clone().into_iter());
     let reports = Mutex::new(Vec::<Report>::new());
     println!("{:<24} {:>10} {:>9} {:>9} {:>11}", "target", "cases", "failures", "secs", "cases/s");
     std::thread::scope(|scope| {
         for _ in 0..options.threads.min(options.targets.len()) {
             scope.spawn(|| {
                 loop {
-                    let next = queue.lock().unwrap_or_else(std::sync::PoisonError::into_inner).next();
+                    let next =
+                        queue.lock().unwrap_or_else(std::sync::PoisonError::into_inner).next();
                     let Some(target) = next else { break };
                     let report = fuzz(
                         target,
@@ -120,8 +124,14 @@ fn main() -> ExitCode {
     let failed: Vec<&Report> = reports.iter().filter(|r| r.failures > 0).collect();
     for report in &failed {
         for failure in report.first_failures.iter().take(3) {
-            let shown = String::from_utf8_lossy(&failure.input[..failure.input.len().min(200)]).into_owned();
-            println!("{}: {}\n  input ({} bytes): {shown:?}", report.target, failure.message, failure.input.len());
+            let shown = String::from_utf8_lossy(&failure.input[..failure.input.len().min(200)])
+                .into_owned();
+            println!(
+                "{}: {}\n  input ({} bytes): {shown:?}",
+                report.target,
+                failure.message,
+                failure.input.len()
+            );
         }
     }
     println!(

@@ -65,7 +65,7 @@ const INTEGERS: &[u64] = &[
     u64::MAX,
 ];
 
-/// A seeded source of fuzz inputs (SplitMix64: small, fast and the same on every platform).
+/// A seeded source of fuzz inputs (`SplitMix64`: small, fast and the same on every platform).
 #[derive(Debug, Clone)]
 pub struct Mutator {
     state: u64,
@@ -135,9 +135,11 @@ impl Mutator {
             2 if len > 0 => {
                 let value = INTEGERS[self.below(INTEGERS.len())];
                 let width = [1usize, 2, 4, 8][self.below(4)];
-                let bytes = if self.below(2) == 0 { value.to_le_bytes() } else { value.to_be_bytes() };
+                let bytes =
+                    if self.below(2) == 0 { value.to_le_bytes() } else { value.to_be_bytes() };
                 let at = self.below(len);
-                let src = if bytes[0] == 0 && width < 8 { &bytes[8 - width..] } else { &bytes[..width] };
+                let src =
+                    if bytes[0] == 0 && width < 8 { &bytes[8 - width..] } else { &bytes[..width] };
                 for (k, b) in src.iter().enumerate() {
                     if let Some(slot) = data.get_mut(at + k) {
                         *slot = *b;
@@ -174,7 +176,12 @@ impl Mutator {
                 let most = if self.below(8) == 0 { 1024 } else { 4 };
                 let times = 1 + self.length(most);
                 let to = self.below(len + 1);
-                let repeated: Vec<u8> = copy.iter().copied().cycle().take(n.saturating_mul(times).min(max_len)).collect();
+                let repeated: Vec<u8> = copy
+                    .iter()
+                    .copied()
+                    .cycle()
+                    .take(n.saturating_mul(times).min(max_len))
+                    .collect();
                 data.splice(to..to, repeated);
             }
             // Truncate.

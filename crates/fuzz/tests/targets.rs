@@ -10,7 +10,9 @@ fn kept_crashes_stay_fixed() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("regressions");
     let mut failures = Vec::new();
     for target in rememnav_fuzz::all() {
-        for (path, message) in rememnav_fuzz::replay(target, &root.join(target.name)).expect("readable regressions") {
+        for (path, message) in
+            rememnav_fuzz::replay(target, &root.join(target.name)).expect("readable regressions")
+        {
             failures.push(format!("{}: {message}", path.display()));
         }
     }
@@ -26,7 +28,8 @@ fn kept_crashes_stay_fixed() {
 
 #[test]
 fn every_target_survives_a_short_run() {
-    let scale: f64 = std::env::var("REMEMNAV_FUZZ_SCALE").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
+    let scale: f64 =
+        std::env::var("REMEMNAV_FUZZ_SCALE").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
     let mut failed = Vec::new();
     for target in rememnav_fuzz::all() {
         let cases = ((target.test_cases as f64 * scale).ceil() as u64).max(1);

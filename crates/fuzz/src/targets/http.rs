@@ -12,10 +12,18 @@ pub const TARGETS: &[Target] = &[Target {
     about: "Retry-After values (delay-seconds, fractions, HTTP-dates): never a panic, never past the cap",
     run: retry_after,
     seeds: || {
-        ["120", "0", " 1.5 ", "Sun, 06 Nov 1994 08:49:37 GMT", "Fri, 31 Dec 9999 23:59:59 GMT", "1e300", "-0"]
-            .iter()
-            .map(|s| s.as_bytes().to_vec())
-            .collect()
+        [
+            "120",
+            "0",
+            " 1.5 ",
+            "Sun, 06 Nov 1994 08:49:37 GMT",
+            "Fri, 31 Dec 9999 23:59:59 GMT",
+            "1e300",
+            "-0",
+        ]
+        .iter()
+        .map(|s| s.as_bytes().to_vec())
+        .collect()
     },
     max_len: 64,
     test_cases: 20_000,
