@@ -19,7 +19,11 @@ fn kept_crashes_stay_fixed() {
     // A directory under regressions/ must name a target, or its inputs would never run.
     for entry in std::fs::read_dir(&root).expect("regressions/ exists") {
         let name = entry.expect("entry").file_name().to_string_lossy().into_owned();
-        if !name.starts_with('.') && !name.ends_with(".md") {
+        if !name.starts_with('.')
+            && !std::path::Path::new(&name)
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("md"))
+        {
             assert!(rememnav_fuzz::find(&name).is_some(), "regressions/{name} names no target");
         }
     }
@@ -33,7 +37,7 @@ fn every_target_survives_a_short_run() {
     let mut failed = Vec::new();
     for target in rememnav_fuzz::all() {
         let cases = ((target.test_cases as f64 * scale).ceil() as u64).max(1);
-        let report = rememnav_fuzz::fuzz(target, cases, 0x7e57, Duration::from_secs(120), None);
+        let report = rememnav_fuzz::fuzz(target, cases, 0x7e57, Duration::from_mins(2), None);
         for failure in &report.first_failures {
             failed.push(format!(
                 "{}: {} (input {:?})",
