@@ -192,7 +192,7 @@ mod tests {
         assert_eq!(run_one(&PICKY, b"a!"), Err("a bang".into()));
         let panic = run_one(&PICKY, b"a?").unwrap_err();
         assert!(panic.starts_with("panic: a question at "), "{panic}");
-        let report = fuzz(&PICKY, 20_000, 1, Duration::from_secs(60), None);
+        let report = fuzz(&PICKY, 20_000, 1, Duration::from_mins(1), None);
         assert_eq!(report.cases, 20_000);
         assert!(report.failures > 0 && !report.first_failures.is_empty());
     }
