@@ -1,6 +1,6 @@
 //! Running targets: [`fuzz`] (many generated cases), [`replay`] (kept inputs), [`run_one`].
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -36,31 +36,46 @@ pub struct Report {
 
 thread_local! {
     static LAST_PANIC: RefCell<Option<String>> = const { RefCell::new(None) };
+    static CAPTURING: Cell<bool> = const { Cell::new(false) };
 }
 
-/// Replaces the panic hook, once, with one that records the message for [`run_one`] instead
-/// of printing it (a fuzz run panics on purpose, often).
+/// Installs, once, a panic hook that records the message for [`run_one`] instead of printing it
+/// while a target runs on this thread (a fuzz run panics on purpose, often); every other panic
+/// goes to the hook that was there before.
 fn quiet_panics() {
     static HOOK: Once = Once::new();
     HOOK.call_once(|| {
-        std::panic::set_hook(Box::new(|info| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !CAPTURING.with(Cell::get) {
+                previous(info);
+                return;
+            }
             let message = info
                 .payload()
                 .downcast_ref::<&str>()
                 .map(|s| (*s).to_owned())
                 .or_else(|| info.payload().downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "(no message)".into());
-            let location =
-                info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+            let location = info
+                .location()
+                .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                .unwrap_or_default();
             LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("panic: {message}{location}")));
         }));
     });
 }
 
-/// Runs `target` on `data`: `Err` for a broken property or a panic (with its message).
+/// Runs `target` on `data`.
+///
+/// # Errors
+/// The broken property, or `panic: <message> at <location>` when the target panicked.
 pub fn run_one(target: &Target, data: &[u8]) -> Result<(), String> {
     quiet_panics();
-    match catch_unwind(AssertUnwindSafe(|| (target.run)(data))) {
+    CAPTURING.with(|c| c.set(true));
+    let outcome = catch_unwind(AssertUnwindSafe(|| (target.run)(data)));
+    CAPTURING.with(|c| c.set(false));
+    match outcome {
         Ok(result) => result,
         Err(_) => Err(LAST_PANIC
             .with(|p| p.borrow_mut().take())
@@ -91,7 +106,7 @@ pub fn fuzz(
     // Every seed runs once first, as it is.
     let mut pending = seeds.clone().into_iter();
     while report.cases < cases {
-        if report.cases % 64 == 0 && start.elapsed() > max_time {
+        if report.cases.is_multiple_of(64) && start.elapsed() > max_time {
             report.timed_out = true;
             break;
         }
@@ -145,7 +160,9 @@ fn save(dir: &Path, target: &str, input: &[u8]) -> std::io::Result<PathBuf> {
 
 /// FNV-1a, 64-bit.
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 #[cfg(test)]
@@ -175,7 +192,7 @@ mod tests {
         assert_eq!(run_one(&PICKY, b"a!"), Err("a bang".into()));
         let panic = run_one(&PICKY, b"a?").unwrap_err();
         assert!(panic.starts_with("panic: a question at "), "{panic}");
-        let report = fuzz(&PICKY, 20_000, 1, Duration::from_secs(60), None);
+        let report = fuzz(&PICKY, 20_000, 1, Duration::from_mins(1), None);
         assert_eq!(report.cases, 20_000);
         assert!(report.failures > 0 && !report.first_failures.is_empty());
     }
