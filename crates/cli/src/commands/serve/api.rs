@@ -839,3 +839,63 @@ pub(super) struct StepReply {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub record: Option<Value>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_views_decoding_memory_is_reckoned_from_lengths_and_the_camera() {
+        // Six 4×3 views: 12 pixels × (3 + 4) bytes each, and 4 more with instance ids.
+        assert_eq!(decoded_view_bytes(4, 3, false), 6 * 12 * 7);
+        assert_eq!(decoded_view_bytes(4, 3, true), 6 * 12 * 11);
+        let lifted = super::super::lift::lift(b"{}");
+        let parts = Parts::of(&[], None, &lifted);
+        // PNG colour as 8 base64 characters (6 bytes), float32 depth as 64 (48 bytes = 12 × 4).
+        let depth = "A".repeat(64);
+        let text = format!(
+            r#"{{"label": 30, "rgb": {{"format": "png", "data": "AAAAAAAA"}},
+                "depth": {{"encoding": "f32le", "data": "{depth}"}}}}"#
+        );
+        let spec: ViewSpec<'_> = serde_json::from_str(&text).unwrap();
+        let cost = view_cost(0, &spec, (4, 3), &parts).unwrap();
+        // Scratch: the two base64 outputs (6 + 48) and the PNG decoder's worst case (12 × 11).
+        assert_eq!(cost.scratch, 6 + 48 + 12 * 11);
+        assert_eq!(cost.kept, 12 * 3 + 12 * 4);
+        // Raw colour must be exactly 12 × 3 bytes, named before anything is decoded.
+        let text = format!(
+            r#"{{"label": 30, "rgb": {{"format": "raw", "data": "AAAAAAAA"}},
+                "depth": {{"encoding": "f32le", "data": "{depth}"}}}}"#
+        );
+        let spec: ViewSpec<'_> = serde_json::from_str(&text).unwrap();
+        let err = view_cost(2, &spec, (4, 3), &parts).unwrap_err();
+        assert_eq!(err.field.as_deref(), Some("views[2].rgb.data"));
+        assert!(
+            err.message.contains("6 bytes of raw RGB; a 4×3 camera needs 36"),
+            "{}",
+            err.message
+        );
+    }
+
+    #[test]
+    fn out_of_range_numbers_name_their_field() {
+        assert_eq!(bounded("pose.x", 3.5, MAX_COORDINATE_M, "m").unwrap(), 3.5);
+        for value in [f64::NAN, f64::INFINITY, 1.000_001e6, -2e6] {
+            let err = bounded("pose.x", value, MAX_COORDINATE_M, "m").unwrap_err();
+            assert_eq!(err.field.as_deref(), Some("pose.x"), "{value}");
+        }
+        let pose: PoseSpec = serde_json::from_str(
+            r#"{"frame": "habitat", "position": [0, 0, 0], "rotation": [0, 2e6, 0, 1]}"#,
+        )
+        .unwrap();
+        assert_eq!(pose.pose().unwrap_err().field.as_deref(), Some("pose.rotation[1]"));
+        // A quarter turn about +Y in Habitat's frame is a yaw of π/2 in ours.
+        let half = std::f64::consts::FRAC_1_SQRT_2;
+        let pose: PoseSpec = serde_json::from_str(&format!(
+            r#"{{"frame": "habitat", "position": [1, 0, 2], "rotation": [0, {half}, 0, {half}]}}"#
+        ))
+        .unwrap();
+        let yaw = pose.pose().unwrap().yaw_rad;
+        assert!((yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{yaw}");
+    }
+}
