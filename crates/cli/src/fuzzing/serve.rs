@@ -2,6 +2,7 @@
 //! service runs them.
 
 pub use crate::commands::serve_fuzzing::{
-    ImageKind, MAX_PART_NAME_BYTES, STEP_CAMERA_PX, STEP_CATEGORIES, StepSummary, create,
-    create_seeds, image, image_seeds, lift_then_parse, multipart, plain_parse, step, step_seeds,
+    ImageKind, MAX_PART_NAME_BYTES, NamedRanges, STEP_CAMERA_PX, STEP_CATEGORIES, StepSummary,
+    create, create_seeds, image, image_seeds, lift_then_parse, multipart, plain_parse, step,
+    step_seeds,
 };

@@ -26,17 +26,17 @@ fn text(error: &ApiError) -> String {
     )
 }
 
-/// The parts of a multipart body of `content_type`: names and content ranges, in body order.
+/// Part names and the ranges of the body that hold their contents.
+pub type NamedRanges = Vec<(String, Range<usize>)>;
+
+/// The boundary and the parts of a multipart body of `content_type`, in body order.
 ///
 /// # Errors
 /// The service's error, as text.
-pub fn multipart(
-    body: &[u8],
-    content_type: &str,
-) -> Result<(String, Vec<(String, Range<usize>)>), String> {
+pub fn multipart(body: &[u8], content_type: &str) -> Result<(String, NamedRanges), String> {
     let boundary = body::boundary(content_type).map_err(|e| text(&e))?;
     let form = body::parse_form(body, &boundary).map_err(|e| text(&e))?;
-    let mut parts: Vec<(String, Range<usize>)> = form.parts.into_iter().collect();
+    let mut parts: NamedRanges = form.parts.into_iter().collect();
     parts.sort_by_key(|(_, range)| range.start);
     Ok((boundary, parts))
 }
@@ -304,7 +304,7 @@ fn resized_header(mut png: Vec<u8>, width: u32, height: u32) -> Vec<u8> {
     png
 }
 
-fn encoded(image: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
+fn encoded(image: &image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
     let mut out = Vec::new();
     // Encoding a few pixels in memory does not fail; a seed left empty would only be weaker.
     let _ = image.write_to(&mut std::io::Cursor::new(&mut out), format);
@@ -316,7 +316,7 @@ fn encoded(image: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
 pub fn image_seeds() -> Vec<(ImageKind, Vec<u8>)> {
     let (w, h) = STEP_CAMERA_PX;
     let rgb = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8 * 60, y as u8 * 80, 7]));
-    let png = encoded(rgb.clone().into(), image::ImageFormat::Png);
+    let png = encoded(&rgb.clone().into(), image::ImageFormat::Png);
     let rgba = image::DynamicImage::ImageRgb8(rgb.clone()).into_rgba8();
     let grey = image::DynamicImage::ImageRgb8(rgb.clone()).into_luma8();
     let rgb16 = image::DynamicImage::ImageRgb8(rgb.clone()).into_rgb16();
@@ -326,14 +326,14 @@ pub fn image_seeds() -> Vec<(ImageKind, Vec<u8>)> {
     let pixels = (w * h) as usize;
     vec![
         (ImageKind::Png, png.clone()),
-        (ImageKind::Png, encoded(rgba.into(), image::ImageFormat::Png)),
-        (ImageKind::Guessed, encoded(grey.into(), image::ImageFormat::Png)),
-        (ImageKind::Png, encoded(rgb16.into(), image::ImageFormat::Png)),
-        (ImageKind::Jpeg, encoded(rgb.clone().into(), image::ImageFormat::Jpeg)),
-        (ImageKind::Guessed, encoded(rgb.clone().into(), image::ImageFormat::Jpeg)),
+        (ImageKind::Png, encoded(&rgba.into(), image::ImageFormat::Png)),
+        (ImageKind::Guessed, encoded(&grey.into(), image::ImageFormat::Png)),
+        (ImageKind::Png, encoded(&rgb16.into(), image::ImageFormat::Png)),
+        (ImageKind::Jpeg, encoded(&rgb.clone().into(), image::ImageFormat::Jpeg)),
+        (ImageKind::Guessed, encoded(&rgb.clone().into(), image::ImageFormat::Jpeg)),
         (ImageKind::Raw, rgb.into_raw()),
         (ImageKind::F32Depth, (0..pixels).flat_map(|i| (i as f32 * 0.5).to_le_bytes()).collect()),
-        (ImageKind::PngDepth, encoded(mm.into(), image::ImageFormat::Png)),
+        (ImageKind::PngDepth, encoded(&mm.into(), image::ImageFormat::Png)),
         (ImageKind::Ids, (0..pixels).flat_map(|i| (i as u32 % 3).to_le_bytes()).collect()),
         (ImageKind::Png, resized_header(png, 60_000, 60_000)),
     ]

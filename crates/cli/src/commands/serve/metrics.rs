@@ -223,6 +223,7 @@ fn gauge_value(n: usize) -> i64 {
 
 impl Metrics {
     /// Every metric registered, none observed yet.
+    #[allow(clippy::too_many_lines, reason = "one registration per metric, in exposition order")]
     pub(super) fn new() -> Self {
         let mut registry = Registry::default();
         let requests = Family::default();

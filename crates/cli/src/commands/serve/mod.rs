@@ -151,71 +151,84 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         .thread_name("rememnav-serve")
         .build()
         .context("starting the service's runtime")?;
-    let idle = Duration::from_secs(args.idle_timeout_s);
-    let deadline = runtime.block_on(async move {
-        let listener = tokio::net::TcpListener::bind(args.addr)
-            .await
-            .with_context(|| format!("binding {}", args.addr))?;
-        let addr = listener.local_addr().context("reading the bound address")?;
-        // Scripts and tests read this line to find a port picked with `--addr …:0`.
-        print_stdout(&format!("listening on http://{addr}\n"))?;
-        if !quiet && !addr.ip().is_loopback() && service.token.is_none() {
-            tracing::warn!("{addr} is not loopback and no --token-env is set: anyone who can reach it drives the agent");
-        }
-        let expiry = tokio::spawn({
-            let service = Arc::clone(&service);
-            async move {
-                let period = (idle / 4).clamp(Duration::from_millis(250), Duration::from_secs(30));
-                loop {
-                    tokio::time::sleep(period).await;
-                    let n = service.registry.expire(idle);
-                    if n > 0 {
-                        service.metrics.expired(n);
-                    }
-                }
-            }
-        });
-        let router = routes::router(Arc::clone(&service));
-        let stopping = Arc::new(std::sync::Mutex::new(None));
-        let signal = {
-            let stopping = Arc::clone(&stopping);
-            async move {
-                shutdown_signal().await;
-                *stopping.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
-                    Some(tokio::time::Instant::now());
-                tracing::info!(
-                    "stopping: requests in progress have {} s to finish",
-                    shutdown_deadline.as_secs()
-                );
-            }
-        };
-        let metrics = Arc::clone(&service.metrics);
-        let dropped =
-            conn::serve(listener, router, limits, metrics, open, signal, shutdown_deadline).await;
-        expiry.abort();
-        let began = stopping
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .unwrap_or_else(tokio::time::Instant::now);
-        let deadline = began + shutdown_deadline;
-        // A step whose connection was dropped still runs on its blocking thread, holding its
-        // episode; it may finish (and its recording be finished) until the deadline.
-        let steps_done =
-            tokio::time::timeout_at(deadline, service.steps_in_flight.wait_idle()).await.is_ok();
-        let unfinished = service.registry.drain("shutdown");
-        if dropped > 0 || !steps_done || unfinished > 0 {
-            tracing::warn!(
-                "the shutdown deadline passed: {dropped} connections dropped, {unfinished} \
-                 recordings left unfinished (their steps still ran)"
-            );
-        }
-        tracing::info!("stopped");
-        anyhow::Ok(deadline)
-    })?;
+    let deadline = runtime.block_on(serve(args, service, limits, shutdown_deadline, quiet))?;
     // Blocking threads still running a step are not waited for past the deadline.
     let left = deadline.saturating_duration_since(tokio::time::Instant::now());
     runtime.shutdown_timeout(left);
     Ok(())
+}
+
+/// Binds `--addr`, serves until SIGTERM or Ctrl-C, then shuts down as `--shutdown-timeout-s`
+/// says; returns the shutdown deadline.
+async fn serve(
+    args: &ServeArgs,
+    service: Arc<routes::Service>,
+    limits: conn::ConnLimits,
+    shutdown_deadline: Duration,
+    quiet: bool,
+) -> anyhow::Result<tokio::time::Instant> {
+    let idle = Duration::from_secs(args.idle_timeout_s);
+    let open = Arc::clone(&service.open_connections);
+    let listener = tokio::net::TcpListener::bind(args.addr)
+        .await
+        .with_context(|| format!("binding {}", args.addr))?;
+    let addr = listener.local_addr().context("reading the bound address")?;
+    // Scripts and tests read this line to find a port picked with `--addr …:0`.
+    print_stdout(&format!("listening on http://{addr}\n"))?;
+    if !quiet && !addr.ip().is_loopback() && service.token.is_none() {
+        tracing::warn!(
+            "{addr} is not loopback and no --token-env is set: anyone who can reach it drives the agent"
+        );
+    }
+    let expiry = tokio::spawn({
+        let service = Arc::clone(&service);
+        async move {
+            let period = (idle / 4).clamp(Duration::from_millis(250), Duration::from_secs(30));
+            loop {
+                tokio::time::sleep(period).await;
+                let n = service.registry.expire(idle);
+                if n > 0 {
+                    service.metrics.expired(n);
+                }
+            }
+        }
+    });
+    let router = routes::router(Arc::clone(&service));
+    let stopping = Arc::new(std::sync::Mutex::new(None));
+    let signal = {
+        let stopping = Arc::clone(&stopping);
+        async move {
+            shutdown_signal().await;
+            *stopping.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
+                Some(tokio::time::Instant::now());
+            tracing::info!(
+                "stopping: requests in progress have {} s to finish",
+                shutdown_deadline.as_secs()
+            );
+        }
+    };
+    let metrics = Arc::clone(&service.metrics);
+    let dropped =
+        conn::serve(listener, router, limits, metrics, open, signal, shutdown_deadline).await;
+    expiry.abort();
+    let began = stopping
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .unwrap_or_else(tokio::time::Instant::now);
+    let deadline = began + shutdown_deadline;
+    // A step whose connection was dropped still runs on its blocking thread, holding its
+    // episode; it may finish (and its recording be finished) until the deadline.
+    let steps_done =
+        tokio::time::timeout_at(deadline, service.steps_in_flight.wait_idle()).await.is_ok();
+    let unfinished = service.registry.drain("shutdown");
+    if dropped > 0 || !steps_done || unfinished > 0 {
+        tracing::warn!(
+            "the shutdown deadline passed: {dropped} connections dropped, {unfinished} \
+             recordings left unfinished (their steps still ran)"
+        );
+    }
+    tracing::info!("stopped");
+    anyhow::Ok(deadline)
 }
 
 /// Resolves on SIGTERM or Ctrl-C (SIGINT).
