@@ -73,6 +73,17 @@ pub enum BackendError {
         /// What the call cost before it failed (requests, retries), when the backend counts it.
         usage: Option<QueryUsage>,
     },
+    /// A run's budget ([`crate::http::RequestGate`]: `--max-requests`, `--max-usd`) refused the
+    /// request before it was sent. Not a model failure: the episode is cut short, not scored.
+    #[error("{query} request refused: {message}")]
+    Budget {
+        /// The query.
+        query: QueryKind,
+        /// Which cap is reached.
+        message: String,
+        /// What the call cost before the refusal.
+        usage: Option<QueryUsage>,
+    },
     /// The request cannot be served by this backend (e.g. an oracle without a privileged
     /// channel).
     #[error("{query} request cannot be served: {message}")]
@@ -90,6 +101,7 @@ impl BackendError {
         match self {
             Self::Unusable { query, .. }
             | Self::Transport { query, .. }
+            | Self::Budget { query, .. }
             | Self::Unsupported { query, .. } => *query,
         }
     }
@@ -97,7 +109,9 @@ impl BackendError {
     /// What the call cost before it failed, when the backend counts it.
     pub fn usage(&self) -> Option<QueryUsage> {
         match self {
-            Self::Unusable { usage, .. } | Self::Transport { usage, .. } => *usage,
+            Self::Unusable { usage, .. }
+            | Self::Transport { usage, .. }
+            | Self::Budget { usage, .. } => *usage,
             Self::Unsupported { .. } => None,
         }
     }

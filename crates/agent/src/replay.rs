@@ -244,6 +244,10 @@ fn error_outcome(error: &BackendError) -> Outcome {
         BackendError::Unsupported { message, .. } => {
             Outcome::Transport { transient: false, message: message.clone(), usage: None }
         }
+        // A refused request never reached the server; its replay is a transient failure.
+        BackendError::Budget { message, usage, .. } => {
+            Outcome::Transport { transient: true, message: message.clone(), usage: *usage }
+        }
     }
 }
 

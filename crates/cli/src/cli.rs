@@ -264,13 +264,15 @@ pub(crate) struct EvalArgs {
     /// `rememnav eval merge` combines the shards' run directories into the unsharded result.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Stop starting episodes once this invocation's episodes made N model-server requests (VLM
-    /// and tagging, retries and re-asks included); episodes in flight finish, and the run
-    /// resumes later with the same --out.
+    /// Send at most N model-server requests in this invocation (VLM and tagging, retries and
+    /// re-asks included): a hard cap checked before every request. Episodes cut short by it are
+    /// not scored (their lines say `"stop_reason": "budget"`) and run again when the run
+    /// resumes with the same --out.
     #[arg(long, value_name = "N")]
     pub max_requests: Option<u64>,
-    /// Stop starting episodes once this invocation's estimated model cost reaches X US dollars
-    /// (needs a price for the model, see --prices); the run resumes later with the same --out.
+    /// Send no model request once this invocation's estimated cost reaches X US dollars (needs
+    /// a price for the model, see --prices); only requests already in flight can add to it.
+    /// Cut episodes are not scored and run again when the run resumes with the same --out.
     #[arg(long, value_name = "X")]
     pub max_usd: Option<f64>,
     /// Price table (TOML: `date`, `[models."name"] input = …, output = …` in USD per million
@@ -297,6 +299,12 @@ pub(crate) struct EvalArgs {
     /// naming what differs) or `live` (ask the live backend) [default: fail].
     #[arg(long, value_enum, value_name = "MODE", requires = "replay")]
     pub replay_missing: Option<ReplayMissingChoice>,
+    /// Sync every result line to disk as it is written (`fsync`), and the run directory after
+    /// each `summary.json`/`config.json` rename: results survive a power loss or kernel crash,
+    /// not only a crash of the process [default: each line is handed to the operating system
+    /// in one write].
+    #[arg(long)]
+    pub fsync: bool,
     /// Print only the summary JSON on stdout (no table).
     #[arg(long)]
     pub json: bool,

@@ -312,3 +312,228 @@ fn merged_shards_equal_the_unsharded_run() {
     let e = err(merge(&merged, &[&s1, &s2]));
     assert!(e.contains("not empty"), "{e}");
 }
+
+/// An episode file of the first `n` built-in episodes with the given ids.
+fn episode_file(dir: &Path, ids: &[&str]) -> std::path::PathBuf {
+    let path = dir.join("episodes.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .args(["episodes", "generate", "--scenes", "builtin", "--per-scene", "1", "--out"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut set = read_json(&path);
+    let episodes = set["episodes"].as_array_mut().unwrap();
+    episodes.truncate(ids.len());
+    for (e, id) in episodes.iter_mut().zip(ids) {
+        e["episode_id"] = Value::from(*id);
+    }
+    std::fs::write(&path, serde_json::to_vec(&set).unwrap()).unwrap();
+    path
+}
+
+/// Every path under `dir`, relative to it, sorted.
+fn tree(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap().flatten() {
+            let path = entry.path();
+            out.push(path.strip_prefix(dir).unwrap().display().to_string());
+            if path.is_dir() {
+                stack.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn path_like_episode_ids_write_nothing_outside_the_run_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let parent = dir.path().join("parent");
+    std::fs::create_dir(&parent).unwrap();
+    let ids = ["../escape", "a/b", "/abs", "..\\win"];
+    let episodes = episode_file(dir.path(), &ids);
+    let out = parent.join("run");
+    let o = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .arg("eval")
+        .args([
+            "--resolution",
+            "96x72",
+            "--max-steps",
+            "3",
+            "--quiet",
+            "--json",
+            "--record",
+            "--maps",
+        ])
+        .args(["--episodes", episodes.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        // Relative to the working directory too: `../escape` must not land next to it.
+        .current_dir(&parent)
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    ok(&o);
+    // The parent holds the run directory only; the temporary root the episode file and it.
+    assert_eq!(
+        tree(&parent).iter().filter(|p| !p.starts_with("run")).count(),
+        0,
+        "{:?}",
+        tree(&parent)
+    );
+    let mut root: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    root.sort();
+    assert_eq!(root, ["episodes.json", "parent"]);
+    assert!(!Path::new("/abs.png").exists() && !Path::new("/abs.mcap").exists());
+    // One map and one recording per episode, each a plain name inside its folder.
+    let inside = tree(&out);
+    for (folder, ext) in [("maps", "png"), ("recordings", "mcap")] {
+        let names: Vec<&String> =
+            inside.iter().filter(|p| p.starts_with(&format!("{folder}/"))).collect();
+        assert_eq!(names.len(), ids.len(), "{inside:?}");
+        for name in names {
+            let file = &name[folder.len() + 1..];
+            assert!(
+                !file.contains(['/', '\\']) && !file.starts_with('.') && file.ends_with(ext),
+                "{name}"
+            );
+        }
+    }
+    let lines = lines(&out);
+    let mut seen: Vec<&str> = lines.iter().map(|l| l["episode_id"].as_str().unwrap()).collect();
+    seen.sort_unstable();
+    let mut want = ids.to_vec();
+    want.sort_unstable();
+    assert_eq!(seen, want, "the ids are kept as they are in the results");
+}
+
+#[test]
+fn a_line_cut_inside_a_character_is_dropped_and_a_bad_line_in_the_middle_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let ids = ["chambre-é", "salle-ü", "cuisine-ß"];
+    let episodes = episode_file(dir.path(), &ids);
+    let run = |out: &Path| {
+        eval(out, &["--episodes", episodes.to_str().unwrap(), "--concurrency", "1", "--no-maps"])
+    };
+    let whole = dir.path().join("whole");
+    let summary = ok(&run(&whole));
+    let text = std::fs::read(whole.join("episodes.jsonl")).unwrap();
+
+    // Cut inside the two bytes of the last line's id character, as a crash mid-write would.
+    let cut = dir.path().join("cut");
+    std::fs::create_dir(&cut).unwrap();
+    std::fs::copy(whole.join("config.json"), cut.join("config.json")).unwrap();
+    let last_start = text[..text.len() - 1].iter().rposition(|&b| b == b'\n').unwrap() + 1;
+    let lead = last_start + text[last_start..].iter().position(|&b| b >= 0xc0).unwrap();
+    std::fs::write(cut.join("episodes.jsonl"), &text[..=lead]).unwrap();
+    let again = ok(&run(&cut));
+    assert_eq!(without_latency(again), without_latency(summary));
+    assert_eq!(comparable(lines(&cut)), comparable(lines(&whole)));
+    let rewritten = std::fs::read(cut.join("episodes.jsonl")).unwrap();
+    assert_eq!(rewritten.iter().filter(|&&b| b == b'\n').count(), 3, "the cut line is gone");
+
+    // A complete line that is not a result, with a line after it: an error, the file kept.
+    let bad = dir.path().join("bad");
+    std::fs::create_dir(&bad).unwrap();
+    std::fs::copy(whole.join("config.json"), bad.join("config.json")).unwrap();
+    let first_end = text.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let mut damaged = text[..first_end].to_vec();
+    damaged.extend_from_slice(b"{\"episode_id\": \"half\"}\n");
+    damaged.extend_from_slice(&text[first_end..]);
+    std::fs::write(bad.join("episodes.jsonl"), &damaged).unwrap();
+    let o = run(&bad);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("line 2 is not an episode result") && err.contains("episodes.jsonl"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(bad.join("episodes.jsonl")).unwrap(), damaged, "nothing is deleted");
+}
+
+#[test]
+fn fsync_is_a_flag_and_a_config_key_and_not_part_of_the_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    ok(&eval(&out, &["--limit", "1", "--fsync"]));
+    assert_eq!(read_json(&out.join("config.json"))["run"]["fsync"], true);
+    let file = dir.path().join("c.toml");
+    std::fs::write(&file, "fsync = true\nlimit = 2\n").unwrap();
+    let summary = ok(&eval(&out, &["--config", file.to_str().unwrap()]));
+    assert_eq!(summary["episodes"], 2);
+    std::fs::write(&file, "fsync = \"always\"\n").unwrap();
+    let o = eval(&out, &["--config", file.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("key `fsync`") && err.contains("line 1"), "{err}");
+}
+
+#[test]
+fn a_second_eval_on_a_run_directory_is_refused_naming_the_first_and_a_dead_ones_lock_is_taken_over()
+{
+    let (url, seen) = common::stand_in::stand_in();
+    // Slow answers keep the first run busy while the second one tries.
+    seen.delay_ms.store(200, std::sync::atomic::Ordering::SeqCst);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let vlm = format!("{url}/v1");
+    let args = [
+        "--reasoner",
+        "openai",
+        "--vlm-url",
+        &vlm,
+        "--tagger",
+        "none",
+        "--limit",
+        "2",
+        "--concurrency",
+        "1",
+    ];
+    let mut first = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .arg("eval")
+        .args(SMALL)
+        .args(["--out", out.to_str().unwrap()])
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = first.id().to_string();
+    let lock = out.join("eval.lock");
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(&lock).map_or(true, |t| t.trim() != pid) {
+        assert!(started.elapsed().as_secs() < 60, "the first run never took the lock");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let o = eval(&out, &args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains(&format!("pid {pid}")), "{err}");
+    assert!(err.contains("eval.lock"), "{err}");
+    // `eval merge` neither reads a directory in use nor writes into one.
+    let o = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        .args([
+            "eval",
+            "merge",
+            out.to_str().unwrap(),
+            "--out",
+            dir.path().join("m").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains(&format!("pid {pid}")), "{err}");
+
+    // Killed, the first run leaves its pid in the lock file but no lock: the next run takes
+    // it over and finishes the run.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert_eq!(std::fs::read_to_string(&lock).unwrap().trim(), pid);
+    seen.delay_ms.store(0, std::sync::atomic::Ordering::SeqCst);
+    let summary = ok(&eval(&out, &args));
+    assert_eq!(summary["episodes"], 2);
+    assert_ne!(std::fs::read_to_string(&lock).unwrap().trim(), pid);
+}

@@ -197,31 +197,6 @@ fn backend_flags_without_their_backend_are_refused() {
 }
 
 #[test]
-fn a_request_budget_stops_the_run_cleanly_and_the_run_resumes() {
-    let (url, seen) = stand_in();
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let vlm = format!("{url}/v1");
-    let args = ["--reasoner", "openai", "--vlm-url", &vlm, "--tagger", "none", "--limit", "3"];
-    let budget = [&args[..], &["--max-steps", "2", "--concurrency", "1", "--max-requests", "1"]];
-    let o = eval(&out, &budget.concat());
-    assert!(!o.status.success());
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("stopped at the request budget"), "{stderr}");
-    assert_eq!(lines(&out).len(), 1, "one episode, then the budget stops the run");
-    let first = seen.chat.load(Ordering::SeqCst);
-    let o = eval(&out, &[&args[..], &["--max-steps", "2"]].concat());
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(summary["episodes"], 3);
-    assert_eq!(
-        summary["totals"]["vlm_requests"].as_u64().unwrap(),
-        seen.chat.load(Ordering::SeqCst) as u64
-    );
-    assert!(seen.chat.load(Ordering::SeqCst) > first);
-}
-
-#[test]
 fn a_recorded_run_replays_bit_for_bit_with_no_server_and_changes_are_reported() {
     let (url, seen) = stand_in();
     let dir = tempfile::tempdir().unwrap();

@@ -275,29 +275,39 @@ pub fn save_scene(scene: &Scene, path: &Path) -> Result<(), SimError> {
     write_atomically(path, &bytes)
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
+/// Writes `bytes` to `path` by atomic rename: a temporary file in the same directory
+/// (`tempfile`, removed again on any failure), written and synced to disk, then renamed over
+/// `path`. A reader or a crash sees the old file or the new one, never a mix. The directory is
+/// not synced: a power loss right after may keep the old file.
 ///
 /// # Errors
 /// [`SimError::Io`] naming the file.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
     let io = |action, error| SimError::Io { action, path: path.to_path_buf(), error };
-    let file_name = path.file_name().ok_or_else(|| {
-        io("writing", std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"))
-    })?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(file_name);
-    tmp_name.push(format!(".tmp{}", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io("writing", e));
+    let Some(file_name) = path.file_name() else {
+        let error = std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path");
+        return Err(io("writing", error));
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut prefix = std::ffi::OsString::from(".");
+    prefix.push(file_name);
+    prefix.push(".");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    // A temporary file is private to its owner; the file it becomes gets the permissions of
+    // the file it replaces, or those of a plain new file (both under the umask, as `open` is).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        let mode = std::fs::metadata(path).map_or(0o666, |m| m.permissions().mode() & 0o7777);
+        builder.permissions(std::fs::Permissions::from_mode(mode));
     }
+    let mut tmp = builder.tempfile_in(dir).map_err(|e| io("creating a temporary file for", e))?;
+    tmp.write_all(bytes).and_then(|()| tmp.as_file().sync_all()).map_err(|e| io("writing", e))?;
+    tmp.persist(path).map_err(|e| io("renaming a temporary file onto", e.error))?;
     Ok(())
 }
 

@@ -8,6 +8,7 @@ use reqwest::StatusCode;
 use reqwest::header::{AUTHORIZATION, CONTENT_TYPE, HeaderValue, RETRY_AFTER};
 use tokio::sync::Semaphore;
 
+use super::gate::RequestGate;
 use super::policy::HttpPolicy;
 use super::retry_after::parse_retry_after;
 use super::secret::ApiKey;
@@ -25,6 +26,8 @@ pub struct HttpClient {
     client: reqwest::Client,
     policy: Arc<HttpPolicy>,
     permits: Arc<Semaphore>,
+    /// Asked before every attempt when the client serves a run with a budget.
+    gate: Option<Arc<RequestGate>>,
 }
 
 impl std::fmt::Debug for HttpClient {
@@ -88,7 +91,15 @@ impl HttpClient {
             client,
             policy: Arc::new(policy.clone()),
             permits: Arc::new(Semaphore::new(policy.max_concurrency)),
+            gate: None,
         })
+    }
+
+    /// The client with every attempt admitted by `gate` first (shared by the clients of a run).
+    #[must_use]
+    pub fn with_gate(mut self, gate: Arc<RequestGate>) -> Self {
+        self.gate = Some(gate);
+        self
     }
 
     /// The policy.
@@ -116,6 +127,9 @@ impl HttpClient {
         }
         let mut retry = 0;
         loop {
+            if let Some(gate) = &self.gate {
+                gate.admit(request.query, usage)?;
+            }
             usage.requests += 1;
             usage.images += request.images.images;
             usage.image_pixels += request.images.pixels;
@@ -125,7 +139,12 @@ impl HttpClient {
                 .try_clone()
                 .unwrap_or_else(|| unreachable!("a request with an in-memory body can be cloned"));
             let failure = match self.attempt(&request, attempt_builder).await {
-                Ok(body) => return Ok(body),
+                Ok(body) => {
+                    if let Some(gate) = &self.gate {
+                        gate.settle(&body);
+                    }
+                    return Ok(body);
+                }
                 Err(failure) => failure,
             };
             let attempts = retry + 1;

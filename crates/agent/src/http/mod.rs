@@ -1,9 +1,11 @@
 //! The HTTP machinery shared by the OpenAI-compatible VLM client and the RAM client: one
 //! [`HttpClient`] (connection pool, timeouts, bounded retries with exponential backoff and
 //! jitter, `Retry-After`, a global concurrency limit), the [`HttpPolicy`] that configures it,
-//! an [`ApiKey`] that never prints, and image encoding for data URLs ([`ImageFormat`]).
+//! a [`RequestGate`] that caps a run's requests and cost, an [`ApiKey`] that never prints,
+//! and image encoding for data URLs ([`ImageFormat`]).
 
 mod client;
+mod gate;
 mod image;
 mod join;
 mod policy;
@@ -12,6 +14,7 @@ mod secret;
 mod url;
 
 pub use client::HttpClient;
+pub use gate::{RequestGate, TokenPrice};
 pub use image::ImageFormat;
 pub use policy::HttpPolicy;
 pub use retry_after::parse_retry_after;

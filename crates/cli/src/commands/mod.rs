@@ -12,6 +12,9 @@ mod sources;
 
 use crate::cli::{BenchCommand, Command, EpisodesCommand, ScenesCommand};
 
+/// The evaluation's file readers, for `crate::fuzzing::eval`.
+pub(crate) use eval::fuzzing as eval_fuzzing;
+
 /// `rememnav eval` for a library caller: the run directory is written, nothing is printed on
 /// stdout, progress goes to stderr unless `quiet`.
 ///

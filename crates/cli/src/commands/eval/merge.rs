@@ -12,7 +12,8 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use serde_json::Value;
 
-use super::results::{EpisodeLine, read_lines, sort_lines, summarize, table};
+use super::lock::{LOCK_FILE, RunLock};
+use super::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize, table};
 use super::settings::{Shard, differing_keys};
 use super::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, print_stdout, write_json};
 use crate::cli::EvalMergeArgs;
@@ -66,6 +67,14 @@ fn comparable(config: &Value) -> Value {
 }
 
 pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
+    // A shard that is still being evaluated is refused: its lines are not final.
+    let mut locks = Vec::with_capacity(args.dirs.len() + 1);
+    for dir in &args.dirs {
+        if !dir.join(CONFIG_FILE).is_file() {
+            bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
+        }
+        locks.push(RunLock::acquire(dir, "eval merge")?);
+    }
     let shards: Vec<ShardDir> =
         args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
     let first = &shards[0];
@@ -117,16 +126,21 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     }
 
     let out = &args.out;
-    if out.exists() && std::fs::read_dir(out).map_or(true, |mut d| d.next().is_some()) {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // Locked before the emptiness check, so that two merges into one directory cannot both
+    // find it empty.
+    locks.push(RunLock::acquire(out, "eval merge")?);
+    let mut entries =
+        std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?;
+    if entries.any(|e| e.map_or(true, |e| e.file_name() != LOCK_FILE)) {
         bail!("the merged run directory {} exists and is not empty", out.display());
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut config = reference;
     if let Some(episodes) = config.get_mut("episodes").and_then(Value::as_object_mut) {
         episodes.insert("shard".into(), Value::Null);
         episodes.insert("selected".into(), selected.into());
     }
-    write_json(&out.join(CONFIG_FILE), &config)?;
+    write_json(&out.join(CONFIG_FILE), &config, Durability::Flushed)?;
     let mut text = String::new();
     for line in &lines {
         text.push_str(&serde_json::to_string(line)?);
@@ -151,7 +165,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
             }
         }
     }
-    write_json(&out.join(SUMMARY_FILE), &summary)?;
+    write_json(&out.join(SUMMARY_FILE), &summary, Durability::Flushed)?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
     } else {

@@ -1,7 +1,10 @@
 //! `rememnav eval`: the agent on an episode set, with resumable per-episode results, a summary
 //! and maps in a run directory.
 
+mod budget;
+pub(crate) mod fuzzing;
 mod hook;
+mod lock;
 mod maps;
 mod merge;
 mod prices;
@@ -23,7 +26,7 @@ use anyhow::{Context, bail};
 use rememnav_agent::{Agent, Reasoner, Tagger};
 
 use crate::cli::EvalArgs;
-use results::{EpisodeLine, LineWriter, read_lines, summarize, table};
+use results::{Durability, EpisodeLine, LineWriter, read_lines, resume_lines, summarize, table};
 use settings::{EvalSettings, differing_keys};
 
 /// The run directory's files.
@@ -67,10 +70,37 @@ fn fresh_run_dir() -> PathBuf {
     dir
 }
 
-pub(super) fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+/// Writes `value` as pretty JSON to `path` by atomic rename: a reader (or a crash) sees the old
+/// file or the new one, never a mix. With [`Durability::Synced`] the directory is synced too, so
+/// that the rename itself survives a power loss.
+fn write_json(
+    path: &Path,
+    value: &impl serde::Serialize,
+    durability: Durability,
+) -> anyhow::Result<()> {
     let mut bytes = serde_json::to_vec_pretty(value)?;
     bytes.push(b'\n');
     rememnav_sim::format::write_atomically(path, &bytes)?;
+    if durability == Durability::Synced {
+        sync_parent(path)?;
+    }
+    Ok(())
+}
+
+/// Syncs the directory holding `path` (its entries: a rename or a new file).
+fn sync_parent(path: &Path) -> anyhow::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    // Directories open read-only and sync on Unix; elsewhere renames are made durable by the
+    // file system itself and opening a directory fails, which is not an error here.
+    #[cfg(unix)]
+    std::fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("syncing the directory {}", dir.display()))?;
+    #[cfg(not(unix))]
+    let _ = dir;
     Ok(())
 }
 
@@ -106,10 +136,16 @@ fn episode_set(
     }))
 }
 
-/// Writes `config.json` for a fresh run, or checks that a resumed run's matches.
-fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<bool> {
+/// Takes the run directory's lock, then writes `config.json` for a fresh run or checks that a
+/// resumed run's matches; returns the lock (held for the run) and whether the run resumes.
+fn prepare_run_dir(
+    out: &Path,
+    config: &serde_json::Value,
+    durability: Durability,
+) -> anyhow::Result<(lock::RunLock, bool)> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("creating the run directory {}", out.display()))?;
+    let held = lock::RunLock::acquire(out, "eval")?;
     let config_path = out.join(CONFIG_FILE);
     if config_path.exists() {
         let text = std::fs::read_to_string(&config_path)
@@ -135,7 +171,7 @@ fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<boo
             );
         }
         // Keep the old file, but record this invocation's run settings next to it.
-        return Ok(true);
+        return Ok((held, true));
     }
     if out.join(EPISODES_FILE).exists() {
         bail!(
@@ -144,8 +180,8 @@ fn prepare_run_dir(out: &Path, config: &serde_json::Value) -> anyhow::Result<boo
             out.display()
         );
     }
-    write_json(&config_path, config)?;
-    Ok(false)
+    write_json(&config_path, config, durability)?;
+    Ok((held, false))
 }
 
 pub(super) fn print_stdout(text: &str) -> anyhow::Result<()> {
@@ -172,7 +208,12 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
         return merge::run(merge_args);
     }
     let settings = EvalSettings::resolve(args, quiet)?;
-    let (reasoner, tagger) = settings.backends.build(settings.agent.modules.semantic_grounding)?;
+    let gate = budget::gate(&settings)?;
+    let (reasoner, tagger) = budget::build_backends(
+        &settings.backends,
+        settings.agent.modules.semantic_grounding,
+        gate.as_ref(),
+    )?;
     // Replay: every query is answered from the recording; the backends above answer only what
     // is missing, with `--replay-missing live`.
     let mut replay: Option<Arc<rememnav_agent::replay::Replay>> = None;
@@ -238,7 +279,8 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
     let tagger_info = tagger.as_ref().map(|t| t.info());
     let config = settings.resolved(total, &episode_set, &reasoner.info(), tagger_info.as_ref());
     let out = settings.out.clone().unwrap_or_else(fresh_run_dir);
-    let resumed = prepare_run_dir(&out, &config)?;
+    let durability = settings.durability;
+    let (_lock, resumed) = prepare_run_dir(&out, &config, durability)?;
 
     // Record: every exchange, appended to answers.jsonl as it happens.
     let (reasoner, tagger) = if settings.record_answers {
@@ -260,9 +302,9 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
     let selected: BTreeSet<&str> =
         selection.episodes.iter().map(|e| e.episode.episode_id.as_str()).collect();
     // The latest line of each episode counts. An episode whose latest line is an error (a
-    // server that was down, a bug) has no result yet: it runs again.
+    // server that was down, a bug, a budget that ran out) has no result yet: it runs again.
     let mut latest: BTreeMap<String, EpisodeLine> = BTreeMap::new();
-    for line in read_lines(&lines_path)? {
+    for line in resume_lines(&lines_path)? {
         if !selected.contains(line.episode_id.as_str()) {
             bail!(
                 "{} has episode {:?}, which this run does not select: {}",
@@ -299,8 +341,6 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
     }
 
     let stop = progress::interrupt_flag();
-    let requests = std::sync::atomic::AtomicU64::new(0);
-    let spent = std::sync::atomic::AtomicU64::new(0);
     let successes = lines.iter().filter(|l| l.success).count();
     let mut progress = progress::Progress::new(total, lines.len(), successes, !settings.quiet);
     let shared = runner::Shared {
@@ -314,13 +354,10 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
         recordings_dir,
         run_config: &config,
         stop: &stop,
-        requests: &requests,
-        max_requests: settings.max_requests,
         price: settings.price,
-        spent_micro_usd: &spent,
-        max_usd: settings.max_usd,
+        gate: gate.clone(),
     };
-    let mut writer = LineWriter::open(&lines_path)?;
+    let mut writer = LineWriter::open(&lines_path, durability)?;
     let mut write_error = None;
     let mut backend_failures = 0usize;
     let mut gave_up: Option<String> = None;
@@ -350,7 +387,11 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
                     write_error.get_or_insert(e);
                     continue;
                 }
-                progress.advance(line.success);
+                // An episode the budget cut short has not finished: it is kept for the
+                // summary's count, not scored, and runs again on resume.
+                if line.stop_reason != results::StopReason::Budget {
+                    progress.advance(line.success);
+                }
                 lines.push(line);
             }
         });
@@ -374,7 +415,7 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
     let mut summary = summarize(&lines, total);
     summary.protocol = Some(settings::protocol_stamp(&config));
     summary.served_models = served_models(&shared.reasoner.info());
-    write_json(&out.join(SUMMARY_FILE), &summary)?;
+    write_json(&out.join(SUMMARY_FILE), &summary, durability)?;
     if print {
         if settings.json {
             print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
@@ -391,17 +432,19 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
             out.display()
         );
     }
-    let budget_spent = shared.budget_spent();
-    let requests = requests.load(Ordering::SeqCst);
-    let spent = spent.load(Ordering::SeqCst) as f64 / 1e6;
-    if budget_spent && !summary.complete {
+    if let Some(gate) = gate.as_ref().filter(|g| g.exhausted() || g.refusals() > 0)
+        && !summary.complete
+    {
         bail!(
-            "stopped at the request budget: {requests} model-server requests, ${spent:.4} \
-             estimated (--max-requests {}, --max-usd {}) after {} of {total} episodes; resume \
-             with the same options and --out {}",
+            "stopped at the request budget: {} model-server requests sent, ${:.4} estimated \
+             (--max-requests {}, --max-usd {}) after {} of {total} episodes, {} more cut short \
+             (not scored); resume with the same options, a larger budget and --out {}",
+            gate.requests(),
+            gate.spent_usd(),
             settings.max_requests.map_or_else(|| "-".to_owned(), |n| n.to_string()),
             settings.max_usd.map_or_else(|| "-".to_owned(), |x| x.to_string()),
             summary.episodes,
+            summary.budget_cut,
             out.display()
         );
     }

@@ -25,9 +25,13 @@ pub(super) enum StopReason {
     Stuck,
     /// The episode could not run (see `error`).
     Error,
+    /// A budget (`--max-requests`, `--max-usd`) refused one of its requests: the episode was
+    /// cut short, is not scored, and runs again on resume.
+    Budget,
 }
 
 impl StopReason {
+    /// The reasons of scored episodes (a budget's cut is not scored).
     pub(super) const ALL: [StopReason; 5] = [
         StopReason::Success,
         StopReason::FalsePositiveStop,
@@ -43,6 +47,7 @@ impl StopReason {
             StopReason::Timeout => "timeout",
             StopReason::Stuck => "stuck",
             StopReason::Error => "error",
+            StopReason::Budget => "budget",
         }
     }
 }
@@ -63,6 +68,10 @@ pub(super) enum ErrorKind {
     Environment,
     /// The episode could not be set up (scene, runtime).
     Setup,
+    /// A budget refused a request (not a failure of the episode: it runs again on resume).
+    Budget,
+    /// A bug: the episode panicked (the message is in `error`); the run went on without it.
+    Internal,
 }
 
 impl ErrorKind {
@@ -75,6 +84,7 @@ impl ErrorKind {
     pub(super) fn of(error: &rememnav_agent::AgentError) -> Self {
         use rememnav_agent::{AgentError, BackendError};
         match error {
+            AgentError::Backend(BackendError::Budget { .. }) => Self::Budget,
             AgentError::Backend(e) if e.is_transient() => Self::BackendTransient,
             AgentError::Backend(
                 BackendError::Transport { .. }
@@ -107,7 +117,8 @@ pub(super) struct EpisodeLine {
     pub error: Option<String>,
     /// Its category: `backend_transient` (a VLM/RAM server failed after its retries; resuming
     /// the run retries the episode), `backend` (the server refused: bad model, auth),
-    /// `agent`, `environment` or `setup`.
+    /// `agent`, `environment`, `setup`, `budget` (cut short by `--max-requests`/`--max-usd`)
+    /// or `internal` (a panic). Every episode whose latest line is an error runs again on resume.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error_kind: Option<ErrorKind>,
     /// Position in the run's episode order.
@@ -153,63 +164,193 @@ impl EpisodeLine {
     }
 }
 
-/// Reads the finished lines of `path` (none if it does not exist). A last line cut short by a
-/// crash is dropped and the file rewritten without it; a bad line elsewhere is an error.
-pub(super) fn read_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
-    };
-    let mut lines = Vec::new();
-    let mut kept = String::with_capacity(text.len());
-    let mut rewrite = false;
-    let parts: Vec<&str> = text.split_inclusive('\n').collect();
-    for (i, part) in parts.iter().enumerate() {
-        let trimmed = part.trim();
-        if trimmed.is_empty() {
-            continue;
-        }
-        match serde_json::from_str::<EpisodeLine>(trimmed) {
-            Ok(line) => {
-                lines.push(line);
-                kept.push_str(trimmed);
-                kept.push('\n');
-                rewrite |= !part.ends_with('\n');
-            }
-            Err(_) if i + 1 == parts.len() => {
-                tracing::warn!("dropping the truncated last line of {}", path.display());
-                rewrite = true;
-            }
-            Err(e) => bail!("line {} of {} is not an episode result: {e}", i + 1, path.display()),
-        }
-    }
-    if rewrite {
-        rememnav_sim::format::write_atomically(path, kept.as_bytes())?;
-    }
-    Ok(lines)
+/// The longest line `episodes.jsonl` may hold (bytes): far above any episode's line (its
+/// per-step timings at the step limit), and a bound on what one hostile line can allocate.
+pub(super) const MAX_LINE_BYTES: usize = 64 << 20;
+
+/// A line of `episodes.jsonl` that is complete (newline-terminated and followed by more lines)
+/// but not an episode result.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) struct BadLine {
+    /// 1-based.
+    pub line: usize,
+    /// What is wrong with it.
+    pub problem: String,
 }
 
-/// Appends lines to `episodes.jsonl`, flushing each.
+impl std::fmt::Display for BadLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "line {} is not an episode result: {}", self.line, self.problem)
+    }
+}
+
+/// The episode results in the bytes of an `episodes.jsonl`.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ParsedLines {
+    /// The results, in file order.
+    pub lines: Vec<EpisodeLine>,
+    /// Bytes of the file up to and including the last kept line: what remains once a cut last
+    /// line is dropped.
+    pub kept_bytes: u64,
+    /// The 1-based number of the last line when it was dropped: cut short by a crash (no
+    /// newline, e.g. inside a multi-byte character) or not a result.
+    pub dropped_line: Option<usize>,
+}
+
+fn parse_line(bytes: &[u8]) -> Result<EpisodeLine, String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8 ({e})"))?;
+    serde_json::from_str(text).map_err(|e| e.to_string())
+}
+
+/// Reads `episodes.jsonl` from `reader` as a resume does. Lines are appended whole, so only the
+/// last line can be damaged by a crash: a last line without its newline, or one that is not a
+/// result, is dropped (and counted in [`ParsedLines::dropped_line`]); a bad line followed by
+/// another line is the [`BadLine`] error, never skipped. Blank lines are ignored.
+///
+/// # Errors
+/// [`BadLine`] for a bad line before the last one, or a line longer than [`MAX_LINE_BYTES`].
+pub(super) fn parse_lines(
+    mut reader: impl std::io::BufRead,
+) -> std::io::Result<Result<ParsedLines, BadLine>> {
+    use std::io::{BufRead as _, Read as _};
+    let mut parsed = ParsedLines { lines: Vec::new(), kept_bytes: 0, dropped_line: None };
+    // A bad line is an error only once another line follows it: (number, start, problem).
+    let mut pending: Option<(usize, u64, String)> = None;
+    let mut offset = 0u64;
+    let mut buf = Vec::new();
+    for number in 1usize.. {
+        buf.clear();
+        let limit = MAX_LINE_BYTES as u64 + 1;
+        let read = (&mut reader).take(limit).read_until(b'\n', &mut buf)?;
+        if read == 0 {
+            break;
+        }
+        let start = offset;
+        offset = offset.saturating_add(read as u64);
+        let terminated = buf.last() == Some(&b'\n');
+        if !terminated && buf.len() > MAX_LINE_BYTES {
+            return Ok(Err(BadLine {
+                line: number,
+                problem: format!("longer than {MAX_LINE_BYTES} bytes"),
+            }));
+        }
+        if buf.iter().all(u8::is_ascii_whitespace) {
+            if terminated && pending.is_none() {
+                parsed.kept_bytes = offset;
+            }
+            continue;
+        }
+        if let Some((line, _, problem)) = pending.take() {
+            return Ok(Err(BadLine { line, problem }));
+        }
+        if !terminated {
+            parsed.dropped_line = Some(number);
+            return Ok(Ok(parsed));
+        }
+        match parse_line(&buf[..buf.len() - 1]) {
+            Ok(line) => {
+                parsed.lines.push(line);
+                parsed.kept_bytes = offset;
+            }
+            Err(problem) => pending = Some((number, start, problem)),
+        }
+    }
+    if let Some((line, start, _)) = pending {
+        parsed.dropped_line = Some(line);
+        parsed.kept_bytes = start;
+    }
+    Ok(Ok(parsed))
+}
+
+fn open_lines(path: &Path, write: bool) -> anyhow::Result<Option<std::fs::File>> {
+    match std::fs::OpenOptions::new().read(true).write(write).open(path) {
+        Ok(f) => Ok(Some(f)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
+    }
+}
+
+fn parse_file(path: &Path, file: &std::fs::File) -> anyhow::Result<ParsedLines> {
+    let parsed = parse_lines(std::io::BufReader::new(file))
+        .with_context(|| format!("reading {}", path.display()))?;
+    parsed.map_err(|bad| anyhow::anyhow!("{bad}: {}", path.display()))
+}
+
+/// Reads the finished lines of `path` (none if it does not exist) without changing the file: a
+/// damaged last line is left out (see [`parse_lines`]). For directories another run may own
+/// (`--estimate-from`, the shards of a merge).
+pub(super) fn read_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
+    let Some(file) = open_lines(path, false)? else { return Ok(Vec::new()) };
+    Ok(parse_file(path, &file)?.lines)
+}
+
+/// Reads the finished lines of the run's own `path` (none if it does not exist) for a resume: a
+/// damaged last line is cut off the file (truncated back to the last complete line), so that
+/// its episode runs again and new lines start on a line of their own. The caller holds the run
+/// directory's lock.
+pub(super) fn resume_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
+    let Some(file) = open_lines(path, true)? else { return Ok(Vec::new()) };
+    let parsed = parse_file(path, &file)?;
+    if let Some(line) = parsed.dropped_line {
+        tracing::warn!(
+            "dropping line {line} of {}, cut short by a crash or not a result; its episode runs \
+             again",
+            path.display()
+        );
+        file.set_len(parsed.kept_bytes)
+            .and_then(|()| file.sync_all())
+            .with_context(|| format!("truncating {}", path.display()))?;
+    }
+    Ok(parsed.lines)
+}
+
+/// How durable each appended line is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Durability {
+    /// Handed to the operating system in one write (survives the process crashing).
+    Flushed,
+    /// On disk before the next line (`fsync`; survives a power loss or kernel crash).
+    Synced,
+}
+
+/// Appends lines to `episodes.jsonl`, each in one write. A failed append truncates the file
+/// back to its last complete line and refuses every later one, so that no line is ever glued to
+/// a partial one.
 pub(super) struct LineWriter {
     file: std::fs::File,
+    durability: Durability,
+    /// The file's length after the last complete line; `None` once an append failed.
+    len: Option<u64>,
 }
 
 impl LineWriter {
-    pub(super) fn open(path: &Path) -> anyhow::Result<Self> {
+    pub(super) fn open(path: &Path, durability: Durability) -> anyhow::Result<Self> {
         let file = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(path)
             .with_context(|| format!("opening {}", path.display()))?;
-        Ok(Self { file })
+        let len = file.metadata().with_context(|| format!("reading {}", path.display()))?.len();
+        Ok(Self { file, durability, len: Some(len) })
     }
 
     pub(super) fn append(&mut self, line: &EpisodeLine) -> anyhow::Result<()> {
+        let Some(len) = self.len else {
+            bail!("episodes.jsonl is not appended to after a failed write");
+        };
         let mut text = serde_json::to_string(line)?;
         text.push('\n');
-        self.file.write_all(text.as_bytes()).context("appending to episodes.jsonl")?;
-        self.file.flush().context("flushing episodes.jsonl")?;
+        let written = self.file.write_all(text.as_bytes()).and_then(|()| match self.durability {
+            Durability::Flushed => self.file.flush(),
+            Durability::Synced => self.file.sync_data(),
+        });
+        if let Err(e) = written {
+            self.len = None;
+            // Best effort: a partial line left behind is dropped by the next resume anyway.
+            let _ = self.file.set_len(len);
+            return Err(e).context("appending to episodes.jsonl");
+        }
+        self.len = Some(len + text.len() as u64);
         Ok(())
     }
 }
@@ -305,6 +446,10 @@ pub(super) struct Summary {
     pub selected: usize,
     /// Whether every selected episode has finished.
     pub complete: bool,
+    /// Episodes a budget cut short (their lines say `"stop_reason": "budget"`): left out of
+    /// every figure here, and run again on resume.
+    #[serde(default)]
+    pub budget_cut: usize,
     pub sr: f64,
     pub spl: f64,
     pub soft_spl: f64,
@@ -347,11 +492,13 @@ pub(super) fn sort_lines(lines: &mut [EpisodeLine]) {
     lines.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.episode_id.cmp(&b.episode_id)));
 }
 
-/// The summary of `lines` (in any order) out of `selected` episodes.
+/// The summary of `lines` (in any order) out of `selected` episodes; lines of episodes a budget
+/// cut short are counted, not scored.
 pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
-    let mut lines = lines.to_vec();
-    sort_lines(&mut lines);
-    let metrics: Vec<EpisodeMetrics> = lines.iter().map(EpisodeLine::metrics).collect();
+    let (cut, mut lines): (Vec<&EpisodeLine>, Vec<&EpisodeLine>) =
+        lines.iter().partition(|l| l.stop_reason == StopReason::Budget);
+    lines.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.episode_id.cmp(&b.episode_id)));
+    let metrics: Vec<EpisodeMetrics> = lines.iter().map(|l| l.metrics()).collect();
     let all = Row::from(AggregateMetrics::of(&metrics));
     let per_category = aggregate_by(lines.iter().map(|l| &l.object_category).zip(&metrics))
         .into_iter()
@@ -362,7 +509,7 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
     let mut totals = Totals::default();
     let mut cost = Some(0.0);
     let mut per_module: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    for l in &lines {
+    for &l in &lines {
         *failure_modes.entry(l.stop_reason.as_str().to_owned()).or_default() += 1;
         let s = &l.stats;
         totals.steps += u64::from(s.steps);
@@ -408,6 +555,7 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         episodes: all.episodes,
         selected,
         complete: lines.len() >= selected,
+        budget_cut: cut.len(),
         sr: all.sr,
         spl: all.spl,
         soft_spl: all.soft_spl,
@@ -444,6 +592,13 @@ pub(super) fn table(s: &Summary) -> String {
         s.soft_spl,
         dtg(s.dtg)
     );
+    if s.budget_cut > 0 {
+        let _ = writeln!(
+            out,
+            "{} episodes cut short by the budget: not scored, they run again on resume",
+            s.budget_cut
+        );
+    }
     let _ = writeln!(out);
     let _ = writeln!(
         out,

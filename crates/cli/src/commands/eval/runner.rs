@@ -7,12 +7,14 @@
 //! therefore never stalls another episode's request.
 
 use std::collections::BTreeMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::Sender;
 use std::time::Instant;
 
+use rememnav_agent::http::RequestGate;
 use rememnav_agent::{
     Agent, AgentConfig, EpisodeEnd, EpisodeRun, EpisodeStats, Reasoner, StepRecord, Tagger,
     run_episode,
@@ -44,24 +46,17 @@ pub(super) struct Shared<'a> {
     /// The resolved run configuration (`config.json`), stored in each recording.
     pub run_config: &'a serde_json::Value,
     pub stop: &'a AtomicBool,
-    /// Model-server requests made by this invocation's finished episodes.
-    pub requests: &'a AtomicU64,
-    /// No episode starts once `requests` reaches this (`--max-requests`).
-    pub max_requests: Option<u64>,
     /// The VLM's price, for each line's `cost_usd`.
     pub price: Option<super::prices::Price>,
-    /// Estimated cost of this invocation's finished episodes, micro-dollars.
-    pub spent_micro_usd: &'a AtomicU64,
-    /// No episode starts once the spending reaches this (`--max-usd`).
-    pub max_usd: Option<f64>,
+    /// The budget (`--max-requests`, `--max-usd`) every HTTP attempt of the backends passes;
+    /// no episode starts once it is spent.
+    pub gate: Option<Arc<RequestGate>>,
 }
 
 impl Shared<'_> {
     /// Whether a budget (`--max-requests`, `--max-usd`) is spent.
     pub(super) fn budget_spent(&self) -> bool {
-        let spent = self.spent_micro_usd.load(Ordering::SeqCst) as f64 / 1e6;
-        self.max_requests.is_some_and(|max| self.requests.load(Ordering::SeqCst) >= max)
-            || self.max_usd.is_some_and(|max| spent >= max)
+        self.gate.as_ref().is_some_and(|g| g.exhausted())
     }
 }
 
@@ -125,17 +120,52 @@ fn worker(
         let i = next.fetch_add(1, Ordering::SeqCst);
         let Some(item) = todo.get(i) else { break };
         let line = match &mut setup {
-            Ok((rt, agent)) => run_one(shared, rt, agent, item),
+            Ok((rt, agent)) => {
+                let (line, healthy) = run_guarded(shared, rt, agent, item);
+                if let Err(e) = healthy {
+                    setup = Err(e);
+                }
+                line
+            }
             Err(e) => error_line(shared, item, e.clone(), ErrorKind::Setup, 0.0),
         };
-        let spent = u64::from(line.stats.vlm_requests) + u64::from(line.stats.tag_requests);
-        shared.requests.fetch_add(spent, Ordering::SeqCst);
-        let micro = line.cost_usd.map_or(0, |c| (c * 1e6).round() as u64);
-        shared.spent_micro_usd.fetch_add(micro, Ordering::SeqCst);
         if tx.send(line).is_err() {
             break;
         }
     }
+}
+
+/// Runs one episode; a panic in it becomes the episode's `internal` error line, and the agent,
+/// whose state the panic may have left half-updated, is replaced by a fresh one (`Err` when
+/// that fails: the worker cannot go on).
+fn run_guarded(
+    shared: &Shared<'_>,
+    rt: &tokio::runtime::Runtime,
+    agent: &mut Agent,
+    item: &EvalEpisode,
+) -> (EpisodeLine, Result<(), String>) {
+    let began = Instant::now();
+    let payload = match catch_unwind(AssertUnwindSafe(|| run_one(shared, rt, agent, item))) {
+        Ok(line) => return (line, Ok(())),
+        Err(payload) => payload,
+    };
+    let message = panic_message(payload.as_ref());
+    tracing::error!("{}: the episode panicked: {message}", item.episode.episode_id);
+    let healthy = Agent::new(shared.agent, Arc::clone(&shared.reasoner), shared.tagger.clone())
+        .map(|fresh| *agent = fresh)
+        .map_err(|e| format!("creating the agent: {e}"));
+    let wall_s = began.elapsed().as_secs_f64();
+    let line = error_line(shared, item, format!("panic: {message}"), ErrorKind::Internal, wall_s);
+    (line, healthy)
+}
+
+/// The message a panic was raised with (`panic!("…")` gives a `&str` or a `String`).
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".to_owned())
 }
 
 fn error_line(
@@ -253,7 +283,10 @@ fn run_recorded(
         Err(err) => {
             let kind = ErrorKind::of(&err);
             let wall_s = began.elapsed().as_secs_f64();
-            let line = error_line(shared, item, err.to_string(), kind, wall_s);
+            let mut line = error_line(shared, item, err.to_string(), kind, wall_s);
+            if kind == ErrorKind::Budget {
+                line.stop_reason = StopReason::Budget;
+            }
             return (line, Some(hook));
         }
     };
@@ -337,6 +370,104 @@ fn run_recorded(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rememnav_agent::{
+        BackendInfo, BackendResult, BoxFuture, CorrectAnswer, CorrectRequest, NavigateAnswer,
+        NavigateRequest, SelectActionAnswer, SelectActionRequest, VerifyAnswer, VerifyRequest,
+    };
+
+    /// The oracle, except that its first navigate query panics.
+    struct PanicsOnce {
+        inner: Arc<dyn Reasoner>,
+        navigates: AtomicUsize,
+    }
+
+    impl Reasoner for PanicsOnce {
+        fn info(&self) -> BackendInfo {
+            self.inner.info()
+        }
+        fn navigate<'a>(
+            &'a self,
+            request: &'a NavigateRequest<'a>,
+        ) -> BoxFuture<'a, BackendResult<NavigateAnswer>> {
+            Box::pin(async move {
+                assert!(
+                    self.navigates.fetch_add(1, Ordering::SeqCst) > 0,
+                    "a deliberate test panic"
+                );
+                self.inner.navigate(request).await
+            })
+        }
+        fn correct<'a>(
+            &'a self,
+            request: &'a CorrectRequest<'a>,
+        ) -> BoxFuture<'a, BackendResult<CorrectAnswer>> {
+            self.inner.correct(request)
+        }
+        fn verify<'a>(
+            &'a self,
+            request: &'a VerifyRequest<'a>,
+        ) -> BoxFuture<'a, BackendResult<VerifyAnswer>> {
+            self.inner.verify(request)
+        }
+        fn select_action<'a>(
+            &'a self,
+            request: &'a SelectActionRequest<'a>,
+        ) -> BoxFuture<'a, BackendResult<SelectActionAnswer>> {
+            self.inner.select_action(request)
+        }
+    }
+
+    #[test]
+    fn a_panicking_episode_becomes_an_internal_error_and_the_run_goes_on() {
+        use clap::Parser as _;
+        let words = ["rememnav", "eval", "--limit", "3", "--max-steps", "3"];
+        let cli = crate::cli::Cli::try_parse_from(words.into_iter().chain([
+            "--resolution",
+            "96x72",
+            "--no-record",
+            "--no-maps",
+        ]))
+        .unwrap();
+        let crate::cli::Command::Eval(args) = cli.command else { panic!("not eval") };
+        let settings = super::super::settings::EvalSettings::resolve(&args, true).unwrap();
+        let (oracle, tagger) = settings.backends.build(true).unwrap();
+        let selection = super::super::source::select(&settings).unwrap();
+        let stop = AtomicBool::new(false);
+        let config = serde_json::Value::Null;
+        let shared = Shared {
+            agent: settings.agent,
+            sim: settings.sim.clone(),
+            seed: settings.seed,
+            reasoner: Arc::new(PanicsOnce { inner: oracle, navigates: AtomicUsize::new(0) }),
+            tagger,
+            scenes: &selection.scenes,
+            maps_dir: None,
+            recordings_dir: None,
+            run_config: &config,
+            stop: &stop,
+            price: None,
+            gate: None,
+        };
+        let todo: Vec<&EvalEpisode> = selection.episodes.iter().collect();
+        let (tx, rx) = std::sync::mpsc::channel();
+        // One worker: the episode that panics and the two after it share the worker thread.
+        run_workers(&shared, &todo, 1, &tx);
+        drop(tx);
+        let lines: Vec<EpisodeLine> = rx.into_iter().collect();
+        assert_eq!(lines.len(), 3, "the run went on after the panic");
+        let first = &lines[0];
+        assert_eq!(first.error_kind, Some(ErrorKind::Internal));
+        assert_eq!(first.stop_reason, StopReason::Error);
+        let error = first.error.as_deref().unwrap_or_default();
+        assert!(
+            error.starts_with("panic: ") && error.contains("a deliberate test panic"),
+            "{error}"
+        );
+        for line in &lines[1..] {
+            assert_eq!(line.error, None, "{:?}", line.error);
+            assert!(line.steps > 0);
+        }
+    }
 
     #[test]
     fn episode_seeds_depend_on_the_run_seed_and_the_id_only() {

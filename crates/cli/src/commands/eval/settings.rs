@@ -72,6 +72,7 @@ pub(crate) struct FileConfig {
     record_answers: Option<bool>,
     replay: Option<PathBuf>,
     replay_missing: Option<ReplayMissingChoice>,
+    fsync: Option<bool>,
 }
 
 /// Where the episodes come from.
@@ -152,6 +153,8 @@ pub(super) struct EvalSettings {
     pub maps: Option<bool>,
     pub json: bool,
     pub quiet: bool,
+    /// How durable each result line and run file is (`--fsync`).
+    pub durability: super::results::Durability,
 }
 
 fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
@@ -197,10 +200,47 @@ fn on_off(
     }
 }
 
+/// The largest `--config` file read (bytes): far above any real one, and a bound on what a
+/// wrong path (a device, a log) can make the loader allocate.
+pub(super) const MAX_CONFIG_FILE_BYTES: u64 = 1 << 20;
+
+/// Parses the text of a `--config` file; a value of the wrong type or an unknown key is an
+/// error naming the key (dotted, e.g. `openai.http.max_retries`) and its line.
+pub(super) fn parse_file(text: &str) -> anyhow::Result<FileConfig> {
+    let de = toml::Deserializer::parse(text)
+        .map_err(|e| anyhow::anyhow!("{}", e.to_string().trim_end()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        let message = e.into_inner().to_string();
+        if key == "." {
+            anyhow::anyhow!("{}", message.trim_end())
+        } else {
+            anyhow::anyhow!("key `{key}`: {}", message.trim_end())
+        }
+    })
+}
+
 pub(crate) fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
-    let text = std::fs::read_to_string(path)
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_CONFIG_FILE_BYTES + 1).read_to_end(&mut bytes))
         .with_context(|| format!("reading the config file {}", path.display()))?;
-    toml::from_str(&text).with_context(|| format!("in the config file {}", path.display()))
+    if bytes.len() as u64 > MAX_CONFIG_FILE_BYTES {
+        bail!(
+            "the config file is larger than {MAX_CONFIG_FILE_BYTES} bytes; is it the right \
+             file? {}",
+            path.display()
+        );
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        anyhow::anyhow!(
+            "the config file is not UTF-8 text ({}): {}",
+            e.utf8_error(),
+            path.display()
+        )
+    })?;
+    parse_file(&text).with_context(|| format!("in the config file {}", path.display()))
 }
 
 /// The VLM client's configuration: the file's `[openai]` table, then the flags. Flags for a
@@ -366,6 +406,12 @@ pub(crate) fn load_backend_file(path: &Path) -> anyhow::Result<FileConfig> {
 }
 
 impl FileConfig {
+    /// The file without its keys that name files or directories (episodes, scenes, prices,
+    /// replay, out): what can be checked without touching the file system.
+    pub(crate) fn without_paths(self) -> Self {
+        Self { episodes: None, scene_dir: None, out: None, prices: None, replay: None, ..self }
+    }
+
     /// The first key set in the file that only `eval` reads.
     fn eval_only_key(&self) -> Option<&'static str> {
         let set = [
@@ -395,6 +441,7 @@ impl FileConfig {
             ("record-answers", self.record_answers.is_some()),
             ("replay", self.replay.is_some()),
             ("replay-missing", self.replay_missing.is_some()),
+            ("fsync", self.fsync.is_some()),
         ];
         set.iter().find(|(_, on)| *on).map(|(key, _)| *key)
     }
@@ -408,12 +455,21 @@ impl FileConfig {
 impl EvalSettings {
     /// Merges the flags over the config file and checks every value; errors name the flag
     /// (`--max-steps`, which is also the file's key `max-steps`).
-    #[allow(clippy::too_many_lines, reason = "one check per flag, in flag order")]
     pub(super) fn resolve(args: &EvalArgs, quiet: bool) -> anyhow::Result<Self> {
         let file = match &args.config {
             Some(path) => load_file(path)?,
             None => FileConfig::default(),
         };
+        Self::resolve_with(args, file, quiet)
+    }
+
+    /// [`EvalSettings::resolve`] with the config file already read.
+    #[allow(clippy::too_many_lines, reason = "one check per flag, in flag order")]
+    pub(super) fn resolve_with(
+        args: &EvalArgs,
+        file: FileConfig,
+        quiet: bool,
+    ) -> anyhow::Result<Self> {
         let backends = BackendSettings::resolve(&args.backends, &file, pick(args.seed, file.seed))?;
         let (reasoner, tagger) = (backends.reasoner, backends.tagger);
         let episodes =
@@ -567,6 +623,11 @@ impl EvalSettings {
         if max_requests == Some(0) {
             bail!("--max-requests expects at least 1 request, got 0");
         }
+        let durability = if switch(args.fsync, file.fsync) {
+            super::results::Durability::Synced
+        } else {
+            super::results::Durability::Flushed
+        };
         let record = on_off(args.record, args.no_record, file.record, file.no_record, "record")?;
         let maps = on_off(args.maps, args.no_maps, file.maps, file.no_maps, "maps")?;
 
@@ -590,6 +651,7 @@ impl EvalSettings {
             maps,
             json: args.json,
             quiet,
+            durability,
         })
     }
 
@@ -684,6 +746,7 @@ impl EvalSettings {
                 "max_usd": self.max_usd,
                 "prices": { "date": self.prices.date, "model_price_usd_per_mtok": self.price },
                 "record_answers": self.record_answers,
+                "fsync": self.durability == super::results::Durability::Synced,
                 "record": self.record_on(selected),
                 "maps": self.maps_on(selected),
             },
@@ -797,5 +860,29 @@ mod tests {
         assert_eq!(f.no_memory, Some(true));
         let err = toml::from_str::<FileConfig>("max_steps = 8").unwrap_err().to_string();
         assert!(err.contains("max_steps"), "{err}");
+    }
+
+    #[test]
+    fn file_errors_name_the_key_and_its_line() {
+        let err = parse_file("seed = 1\nmax-steps = \"many\"\n").unwrap_err().to_string();
+        assert!(err.contains("key `max-steps`") && err.contains("line 2"), "{err}");
+        let err = parse_file("[openai.http]\nmax_retries = -3\n").unwrap_err().to_string();
+        assert!(err.contains("key `openai.http.max_retries`"), "{err}");
+        let err = parse_file("fsync = true\nfsync = false\n").unwrap_err().to_string();
+        assert!(err.contains("line 2"), "{err}");
+        assert_eq!(parse_file("fsync = true").unwrap().fsync, Some(true));
+    }
+
+    #[test]
+    fn a_config_file_is_bounded_and_utf8() {
+        let dir = tempfile::tempdir().unwrap();
+        let big = dir.path().join("big.toml");
+        std::fs::write(&big, vec![b'#'; MAX_CONFIG_FILE_BYTES as usize + 1]).unwrap();
+        let err = format!("{:#}", load_file(&big).unwrap_err());
+        assert!(err.contains("larger than 1048576 bytes") && err.contains("big.toml"), "{err}");
+        let latin = dir.path().join("latin.toml");
+        std::fs::write(&latin, b"vlm-model = \"caf\xe9\"\n").unwrap();
+        let err = format!("{:#}", load_file(&latin).unwrap_err());
+        assert!(err.contains("not UTF-8") && err.contains("latin.toml"), "{err}");
     }
 }

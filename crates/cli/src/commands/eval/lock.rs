@@ -1,0 +1,109 @@
+//! One evaluation per run directory: [`RunLock`], an operating-system lock on `eval.lock` in the
+//! directory, holding the holder's process id.
+//!
+//! The lock belongs to the open file, so the operating system releases it when the holder exits
+//! in any way (a crash or `kill -9` included): a lock left by a dead process is simply free, and
+//! the next run takes it over. The file itself stays (removing it would race with a run that has
+//! just opened it).
+
+use std::fs::{File, TryLockError};
+use std::io::{Read as _, Seek as _, Write as _};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+
+/// The lock file in a run directory.
+pub(super) const LOCK_FILE: &str = "eval.lock";
+
+/// The most bytes of a lock file read for the holder's pid.
+const MAX_LOCK_FILE_BYTES: u64 = 64;
+
+/// The held lock of a run directory; released when dropped.
+#[derive(Debug)]
+pub(super) struct RunLock {
+    _file: File,
+    path: PathBuf,
+}
+
+/// The pid a lock file names, if it holds one.
+fn holder(file: &mut File) -> Option<u32> {
+    let mut text = String::new();
+    file.rewind().ok()?;
+    file.take(MAX_LOCK_FILE_BYTES).read_to_string(&mut text).ok()?;
+    text.trim().parse().ok()
+}
+
+impl RunLock {
+    /// Takes the lock of the run directory `dir` (which exists), for `what` (`eval`, `eval merge`
+    /// in messages).
+    ///
+    /// # Errors
+    /// When another process holds it (naming that process's pid), or the lock file cannot be
+    /// opened, locked or written.
+    pub(super) fn acquire(dir: &Path, what: &str) -> anyhow::Result<Self> {
+        let path = dir.join(LOCK_FILE);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .with_context(|| format!("opening the lock file {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                let pid = holder(&mut file).map_or_else(|| "unknown".to_owned(), |p| p.to_string());
+                bail!(
+                    "another rememnav process (pid {pid}) is using the run directory {}; wait \
+                     for it to finish or give {what} another --out (lock file {})",
+                    dir.display(),
+                    path.display()
+                );
+            }
+            Err(TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("locking {}", path.display()));
+            }
+        }
+        if let Some(old) = holder(&mut file).filter(|&p| p != std::process::id()) {
+            tracing::info!(
+                "taking over {} from pid {old}, which no longer holds it",
+                path.display()
+            );
+        }
+        let pid = format!("{}\n", std::process::id());
+        file.set_len(0)
+            .and_then(|()| file.rewind())
+            .and_then(|()| file.write_all(pid.as_bytes()))
+            .and_then(|()| file.flush())
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(Self { _file: file, path })
+    }
+
+    /// The lock file.
+    pub(super) fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_held_lock_is_refused_naming_the_pid_and_a_released_one_is_taken_over() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = RunLock::acquire(dir.path(), "eval").unwrap();
+        let text = std::fs::read_to_string(first.path()).unwrap();
+        assert_eq!(text, format!("{}\n", std::process::id()));
+        // A second open file description conflicts with the first, even in one process.
+        let err = RunLock::acquire(dir.path(), "eval").unwrap_err().to_string();
+        assert!(err.contains(&format!("pid {}", std::process::id())), "{err}");
+        assert!(err.contains("eval.lock") && err.contains("--out"), "{err}");
+        drop(first);
+        // A stale pid in a released lock file is taken over.
+        std::fs::write(dir.path().join(LOCK_FILE), "4194304999\n").unwrap();
+        let again = RunLock::acquire(dir.path(), "eval").unwrap();
+        let text = std::fs::read_to_string(again.path()).unwrap();
+        assert_eq!(text.trim(), std::process::id().to_string());
+    }
+}
