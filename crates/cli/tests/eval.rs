@@ -462,10 +462,14 @@ fn fsync_is_a_flag_and_a_config_key_and_not_part_of_the_configuration() {
     let out = dir.path().join("run");
     ok(&eval(&out, &["--limit", "1", "--fsync"]));
     assert_eq!(read_json(&out.join("config.json"))["run"]["fsync"], true);
+    // Resuming without it is the same configuration: durability is how, not what, is run.
+    ok(&eval(&out, &["--limit", "1"]));
     let file = dir.path().join("c.toml");
     std::fs::write(&file, "fsync = true\nlimit = 2\n").unwrap();
-    let summary = ok(&eval(&out, &["--config", file.to_str().unwrap()]));
+    let other = dir.path().join("other");
+    let summary = ok(&eval(&other, &["--config", file.to_str().unwrap()]));
     assert_eq!(summary["episodes"], 2);
+    assert_eq!(read_json(&other.join("config.json"))["run"]["fsync"], true);
     std::fs::write(&file, "fsync = \"always\"\n").unwrap();
     let o = eval(&out, &["--config", file.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -535,5 +539,5 @@ fn a_second_eval_on_a_run_directory_is_refused_naming_the_first_and_a_dead_ones_
     seen.delay_ms.store(0, std::sync::atomic::Ordering::SeqCst);
     let summary = ok(&eval(&out, &args));
     assert_eq!(summary["episodes"], 2);
-    assert_ne!(std::fs::read_to_string(&lock).unwrap().trim(), pid);
+    assert_eq!(std::fs::read_to_string(&lock).unwrap(), "", "the finished run emptied the lock file");
 }

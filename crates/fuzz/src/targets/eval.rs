@@ -1,6 +1,125 @@
-//! Targets for the eval parsers.
+//! Targets for the evaluation's files: `episodes.jsonl` as a resume reads it, and the
+//! `--config` TOML file.
+
+use rememnav::fuzzing::eval::{load_config, read_results, reserialize_line};
 
 use crate::Target;
 
 /// This module's targets.
-pub const TARGETS: &[Target] = &[];
+pub const TARGETS: &[Target] = &[
+    Target {
+        name: "eval_results",
+        about: "episodes.jsonl as resume reads it: Ok or a line-numbered error, a cut last line dropped, results round-trip",
+        run: results,
+        seeds: results_seeds,
+        max_len: 16 << 10,
+        test_cases: 3_000,
+    },
+    Target {
+        name: "eval_config",
+        about: "the --config TOML file, loaded and resolved: Ok or an error naming the key, line or flag",
+        run: config,
+        seeds: config_seeds,
+        max_len: 4 << 10,
+        test_cases: 3_000,
+    },
+];
+
+/// Lines written by a real `rememnav eval` run (oracle, 96×72, 8 steps): a success, a
+/// false-positive stop, an episode a budget cut short and one that panicked.
+const LINES: [&str; 4] = [
+    include_str!("eval_seeds/success.json"),
+    include_str!("eval_seeds/false_positive.json"),
+    include_str!("eval_seeds/budget.json"),
+    include_str!("eval_seeds/internal.json"),
+];
+
+fn results_seeds() -> Vec<Vec<u8>> {
+    let lines: Vec<&str> = LINES.iter().map(|l| l.trim_end()).collect();
+    let whole = format!("{}\n", lines.join("\n"));
+    let mut seeds = vec![
+        whole.clone().into_bytes(),
+        format!("{}\n", lines[0]).into_bytes(),
+        // Cut inside the last line, and inside a multi-byte character of it.
+        whole.as_bytes()[..whole.len() - 40].to_vec(),
+        format!("{}\n{}", lines[0], lines[1].replace("\"chair\"", "\"chaise \u{e9}\""))
+            .into_bytes(),
+        // A bad line in the middle.
+        format!("{}\n{{\"episode_id\": 3}}\n{}\n", lines[0], lines[1]).into_bytes(),
+        Vec::new(),
+    ];
+    let mut cut = format!("{}\n{}", lines[0], lines[1].replace("\"chair\"", "\"chaise \u{e9}\""))
+        .into_bytes();
+    if let Some(at) = cut.iter().rposition(|&b| b == 0xc3) {
+        cut.truncate(at + 1);
+    }
+    seeds.push(cut);
+    seeds
+}
+
+fn results(data: &[u8]) -> Result<(), String> {
+    let newlines = data.iter().filter(|&&b| b == b'\n').count();
+    let read = match read_results(data) {
+        Ok(read) => read,
+        Err((line, message)) => {
+            // A bad line is one that another line follows: it is complete.
+            if line == 0 || line > newlines || !message.contains(&format!("line {line} ")) {
+                return Err(format!("error not naming a complete line (line {line}): {message}"));
+            }
+            return Ok(());
+        }
+    };
+    let kept = usize::try_from(read.kept_bytes).map_err(|e| e.to_string())?;
+    if kept > data.len() || (kept > 0 && data[kept - 1] != b'\n') {
+        return Err(format!("kept {kept} of {} bytes, not at a line end", data.len()));
+    }
+    if read.dropped_line.is_none() && data[kept..].iter().any(|b| !b.is_ascii_whitespace()) {
+        return Err(format!("bytes after the kept {kept} are not blank, yet nothing was dropped"));
+    }
+    // What a resume leaves in the file reads back the same, with nothing left to drop.
+    match read_results(&data[..kept]) {
+        Ok(again) if again.lines == read.lines && again.dropped_line.is_none() => {}
+        other => return Err(format!("the kept bytes read differently: {other:?}")),
+    }
+    // Every result round-trips through the writer's format.
+    for line in &read.lines {
+        match reserialize_line(line) {
+            Ok(again) if &again == line => {}
+            other => return Err(format!("{line} round-tripped to {other:?}")),
+        }
+    }
+    let rewritten: String = read.lines.iter().map(|l| format!("{l}\n")).collect();
+    match read_results(rewritten.as_bytes()) {
+        Ok(again) if again.lines == read.lines && again.dropped_line.is_none() => Ok(()),
+        other => Err(format!("the rewritten file reads differently: {other:?}")),
+    }
+}
+
+fn config_seeds() -> Vec<Vec<u8>> {
+    [
+        "limit = 5\ncategories = [\"chair\", \"bed\"]\nmax-steps = 20\nconcurrency = 4\nseed = 7\n",
+        "reasoner = \"openai\"\nvlm-url = \"http://localhost:8000/v1\"\nvlm-model = \"gpt-4.1-mini\"\n\
+         api-key-env = \"OPENAI_API_KEY\"\ntagger = \"ram\"\nram-url = \"http://localhost:8001\"\n\
+         max-requests = 500\nmax-usd = 1.5\nfsync = true\n\n[openai]\ntemperature = 0.0\n\
+         max_tokens = 300\n\n[openai.http]\nmax_retries = 3\nrequest_timeout_secs = 60.0\n\
+         max_concurrency = 16\n\n[ram]\nthreshold = 0.7\nmax_tags_per_view = 10\n",
+        "no-memory = true\nno-verification = true\nmemory-capacity = 10\ntau-theta-deg = 40.0\n\
+         success-distance = 1.0\nresolution = \"320x240\"\nshard = \"2/8\"\nno-record = true\n\
+         maps = true\noracle-noise = \"none\"\n",
+        "structured-output = \"json-object\"\nreasoner = \"openai\"\ntemperature = 0.2\n\
+         tagger = \"none\"\nrecord-answers = true\nreplay-missing = \"live\"\n",
+    ]
+    .iter()
+    .map(|s| s.as_bytes().to_vec())
+    .collect()
+}
+
+fn config(data: &[u8]) -> Result<(), String> {
+    let Err(message) = load_config(data) else { return Ok(()) };
+    // An error says where: a TOML position, a key, or the flag that is also the key.
+    let located = message.contains("line ")
+        || message.contains('`')
+        || message.contains("--")
+        || message.starts_with("not UTF-8");
+    if located { Ok(()) } else { Err(format!("error naming no key, line or flag: {message}")) }
+}

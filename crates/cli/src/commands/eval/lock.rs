@@ -3,12 +3,12 @@
 //!
 //! The lock belongs to the open file, so the operating system releases it when the holder exits
 //! in any way (a crash or `kill -9` included): a lock left by a dead process is simply free, and
-//! the next run takes it over. The file itself stays (removing it would race with a run that has
-//! just opened it).
+//! the next run takes it over. A holder that ends normally empties the file; the file itself
+//! stays (removing it would race with a run that has just opened it).
 
 use std::fs::{File, TryLockError};
 use std::io::{Read as _, Seek as _, Write as _};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context as _, bail};
 
@@ -18,11 +18,11 @@ pub(super) const LOCK_FILE: &str = "eval.lock";
 /// The most bytes of a lock file read for the holder's pid.
 const MAX_LOCK_FILE_BYTES: u64 = 64;
 
-/// The held lock of a run directory; released when dropped.
+/// The held lock of a run directory; released (and the file emptied) when dropped.
 #[derive(Debug)]
 pub(super) struct RunLock {
-    _file: File,
-    path: PathBuf,
+    /// Holds the lock while open.
+    file: File,
 }
 
 /// The pid a lock file names, if it holds one.
@@ -64,9 +64,10 @@ impl RunLock {
                 return Err(e).with_context(|| format!("locking {}", path.display()));
             }
         }
-        if let Some(old) = holder(&mut file).filter(|&p| p != std::process::id()) {
+        // A holder that ends normally empties the file; a pid left in it ended without.
+        if let Some(old) = holder(&mut file) {
             tracing::info!(
-                "taking over {} from pid {old}, which no longer holds it",
+                "taking over {} from pid {old}, which ended without releasing it",
                 path.display()
             );
         }
@@ -76,12 +77,14 @@ impl RunLock {
             .and_then(|()| file.write_all(pid.as_bytes()))
             .and_then(|()| file.flush())
             .with_context(|| format!("writing {}", path.display()))?;
-        Ok(Self { _file: file, path })
+        Ok(Self { file })
     }
+}
 
-    /// The lock file.
-    pub(super) fn path(&self) -> &Path {
-        &self.path
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        // Best effort: a pid left behind only makes the next run say it takes the lock over.
+        let _ = self.file.set_len(0);
     }
 }
 
@@ -92,18 +95,20 @@ mod tests {
     #[test]
     fn a_held_lock_is_refused_naming_the_pid_and_a_released_one_is_taken_over() {
         let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(LOCK_FILE);
         let first = RunLock::acquire(dir.path(), "eval").unwrap();
-        let text = std::fs::read_to_string(first.path()).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(text, format!("{}\n", std::process::id()));
         // A second open file description conflicts with the first, even in one process.
         let err = RunLock::acquire(dir.path(), "eval").unwrap_err().to_string();
         assert!(err.contains(&format!("pid {}", std::process::id())), "{err}");
         assert!(err.contains("eval.lock") && err.contains("--out"), "{err}");
         drop(first);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "", "released, the file is emptied");
         // A stale pid in a released lock file is taken over.
         std::fs::write(dir.path().join(LOCK_FILE), "4194304999\n").unwrap();
-        let again = RunLock::acquire(dir.path(), "eval").unwrap();
-        let text = std::fs::read_to_string(again.path()).unwrap();
+        let _again = RunLock::acquire(dir.path(), "eval").unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(text.trim(), std::process::id().to_string());
     }
 }

@@ -67,13 +67,19 @@ fn comparable(config: &Value) -> Value {
 }
 
 pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
-    // A shard that is still being evaluated is refused: its lines are not final.
+    // A shard that is still being evaluated is refused: its lines are not final. Each
+    // directory is locked once (one given twice is reported below, as such).
     let mut locks = Vec::with_capacity(args.dirs.len() + 1);
+    let mut locked = std::collections::BTreeSet::new();
     for dir in &args.dirs {
         if !dir.join(CONFIG_FILE).is_file() {
             bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
         }
-        locks.push(RunLock::acquire(dir, "eval merge")?);
+        let canonical =
+            std::fs::canonicalize(dir).with_context(|| format!("reading {}", dir.display()))?;
+        if locked.insert(canonical) {
+            locks.push(RunLock::acquire(dir, "eval merge")?);
+        }
     }
     let shards: Vec<ShardDir> =
         args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
@@ -127,6 +133,9 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
 
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if std::fs::canonicalize(out).is_ok_and(|c| locked.contains(&c)) {
+        bail!("the merged run directory {} is one of the shards", out.display());
+    }
     // Locked before the emptiness check, so that two merges into one directory cannot both
     // find it empty.
     locks.push(RunLock::acquire(out, "eval merge")?);
