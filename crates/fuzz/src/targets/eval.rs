@@ -13,7 +13,7 @@ pub const TARGETS: &[Target] = &[
         run: results,
         seeds: results_seeds,
         max_len: 16 << 10,
-        test_cases: 3_000,
+        test_cases: 8_000,
     },
     Target {
         name: "eval_config",
@@ -21,12 +21,13 @@ pub const TARGETS: &[Target] = &[
         run: config,
         seeds: config_seeds,
         max_len: 4 << 10,
-        test_cases: 3_000,
+        test_cases: 10_000,
     },
 ];
 
-/// Lines written by a real `rememnav eval` run (oracle, 96×72, 8 steps): a success, a
-/// false-positive stop, an episode a budget cut short and one that panicked.
+/// Lines written by real `rememnav eval` runs (oracle, 96×72, 8 steps): a success and a
+/// false-positive stop; and two error lines of a run whose VLM server was down, relabelled as
+/// an episode a budget cut short and one that panicked.
 const LINES: [&str; 4] = [
     include_str!("eval_seeds/success.json"),
     include_str!("eval_seeds/false_positive.json"),
@@ -42,13 +43,13 @@ fn results_seeds() -> Vec<Vec<u8>> {
         format!("{}\n", lines[0]).into_bytes(),
         // Cut inside the last line, and inside a multi-byte character of it.
         whole.as_bytes()[..whole.len() - 40].to_vec(),
-        format!("{}\n{}", lines[0], lines[1].replace("\"chair\"", "\"chaise \u{e9}\""))
+        format!("{}\n{}", lines[0], lines[1].replace("\"builtin-01\"", "\"maison-\u{e9}\""))
             .into_bytes(),
         // A bad line in the middle.
         format!("{}\n{{\"episode_id\": 3}}\n{}\n", lines[0], lines[1]).into_bytes(),
         Vec::new(),
     ];
-    let mut cut = format!("{}\n{}", lines[0], lines[1].replace("\"chair\"", "\"chaise \u{e9}\""))
+    let mut cut = format!("{}\n{}", lines[0], lines[1].replace("\"builtin-01\"", "\"maison-\u{e9}\""))
         .into_bytes();
     if let Some(at) = cut.iter().rposition(|&b| b == 0xc3) {
         cut.truncate(at + 1);
