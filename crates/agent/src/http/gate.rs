@@ -5,6 +5,8 @@
 //! counted when admitted, so the request cap is exact: the gate never admits more than its
 //! limit. Dollars are known only once an answer reports its token counts, so requests already in
 //! flight when the cost cap is reached may still finish and add to it; no request starts after.
+//! "In flight" starts at admission: an admitted request still waiting for one of the client's
+//! concurrency permits counts as in flight.
 //! Counters saturate: an answer claiming absurd token counts spends the budget, never wraps it.
 
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -595,7 +595,7 @@ pub(super) fn table(s: &Summary) -> String {
     if s.budget_cut > 0 {
         let _ = writeln!(
             out,
-            "{} episodes cut short by the budget: not scored, they run again on resume",
+            "cut short by the budget: {} episodes (not scored; they run again on resume)",
             s.budget_cut
         );
     }
@@ -660,6 +660,119 @@ pub(super) fn table(s: &Summary) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A result line as the writer writes it (without its newline).
+    fn line(id: &str) -> String {
+        let text = include_str!("../../../../fuzz/src/targets/eval_seeds/success.json");
+        let mut l: EpisodeLine = serde_json::from_str(text).unwrap();
+        l.episode_id = id.to_owned();
+        serde_json::to_string(&l).unwrap()
+    }
+
+    fn parse(bytes: &[u8]) -> Result<ParsedLines, BadLine> {
+        parse_lines(bytes).unwrap()
+    }
+
+    #[test]
+    fn complete_lines_are_read_and_a_cut_last_line_is_dropped_at_its_start() {
+        let (a, b) = (line("a"), line("b"));
+        let whole = format!("{a}\n{b}\n");
+        let p = parse(whole.as_bytes()).unwrap();
+        assert_eq!(p.lines.iter().map(|l| l.episode_id.as_str()).collect::<Vec<_>>(), ["a", "b"]);
+        assert_eq!((p.kept_bytes, p.dropped_line), (whole.len() as u64, None));
+        // Cut anywhere in the second line, inside "é" too: the first line's bytes are kept.
+        let b2 = b.replace("\"builtin-01\"", "\"maison-\u{e9}\"");
+        let text = format!("{a}\n{b2}\n");
+        let lead = text.find('\u{e9}').unwrap();
+        for cut in [a.len() + 2, lead + 1, text.len() - 1] {
+            let p = parse(&text.as_bytes()[..cut]).unwrap();
+            assert_eq!(p.lines.len(), 1, "cut at {cut}");
+            assert_eq!((p.kept_bytes, p.dropped_line), (a.len() as u64 + 1, Some(2)));
+        }
+        // A complete last line that is not a result (zeros a power loss left) is dropped too.
+        let p = parse(format!("{a}\n\0\0\0\n").as_bytes()).unwrap();
+        assert_eq!((p.lines.len(), p.kept_bytes, p.dropped_line), (1, a.len() as u64 + 1, Some(2)));
+        // Blank lines are no results and no damage.
+        let p = parse(format!("\n{a}\n \n").as_bytes()).unwrap();
+        assert_eq!((p.lines.len(), p.kept_bytes, p.dropped_line), (1, a.len() as u64 + 4, None));
+        assert_eq!(parse(b"").unwrap().kept_bytes, 0);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn a_file_cut_anywhere_keeps_exactly_its_complete_lines(
+            count in 1usize..5,
+            cut_permille in 0u32..=1000,
+        ) {
+            let text: String = (0..count).map(|i| format!("{}\n", line(&format!("caf\u{e9}-{i}")))).collect();
+            let cut = (text.len() as u64 * u64::from(cut_permille) / 1000) as usize;
+            let bytes = &text.as_bytes()[..cut];
+            let p = parse(bytes).unwrap();
+            let complete = bytes.iter().filter(|&&b| b == b'\n').count();
+            let boundary = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+            proptest::prop_assert_eq!(p.lines.len(), complete);
+            proptest::prop_assert_eq!(p.kept_bytes, boundary as u64);
+            let dropped = (boundary < cut).then_some(complete + 1);
+            proptest::prop_assert_eq!(p.dropped_line, dropped);
+        }
+    }
+
+    #[test]
+    fn a_bad_line_with_a_line_after_it_is_an_error_naming_it() {
+        let a = line("a");
+        let err = parse(format!("{a}\n{{\"episode_id\": 1}}\n{a}\n").as_bytes()).unwrap_err();
+        assert_eq!(err.line, 2);
+        assert!(err.to_string().starts_with("line 2 is not an episode result: "), "{err}");
+        let mut bytes = format!("{a}\n").into_bytes();
+        bytes.extend_from_slice(b"\xff\xfe\n\n");
+        bytes.extend_from_slice(a.as_bytes());
+        let err = parse(&bytes).unwrap_err();
+        assert_eq!(err.line, 2);
+        assert!(err.problem.contains("not UTF-8"), "{err}");
+    }
+
+    #[test]
+    fn a_line_longer_than_the_bound_is_refused_before_it_is_read_whole() {
+        let long = vec![b'x'; MAX_LINE_BYTES + 10];
+        let err = parse(&long).unwrap_err();
+        assert_eq!(err.line, 1);
+        assert!(err.problem.contains("longer than 67108864 bytes"), "{err}");
+    }
+
+    #[test]
+    fn resuming_truncates_a_cut_line_and_reading_leaves_the_file_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episodes.jsonl");
+        let a = line("a");
+        let text = format!("{a}\n{}", &a[..40]);
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(read_lines(&path).unwrap().len(), 1);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        assert_eq!(resume_lines(&path).unwrap().len(), 1);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{a}\n"));
+        let mut writer = LineWriter::open(&path, Durability::Synced).unwrap();
+        writer.append(&serde_json::from_str(&line("b")).unwrap()).unwrap();
+        let ids: Vec<String> = resume_lines(&path).unwrap().into_iter().map(|l| l.episode_id).collect();
+        assert_eq!(ids, ["a", "b"]);
+        assert!(resume_lines(&dir.path().join("none.jsonl")).unwrap().is_empty());
+    }
+
+    #[test]
+    fn budget_cut_episodes_are_counted_not_scored() {
+        let mut lines: Vec<EpisodeLine> =
+            ["a", "b", "c"].iter().map(|id| serde_json::from_str(&line(id)).unwrap()).collect();
+        lines[1].stop_reason = StopReason::Budget;
+        lines[1].error = Some("refused".into());
+        lines[1].error_kind = Some(ErrorKind::Budget);
+        for (i, l) in lines.iter_mut().enumerate() {
+            l.index = i;
+        }
+        let s = summarize(&lines, 3);
+        assert_eq!((s.episodes, s.budget_cut, s.complete), (2, 1, false));
+        assert_eq!(s.failure_modes.values().sum::<usize>(), 2);
+        assert!(!s.failure_modes.contains_key("budget"));
+        assert!(table(&s).contains("cut short by the budget: 1 episodes"), "{}", table(&s));
+    }
 
     #[test]
     fn nearest_rank_percentiles() {
