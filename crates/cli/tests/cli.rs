@@ -237,3 +237,32 @@ fn episodes_navgrid_and_map() {
     ]);
     assert!(stderr(&o).contains("no episode with id \"nope\""), "{}", stderr(&o));
 }
+
+#[test]
+fn a_hostile_config_file_is_refused_naming_the_key_or_the_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let out = out.to_str().unwrap();
+    let eval = |config: &str| rememnav(&["eval", "--quiet", "--limit", "1", "--out", out, "--config", config]);
+    // A device that never ends is read only up to the bound, then refused.
+    #[cfg(unix)]
+    {
+        let o = eval("/dev/zero");
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains("larger than 1048576 bytes"), "{}", stderr(&o));
+    }
+    for (text, wanted) in [
+        ("max-steps = -1\n", "key `max-steps`"),
+        ("[openai.http]\nmax_concurrency = \"many\"\n", "key `openai.http.max_concurrency`"),
+        ("concurrency = 99999\n", "--concurrency"),
+        ("max-requests = 0\n", "--max-requests"),
+        ("fsync = 1\n", "key `fsync`"),
+    ] {
+        let file = dir.path().join("c.toml");
+        std::fs::write(&file, text).unwrap();
+        let o = eval(file.to_str().unwrap());
+        assert!(!o.status.success(), "{text}");
+        assert!(stderr(&o).contains(wanted), "{text}: {}", stderr(&o));
+    }
+    assert!(!dir.path().join("run").exists(), "a refused configuration writes nothing");
+}
