@@ -243,7 +243,9 @@ fn a_hostile_config_file_is_refused_naming_the_key_or_the_bound() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let out = out.to_str().unwrap();
-    let eval = |config: &str| rememnav(&["eval", "--quiet", "--limit", "1", "--out", out, "--config", config]);
+    let eval = |config: &str| {
+        rememnav(&["eval", "--quiet", "--limit", "1", "--out", out, "--config", config])
+    };
     // A device that never ends is read only up to the bound, then refused.
     #[cfg(unix)]
     {

@@ -539,5 +539,9 @@ fn a_second_eval_on_a_run_directory_is_refused_naming_the_first_and_a_dead_ones_
     seen.delay_ms.store(0, std::sync::atomic::Ordering::SeqCst);
     let summary = ok(&eval(&out, &args));
     assert_eq!(summary["episodes"], 2);
-    assert_eq!(std::fs::read_to_string(&lock).unwrap(), "", "the finished run emptied the lock file");
+    assert_eq!(
+        std::fs::read_to_string(&lock).unwrap(),
+        "",
+        "the finished run emptied the lock file"
+    );
 }

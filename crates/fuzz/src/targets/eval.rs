@@ -49,8 +49,9 @@ fn results_seeds() -> Vec<Vec<u8>> {
         format!("{}\n{{\"episode_id\": 3}}\n{}\n", lines[0], lines[1]).into_bytes(),
         Vec::new(),
     ];
-    let mut cut = format!("{}\n{}", lines[0], lines[1].replace("\"builtin-01\"", "\"maison-\u{e9}\""))
-        .into_bytes();
+    let mut cut =
+        format!("{}\n{}", lines[0], lines[1].replace("\"builtin-01\"", "\"maison-\u{e9}\""))
+            .into_bytes();
     if let Some(at) = cut.iter().rposition(|&b| b == 0xc3) {
         cut.truncate(at + 1);
     }
@@ -59,7 +60,7 @@ fn results_seeds() -> Vec<Vec<u8>> {
 }
 
 fn results(data: &[u8]) -> Result<(), String> {
-    let newlines = data.iter().filter(|&&b| b == b'\n').count();
+    let newlines = data.iter().fold(0, |n, &b| n + usize::from(b == b'\n'));
     let read = match read_results(data) {
         Ok(read) => read,
         Err((line, message)) => {
@@ -89,7 +90,7 @@ fn results(data: &[u8]) -> Result<(), String> {
             other => return Err(format!("{line} round-tripped to {other:?}")),
         }
     }
-    let rewritten: String = read.lines.iter().map(|l| format!("{l}\n")).collect();
+    let rewritten: String = read.lines.iter().flat_map(|l| [l.as_str(), "\n"]).collect();
     match read_results(rewritten.as_bytes()) {
         Ok(again) if again.lines == read.lines && again.dropped_line.is_none() => Ok(()),
         other => Err(format!("the rewritten file reads differently: {other:?}")),

@@ -6,8 +6,8 @@
 //! exactly once. The merged `config.json` is the shards' with the shard removed and the selection
 //! count of the whole run, so it also equals the unsharded run's.
 
-use std::collections::BTreeMap;
-use std::path::Path;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde_json::Value;
@@ -66,12 +66,13 @@ fn comparable(config: &Value) -> Value {
     c
 }
 
-pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
-    // A shard that is still being evaluated is refused: its lines are not final. Each
-    // directory is locked once (one given twice is reported below, as such).
-    let mut locks = Vec::with_capacity(args.dirs.len() + 1);
-    let mut locked = std::collections::BTreeSet::new();
-    for dir in &args.dirs {
+/// Locks each shard directory once (one given twice is reported later, as such), so that a shard
+/// still being evaluated, whose lines are not final, is refused; returns the locks and the
+/// directories' canonical paths.
+fn lock_shards(dirs: &[PathBuf]) -> anyhow::Result<(Vec<RunLock>, BTreeSet<PathBuf>)> {
+    let mut locks = Vec::with_capacity(dirs.len() + 1);
+    let mut locked = BTreeSet::new();
+    for dir in dirs {
         if !dir.join(CONFIG_FILE).is_file() {
             bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
         }
@@ -81,6 +82,28 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
             locks.push(RunLock::acquire(dir, "eval merge")?);
         }
     }
+    Ok((locks, locked))
+}
+
+/// Creates and locks the merged run directory `out`, which must be empty and none of the shards
+/// (`shards`: their canonical paths). Locked before the emptiness check, so that two merges into
+/// one directory cannot both find it empty.
+fn lock_empty_out(out: &Path, shards: &BTreeSet<PathBuf>) -> anyhow::Result<RunLock> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if std::fs::canonicalize(out).is_ok_and(|c| shards.contains(&c)) {
+        bail!("the merged run directory {} is one of the shards", out.display());
+    }
+    let lock = RunLock::acquire(out, "eval merge")?;
+    let mut entries =
+        std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?;
+    if entries.any(|e| e.map_or(true, |e| e.file_name() != LOCK_FILE)) {
+        bail!("the merged run directory {} exists and is not empty", out.display());
+    }
+    Ok(lock)
+}
+
+pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
+    let (mut locks, locked) = lock_shards(&args.dirs)?;
     let shards: Vec<ShardDir> =
         args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
     let first = &shards[0];
@@ -132,18 +155,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     }
 
     let out = &args.out;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    if std::fs::canonicalize(out).is_ok_and(|c| locked.contains(&c)) {
-        bail!("the merged run directory {} is one of the shards", out.display());
-    }
-    // Locked before the emptiness check, so that two merges into one directory cannot both
-    // find it empty.
-    locks.push(RunLock::acquire(out, "eval merge")?);
-    let mut entries =
-        std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?;
-    if entries.any(|e| e.map_or(true, |e| e.file_name() != LOCK_FILE)) {
-        bail!("the merged run directory {} exists and is not empty", out.display());
-    }
+    locks.push(lock_empty_out(out, &locked)?);
     let mut config = reference;
     if let Some(episodes) = config.get_mut("episodes").and_then(Value::as_object_mut) {
         episodes.insert("shard".into(), Value::Null);

@@ -460,3 +460,37 @@ fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()
     tracing::info!("wrote {}", out.join(SUMMARY_FILE).display());
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_files_are_replaced_whole_keeping_their_mode_and_leaving_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(SUMMARY_FILE);
+        write_json(&path, &serde_json::json!({"episodes": 1}), Durability::Synced).unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).unwrap();
+        }
+        write_json(&path, &serde_json::json!({"episodes": 2}), Durability::Flushed).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "{\n  \"episodes\": 2\n}\n");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o640);
+        }
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, [SUMMARY_FILE]);
+        // A directory that does not exist: an error naming the file, nothing written.
+        let missing = dir.path().join("gone").join(CONFIG_FILE);
+        let err = format!("{:#}", write_json(&missing, &1, Durability::Flushed).unwrap_err());
+        assert!(err.contains("gone/config.json"), "{err}");
+    }
+}

@@ -704,11 +704,12 @@ mod tests {
             count in 1usize..5,
             cut_permille in 0u32..=1000,
         ) {
-            let text: String = (0..count).map(|i| format!("{}\n", line(&format!("caf\u{e9}-{i}")))).collect();
+            let lines: Vec<String> = (0..count).map(|i| line(&format!("caf\u{e9}-{i}"))).collect();
+            let text: String = lines.iter().flat_map(|l| [l.as_str(), "\n"]).collect();
             let cut = (text.len() as u64 * u64::from(cut_permille) / 1000) as usize;
             let bytes = &text.as_bytes()[..cut];
             let p = parse(bytes).unwrap();
-            let complete = bytes.iter().filter(|&&b| b == b'\n').count();
+            let complete = bytes.iter().fold(0, |n, &b| n + usize::from(b == b'\n'));
             let boundary = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
             proptest::prop_assert_eq!(p.lines.len(), complete);
             proptest::prop_assert_eq!(p.kept_bytes, boundary as u64);
@@ -752,7 +753,8 @@ mod tests {
         assert_eq!(std::fs::read_to_string(&path).unwrap(), format!("{a}\n"));
         let mut writer = LineWriter::open(&path, Durability::Synced).unwrap();
         writer.append(&serde_json::from_str(&line("b")).unwrap()).unwrap();
-        let ids: Vec<String> = resume_lines(&path).unwrap().into_iter().map(|l| l.episode_id).collect();
+        let ids: Vec<String> =
+            resume_lines(&path).unwrap().into_iter().map(|l| l.episode_id).collect();
         assert_eq!(ids, ["a", "b"]);
         assert!(resume_lines(&dir.path().join("none.jsonl")).unwrap().is_empty());
     }

@@ -207,17 +207,33 @@ pub(super) const MAX_CONFIG_FILE_BYTES: u64 = 1 << 20;
 /// Parses the text of a `--config` file; a value of the wrong type or an unknown key is an
 /// error naming the key (dotted, e.g. `openai.http.max_retries`) and its line.
 pub(super) fn parse_file(text: &str) -> anyhow::Result<FileConfig> {
-    let de = toml::Deserializer::parse(text)
-        .map_err(|e| anyhow::anyhow!("{}", e.to_string().trim_end()))?;
+    let de = toml::Deserializer::parse(text).map_err(|e| anyhow::anyhow!("{}", shown(&e)))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let key = e.path().to_string();
-        let message = e.into_inner().to_string();
+        let message = shown(e.inner());
         if key == "." {
-            anyhow::anyhow!("{}", message.trim_end())
+            anyhow::anyhow!("{message}")
         } else {
-            anyhow::anyhow!("key `{key}`: {}", message.trim_end())
+            anyhow::anyhow!("key `{key}`: {message}")
         }
     })
+}
+
+/// The most characters of a TOML error shown: its message quotes the offending source line,
+/// which a hostile file can make as long as the file.
+const MAX_TOML_ERROR_CHARS: usize = 2000;
+
+/// A TOML error's message, at most [`MAX_TOML_ERROR_CHARS`] characters.
+fn shown(error: &toml::de::Error) -> String {
+    let text = error.to_string();
+    let text = text.trim_end();
+    match text.char_indices().nth(MAX_TOML_ERROR_CHARS) {
+        Some((at, _)) => {
+            let message: String = error.message().chars().take(MAX_TOML_ERROR_CHARS / 10).collect();
+            format!("{}… ({message})", &text[..at])
+        }
+        None => text.to_owned(),
+    }
 }
 
 pub(crate) fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
@@ -870,6 +886,10 @@ mod tests {
         assert!(err.contains("key `openai.http.max_retries`"), "{err}");
         let err = parse_file("fsync = true\nfsync = false\n").unwrap_err().to_string();
         assert!(err.contains("line 2"), "{err}");
+        let deep = format!("seed = {}{}\n", "[".repeat(100_000), "]".repeat(100_000));
+        let err = parse_file(&deep).unwrap_err().to_string();
+        assert!(err.contains("line 1") && err.contains("recursion"), "{err}");
+        assert!(err.chars().count() < MAX_TOML_ERROR_CHARS + 200, "{}", err.len());
         assert_eq!(parse_file("fsync = true").unwrap().fsync, Some(true));
     }
 
