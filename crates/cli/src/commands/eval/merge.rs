@@ -6,13 +6,14 @@
 //! exactly once. The merged `config.json` is the shards' with the shard removed and the selection
 //! count of the whole run, so it also equals the unsharded run's.
 
-use std::collections::BTreeMap;
-use std::path::Path;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde_json::Value;
 
-use super::results::{EpisodeLine, read_lines, sort_lines, summarize, table};
+use super::lock::{LOCK_FILE, RunLock};
+use super::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize, table};
 use super::settings::{Shard, differing_keys};
 use super::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, print_stdout, write_json};
 use crate::cli::EvalMergeArgs;
@@ -65,7 +66,44 @@ fn comparable(config: &Value) -> Value {
     c
 }
 
+/// Locks each shard directory once (one given twice is reported later, as such), so that a shard
+/// still being evaluated, whose lines are not final, is refused; returns the locks and the
+/// directories' canonical paths.
+fn lock_shards(dirs: &[PathBuf]) -> anyhow::Result<(Vec<RunLock>, BTreeSet<PathBuf>)> {
+    let mut locks = Vec::with_capacity(dirs.len() + 1);
+    let mut locked = BTreeSet::new();
+    for dir in dirs {
+        if !dir.join(CONFIG_FILE).is_file() {
+            bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
+        }
+        let canonical =
+            std::fs::canonicalize(dir).with_context(|| format!("reading {}", dir.display()))?;
+        if locked.insert(canonical) {
+            locks.push(RunLock::acquire(dir, "eval merge")?);
+        }
+    }
+    Ok((locks, locked))
+}
+
+/// Creates and locks the merged run directory `out`, which must be empty and none of the shards
+/// (`shards`: their canonical paths). Locked before the emptiness check, so that two merges into
+/// one directory cannot both find it empty.
+fn lock_empty_out(out: &Path, shards: &BTreeSet<PathBuf>) -> anyhow::Result<RunLock> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    if std::fs::canonicalize(out).is_ok_and(|c| shards.contains(&c)) {
+        bail!("the merged run directory {} is one of the shards", out.display());
+    }
+    let lock = RunLock::acquire(out, "eval merge")?;
+    let mut entries =
+        std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?;
+    if entries.any(|e| e.map_or(true, |e| e.file_name() != LOCK_FILE)) {
+        bail!("the merged run directory {} exists and is not empty", out.display());
+    }
+    Ok(lock)
+}
+
 pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
+    let (mut locks, locked) = lock_shards(&args.dirs)?;
     let shards: Vec<ShardDir> =
         args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
     let first = &shards[0];
@@ -117,16 +155,13 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     }
 
     let out = &args.out;
-    if out.exists() && std::fs::read_dir(out).map_or(true, |mut d| d.next().is_some()) {
-        bail!("the merged run directory {} exists and is not empty", out.display());
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    locks.push(lock_empty_out(out, &locked)?);
     let mut config = reference;
     if let Some(episodes) = config.get_mut("episodes").and_then(Value::as_object_mut) {
         episodes.insert("shard".into(), Value::Null);
         episodes.insert("selected".into(), selected.into());
     }
-    write_json(&out.join(CONFIG_FILE), &config)?;
+    write_json(&out.join(CONFIG_FILE), &config, Durability::Flushed)?;
     let mut text = String::new();
     for line in &lines {
         text.push_str(&serde_json::to_string(line)?);
@@ -151,7 +186,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
             }
         }
     }
-    write_json(&out.join(SUMMARY_FILE), &summary)?;
+    write_json(&out.join(SUMMARY_FILE), &summary, Durability::Flushed)?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
     } else {
