@@ -75,6 +75,9 @@ pub(crate) fn sim_error(error: &SimError) -> PyErr {
     match error {
         SimError::UnknownName { .. }
         | SimError::InvalidParameter { .. }
+        | SimError::EpisodeFile { .. }
+        | SimError::Episodes(_)
+        | SimError::EpisodeStart { .. }
         | SimError::Geometry(_) => PyValueError::new_err(message),
         SimError::SceneFile { .. } => SceneFileError::new_err(message),
         SimError::Io { .. } | SimError::Write { .. } => SimulatorError::new_err(message),

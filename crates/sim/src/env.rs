@@ -20,7 +20,7 @@ use rememnav_geometry::{
 };
 
 use crate::category::Category;
-use crate::episodes::{Episode, GoalObject};
+use crate::episodes::{Episode, GoalObject, START_HEIGHT_TOLERANCE_M};
 use crate::error::SimError;
 use crate::geodesic::DistanceField;
 use crate::metrics::{EpisodeMetrics, EpisodeMetricsTracker, PAPER_SUCCESS_DISTANCE_M};
@@ -128,6 +128,64 @@ impl SceneRuntime {
         &self.renderer
     }
 
+    /// Checks that `episode` can start in this scene: its start is finite and on the floor plane
+    /// (`|z| ≤` [`START_HEIGHT_TOLERANCE_M`]), the body's disk lies inside the scene's extent, the
+    /// body touches no obstacle and has floor under it, and the start is on navigable floor.
+    ///
+    /// # Errors
+    /// [`SimError::EpisodeStart`] naming the episode and saying which rule the start breaks.
+    pub fn check_start(&self, episode: &Episode) -> Result<(), SimError> {
+        let refuse = |reason: String| {
+            Err(SimError::EpisodeStart {
+                episode_id: episode.episode_id.clone(),
+                position: episode.start_position,
+                reason,
+            })
+        };
+        let [x, y, z] = episode.start_position;
+        if !(x.is_finite() && y.is_finite() && z.is_finite()) {
+            return refuse("must be finite".to_owned());
+        }
+        if z.abs() > START_HEIGHT_TOLERANCE_M {
+            return refuse(format!(
+                "is not on the floor plane z = 0 (|z| at most {START_HEIGHT_TOLERANCE_M} m)"
+            ));
+        }
+        let body = self.motion.config();
+        let r = body.radius_m;
+        let b = self.scene.grid().bounds();
+        let inside = x - r >= b.min.x && x + r <= b.max.x && y - r >= b.min.y && y + r <= b.max.y;
+        if !inside {
+            return refuse(format!(
+                "is outside the scene: the body (radius {r} m) must lie within x {:.3}..{:.3} m, \
+                 y {:.3}..{:.3} m",
+                b.min.x, b.max.x, b.min.y, b.max.y
+            ));
+        }
+        if !self.motion.is_free(x, y) {
+            let obstacle = self
+                .scene
+                .first_instance_in_cylinder(x, y, r, body.max_step_m, body.height_m)
+                .and_then(|id| self.scene.object(id));
+            return refuse(match obstacle {
+                Some(o) => format!(
+                    "is inside an obstacle: the body meets {} (instance {})",
+                    o.category.as_str(),
+                    o.id.0
+                ),
+                None => "is not free for the body: it touches an obstacle or has no floor under it"
+                    .to_owned(),
+            });
+        }
+        if !self.grid.is_navigable_at(x, y) {
+            return refuse(
+                "is not on navigable floor (too close to an obstacle or the floor's edge)"
+                    .to_owned(),
+            );
+        }
+        Ok(())
+    }
+
     /// The geodesic field to the view points of `goals` (all instances of `category`), computed
     /// once per category and shared.
     pub fn field(&self, category: Category, goals: &[GoalObject]) -> Arc<DistanceField> {
@@ -175,8 +233,10 @@ impl SimEnvironment {
     /// metrics.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] when the target has no view point or the start is not a
-    /// free spot for the body.
+    /// [`SimError::InvalidParameter`] when the target has no view point, and
+    /// [`SimError::EpisodeStart`] when the start is outside the scene, off the floor plane, inside
+    /// an obstacle or not on navigable floor ([`SceneRuntime::check_start`]): such an episode
+    /// cannot run, which is not a navigation failure.
     pub fn new(
         runtime: Arc<SceneRuntime>,
         config: SimConfig,
@@ -187,13 +247,7 @@ impl SimEnvironment {
         if goals.iter().all(|g| g.view_points.is_empty()) {
             return bad(format!("{:?}: the target has no view points", episode.episode_id));
         }
-        let [x, y, _] = episode.start_position;
-        if !runtime.motion.is_free(x, y) {
-            return bad(format!(
-                "{:?}: the start ({x:.3}, {y:.3}) is not free for the agent's body",
-                episode.episode_id
-            ));
-        }
+        runtime.check_start(&episode)?;
         let field = runtime.field(episode.object_category, goals);
         Ok(Self { runtime, config, episode, field, running: None })
     }

@@ -29,6 +29,32 @@
 //! `[x, y, z, w]` of the same heading (Habitat: Y up, −Z forward), for tools that expect it;
 //! positions are **not** in Habitat's frame (use `rememnav_geometry::habitat` to convert).
 //!
+//! # Reading untrusted files
+//!
+//! An episode file is untrusted input. [`EpisodeSet::load`] reads at most
+//! [`MAX_EPISODE_FILE_BYTES`] from the file and, for gzip (detected from its first bytes, one or
+//! more members), at most [`MAX_EPISODE_FILE_BYTES`] of decompressed JSON: a larger file or a
+//! gzip bomb is refused with [`EpisodeProblem::TooLarge`] naming the limit, after decompressing
+//! no more than the limit. A document of the wrong shape is refused with the path of the bad
+//! value (`episodes[3].start_position[0]`). Every value is then checked ([`EpisodeSet::validate`])
+//! and an error names the episode (index and id) and the field:
+//!
+//! - counts: at most [`MAX_EPISODES`] episodes, [`MAX_GOAL_KEYS`] goal lists of at most
+//!   [`MAX_GOALS_PER_KEY`] instances with at most [`MAX_VIEW_POINTS`] view points each, and
+//!   [`MAX_TASK_CATEGORIES`] task categories;
+//! - ids: `episode_id` and `scene_id` are 1 to [`MAX_ID_BYTES`] bytes without control
+//!   characters, episode ids are unique, and a scene id names a file stem (no `/` or `\`, not
+//!   `.` or `..`), since it names `<scene-dir>/<scene_id>.rvox`;
+//! - numbers: every position and view point is finite and within [`MAX_COORDINATE_M`](crate::MAX_COORDINATE_M), a
+//!   start is on the floor plane (`|z| ≤` [`START_HEIGHT_TOLERANCE_M`]), `start_yaw_rad` is
+//!   within ±2π and agrees with `start_rotation`, distances are finite and ≥ 0;
+//! - references: the target is an HM3D goal category with goals in `goals_by_category`, of that
+//!   category, with view points, among them `closest_goal_object_id`.
+//!
+//! Whether a start lies inside its scene, on navigable floor and outside every obstacle needs
+//! the scene: [`crate::SceneRuntime::check_start`] checks it, and [`crate::SimEnvironment::new`]
+//! refuses such an episode with [`SimError::EpisodeStart`].
+//!
 //! # Generation
 //!
 //! For each goal category (the six HM3D categories) present in a scene, every instance's view
@@ -49,12 +75,42 @@ use rememnav_geometry::{Real, wrap_angle};
 use serde::{Deserialize, Serialize};
 
 use crate::category::{Category, HM3D_GOAL_CATEGORIES};
-use crate::error::SimError;
+use crate::error::{EpisodeProblem, SimError};
 use crate::geodesic::DistanceField;
 use crate::goals::{ViewPointConfig, view_points};
 use crate::navgrid::{NavGrid, NavGridConfig};
 use crate::rng::Rng;
-use crate::scene::Scene;
+use crate::scene::{MAX_COORDINATE_M, Scene};
+
+/// Most bytes read from an episode file, and most bytes of JSON a gzip episode file may
+/// decompress to (256 MiB: the 1,000 built-in episodes take a few MB).
+pub const MAX_EPISODE_FILE_BYTES: u64 = 256 << 20;
+/// Most episodes in a file.
+pub const MAX_EPISODES: usize = 1_000_000;
+/// Longest `episode_id` or `scene_id`, bytes.
+pub const MAX_ID_BYTES: usize = 256;
+/// Most entries of `goals_by_category`.
+pub const MAX_GOAL_KEYS: usize = 100_000;
+/// Most goal instances under one `goals_by_category` key.
+pub const MAX_GOALS_PER_KEY: usize = 10_000;
+/// Most view points of one goal instance.
+pub const MAX_VIEW_POINTS: usize = 100_000;
+/// Most entries of `category_to_task_category_id`.
+pub const MAX_TASK_CATEGORIES: usize = 1_000;
+/// How far from the floor plane `z = 0` a start may be, metres.
+pub const START_HEIGHT_TOLERANCE_M: Real = 0.05;
+/// Longest `coordinate_frame` text, bytes.
+const MAX_FRAME_TEXT_BYTES: usize = 4_096;
+/// How many characters of a bad string an error message quotes.
+const QUOTED_CHARS: usize = 64;
+
+/// `text` debug-quoted, cut to a readable length (hostile strings can be megabytes long).
+pub(crate) fn quoted(text: &str) -> String {
+    match text.char_indices().nth(QUOTED_CHARS) {
+        Some((cut, _)) => format!("{:?}… ({} bytes)", &text[..cut], text.len()),
+        None => format!("{text:?}"),
+    }
+}
 
 /// The `format` field this build writes and reads.
 pub const EPISODE_FORMAT: &str = "rememnav-objectnav/1";
@@ -359,70 +415,226 @@ impl EpisodeSet {
             .map(Vec::as_slice)
     }
 
-    /// Checks every episode; the error names the episode (index and id) and the field.
+    /// Checks every field of the set (see the module docs for the rules); the error names the
+    /// episode (index and id) and the field.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] describing the first problem found.
+    /// [`SimError::Episodes`] describing the first problem found.
     pub fn validate(&self) -> Result<(), SimError> {
-        let bad = |reason: String| Err(SimError::InvalidParameter { field: "episodes", reason });
+        self.check().map_err(SimError::Episodes)
+    }
+
+    fn check(&self) -> Result<(), EpisodeProblem> {
+        let set_field = |field: &str, reason: String| {
+            Err(EpisodeProblem::Field { field: field.to_owned(), reason })
+        };
         if self.format != EPISODE_FORMAT {
-            return Err(SimError::InvalidParameter {
-                field: "format",
-                reason: format!("is {:?}, expected {EPISODE_FORMAT:?}", self.format),
-            });
+            return set_field(
+                "format",
+                format!("is {}, expected {EPISODE_FORMAT:?}", quoted(&self.format)),
+            );
+        }
+        if self.coordinate_frame.len() > MAX_FRAME_TEXT_BYTES {
+            return set_field(
+                "coordinate_frame",
+                format!(
+                    "is {} bytes long, at most {MAX_FRAME_TEXT_BYTES}",
+                    self.coordinate_frame.len()
+                ),
+            );
+        }
+        let count = |field: &str, n: usize, max: usize| {
+            if n > max {
+                set_field(field, format!("has {n} entries, at most {max}"))
+            } else {
+                Ok(())
+            }
+        };
+        count(
+            "category_to_task_category_id",
+            self.category_to_task_category_id.len(),
+            MAX_TASK_CATEGORIES,
+        )?;
+        count("episodes", self.episodes.len(), MAX_EPISODES)?;
+        count("goals_by_category", self.goals_by_category.len(), MAX_GOAL_KEYS)?;
+        for name in self.category_to_task_category_id.keys() {
+            if name.len() > MAX_ID_BYTES {
+                return set_field(
+                    "category_to_task_category_id",
+                    format!("key {} is longer than {MAX_ID_BYTES} bytes", quoted(name)),
+                );
+            }
+        }
+        for (key, goals) in &self.goals_by_category {
+            check_goals(key, goals)?;
         }
         let mut ids = std::collections::BTreeSet::new();
-        for (i, e) in self.episodes.iter().enumerate() {
-            let at = format!("episode {i} ({:?})", e.episode_id);
+        for (index, e) in self.episodes.iter().enumerate() {
+            let bad = |field: &'static str, reason: String| {
+                Err(EpisodeProblem::Episode {
+                    index,
+                    episode_id: quoted(&e.episode_id),
+                    field,
+                    reason,
+                })
+            };
+            if let Err(reason) = check_id(&e.episode_id) {
+                return bad("episode_id", reason);
+            }
             if !ids.insert(e.episode_id.as_str()) {
-                return bad(format!("{at}: episode_id is not unique"));
+                return bad("episode_id", "is not unique".to_owned());
             }
-            if !e.start_position.iter().all(|v| v.is_finite()) {
-                return bad(format!("{at}: start_position {:?} must be finite", e.start_position));
+            if let Err(reason) = check_id(&e.scene_id) {
+                return bad("scene_id", reason);
             }
-            if !e.start_yaw_rad.is_finite() {
-                return bad(format!("{at}: start_yaw_rad {:?} must be finite", e.start_yaw_rad));
+            if e.scene_id == "." || e.scene_id == ".." || e.scene_id.contains(['/', '\\']) {
+                return bad(
+                    "scene_id",
+                    format!(
+                        "{} is not a file name (it names <scene-dir>/<scene_id>.rvox)",
+                        quoted(&e.scene_id)
+                    ),
+                );
+            }
+            if let Err(reason) = check_position(e.start_position) {
+                return bad("start_position", reason);
+            }
+            let z = e.start_position[2];
+            if z.abs() > START_HEIGHT_TOLERANCE_M {
+                return bad(
+                    "start_position",
+                    format!(
+                        "{:?} is not on the floor plane z = 0 (|z| at most {START_HEIGHT_TOLERANCE_M} m)",
+                        e.start_position
+                    ),
+                );
+            }
+            let yaw = e.start_yaw_rad;
+            if !(yaw.is_finite() && yaw.abs() <= std::f64::consts::TAU) {
+                return bad("start_yaw_rad", format!("{yaw:?} must be finite and within ±2π"));
             }
             match yaw_from_habitat_rotation(e.start_rotation) {
-                Ok(yaw) if wrap_angle(yaw - e.start_yaw_rad).abs() < 1e-3 => {}
-                Ok(yaw) => {
-                    return bad(format!(
-                        "{at}: start_rotation is yaw {yaw:.6} rad but start_yaw_rad is {:.6}",
-                        e.start_yaw_rad
-                    ));
+                Ok(from_rotation) if wrap_angle(from_rotation - yaw).abs() < 1e-3 => {}
+                Ok(from_rotation) => {
+                    return bad(
+                        "start_rotation",
+                        format!("is yaw {from_rotation:.6} rad but start_yaw_rad is {yaw:.6}"),
+                    );
                 }
-                Err(err) => return bad(format!("{at}: start_rotation: {err}")),
+                Err(err) => return bad("start_rotation", err.to_string()),
             }
             if e.object_category.hm3d_task_id().is_none() {
-                return bad(format!(
-                    "{at}: object_category {:?} is not an HM3D goal category",
-                    e.object_category.as_str()
-                ));
+                return bad(
+                    "object_category",
+                    format!("{:?} is not an HM3D goal category", e.object_category.as_str()),
+                );
             }
             let info = &e.info;
-            if !(info.geodesic_distance.is_finite() && info.geodesic_distance >= 0.0) {
-                return bad(format!(
-                    "{at}: info.geodesic_distance {:?} must be ≥ 0",
-                    info.geodesic_distance
-                ));
+            for (field, d) in [
+                ("info.geodesic_distance", info.geodesic_distance),
+                ("info.euclidean_distance", info.euclidean_distance),
+            ] {
+                if !(d.is_finite() && d >= 0.0) {
+                    return bad(field, format!("{d:?} must be finite and ≥ 0"));
+                }
             }
-            let Some(goals) = self.goals_of(e) else {
-                return bad(format!(
-                    "{at}: goals_by_category has no {:?}",
-                    goals_key(&e.scene_id, e.object_category)
-                ));
+            let key = goals_key(&e.scene_id, e.object_category);
+            let Some(goals) = self.goals_by_category.get(&key) else {
+                return bad(
+                    "object_category",
+                    format!("has no goals: goals_by_category has no {key:?}"),
+                );
             };
+            if let Some(g) = goals.iter().find(|g| g.object_category != e.object_category) {
+                return bad(
+                    "object_category",
+                    format!(
+                        "is {:?} but goal {} under {key:?} is a {:?}",
+                        e.object_category.as_str(),
+                        g.object_id,
+                        g.object_category.as_str()
+                    ),
+                );
+            }
             if goals.iter().all(|g| g.view_points.is_empty()) {
-                return bad(format!("{at}: the target instances have no view points"));
+                return bad(
+                    "object_category",
+                    "has target instances without view points".to_owned(),
+                );
             }
             if !goals.iter().any(|g| g.object_id == info.closest_goal_object_id) {
-                return bad(format!(
-                    "{at}: info.closest_goal_object_id {} is not among the goals",
-                    info.closest_goal_object_id
-                ));
+                return bad(
+                    "info.closest_goal_object_id",
+                    format!("{} is not among the goals", info.closest_goal_object_id),
+                );
             }
         }
         Ok(())
+    }
+
+    /// Reads and validates an episode file (gzip is detected from its first bytes).
+    ///
+    /// # Errors
+    /// [`SimError::Io`] when unreadable, [`SimError::EpisodeFile`] naming the file and the problem
+    /// (the limit it exceeds, or the episode and the field) otherwise.
+    pub fn load(path: &Path) -> Result<Self, SimError> {
+        let io = |error| SimError::Io { action: "reading", path: path.to_path_buf(), error };
+        let file = std::fs::File::open(path).map_err(io)?;
+        let mut raw = Vec::new();
+        file.take(MAX_EPISODE_FILE_BYTES + 1).read_to_end(&mut raw).map_err(io)?;
+        let in_file = |problem| SimError::EpisodeFile { problem, path: path.to_path_buf() };
+        if raw.len() as u64 > MAX_EPISODE_FILE_BYTES {
+            return Err(in_file(EpisodeProblem::TooLarge {
+                what: "file",
+                limit_bytes: MAX_EPISODE_FILE_BYTES,
+            }));
+        }
+        Self::from_bytes(&raw).map_err(in_file)
+    }
+
+    /// Parses and validates the contents of an episode file: JSON, or gzip-compressed JSON
+    /// (detected from its first bytes) of at most [`MAX_EPISODE_FILE_BYTES`] once decompressed.
+    ///
+    /// # Errors
+    /// The [`EpisodeProblem`]: the limit exceeded, a corrupt gzip stream, the path of a value of
+    /// the wrong shape, or the episode and field that fail [`EpisodeSet::validate`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, EpisodeProblem> {
+        Self::from_bytes_with_limit(bytes, MAX_EPISODE_FILE_BYTES)
+    }
+
+    /// As [`EpisodeSet::from_bytes`], with another limit on the decompressed size.
+    ///
+    /// # Errors
+    /// As [`EpisodeSet::from_bytes`].
+    pub fn from_bytes_with_limit(bytes: &[u8], limit_bytes: u64) -> Result<Self, EpisodeProblem> {
+        let json = if bytes.starts_with(&GZIP_MAGIC) {
+            let mut out = Vec::new();
+            // One byte past the limit tells a stream at the limit from one beyond it.
+            flate2::read::MultiGzDecoder::new(bytes)
+                .take(limit_bytes.saturating_add(1))
+                .read_to_end(&mut out)
+                .map_err(|e| EpisodeProblem::Gzip { reason: e.to_string() })?;
+            if out.len() as u64 > limit_bytes {
+                return Err(EpisodeProblem::TooLarge {
+                    what: "decompressed gzip stream",
+                    limit_bytes,
+                });
+            }
+            std::borrow::Cow::Owned(out)
+        } else {
+            if bytes.len() as u64 > limit_bytes {
+                return Err(EpisodeProblem::TooLarge { what: "file", limit_bytes });
+            }
+            std::borrow::Cow::Borrowed(bytes)
+        };
+        let mut de = serde_json::Deserializer::from_slice(&json);
+        let set: EpisodeSet = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            EpisodeProblem::Json { path: e.path().to_string(), reason: e.into_inner().to_string() }
+        })?;
+        de.end()
+            .map_err(|e| EpisodeProblem::Json { path: ".".to_owned(), reason: e.to_string() })?;
+        set.check()?;
+        Ok(set)
     }
 
     /// Writes the set as JSON, gzip-compressed when `path` ends in `.gz`, atomically.
@@ -441,34 +653,68 @@ impl EpisodeSet {
         };
         crate::format::write_atomically(path, &bytes)
     }
+}
 
-    /// Reads and validates an episode file (gzip is detected from its first bytes).
-    ///
-    /// # Errors
-    /// [`SimError::Io`] when unreadable, [`SimError::InvalidParameter`] naming the file, the
-    /// episode and the field otherwise.
-    pub fn load(path: &Path) -> Result<Self, SimError> {
-        let io = |error| SimError::Io { action: "reading", path: path.to_path_buf(), error };
-        let raw = std::fs::read(path).map_err(io)?;
-        let json = if raw.starts_with(&[0x1f, 0x8b]) {
-            let mut out = Vec::new();
-            flate2::read::GzDecoder::new(raw.as_slice()).read_to_end(&mut out).map_err(io)?;
-            out
-        } else {
-            raw
-        };
-        let with_path = |field: &'static str, reason: String| SimError::InvalidParameter {
-            field,
-            reason: format!("{reason}: {}", path.display()),
-        };
-        let set: EpisodeSet = serde_json::from_slice(&json)
-            .map_err(|e| with_path("episode file", format!("is not a valid episode set ({e})")))?;
-        set.validate().map_err(|e| match e {
-            SimError::InvalidParameter { field, reason } => with_path(field, reason),
-            other => other,
-        })?;
-        Ok(set)
+/// The first two bytes of every gzip member.
+const GZIP_MAGIC: [u8; 2] = [0x1f, 0x8b];
+
+/// Checks an `episode_id` or `scene_id`: 1 to [`MAX_ID_BYTES`] bytes, no control characters.
+fn check_id(id: &str) -> Result<(), String> {
+    if id.is_empty() {
+        return Err("is empty".to_owned());
     }
+    if id.len() > MAX_ID_BYTES {
+        return Err(format!("is {} bytes long, at most {MAX_ID_BYTES}", id.len()));
+    }
+    if id.chars().any(char::is_control) {
+        return Err(format!("{} contains a control character", quoted(id)));
+    }
+    Ok(())
+}
+
+/// Checks a position: finite and within [`MAX_COORDINATE_M`].
+fn check_position(p: [Real; 3]) -> Result<(), String> {
+    if p.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE_M) {
+        Ok(())
+    } else {
+        Err(format!("{p:?} must be finite and within ±{MAX_COORDINATE_M} m"))
+    }
+}
+
+/// Checks one `goals_by_category` entry.
+fn check_goals(key: &str, goals: &[GoalObject]) -> Result<(), EpisodeProblem> {
+    let bad = |field: String, reason: String| Err(EpisodeProblem::Field { field, reason });
+    if key.len() > 2 * MAX_ID_BYTES {
+        return bad(
+            "goals_by_category".to_owned(),
+            format!("key {} is longer than {} bytes", quoted(key), 2 * MAX_ID_BYTES),
+        );
+    }
+    let at = quoted(key);
+    if goals.len() > MAX_GOALS_PER_KEY {
+        return bad(
+            format!("goals_by_category[{at}]"),
+            format!("has {} goals, at most {MAX_GOALS_PER_KEY}", goals.len()),
+        );
+    }
+    for (i, g) in goals.iter().enumerate() {
+        let here = format!("goals_by_category[{at}][{i}]");
+        if let Err(reason) = check_position(g.position) {
+            return bad(format!("{here}.position"), reason);
+        }
+        if g.view_points.len() > MAX_VIEW_POINTS {
+            return bad(
+                format!("{here}.view_points"),
+                format!("has {} entries, at most {MAX_VIEW_POINTS}", g.view_points.len()),
+            );
+        }
+        for (j, v) in g.view_points.iter().enumerate() {
+            if let Err(reason) = check_position(*v) {
+                return bad(format!("{here}.view_points[{j}]"), reason);
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

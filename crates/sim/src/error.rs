@@ -53,6 +53,77 @@ pub enum SimError {
     /// Invalid geometry input (camera, pose).
     #[error(transparent)]
     Geometry(#[from] rememnav_geometry::GeometryError),
+    /// An episode file could not be read as episodes (see [`crate::episodes`]).
+    #[error("{problem}: {path}")]
+    EpisodeFile {
+        /// The problem, naming the episode and field where there is one.
+        problem: EpisodeProblem,
+        /// The file.
+        path: PathBuf,
+    },
+    /// An episode set (not read from a file) fails its checks.
+    #[error(transparent)]
+    Episodes(#[from] EpisodeProblem),
+    /// An episode whose start its scene does not allow: outside the scene, off the floor plane,
+    /// inside an obstacle or not on navigable floor. The episode cannot run; this is not a
+    /// navigation failure.
+    #[error("episode {episode_id:?}: start_position {position:?} {reason}")]
+    EpisodeStart {
+        /// The episode.
+        episode_id: String,
+        /// Its start position `[x, y, z]` (world frame, metres).
+        position: [f64; 3],
+        /// What is wrong with it, with the scene's extent where that helps.
+        reason: String,
+    },
+}
+
+/// Why an episode file or set is not valid. Each variant says where.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum EpisodeProblem {
+    /// The file, or its decompressed gzip stream, is larger than the limit
+    /// ([`crate::episodes::MAX_EPISODE_FILE_BYTES`]).
+    #[error("episode file: {what} exceeds the limit of {limit_bytes} bytes")]
+    TooLarge {
+        /// `"file"` or `"decompressed gzip stream"`.
+        what: &'static str,
+        /// The limit.
+        limit_bytes: u64,
+    },
+    /// The gzip stream is corrupt or ends early.
+    #[error("episode file: gzip stream does not decompress ({reason})")]
+    Gzip {
+        /// The decompressor's message.
+        reason: String,
+    },
+    /// The document is not JSON of the episode set's shape.
+    #[error("episode file is not a valid episode set: {path}: {reason}")]
+    Json {
+        /// Where in the document, e.g. `episodes[3].start_position[0]` (`.` for the whole).
+        path: String,
+        /// The parser's message, with line and column.
+        reason: String,
+    },
+    /// A field of the set outside the episodes (`format`, `goals_by_category[…]`, …).
+    #[error("episode file: {field} {reason}")]
+    Field {
+        /// The field.
+        field: String,
+        /// What is wrong, with the value.
+        reason: String,
+    },
+    /// A field of one episode.
+    #[error("episode {index} ({episode_id}): {field} {reason}")]
+    Episode {
+        /// Position of the episode in the file.
+        index: usize,
+        /// Its id, debug-quoted and cut to a readable length.
+        episode_id: String,
+        /// The field, e.g. `start_position`.
+        field: &'static str,
+        /// What is wrong, with the value.
+        reason: String,
+    },
 }
 
 /// Why a scene file could not be decoded. Each variant says where.

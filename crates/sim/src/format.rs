@@ -11,7 +11,7 @@
 //!     24     8  payload len      u64, bytes once decompressed
 //!     32     4  payload CRC-32   u32, of the compressed bytes (IEEE, as zlib's crc32)
 //!     36     4  reserved         u32, must be 0
-//!     40     …  payload          zstd frame, nothing after it
+//!     40     …  payload          one zstd frame that declares its content size, nothing after it
 //! ```
 //!
 //! The decompressed payload is
@@ -27,19 +27,43 @@
 //! version with [`SceneFileProblem::UnsupportedVersion`]; a version bump is needed for any change
 //! an older reader would misread.
 //!
-//! Every decoding failure names its cause and position: truncation (section, offset, bytes needed
-//! and available), checksum mismatch, decompression failure, or an invalid field (name and payload
-//! offset). Decoding never panics and never allocates more than the header-declared payload size,
-//! which is itself bounded.
+//! # Decoding untrusted files
+//!
+//! A scene file is untrusted input. Decoding never panics, and every size in the file is checked
+//! before anything is allocated for it:
+//!
+//! - the file is read up to [`MAX_FILE_BYTES`]; the compressed length must be exactly the bytes
+//!   that follow the header;
+//! - the payload length is at most [`MAX_PAYLOAD_BYTES`] and at most [`ZSTD_MAX_EXPANSION`] times
+//!   the compressed length (no zstd frame expands more), and the zstd frame must declare the same
+//!   content size; decompression streams into a buffer that grows only as bytes come out and
+//!   stops at the declared size, so a frame that expands further (a zstd bomb) is refused;
+//! - the JSON table is at most [`MAX_TABLE_BYTES`]; the grid's voxel size, origin and dims are
+//!   checked against [`MIN_VOXEL_SIZE_M`](crate::MIN_VOXEL_SIZE_M),
+//!   [`MAX_VOXEL_SIZE_M`](crate::MAX_VOXEL_SIZE_M),
+//!   [`MAX_COORDINATE_M`](crate::MAX_COORDINATE_M),
+//!   [`MAX_SIDE_CELLS`](crate::MAX_SIDE_CELLS) and [`MAX_CELLS`](crate::MAX_CELLS), and the
+//!   runs must cover exactly `nx·ny·nz` cells with values inside the palette, all before the
+//!   cells are allocated;
+//! - the tables are bounded by [`MAX_PALETTE_ENTRIES`](crate::MAX_PALETTE_ENTRIES),
+//!   [`MAX_OBJECTS`](crate::MAX_OBJECTS), [`MAX_ROOMS`](crate::MAX_ROOMS) and
+//!   [`MAX_NAME_BYTES`](crate::MAX_NAME_BYTES), and cross-checked as in
+//!   [`Scene::from_parts`].
+//!
+//! Every failure is a [`SceneFileProblem`] that names its cause and position: truncation
+//! (section, offset, bytes needed and available), checksum mismatch, decompression failure, or an
+//! invalid field (its name, e.g. `table.objects[3].category`, and payload offset).
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::Path;
 
 use rememnav_geometry::{Point3, Real};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{SceneFileProblem, SimError};
-use crate::scene::{MAX_CELLS, ObjectInfo, RoomInfo, Scene, SceneMeta, Surface, VoxelGrid};
+use crate::scene::{
+    MAX_CELLS, ObjectInfo, RoomInfo, Scene, SceneMeta, Surface, VoxelGrid, check_grid,
+};
 
 /// The magic bytes every scene file starts with.
 pub const MAGIC: [u8; 8] = *b"RVOX\r\n\x1a\n";
@@ -49,8 +73,23 @@ pub const FORMAT_VERSION: u32 = 1;
 pub const EXTENSION: &str = "rvox";
 
 const HEADER_LEN: usize = 40;
-/// Largest accepted decompressed payload: a full grid of single-voxel runs plus the tables.
-const MAX_PAYLOAD: u64 = MAX_CELLS * 6 + (64 << 20);
+/// Bytes of one run: a `u16` cell value and a `u32` length.
+const RUN_BYTES: u64 = 6;
+/// Level of the zstd compression the writer uses.
+const ZSTD_LEVEL: i32 = 9;
+
+/// Largest JSON table accepted, bytes.
+pub const MAX_TABLE_BYTES: u64 = 64 << 20;
+/// Largest decompressed payload accepted: the table and its length, and a full grid of
+/// single-cell runs.
+pub const MAX_PAYLOAD_BYTES: u64 = 4 + MAX_TABLE_BYTES + RUN_BYTES * MAX_CELLS;
+/// Most payload bytes one compressed byte can stand for. Every zstd block regenerates at most
+/// 128 KiB and takes at least 4 bytes (an RLE block: a 3-byte header and the repeated byte), so
+/// no frame, bomb or not, expands more.
+pub const ZSTD_MAX_EXPANSION: u64 = (128 << 10) / 4;
+/// Largest scene file read: the header and the largest payload with zstd's worst-case overhead
+/// on incompressible data (under 1 %).
+pub const MAX_FILE_BYTES: u64 = HEADER_LEN as u64 + MAX_PAYLOAD_BYTES + MAX_PAYLOAD_BYTES / 100;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,7 +103,11 @@ struct Table {
     rooms: Vec<RoomInfo>,
 }
 
-fn encode_payload(scene: &Scene) -> Result<Vec<u8>, SimError> {
+/// The decompressed payload of a scene's file: the JSON table and the run-length encoded cells.
+///
+/// # Errors
+/// [`SimError::InvalidParameter`] when the JSON table would be over [`MAX_TABLE_BYTES`].
+pub fn encode_payload(scene: &Scene) -> Result<Vec<u8>, SimError> {
     let grid = scene.grid();
     let origin = grid.origin();
     let table = Table {
@@ -80,8 +123,18 @@ fn encode_payload(scene: &Scene) -> Result<Vec<u8>, SimError> {
         field: "scene",
         reason: format!("cannot be encoded as JSON: {e}"),
     })?;
+    let json_len = u32::try_from(json.len())
+        .ok()
+        .filter(|&n| u64::from(n) <= MAX_TABLE_BYTES)
+        .ok_or_else(|| SimError::InvalidParameter {
+            field: "scene",
+            reason: format!(
+                "its table is {} bytes of JSON, a scene file holds at most {MAX_TABLE_BYTES}",
+                json.len()
+            ),
+        })?;
     let mut payload = Vec::with_capacity(json.len() + 4 + grid.cells().len() / 8);
-    payload.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    payload.extend_from_slice(&json_len.to_le_bytes());
     payload.extend_from_slice(&json);
     let mut cells = grid.cells().iter().copied();
     if let Some(first) = cells.next() {
@@ -104,13 +157,24 @@ fn encode_payload(scene: &Scene) -> Result<Vec<u8>, SimError> {
 /// Encodes a scene as the bytes of a scene file.
 ///
 /// # Errors
-/// [`SimError::InvalidParameter`] if compression fails (it does not for in-memory buffers).
+/// [`SimError::InvalidParameter`] if the table is over [`MAX_TABLE_BYTES`] or compression fails
+/// (it does not for in-memory buffers).
 pub fn encode_scene(scene: &Scene) -> Result<Vec<u8>, SimError> {
-    let payload = encode_payload(scene)?;
-    let compressed = zstd::bulk::compress(&payload, 9).map_err(|e| SimError::InvalidParameter {
-        field: "scene",
-        reason: format!("zstd compression failed: {e}"),
-    })?;
+    file_from_payload(&encode_payload(scene)?)
+}
+
+/// The bytes of a scene file holding `payload` (as [`encode_payload`] makes it): the header, the
+/// zstd frame and its checksum. For tools that write the payload themselves, and for fuzzing the
+/// payload decoder behind a valid header.
+///
+/// # Errors
+/// [`SimError::InvalidParameter`] if compression fails (it does not for in-memory buffers).
+pub fn file_from_payload(payload: &[u8]) -> Result<Vec<u8>, SimError> {
+    let compressed =
+        zstd::bulk::compress(payload, ZSTD_LEVEL).map_err(|e| SimError::InvalidParameter {
+            field: "scene",
+            reason: format!("zstd compression failed: {e}"),
+        })?;
     let mut out = Vec::with_capacity(HEADER_LEN + compressed.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -123,10 +187,14 @@ pub fn encode_scene(scene: &Scene) -> Result<Vec<u8>, SimError> {
     Ok(out)
 }
 
+/// The little-endian `u32` at `at`; the caller has checked that four bytes are there.
 fn le_u32(b: &[u8], at: usize) -> u32 {
-    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+    let mut x = [0u8; 4];
+    x.copy_from_slice(&b[at..at + 4]);
+    u32::from_le_bytes(x)
 }
 
+/// The little-endian `u64` at `at`; the caller has checked that eight bytes are there.
 fn le_u64(b: &[u8], at: usize) -> u64 {
     let mut x = [0u8; 8];
     x.copy_from_slice(&b[at..at + 8]);
@@ -142,8 +210,12 @@ fn truncated(section: &'static str, offset: usize, needed: u64, len: usize) -> S
     }
 }
 
-fn field(field: impl Into<String>, offset: usize, reason: impl Into<String>) -> SceneFileProblem {
-    SceneFileProblem::Field { field: field.into(), offset: offset as u64, reason: reason.into() }
+fn field(field: impl Into<String>, offset: u64, reason: impl Into<String>) -> SceneFileProblem {
+    SceneFileProblem::Field { field: field.into(), offset, reason: reason.into() }
+}
+
+fn decompress_error(reason: impl Into<String>) -> SceneFileProblem {
+    SceneFileProblem::Decompress { reason: reason.into() }
 }
 
 /// Decodes the bytes of a scene file.
@@ -181,13 +253,6 @@ pub fn decode_scene(bytes: &[u8]) -> Result<Scene, SceneFileProblem> {
     let compressed_len = le_u64(bytes, 16);
     let payload_len = le_u64(bytes, 24);
     let expected_crc = le_u32(bytes, 32);
-    if payload_len > MAX_PAYLOAD {
-        return Err(field(
-            "header.payload_len",
-            24,
-            format!("{payload_len} bytes exceeds the limit of {MAX_PAYLOAD}"),
-        ));
-    }
     let available = (bytes.len() - HEADER_LEN) as u64;
     if available < compressed_len {
         return Err(truncated("payload", HEADER_LEN, compressed_len, bytes.len()));
@@ -195,8 +260,25 @@ pub fn decode_scene(bytes: &[u8]) -> Result<Scene, SceneFileProblem> {
     if available > compressed_len {
         return Err(field(
             "file",
-            HEADER_LEN + compressed_len as usize,
+            HEADER_LEN as u64 + compressed_len,
             format!("{} unexpected bytes after the payload", available - compressed_len),
+        ));
+    }
+    if payload_len > MAX_PAYLOAD_BYTES {
+        return Err(field(
+            "header.payload_len",
+            24,
+            format!("{payload_len} bytes exceeds the limit of {MAX_PAYLOAD_BYTES}"),
+        ));
+    }
+    if payload_len > compressed_len.saturating_mul(ZSTD_MAX_EXPANSION) {
+        return Err(field(
+            "header.payload_len",
+            24,
+            format!(
+                "{payload_len} bytes cannot come out of {compressed_len} compressed bytes (zstd \
+                 expands at most {ZSTD_MAX_EXPANSION} times)"
+            ),
         ));
     }
     let compressed = &bytes[HEADER_LEN..];
@@ -204,65 +286,185 @@ pub fn decode_scene(bytes: &[u8]) -> Result<Scene, SceneFileProblem> {
     if found_crc != expected_crc {
         return Err(SceneFileProblem::Checksum { expected: expected_crc, found: found_crc });
     }
-    let payload = zstd::bulk::decompress(compressed, payload_len as usize)
-        .map_err(|e| SceneFileProblem::Decompress { reason: e.to_string() })?;
-    if payload.len() as u64 != payload_len {
-        return Err(SceneFileProblem::Decompress {
-            reason: format!("payload is {} bytes, header says {payload_len}", payload.len()),
-        });
-    }
+    let payload = decompress(compressed, payload_len)?;
     decode_payload(&payload)
 }
 
-fn decode_payload(p: &[u8]) -> Result<Scene, SceneFileProblem> {
+/// Decompresses the single zstd frame `compressed` that must hold exactly `payload_len` bytes
+/// (already checked against the limits), allocating only as bytes come out.
+fn decompress(compressed: &[u8], payload_len: u64) -> Result<Vec<u8>, SceneFileProblem> {
+    use zstd::zstd_safe::{self, FrameHeaderStatus, FrameType};
+    let header = match zstd_safe::get_frame_header(compressed) {
+        Ok(FrameHeaderStatus::Complete(header)) => header,
+        Ok(FrameHeaderStatus::Incomplete { src_size }) => {
+            return Err(decompress_error(format!(
+                "the zstd frame header needs {src_size} bytes, the payload has {}",
+                compressed.len()
+            )));
+        }
+        Err(code) => {
+            return Err(decompress_error(format!(
+                "not a zstd frame: {}",
+                zstd_safe::get_error_name(code)
+            )));
+        }
+    };
+    if header.frameType != FrameType::ZSTD_frame {
+        return Err(decompress_error("a skippable zstd frame instead of the payload"));
+    }
+    if header.frameContentSize != payload_len {
+        return Err(decompress_error(
+            if header.frameContentSize == zstd_safe::CONTENTSIZE_UNKNOWN {
+                "the zstd frame does not declare its content size".to_owned()
+            } else {
+                format!(
+                    "the zstd frame declares {} bytes, header.payload_len says {payload_len}",
+                    header.frameContentSize
+                )
+            },
+        ));
+    }
+    match zstd_safe::find_frame_compressed_size(compressed) {
+        Ok(n) if n == compressed.len() => {}
+        Ok(n) => {
+            return Err(decompress_error(format!(
+                "{} bytes after the zstd frame",
+                compressed.len().saturating_sub(n)
+            )));
+        }
+        Err(code) => return Err(decompress_error(zstd_safe::get_error_name(code))),
+    }
+    let decoder = zstd::stream::read::Decoder::with_buffer(compressed)
+        .map_err(|e| decompress_error(e.to_string()))?
+        .single_frame();
+    let mut payload = Vec::new();
+    // One byte more than declared, to tell a frame that expands further from an exact one.
+    decoder
+        .take(payload_len.saturating_add(1))
+        .read_to_end(&mut payload)
+        .map_err(|e| decompress_error(e.to_string()))?;
+    if payload.len() as u64 != payload_len {
+        return Err(decompress_error(format!(
+            "payload is {} bytes, header says {payload_len}",
+            if payload.len() as u64 > payload_len {
+                format!("more than {payload_len}")
+            } else {
+                payload.len().to_string()
+            }
+        )));
+    }
+    Ok(payload)
+}
+
+/// Decodes a decompressed payload (see the module docs).
+///
+/// # Errors
+/// [`SceneFileProblem::Field`] naming the field and its payload offset.
+pub fn decode_payload(p: &[u8]) -> Result<Scene, SceneFileProblem> {
     if p.len() < 4 {
         return Err(field("table length", 0, "payload shorter than 4 bytes"));
     }
-    let json_len = le_u32(p, 0) as usize;
-    let json = p.get(4..4 + json_len).ok_or_else(|| {
-        field("table", 4, format!("declares {json_len} bytes but the payload has {}", p.len() - 4))
-    })?;
-    let table: Table =
-        serde_json::from_slice(json).map_err(|e| field("table", 4, e.to_string()))?;
-    let [nx, ny, nz] = table.dims;
-    let total = u64::from(nx) * u64::from(ny) * u64::from(nz);
-    if total == 0 || total > MAX_CELLS {
-        return Err(field("table.dims", 4, format!("{:?} is not a valid grid size", table.dims)));
-    }
-    let mut cells = Vec::with_capacity(total as usize);
-    let mut at = 4 + json_len;
-    while at < p.len() {
-        if p.len() - at < 6 {
-            return Err(field("cells", at, "ends inside a run"));
-        }
-        let value = u16::from_le_bytes([p[at], p[at + 1]]);
-        let run = u64::from(le_u32(p, at + 2));
-        if run == 0 || cells.len() as u64 + run > total {
-            return Err(field(
-                "cells",
-                at,
-                format!(
-                    "run of {run} cells at cell {} overflows the {total}-cell grid",
-                    cells.len()
-                ),
-            ));
-        }
-        cells.resize(cells.len() + run as usize, value);
-        at += 6;
-    }
-    if cells.len() as u64 != total {
+    let json_len = u64::from(le_u32(p, 0));
+    let rest = (p.len() - 4) as u64;
+    if json_len > MAX_TABLE_BYTES {
         return Err(field(
-            "cells",
-            at,
-            format!("runs cover {} cells, the grid has {total}", cells.len()),
+            "table length",
+            0,
+            format!("{json_len} bytes exceeds the limit of {MAX_TABLE_BYTES}"),
         ));
     }
+    if json_len > rest {
+        return Err(field(
+            "table",
+            4,
+            format!("declares {json_len} bytes but the payload has {rest}"),
+        ));
+    }
+    // Both fit in the payload, whose length is a usize.
+    let runs_at = 4 + json_len as usize;
+    let table = parse_table(&p[4..runs_at])?;
+    let table_field = |e: SimError| match e {
+        SimError::InvalidParameter { field: name, reason } => {
+            field(format!("table.{name}"), 4, reason)
+        }
+        other => field("table", 4, other.to_string()),
+    };
     let [ox, oy, oz] = table.origin;
-    let grid =
-        VoxelGrid::from_cells(table.voxel_size_m, Point3::new(ox, oy, oz), table.dims, cells)
-            .map_err(|e| field("table", 4, e.to_string()))?;
+    let origin = Point3::new(ox, oy, oz);
+    // Voxel size, origin and dims are checked before the cells are allocated.
+    let total = check_grid(table.voxel_size_m, &origin, table.dims).map_err(table_field)?;
+    let cells = decode_runs(&p[runs_at..], runs_at as u64, total, table.palette.len())?;
+    let grid = VoxelGrid::from_cells(table.voxel_size_m, origin, table.dims, cells)
+        .map_err(table_field)?;
     Scene::from_parts(table.meta, grid, table.palette, table.objects, table.rooms)
-        .map_err(|e| field("table", 4, e.to_string()))
+        .map_err(table_field)
+}
+
+fn parse_table(json: &[u8]) -> Result<Table, SceneFileProblem> {
+    let mut de = serde_json::Deserializer::from_slice(json);
+    let table: Table = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let name = if path == "." { "table".to_owned() } else { format!("table.{path}") };
+        field(name, 4, e.into_inner().to_string())
+    })?;
+    de.end().map_err(|e| field("table", 4, e.to_string()))?;
+    Ok(table)
+}
+
+/// The cells of the runs in `runs` (which start at payload offset `at`), which must cover exactly
+/// `total` cells with values at most `palette_len`. The runs are checked in a first pass, so
+/// that the cells are allocated only for a grid the payload really describes.
+fn decode_runs(
+    runs: &[u8],
+    at: u64,
+    total: usize,
+    palette_len: usize,
+) -> Result<Vec<u16>, SceneFileProblem> {
+    let whole = runs.len() - runs.len() % RUN_BYTES as usize;
+    if whole != runs.len() {
+        return Err(field("cells", at + whole as u64, "ends inside a run"));
+    }
+    let run_at = |i: usize| at + (i as u64) * RUN_BYTES;
+    let mut covered = 0usize;
+    for (i, run) in runs.chunks_exact(RUN_BYTES as usize).enumerate() {
+        let value = u16::from_le_bytes([run[0], run[1]]);
+        let length = le_u32(run, 2) as usize;
+        if usize::from(value) > palette_len {
+            return Err(field(
+                "cells",
+                run_at(i),
+                format!("cell value {value} refers past the palette of {palette_len} entries"),
+            ));
+        }
+        if length == 0 {
+            return Err(field("cells", run_at(i), "a run of 0 cells"));
+        }
+        match covered.checked_add(length) {
+            Some(n) if n <= total => covered = n,
+            _ => {
+                return Err(field(
+                    "cells",
+                    run_at(i),
+                    format!(
+                        "run of {length} cells at cell {covered} overflows the {total}-cell grid"
+                    ),
+                ));
+            }
+        }
+    }
+    if covered != total {
+        return Err(field(
+            "cells",
+            at + runs.len() as u64,
+            format!("runs cover {covered} cells, the grid has {total}"),
+        ));
+    }
+    let mut cells = Vec::with_capacity(total);
+    for run in runs.chunks_exact(RUN_BYTES as usize) {
+        let value = u16::from_le_bytes([run[0], run[1]]);
+        cells.extend(std::iter::repeat_n(value, le_u32(run, 2) as usize));
+    }
+    Ok(cells)
 }
 
 /// Writes a scene file, atomically: the bytes go to a temporary file beside `path` that is
@@ -307,11 +509,15 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
 /// [`SimError::Io`] when the file cannot be read, [`SimError::SceneFile`] (with the path and
 /// the [`SceneFileProblem`]) when its contents are not a valid scene.
 pub fn load_scene(path: &Path) -> Result<Scene, SimError> {
-    let bytes = std::fs::read(path).map_err(|error| SimError::Io {
-        action: "reading",
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let io = |error| SimError::Io { action: "reading", path: path.to_path_buf(), error };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        let problem =
+            field("file", 0, format!("is larger than the limit of {MAX_FILE_BYTES} bytes"));
+        return Err(SimError::SceneFile { problem, path: path.to_path_buf() });
+    }
     decode_scene(&bytes)
         .map_err(|problem| SimError::SceneFile { problem, path: path.to_path_buf() })
 }

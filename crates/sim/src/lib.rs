@@ -35,7 +35,7 @@ pub use env::{SceneRuntime, SimConfig, SimEnvironment};
 pub use episodes::{
     Episode, EpisodeConfig, EpisodeSet, GoalObject, SceneEpisodes, SceneGoals, generate_episodes,
 };
-pub use error::{SceneFileProblem, SimError};
+pub use error::{EpisodeProblem, SceneFileProblem, SimError};
 pub use format::{load_scene, save_scene};
 pub use geodesic::DistanceField;
 pub use goals::{ViewPointConfig, first_instance_on_segment, view_points};
@@ -46,7 +46,9 @@ pub use navgrid::{NavGrid, NavGridConfig};
 pub use ply::{PlyStats, write_ply};
 pub use render::{RenderSettings, Renderer, ViewRender};
 pub use scene::{
-    Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_SIDE_CELLS, Material, ObjectInfo,
-    RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta, Surface, Texture, VoxelGrid,
+    Aabb, DEFAULT_VOXEL_SIZE_M, InstanceId, MAX_CELLS, MAX_COORDINATE_M, MAX_NAME_BYTES,
+    MAX_OBJECTS, MAX_PALETTE_ENTRIES, MAX_ROOMS, MAX_SIDE_CELLS, MAX_VOXEL_SIZE_M,
+    MIN_VOXEL_SIZE_M, Material, ObjectInfo, RoomId, RoomInfo, Scene, SceneBuilder, SceneMeta,
+    Surface, Texture, VoxelGrid,
 };
 pub use topdown::{top_down_image, top_down_pixel};

@@ -17,6 +17,28 @@ pub const MAX_CELLS: u64 = 1 << 28;
 /// Most cells along one axis.
 pub const MAX_SIDE_CELLS: u32 = 8192;
 
+/// Smallest voxel edge accepted, 1 mm.
+pub const MIN_VOXEL_SIZE_M: Real = 1e-3;
+
+/// Largest voxel edge accepted, 10 m.
+pub const MAX_VOXEL_SIZE_M: Real = 10.0;
+
+/// Largest magnitude of any coordinate of a scene (grid origin, object and room boxes), 1000 km:
+/// far beyond any building, small enough that sums of coordinates stay exact to the millimetre.
+pub const MAX_COORDINATE_M: Real = 1e6;
+
+/// Most palette entries: cell values are `u16` and `0` means empty.
+pub const MAX_PALETTE_ENTRIES: usize = 65_534;
+
+/// Most object instances in a scene.
+pub const MAX_OBJECTS: usize = 65_535;
+
+/// Most rooms in a scene.
+pub const MAX_ROOMS: usize = 4_096;
+
+/// Longest scene name or generator string, bytes.
+pub const MAX_NAME_BYTES: usize = 1_024;
+
 /// The id of an object instance; `InstanceId(0)` means "nothing" (no hit) in semantic images.
 ///
 /// Ids of a scene are `1..=objects().len()`, in the order of [`Scene::objects`].
@@ -200,9 +222,10 @@ impl VoxelGrid {
     /// An empty grid.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] for a non-positive voxel size, a non-finite origin, or a
-    /// grid with a zero side, more than [`MAX_SIDE_CELLS`] along an axis or more than
-    /// [`MAX_CELLS`] cells.
+    /// [`SimError::InvalidParameter`] for a voxel size outside
+    /// [`MIN_VOXEL_SIZE_M`]`..=`[`MAX_VOXEL_SIZE_M`], an origin that is not finite or beyond
+    /// [`MAX_COORDINATE_M`], or a grid with a zero side, more than [`MAX_SIDE_CELLS`] along an
+    /// axis or more than [`MAX_CELLS`] cells.
     pub fn new(voxel_size_m: Real, origin: Point3, dims: [u32; 3]) -> Result<Self, SimError> {
         let len = check_grid(voxel_size_m, &origin, dims)?;
         Ok(Self { voxel_size_m, origin, dims, cells: vec![0; len] })
@@ -329,29 +352,51 @@ impl VoxelGrid {
     }
 }
 
-fn check_grid(voxel_size_m: Real, origin: &Point3, dims: [u32; 3]) -> Result<usize, SimError> {
-    if !(voxel_size_m.is_finite() && voxel_size_m > 0.0) {
+fn within_coordinate_range(p: &Point3) -> bool {
+    [p.x, p.y, p.z].iter().all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE_M)
+}
+
+pub(crate) fn check_grid(
+    voxel_size_m: Real,
+    origin: &Point3,
+    dims: [u32; 3],
+) -> Result<usize, SimError> {
+    if !(MIN_VOXEL_SIZE_M..=MAX_VOXEL_SIZE_M).contains(&voxel_size_m) {
         return Err(SimError::InvalidParameter {
             field: "voxel_size_m",
-            reason: format!("must be a positive number of metres, got {voxel_size_m:?}"),
-        });
-    }
-    if !(origin.x.is_finite() && origin.y.is_finite() && origin.z.is_finite()) {
-        return Err(SimError::InvalidParameter {
-            field: "origin",
-            reason: format!("must be finite, got {:?}", [origin.x, origin.y, origin.z]),
-        });
-    }
-    let total: u64 = dims.iter().map(|&d| u64::from(d)).product();
-    if dims.iter().any(|&d| d == 0 || d > MAX_SIDE_CELLS) || total > MAX_CELLS {
-        return Err(SimError::InvalidParameter {
-            field: "dims",
             reason: format!(
-                "must be 1..={MAX_SIDE_CELLS} voxels per axis and at most {MAX_CELLS} in all, got {dims:?}"
+                "must be {MIN_VOXEL_SIZE_M}..={MAX_VOXEL_SIZE_M} metres, got {voxel_size_m:?}"
             ),
         });
     }
-    Ok(total as usize)
+    if !within_coordinate_range(origin) {
+        return Err(SimError::InvalidParameter {
+            field: "origin",
+            reason: format!(
+                "must be finite and within ±{MAX_COORDINATE_M} m, got {:?}",
+                [origin.x, origin.y, origin.z]
+            ),
+        });
+    }
+    // Three u32 sides can overflow a u64 product, so the product is checked too.
+    let total = dims.iter().try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)));
+    match total {
+        Some(total)
+            if dims.iter().all(|&d| (1..=MAX_SIDE_CELLS).contains(&d)) && total <= MAX_CELLS =>
+        {
+            usize::try_from(total).map_err(|_| dims_error(dims))
+        }
+        _ => Err(dims_error(dims)),
+    }
+}
+
+fn dims_error(dims: [u32; 3]) -> SimError {
+    SimError::InvalidParameter {
+        field: "dims",
+        reason: format!(
+            "must be 1..={MAX_SIDE_CELLS} voxels per axis and at most {MAX_CELLS} in all, got {dims:?}"
+        ),
+    }
 }
 
 /// A voxel house: the grid, its surface palette, and the object and room tables.
@@ -369,8 +414,10 @@ impl Scene {
     ///
     /// # Errors
     /// [`SimError::InvalidParameter`] when a cell refers past the palette, a surface refers to an
-    /// unknown instance, object ids are not `1..=n` in order, room ids are not `0..n` in order, or
-    /// an object names an unknown room.
+    /// unknown instance, object ids are not `1..=n` in order, room ids are not `0..n` in order,
+    /// an object names an unknown room, a box is not finite or beyond [`MAX_COORDINATE_M`], an
+    /// object claims more voxels than the grid has, or a table or name is over its limit
+    /// ([`MAX_PALETTE_ENTRIES`], [`MAX_OBJECTS`], [`MAX_ROOMS`], [`MAX_NAME_BYTES`]).
     pub fn from_parts(
         meta: SceneMeta,
         grid: VoxelGrid,
@@ -379,11 +426,22 @@ impl Scene {
         rooms: Vec<RoomInfo>,
     ) -> Result<Self, SimError> {
         let invalid = |field, reason: String| SimError::InvalidParameter { field, reason };
-        if palette.len() >= usize::from(u16::MAX) {
-            return Err(invalid(
-                "palette",
-                format!("has {} entries, at most 65534", palette.len()),
-            ));
+        for (field, text) in [("meta.name", &meta.name), ("meta.generator", &meta.generator)] {
+            if text.len() > MAX_NAME_BYTES {
+                return Err(invalid(
+                    field,
+                    format!("is {} bytes long, at most {MAX_NAME_BYTES}", text.len()),
+                ));
+            }
+        }
+        for (field, len, max) in [
+            ("palette", palette.len(), MAX_PALETTE_ENTRIES),
+            ("objects", objects.len(), MAX_OBJECTS),
+            ("rooms", rooms.len(), MAX_ROOMS),
+        ] {
+            if len > max {
+                return Err(invalid(field, format!("has {len} entries, at most {max}")));
+            }
         }
         if let Some(bad) = grid.cells.iter().find(|&&c| usize::from(c) > palette.len()) {
             return Err(invalid(
@@ -391,11 +449,30 @@ impl Scene {
                 format!("refer to palette entry {bad} but the palette has {}", palette.len()),
             ));
         }
+        let cell_count = grid.cells.len();
         for (i, o) in objects.iter().enumerate() {
             if o.id.0 as usize != i + 1 {
                 return Err(invalid(
                     "objects",
                     format!("object {i} has id {}, expected {}", o.id.0, i + 1),
+                ));
+            }
+            if !(within_coordinate_range(&o.aabb.min) && within_coordinate_range(&o.aabb.max)) {
+                return Err(invalid(
+                    "objects",
+                    format!(
+                        "object {} has box {:?}, not finite and within ±{MAX_COORDINATE_M} m",
+                        o.id.0, o.aabb
+                    ),
+                ));
+            }
+            if o.voxel_count as usize > cell_count {
+                return Err(invalid(
+                    "objects",
+                    format!(
+                        "object {} claims {} voxels but the grid has {cell_count}",
+                        o.id.0, o.voxel_count
+                    ),
                 ));
             }
             if let Some(room) = o.room
@@ -415,6 +492,15 @@ impl Scene {
         for (i, r) in rooms.iter().enumerate() {
             if usize::from(r.id.0) != i {
                 return Err(invalid("rooms", format!("room {i} has id {}, expected {i}", r.id.0)));
+            }
+            if !(within_coordinate_range(&r.aabb.min) && within_coordinate_range(&r.aabb.max)) {
+                return Err(invalid(
+                    "rooms",
+                    format!(
+                        "room {i} has box {:?}, not finite and within ±{MAX_COORDINATE_M} m",
+                        r.aabb
+                    ),
+                ));
             }
         }
         if let Some(s) =
