@@ -67,7 +67,7 @@
 //! The start yaw is uniform.
 
 use std::collections::BTreeMap;
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::Path;
 
 use rememnav_geometry::habitat::{habitat_rotation_from_yaw, yaw_from_habitat_rotation};
@@ -76,6 +76,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::category::{Category, HM3D_GOAL_CATEGORIES};
 use crate::error::{EpisodeProblem, SimError};
+use crate::format::read_at_most;
 use crate::geodesic::DistanceField;
 use crate::goals::{ViewPointConfig, view_points};
 use crate::navgrid::{NavGrid, NavGridConfig};
@@ -580,15 +581,13 @@ impl EpisodeSet {
     pub fn load(path: &Path) -> Result<Self, SimError> {
         let io = |error| SimError::Io { action: "reading", path: path.to_path_buf(), error };
         let file = std::fs::File::open(path).map_err(io)?;
-        let mut raw = Vec::new();
-        file.take(MAX_EPISODE_FILE_BYTES + 1).read_to_end(&mut raw).map_err(io)?;
         let in_file = |problem| SimError::EpisodeFile { problem, path: path.to_path_buf() };
-        if raw.len() as u64 > MAX_EPISODE_FILE_BYTES {
+        let Some(raw) = read_at_most(file, MAX_EPISODE_FILE_BYTES).map_err(io)? else {
             return Err(in_file(EpisodeProblem::TooLarge {
                 what: "file",
                 limit_bytes: MAX_EPISODE_FILE_BYTES,
             }));
-        }
+        };
         Self::from_bytes(&raw).map_err(in_file)
     }
 
@@ -608,18 +607,15 @@ impl EpisodeSet {
     /// As [`EpisodeSet::from_bytes`].
     pub fn from_bytes_with_limit(bytes: &[u8], limit_bytes: u64) -> Result<Self, EpisodeProblem> {
         let json = if bytes.starts_with(&GZIP_MAGIC) {
-            let mut out = Vec::new();
-            // One byte past the limit tells a stream at the limit from one beyond it.
-            flate2::read::MultiGzDecoder::new(bytes)
-                .take(limit_bytes.saturating_add(1))
-                .read_to_end(&mut out)
-                .map_err(|e| EpisodeProblem::Gzip { reason: e.to_string() })?;
-            if out.len() as u64 > limit_bytes {
+            let decoder = flate2::read::MultiGzDecoder::new(bytes);
+            let Some(out) = read_at_most(decoder, limit_bytes)
+                .map_err(|e| EpisodeProblem::Gzip { reason: e.to_string() })?
+            else {
                 return Err(EpisodeProblem::TooLarge {
                     what: "decompressed gzip stream",
                     limit_bytes,
                 });
-            }
+            };
             std::borrow::Cow::Owned(out)
         } else {
             if bytes.len() as u64 > limit_bytes {

@@ -337,23 +337,50 @@ fn decompress(compressed: &[u8], payload_len: u64) -> Result<Vec<u8>, SceneFileP
     let decoder = zstd::stream::read::Decoder::with_buffer(compressed)
         .map_err(|e| decompress_error(e.to_string()))?
         .single_frame();
-    let mut payload = Vec::new();
-    // One byte more than declared, to tell a frame that expands further from an exact one.
-    decoder
-        .take(payload_len.saturating_add(1))
-        .read_to_end(&mut payload)
-        .map_err(|e| decompress_error(e.to_string()))?;
+    let payload = read_at_most(decoder, payload_len)
+        .map_err(|e| decompress_error(e.to_string()))?
+        .ok_or_else(|| {
+            decompress_error(format!(
+                "payload is more than {payload_len} bytes, as the header says"
+            ))
+        })?;
     if payload.len() as u64 != payload_len {
         return Err(decompress_error(format!(
             "payload is {} bytes, header says {payload_len}",
-            if payload.len() as u64 > payload_len {
-                format!("more than {payload_len}")
-            } else {
-                payload.len().to_string()
-            }
+            payload.len()
         )));
     }
     Ok(payload)
+}
+
+/// Reads `reader` to its end, or `None` when it holds more than `limit` bytes. The buffer never
+/// grows past `limit + 1` bytes (a plain `read_to_end` under `take` may double it), and grows
+/// only as bytes arrive, so what a hostile stream makes it allocate is what it really delivers.
+///
+/// # Errors
+/// The reader's.
+pub(crate) fn read_at_most(reader: impl Read, limit: u64) -> std::io::Result<Option<Vec<u8>>> {
+    const CHUNK: usize = 64 << 10;
+    let cap = limit.saturating_add(1);
+    let mut reader = reader.take(cap);
+    let mut out: Vec<u8> = Vec::new();
+    let mut chunk = vec![0u8; CHUNK];
+    loop {
+        let n = match reader.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        let needed = out.len() + n;
+        if needed > out.capacity() {
+            // Doubling, but never past the cap (which `take` keeps `needed` under).
+            let target = (out.capacity().saturating_mul(2).max(needed) as u64).min(cap) as usize;
+            out.reserve_exact(target.max(needed) - out.len());
+        }
+        out.extend_from_slice(&chunk[..n]);
+    }
+    Ok((out.len() as u64 <= limit).then_some(out))
 }
 
 /// Decodes a decompressed payload (see the module docs).
