@@ -25,8 +25,8 @@ pub const TARGETS: &[Target] = &[
     },
     Target {
         name: "rvox_payload",
-        about: ".rvox payloads (`TABLE \\0 RUNS`, or a raw payload without a NUL) behind a valid \
-                header: never a panic; a decoded scene encodes and decodes to itself",
+        about: ".rvox payloads (`{TABLE…} NUL RUNS`, or a raw payload) behind a valid header: \
+                never a panic; a decoded scene encodes and decodes to itself",
         run: rvox_payload,
         seeds: rvox_payload_seeds,
         max_len: 8192,
@@ -115,10 +115,11 @@ fn rvox(data: &[u8]) -> Result<(), String> {
     if let Ok(scene) = decode_scene(data) {
         round_trip(&scene)?;
     }
-    // The same bytes with the checksum made right, so that mutations of the compressed bytes
-    // reach the zstd frame checks and the decompressor.
+    // The same bytes with the compressed length and the checksum made right, so that mutations
+    // of the compressed bytes reach the zstd frame checks and the decompressor.
     if data.len() >= 40 {
         let mut fixed = data.to_vec();
+        fixed[16..24].copy_from_slice(&((data.len() - 40) as u64).to_le_bytes());
         let crc = crc32fast::hash(&data[40..]);
         fixed[32..36].copy_from_slice(&crc.to_le_bytes());
         if let Ok(scene) = decode_scene(&fixed) {
@@ -149,9 +150,11 @@ fn rvox_payload_seeds() -> Vec<Vec<u8>> {
 }
 
 fn rvox_payload(data: &[u8]) -> Result<(), String> {
-    // A JSON table never holds a raw NUL, so the first NUL splits table from runs; the length
-    // prefix is written here so that mutations of the table do not all break it.
-    let payload = match data.iter().position(|&b| b == 0) {
+    // An input starting like a JSON table is `TABLE NUL RUNS`: a table never holds a raw NUL,
+    // so the first NUL ends it, and the length prefix is written here so that mutations of the
+    // table do not all break it. Any other input is a raw payload, prefix included.
+    let split = if data.first() == Some(&b'{') { data.iter().position(|&b| b == 0) } else { None };
+    let payload = match split {
         Some(nul) => {
             let mut p = (nul as u32).to_le_bytes().to_vec();
             p.extend_from_slice(&data[..nul]);
@@ -217,10 +220,12 @@ fn episode_seeds() -> Vec<Vec<u8>> {
         if let Ok(pretty) = serde_json::to_vec_pretty(&set) {
             seeds.push(pretty);
         }
-        if let Ok(gz) = gzip(&json) {
-            seeds.push(gz);
-        }
         seeds.push(json);
+    }
+    // One gzip seed, for the gzip header and stream checks; the transparency check compresses
+    // every JSON input anyway.
+    if let Some(gz) = seeds.last().and_then(|json| gzip(json).ok()) {
+        seeds.push(gz);
     }
     seeds
 }
