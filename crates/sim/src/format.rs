@@ -580,6 +580,22 @@ mod tests {
     }
 
     #[test]
+    fn bounded_reads_stop_one_byte_past_the_limit_and_never_grow_past_it() {
+        let ten = [7u8; 10];
+        assert_eq!(read_at_most(&ten[..], 10).unwrap().unwrap(), ten);
+        assert_eq!(read_at_most(&ten[..], 9).unwrap(), None);
+        assert_eq!(read_at_most(&[][..], 0).unwrap().unwrap(), Vec::<u8>::new());
+        assert_eq!(read_at_most(&ten[..1], 0).unwrap(), None);
+        // 200 KiB under a 150 000-byte limit: refused, and the buffer stopped at 150 001 bytes
+        // (doubling from the 64 KiB chunks would have reached 256 KiB).
+        let big = vec![1u8; 200 << 10];
+        assert_eq!(read_at_most(&big[..], 150_000).unwrap(), None);
+        let exact = read_at_most(&big[..150_000], 150_000).unwrap().unwrap();
+        assert_eq!(exact.len(), 150_000);
+        assert!(exact.capacity() <= 150_001, "{}", exact.capacity());
+    }
+
+    #[test]
     fn round_trip_is_exact() {
         let s = scene();
         let bytes = encode_scene(&s).unwrap();
