@@ -9,7 +9,7 @@ use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use rememnav_sim::{Category, builtin};
+use rememnav_sim::{Category, EpisodeConfig, EpisodeSet, builtin, generate_episodes};
 use serde_json::Value;
 
 const SMALL: [&str; 7] =
@@ -26,21 +26,12 @@ fn eval(out: &Path, episodes: &Path) -> Output {
     rememnav(&args)
 }
 
-/// Three episodes of built-in house 1, as `rememnav episodes generate` writes them.
-fn generated_episodes(dir: &Path) -> Value {
-    let path = dir.join("generated.json");
-    let o = rememnav(&[
-        "episodes",
-        "generate",
-        "--scenes",
-        "builtin:1",
-        "--per-scene",
-        "3",
-        "--out",
-        path.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap()
+/// Three episodes of built-in house 1, from the episode generator.
+fn generated_episodes() -> Value {
+    let scene = builtin::scene(1).unwrap();
+    let config = EpisodeConfig { per_scene: 3, ..builtin::episode_config() };
+    let episodes = generate_episodes(&builtin::scene_id(1), &scene, &config).unwrap();
+    serde_json::to_value(EpisodeSet::from_scenes([episodes])).unwrap()
 }
 
 /// A floor point of built-in house 1 whose body-sized disk is in a wall, at least 0.5 m from the
@@ -54,7 +45,7 @@ fn point_in_a_wall() -> [f64; 3] {
     for j in 10..ny - 10 {
         for i in 10..nx - 10 {
             let (x, y) = (b.min.x + i as f64 * step, b.min.y + j as f64 * step);
-            let hit = scene.first_instance_in_cylinder(x, y, 0.02, 0.1, 0.8);
+            let hit = scene.first_instance_in_cylinder(x, y, 0.04, 0.1, 0.8);
             if hit.and_then(|id| scene.object(id)).is_some_and(|o| o.category == Category::Wall) {
                 return [x, y, 0.0];
             }
@@ -70,14 +61,13 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn starts_inside_a_wall_or_outside_the_scene_are_error_lines_naming_the_episode() {
     let dir = tempfile::tempdir().unwrap();
-    let mut set = generated_episodes(dir.path());
+    let mut set = generated_episodes();
     let wall = point_in_a_wall();
     let outside = [1000.0, 2.0, 0.0];
     set["episodes"][1]["start_position"] = serde_json::json!(wall);
     set["episodes"][2]["start_position"] = serde_json::json!(outside);
-    let ids: Vec<String> = (0..3)
-        .map(|i| set["episodes"][i]["episode_id"].as_str().unwrap().to_owned())
-        .collect();
+    let ids: Vec<String> =
+        (0..3).map(|i| set["episodes"][i]["episode_id"].as_str().unwrap().to_owned()).collect();
     let path = dir.path().join("bad-starts.json");
     std::fs::write(&path, serde_json::to_vec(&set).unwrap()).unwrap();
 
@@ -109,7 +99,7 @@ fn starts_inside_a_wall_or_outside_the_scene_are_error_lines_naming_the_episode(
 #[test]
 fn a_nan_start_is_refused_before_any_episode_runs_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();
-    let set = generated_episodes(dir.path());
+    let set = generated_episodes();
     // As Python's json module writes a NaN.
     let x = set["episodes"][0]["start_position"][0].as_f64().unwrap();
     let text = serde_json::to_string(&set).unwrap();
