@@ -471,104 +471,107 @@ impl EpisodeSet {
         }
         let mut ids = std::collections::BTreeSet::new();
         for (index, e) in self.episodes.iter().enumerate() {
-            let bad = |field: &'static str, reason: String| {
-                Err(EpisodeProblem::Episode {
+            self.check_episode(index, e)?;
+            if !ids.insert(e.episode_id.as_str()) {
+                return Err(EpisodeProblem::Episode {
                     index,
                     episode_id: quoted(&e.episode_id),
-                    field,
-                    reason,
-                })
-            };
-            if let Err(reason) = check_id(&e.episode_id) {
-                return bad("episode_id", reason);
+                    field: "episode_id",
+                    reason: "is not unique".to_owned(),
+                });
             }
-            if !ids.insert(e.episode_id.as_str()) {
-                return bad("episode_id", "is not unique".to_owned());
-            }
-            if let Err(reason) = check_id(&e.scene_id) {
-                return bad("scene_id", reason);
-            }
-            if e.scene_id == "." || e.scene_id == ".." || e.scene_id.contains(['/', '\\']) {
+        }
+        Ok(())
+    }
+
+    /// Checks the fields of episode `index`, `e`, and its goals.
+    fn check_episode(&self, index: usize, e: &Episode) -> Result<(), EpisodeProblem> {
+        let bad = |field: &'static str, reason: String| {
+            Err(EpisodeProblem::Episode { index, episode_id: quoted(&e.episode_id), field, reason })
+        };
+        if let Err(reason) = check_id(&e.episode_id) {
+            return bad("episode_id", reason);
+        }
+        if let Err(reason) = check_id(&e.scene_id) {
+            return bad("scene_id", reason);
+        }
+        if e.scene_id == "." || e.scene_id == ".." || e.scene_id.contains(['/', '\\']) {
+            return bad(
+                "scene_id",
+                format!(
+                    "{} is not a file name (it names <scene-dir>/<scene_id>.rvox)",
+                    quoted(&e.scene_id)
+                ),
+            );
+        }
+        if let Err(reason) = check_position(e.start_position) {
+            return bad("start_position", reason);
+        }
+        let z = e.start_position[2];
+        if z.abs() > START_HEIGHT_TOLERANCE_M {
+            return bad(
+                "start_position",
+                format!(
+                    "{:?} is not on the floor plane z = 0 (|z| at most {START_HEIGHT_TOLERANCE_M} m)",
+                    e.start_position
+                ),
+            );
+        }
+        let yaw = e.start_yaw_rad;
+        if !(yaw.is_finite() && yaw.abs() <= std::f64::consts::TAU) {
+            return bad("start_yaw_rad", format!("{yaw:?} must be finite and within ±2π"));
+        }
+        match yaw_from_habitat_rotation(e.start_rotation) {
+            Ok(from_rotation) if wrap_angle(from_rotation - yaw).abs() < 1e-3 => {}
+            Ok(from_rotation) => {
                 return bad(
-                    "scene_id",
-                    format!(
-                        "{} is not a file name (it names <scene-dir>/<scene_id>.rvox)",
-                        quoted(&e.scene_id)
-                    ),
+                    "start_rotation",
+                    format!("is yaw {from_rotation:.6} rad but start_yaw_rad is {yaw:.6}"),
                 );
             }
-            if let Err(reason) = check_position(e.start_position) {
-                return bad("start_position", reason);
+            Err(err) => return bad("start_rotation", err.to_string()),
+        }
+        if e.object_category.hm3d_task_id().is_none() {
+            return bad(
+                "object_category",
+                format!("{:?} is not an HM3D goal category", e.object_category.as_str()),
+            );
+        }
+        let info = &e.info;
+        for (field, d) in [
+            ("info.geodesic_distance", info.geodesic_distance),
+            ("info.euclidean_distance", info.euclidean_distance),
+        ] {
+            if !(d.is_finite() && d >= 0.0) {
+                return bad(field, format!("{d:?} must be finite and ≥ 0"));
             }
-            let z = e.start_position[2];
-            if z.abs() > START_HEIGHT_TOLERANCE_M {
-                return bad(
-                    "start_position",
-                    format!(
-                        "{:?} is not on the floor plane z = 0 (|z| at most {START_HEIGHT_TOLERANCE_M} m)",
-                        e.start_position
-                    ),
-                );
-            }
-            let yaw = e.start_yaw_rad;
-            if !(yaw.is_finite() && yaw.abs() <= std::f64::consts::TAU) {
-                return bad("start_yaw_rad", format!("{yaw:?} must be finite and within ±2π"));
-            }
-            match yaw_from_habitat_rotation(e.start_rotation) {
-                Ok(from_rotation) if wrap_angle(from_rotation - yaw).abs() < 1e-3 => {}
-                Ok(from_rotation) => {
-                    return bad(
-                        "start_rotation",
-                        format!("is yaw {from_rotation:.6} rad but start_yaw_rad is {yaw:.6}"),
-                    );
-                }
-                Err(err) => return bad("start_rotation", err.to_string()),
-            }
-            if e.object_category.hm3d_task_id().is_none() {
-                return bad(
-                    "object_category",
-                    format!("{:?} is not an HM3D goal category", e.object_category.as_str()),
-                );
-            }
-            let info = &e.info;
-            for (field, d) in [
-                ("info.geodesic_distance", info.geodesic_distance),
-                ("info.euclidean_distance", info.euclidean_distance),
-            ] {
-                if !(d.is_finite() && d >= 0.0) {
-                    return bad(field, format!("{d:?} must be finite and ≥ 0"));
-                }
-            }
-            let key = goals_key(&e.scene_id, e.object_category);
-            let Some(goals) = self.goals_by_category.get(&key) else {
-                return bad(
-                    "object_category",
-                    format!("has no goals: goals_by_category has no {key:?}"),
-                );
-            };
-            if let Some(g) = goals.iter().find(|g| g.object_category != e.object_category) {
-                return bad(
-                    "object_category",
-                    format!(
-                        "is {:?} but goal {} under {key:?} is a {:?}",
-                        e.object_category.as_str(),
-                        g.object_id,
-                        g.object_category.as_str()
-                    ),
-                );
-            }
-            if goals.iter().all(|g| g.view_points.is_empty()) {
-                return bad(
-                    "object_category",
-                    "has target instances without view points".to_owned(),
-                );
-            }
-            if !goals.iter().any(|g| g.object_id == info.closest_goal_object_id) {
-                return bad(
-                    "info.closest_goal_object_id",
-                    format!("{} is not among the goals", info.closest_goal_object_id),
-                );
-            }
+        }
+        let key = goals_key(&e.scene_id, e.object_category);
+        let Some(goals) = self.goals_by_category.get(&key) else {
+            return bad(
+                "object_category",
+                format!("has no goals: goals_by_category has no {key:?}"),
+            );
+        };
+        if let Some(g) = goals.iter().find(|g| g.object_category != e.object_category) {
+            return bad(
+                "object_category",
+                format!(
+                    "is {:?} but goal {} under {key:?} is a {:?}",
+                    e.object_category.as_str(),
+                    g.object_id,
+                    g.object_category.as_str()
+                ),
+            );
+        }
+        if goals.iter().all(|g| g.view_points.is_empty()) {
+            return bad("object_category", "has target instances without view points".to_owned());
+        }
+        if !goals.iter().any(|g| g.object_id == info.closest_goal_object_id) {
+            return bad(
+                "info.closest_goal_object_id",
+                format!("{} is not among the goals", info.closest_goal_object_id),
+            );
         }
         Ok(())
     }

@@ -356,13 +356,16 @@ fn a_nan_start_is_refused_naming_the_episode_and_field() {
     );
 }
 
+/// An edit of an episode set.
+type Edit = Box<dyn Fn(&mut EpisodeSet)>;
+
 #[test]
 fn every_episode_field_is_range_checked() {
     let (_, set) = small_set();
     let id = "\"two-rooms-000\"";
     // Each edit, and what the error says after `episode 0 ("two-rooms-000"): ` (or, for an edit
     // of the id, anywhere).
-    let cases: Vec<(Box<dyn Fn(&mut EpisodeSet)>, String)> = vec![
+    let cases: Vec<(Edit, String)> = vec![
         (Box::new(|s| s.episodes[0].start_position[2] = 0.5), "start_position".to_owned() + " ["),
         (Box::new(|s| s.episodes[0].start_yaw_rad = 7.0), "start_yaw_rad 7.0 must be".into()),
         (
