@@ -435,7 +435,7 @@ fn a_line_cut_inside_a_character_is_dropped_and_a_bad_line_in_the_middle_is_an_e
     assert_eq!(without_latency(again), without_latency(summary));
     assert_eq!(comparable(lines(&cut)), comparable(lines(&whole)));
     let rewritten = std::fs::read(cut.join("episodes.jsonl")).unwrap();
-    assert_eq!(rewritten.iter().filter(|&&b| b == b'\n').count(), 3, "the cut line is gone");
+    assert_eq!(memchr::memchr_iter(b'\n', &rewritten).count(), 3, "the cut line is gone");
 
     // A complete line that is not a result, with a line after it: an error, the file kept.
     let bad = dir.path().join("bad");
