@@ -73,6 +73,15 @@ pub struct EpisodeStats {
     /// Pixels of the images sent, reasoner and tagger.
     #[serde(default)]
     pub image_pixels: u64,
+    /// Token counts the servers reported that are not usable
+    /// ([`QueryUsage::unusable_token_counts`]): above zero, the token sums are incomplete and
+    /// the episode's cost is unknown. Left out of result lines when zero.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub unusable_token_counts: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 impl EpisodeStats {
@@ -97,11 +106,11 @@ impl EpisodeStats {
                 s.corrections_changed += u32::from(changed);
             }
             for (_, usage) in r.query_usages() {
-                s.vlm_requests += usage.requests;
+                s.vlm_requests = s.vlm_requests.saturating_add(usage.requests);
                 s.add_usage(usage);
             }
             if let Some(usage) = &r.tag_usage {
-                s.tag_requests += usage.requests;
+                s.tag_requests = s.tag_requests.saturating_add(usage.requests);
                 s.add_usage(usage);
             }
             s.parse_fallbacks += r.unusable_query_count();
@@ -127,12 +136,15 @@ impl EpisodeStats {
         s
     }
 
+    /// Adds the counts a server reported, saturating (they come from outside).
     fn add_usage(&mut self, usage: &QueryUsage) {
-        self.retries += usage.retries;
-        self.reasks += usage.reasks;
-        self.prompt_tokens += usage.prompt_tokens;
-        self.completion_tokens += usage.completion_tokens;
-        self.images_sent += usage.images;
-        self.image_pixels += usage.image_pixels;
+        self.retries = self.retries.saturating_add(usage.retries);
+        self.reasks = self.reasks.saturating_add(usage.reasks);
+        self.prompt_tokens = self.prompt_tokens.saturating_add(usage.prompt_tokens);
+        self.completion_tokens = self.completion_tokens.saturating_add(usage.completion_tokens);
+        self.images_sent = self.images_sent.saturating_add(usage.images);
+        self.image_pixels = self.image_pixels.saturating_add(usage.image_pixels);
+        self.unusable_token_counts =
+            self.unusable_token_counts.saturating_add(usage.unusable_token_counts);
     }
 }

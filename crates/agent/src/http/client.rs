@@ -17,6 +17,14 @@ use crate::usage::QueryUsage;
 /// The longest excerpt of an error body quoted in a message (characters).
 const EXCERPT_CHARS: usize = 300;
 
+/// The most of an error answer's body (a non-2xx status) that is read: only an excerpt of it is
+/// ever shown.
+const ERROR_BODY_BYTES: u64 = 64 * 1024;
+
+/// The most memory set aside for a body before its bytes arrive: a `Content-Length` is the
+/// server's word, and is not trusted with an allocation.
+const INITIAL_BODY_CAPACITY: u64 = 64 * 1024;
+
 /// A reqwest client (rustls) with its [`HttpPolicy`] and a semaphore that bounds the requests
 /// in flight over every clone: clones share the pool and the limit, so one client built at
 /// start-up serves all episodes.
@@ -74,9 +82,16 @@ impl HttpClient {
     /// [`AgentError::Config`] when the policy is invalid or the TLS backend cannot start.
     pub fn new(policy: &HttpPolicy) -> Result<Self, AgentError> {
         policy.validate()?;
+        let seconds = |field: &'static str, secs: f64| {
+            Duration::try_from_secs_f64(secs).map_err(|_| AgentError::Config {
+                field,
+                expected: "a number of seconds a duration can hold",
+                value: format!("{secs}"),
+            })
+        };
         let client = reqwest::Client::builder()
-            .connect_timeout(Duration::from_secs_f64(policy.connect_timeout_secs))
-            .timeout(Duration::from_secs_f64(policy.request_timeout_secs))
+            .connect_timeout(seconds("http.connect_timeout_secs", policy.connect_timeout_secs)?)
+            .timeout(seconds("http.request_timeout_secs", policy.request_timeout_secs)?)
             .user_agent(concat!("rememnav/", env!("CARGO_PKG_VERSION")))
             .build()
             .map_err(|e| AgentError::Config {
@@ -200,9 +215,29 @@ impl HttpClient {
             .get(RETRY_AFTER)
             .and_then(|v| v.to_str().ok())
             .and_then(|v| parse_retry_after(v, SystemTime::now()));
-        let body = response.bytes().await.map_err(|e| transport(e, "reading the answer failed"))?;
+        let cap = if status.is_success() {
+            self.policy.max_response_bytes
+        } else {
+            ERROR_BODY_BYTES.min(self.policy.max_response_bytes)
+        };
+        let body = match read_capped(response, cap).await {
+            Ok(Capped::Whole(body)) => body,
+            // An error answer is only quoted: its first bytes are enough.
+            Ok(Capped::Cut(body)) if !status.is_success() => body,
+            Ok(Capped::Cut(_)) => {
+                return Err(Failure {
+                    transient: false,
+                    message: format!(
+                        "the answer is longer than http.max_response_bytes = {} bytes",
+                        self.policy.max_response_bytes
+                    ),
+                    retry_after: None,
+                });
+            }
+            Err(e) => return Err(transport(e, "reading the answer failed")),
+        };
         if status.is_success() {
-            return Ok(Vec::from(body));
+            return Ok(body);
         }
         let transient = status == StatusCode::REQUEST_TIMEOUT
             || status == StatusCode::TOO_MANY_REQUESTS
@@ -213,6 +248,35 @@ impl HttpClient {
             retry_after,
         })
     }
+}
+
+/// A body read up to a cap.
+enum Capped {
+    /// All of it.
+    Whole(Vec<u8>),
+    /// Its first `cap` bytes: there was more (or its `Content-Length` said there would be).
+    Cut(Vec<u8>),
+}
+
+/// The body of `response`, read chunk by chunk and never beyond `cap` bytes: a body announced
+/// or found to be longer is [`Capped::Cut`] at the cap without reading the rest.
+async fn read_capped(mut response: reqwest::Response, cap: u64) -> Result<Capped, reqwest::Error> {
+    let announced = response.content_length();
+    if announced.is_some_and(|n| n > cap) {
+        return Ok(Capped::Cut(Vec::new()));
+    }
+    let initial = announced.unwrap_or(0).min(cap).min(INITIAL_BODY_CAPACITY);
+    let mut body = Vec::with_capacity(usize::try_from(initial).unwrap_or(0));
+    let cap = usize::try_from(cap).unwrap_or(usize::MAX);
+    while let Some(chunk) = response.chunk().await? {
+        let room = cap - body.len();
+        if chunk.len() > room {
+            body.extend_from_slice(&chunk[..room]);
+            return Ok(Capped::Cut(body));
+        }
+        body.extend_from_slice(&chunk);
+    }
+    Ok(Capped::Whole(body))
 }
 
 /// An error and its sources, `: `-separated.

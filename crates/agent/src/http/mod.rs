@@ -14,10 +14,11 @@ mod url;
 pub use client::HttpClient;
 pub use image::ImageFormat;
 pub use policy::HttpPolicy;
-pub use retry_after::parse_retry_after;
+pub use retry_after::{RETRY_AFTER_CEILING, parse_retry_after};
 pub use secret::ApiKey;
 pub use url::redact_url;
 
 pub(crate) use client::{ImageStats, PostJson};
 pub(crate) use image::{EncodedImage, encode_in_turn};
 pub(crate) use join::join_all;
+pub(crate) use url::{endpoint, has_credentials, parse_base};

@@ -66,7 +66,8 @@ pub struct OpenAiConfig {
     pub api_key_env: String,
     /// Sampling temperature, 0..=2. Default 0.
     pub temperature: f64,
-    /// Answer-length limit per request (tokens). Default 1024.
+    /// Answer-length limit per request (tokens), 1..=10000000. Default 1024. An answer text
+    /// longer than `32 × max_tokens` bytes (at least 64 KiB) is unusable.
     pub max_tokens: u32,
     /// The field that carries it. Default `max_tokens`.
     pub max_tokens_field: MaxTokensField,
@@ -78,7 +79,7 @@ pub struct OpenAiConfig {
     /// it is kept at full resolution (4:4:4); baseline JPEG with a restart marker per row of
     /// blocks (`docs/backends.md`).
     pub jpeg_quality: u8,
-    /// Images with a longer side are downscaled to it (0: never). Default 2048 (the default
+    /// Images with a longer side are downscaled to it (0: never; else 16..=65535). Default 2048 (the default
     /// panorama, 1940 px wide, is sent as drawn).
     pub max_image_side_px: u32,
     /// Ask once more, quoting the error, when an answer is invalid. Default true.
@@ -106,21 +107,13 @@ impl Default for OpenAiConfig {
     }
 }
 
-/// `url` must be an http(s) URL with a host.
+/// `url` must be an http(s) URL with a host (the message shows it without credentials).
 pub(crate) fn check_url(field: &'static str, url: &str) -> Result<(), AgentError> {
-    let rest = url.strip_prefix("http://").or_else(|| url.strip_prefix("https://"));
-    match rest {
-        Some(rest)
-            if !rest.is_empty() && !rest.starts_with('/') && reqwest::Url::parse(url).is_ok() =>
-        {
-            Ok(())
-        }
-        _ => Err(AgentError::Config {
-            field,
-            expected: "an http:// or https:// URL",
-            value: format!("{:?}", crate::http::redact_url(url)),
-        }),
-    }
+    crate::http::parse_base(url).map(drop).map_err(|reason| AgentError::Config {
+        field,
+        expected: "an http:// or https:// URL with a host",
+        value: format!("{:?} ({reason})", crate::http::redact_url(url)),
+    })
 }
 
 pub(crate) fn check_image(
@@ -136,10 +129,11 @@ pub(crate) fn check_image(
             value: quality.to_string(),
         });
     }
-    if side != 0 && side < 16 {
+    // JPEG cannot encode a side above 65535 pixels; PNG could, but no server takes such an image.
+    if side != 0 && !(16..=65_535).contains(&side) {
         return Err(AgentError::Config {
             field: side_field,
-            expected: "0 (no limit) or at least 16",
+            expected: "0 (no limit) or 16 to 65535 pixels",
             value: side.to_string(),
         });
     }
@@ -147,9 +141,20 @@ pub(crate) fn check_image(
 }
 
 impl OpenAiConfig {
-    /// `{base_url}/chat/completions`.
-    pub fn chat_completions_url(&self) -> String {
-        format!("{}/chat/completions", self.base_url.trim_end_matches('/'))
+    /// `{base_url}/chat/completions` by the join rule of `docs/backends.md`: a trailing slash
+    /// of the base is ignored and its query string kept (`http://h/v1/?x=1` →
+    /// `http://h/v1/chat/completions?x=1`); its fragment is dropped.
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming `base_url` when it is not an http(s) URL with a host.
+    pub fn chat_completions_url(&self) -> Result<String, AgentError> {
+        crate::http::endpoint(&self.base_url, "chat/completions").map(String::from).map_err(
+            |reason| AgentError::Config {
+                field: "base_url",
+                expected: "an http:// or https:// URL with a host",
+                value: format!("{:?} ({reason})", crate::http::redact_url(&self.base_url)),
+            },
+        )
     }
 
     /// Checks every field; the error names it.
@@ -172,11 +177,13 @@ impl OpenAiConfig {
                 value: self.temperature.to_string(),
             });
         }
-        if self.max_tokens == 0 {
+        if self.max_tokens == 0
+            || u64::from(self.max_tokens) > crate::QueryUsage::MAX_TOKENS_PER_RESPONSE
+        {
             return Err(AgentError::Config {
                 field: "max_tokens",
-                expected: "at least 1",
-                value: "0".into(),
+                expected: "1 to 10000000 tokens",
+                value: self.max_tokens.to_string(),
             });
         }
         check_image(

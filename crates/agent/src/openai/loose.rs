@@ -1,7 +1,15 @@
 //! A tolerant literal parser: JSON, plus what VLMs write instead (Python dicts with single
 //! quotes, `True`/`False`/`None`, bare keys, trailing commas, apostrophes inside words).
+//!
+//! On text that is valid JSON it gives what `serde_json` gives (the fuzz target
+//! `loose_json` checks it): the same numbers (an unsigned, a signed or a float, `-0` a float),
+//! the same strings (surrogate pairs joined), and at least `serde_json`'s nesting depth. Deeper
+//! nesting than [`MAX_DEPTH`] is an error, never a stack overflow.
 
 use serde_json::{Map, Number, Value};
+
+/// The deepest nesting of lists and objects accepted (one more than `serde_json` takes).
+pub(crate) const MAX_DEPTH: u32 = 128;
 
 /// Parses `text` as one literal (JSON or Python-like); trailing text is an error.
 pub(crate) fn parse(text: &str) -> Result<Value, String> {
@@ -34,13 +42,22 @@ impl Parser<'_> {
 
     fn value(&mut self) -> Result<Value, String> {
         self.ws();
-        self.depth += 1;
-        if self.depth > 64 {
-            return Err("nested too deeply".into());
+        match self.peek() {
+            Some(b'{' | b'[' | b'(') => {
+                self.depth += 1;
+                if self.depth > MAX_DEPTH {
+                    return Err(format!("nested deeper than {MAX_DEPTH} levels"));
+                }
+                let v = if self.peek() == Some(b'{') { self.object() } else { self.list() };
+                self.depth -= 1;
+                v
+            }
+            _ => self.scalar(),
         }
-        let v = match self.peek() {
-            Some(b'{') => self.object(),
-            Some(b'[' | b'(') => self.list(),
+    }
+
+    fn scalar(&mut self) -> Result<Value, String> {
+        match self.peek() {
             Some(q @ (b'"' | b'\'')) => self.string(q).map(Value::String),
             Some(b'-' | b'+' | b'0'..=b'9' | b'.') => self.number(),
             Some(c) if c.is_ascii_alphabetic() || c == b'_' => {
@@ -54,9 +71,7 @@ impl Parser<'_> {
             }
             Some(c) => Err(format!("unexpected character {:?} at byte {}", c as char, self.i)),
             None => Err("unexpected end of text".into()),
-        };
-        self.depth -= 1;
-        v
+        }
     }
 
     fn word(&mut self) -> &str {
@@ -166,12 +181,7 @@ impl Parser<'_> {
                     b'r' => out.push('\r'),
                     b'b' => out.push('\u{8}'),
                     b'f' => out.push('\u{c}'),
-                    b'u' => {
-                        let hex = self.text.get(self.i..self.i + 4).ok_or("short \\u escape")?;
-                        let code = u32::from_str_radix(hex, 16).map_err(|_| "bad \\u escape")?;
-                        out.push(char::from_u32(code).unwrap_or('\u{fffd}'));
-                        self.i += 4;
-                    }
+                    b'u' => out.push(self.unicode_escape()?),
                     other => {
                         // \" \' \\ \/ and anything else: the character itself.
                         let ch_len =
@@ -189,6 +199,37 @@ impl Parser<'_> {
         Err("unterminated string".into())
     }
 
+    /// The character of a `\\uXXXX` escape whose `XXXX` starts at the cursor; a high surrogate
+    /// followed by a `\\u` low surrogate is one character (as in JSON), a lone surrogate
+    /// U+FFFD.
+    fn unicode_escape(&mut self) -> Result<char, String> {
+        let high = self.hex4()?;
+        if (0xD800..0xDC00).contains(&high)
+            && self.s.get(self.i..self.i + 2) == Some(b"\\u".as_slice())
+        {
+            let save = self.i;
+            self.i += 2;
+            let low = self.hex4()?;
+            if (0xDC00..0xE000).contains(&low) {
+                let code = 0x10000 + ((high - 0xD800) << 10) + (low - 0xDC00);
+                return Ok(char::from_u32(code).unwrap_or('\u{fffd}'));
+            }
+            self.i = save;
+        }
+        Ok(char::from_u32(high).unwrap_or('\u{fffd}'))
+    }
+
+    /// Four hex digits at the cursor (nothing else, not even a sign).
+    fn hex4(&mut self) -> Result<u32, String> {
+        let hex = self.s.get(self.i..self.i + 4).ok_or("short \\u escape")?;
+        if !hex.iter().all(u8::is_ascii_hexdigit) {
+            return Err("bad \\u escape".into());
+        }
+        self.i += 4;
+        // Four hex digits always fit.
+        Ok(hex.iter().fold(0, |code, &d| code * 16 + (d as char).to_digit(16).unwrap_or(0)))
+    }
+
     fn number(&mut self) -> Result<Value, String> {
         let start = self.i;
         while self
@@ -198,7 +239,15 @@ impl Parser<'_> {
             self.i += 1;
         }
         let text = self.text[start..self.i].trim_start_matches('+');
+        // As serde_json: a non-negative integer is unsigned, a negative one signed, `-0` (no
+        // signed zero among integers) and anything out of their ranges a float.
+        if let Ok(n) = text.parse::<u64>() {
+            return Ok(Value::Number(n.into()));
+        }
         if let Ok(n) = text.parse::<i64>() {
+            if n == 0 {
+                return Ok(Number::from_f64(-0.0).map_or(Value::Number(0.into()), Value::Number));
+            }
             return Ok(Value::Number(n.into()));
         }
         text.parse::<f64>()
@@ -231,5 +280,42 @@ mod tests {
         assert!(parse("{'a': 1").is_err());
         assert!(parse("{'a': maybe}").is_err());
         assert!(parse("{} trailing").is_err());
+    }
+
+    #[test]
+    fn valid_json_reads_as_serde_json_reads_it() {
+        for text in [
+            r#""\ud83d\ude00 and \u00e9""#,
+            r#""\ud83d alone""#,
+            "18446744073709551615",
+            "-9223372036854775808",
+            "-0",
+            "-0.0",
+            "1e-7",
+            "123456789012345678901234567890",
+            "[0.1, 2.5e10, -3]",
+        ] {
+            let ours = parse(text);
+            match serde_json::from_str::<serde_json::Value>(text) {
+                Ok(theirs) => assert_eq!(ours, Ok(theirs), "{text}"),
+                Err(_) => {}
+            }
+        }
+        assert_eq!(parse(r#""\ud83d\ude00""#), Ok(json!("😀")));
+    }
+
+    #[test]
+    fn nesting_is_bounded_at_serde_jsons_depth() {
+        let nested = |n: usize| format!("{}{}", "[".repeat(n), "]".repeat(n));
+        // serde_json takes 127 levels and refuses 128; this parser takes one more.
+        let serde_deepest = nested(super::MAX_DEPTH as usize - 1);
+        assert!(serde_json::from_str::<serde_json::Value>(&serde_deepest).is_ok());
+        assert!(parse(&serde_deepest).is_ok());
+        assert!(serde_json::from_str::<serde_json::Value>(&nested(128)).is_err());
+        assert!(parse(&nested(super::MAX_DEPTH as usize)).is_ok());
+        let err = parse(&nested(super::MAX_DEPTH as usize + 1)).unwrap_err();
+        assert!(err.contains("nested deeper"), "{err}");
+        // Far deeper than any stack would take if it recursed without a bound.
+        assert!(parse(&"{'a': [".repeat(1_000_000)).is_err());
     }
 }

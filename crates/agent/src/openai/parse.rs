@@ -18,6 +18,14 @@ use crate::backend::ActionMode;
 /// # Errors
 /// A short reason (quoted back to the model in the re-ask) when there is none.
 pub fn extract_json_object(text: &str) -> Result<Map<String, Value>, String> {
+    // An answer that is one object as a whole is that object, even when a string in it
+    // mentions `</think>`.
+    let whole = text.trim();
+    if whole.starts_with('{')
+        && let Ok(Value::Object(map)) = loose::parse(whole)
+    {
+        return Ok(map);
+    }
     let text = text.rsplit_once("</think>").map_or(text, |(_, after)| after).trim();
     if text.is_empty() {
         return Err("the answer is empty".into());

@@ -84,7 +84,8 @@ impl OpenAiReasoner {
         http: HttpClient,
     ) -> Result<Self, AgentError> {
         config.validate()?;
-        let url = config.chat_completions_url();
+        let url = config.chat_completions_url()?;
+        check_credentials("base_url", &config.base_url, key.as_ref())?;
         let shown_url = redact_url(&url);
         Ok(Self {
             config,
@@ -222,8 +223,7 @@ impl OpenAiReasoner {
                 retry_after: None,
                 usage: Some(usage),
             })?;
-            usage.prompt_tokens += completion.prompt_tokens;
-            usage.completion_tokens += completion.completion_tokens;
+            usage.add_reported_tokens(completion.prompt_tokens, completion.completion_tokens);
             if let Some(model) = &completion.model {
                 let mut served =
                     self.served.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
@@ -231,8 +231,17 @@ impl OpenAiReasoner {
                     served.push(model.clone());
                 }
             }
-            let raw = completion.text.clone().unwrap_or_default();
+            let longest = longest_answer_bytes(self.config.max_tokens);
+            let raw = completion.text.as_deref().map_or_else(String::new, |t| kept_answer(t, longest));
             let verdict = completion.check(self.config.max_tokens).and_then(|text| {
+                if text.len() > longest {
+                    return Err(format!(
+                        "the answer is {} bytes long, more than {longest} for a limit of {} \
+                         tokens",
+                        text.len(),
+                        self.config.max_tokens
+                    ));
+                }
                 let object = extract_json_object(text)?;
                 parse(&object)
             });
@@ -378,26 +387,74 @@ impl std::fmt::Debug for EncodedCache {
     }
 }
 
+/// The longest answer text used for a request whose answer may have `max_tokens` tokens,
+/// bytes: a token is a few bytes of text, so a longer answer is not what was asked for (and
+/// would be kept in every record and re-sent by a re-ask).
+pub(crate) fn longest_answer_bytes(max_tokens: u32) -> usize {
+    (32 * max_tokens as usize).max(64 * 1024)
+}
+
+/// The longest served model id kept (`served_models` of the backend info).
+const MODEL_ID_MAX_CHARS: usize = 200;
+
+/// `text` as kept in records and errors: whole when at most `longest` bytes, else its first
+/// [`RAW_EXCERPT_CHARS`] characters and a note of its length.
+fn kept_answer(text: &str, longest: usize) -> String {
+    if text.len() <= longest {
+        return text.to_owned();
+    }
+    let cut: String = text.chars().take(RAW_EXCERPT_CHARS).collect();
+    format!("{cut}… ({} bytes in all)", text.len())
+}
+
+/// The characters of an over-long answer or refusal kept for a record or a message.
+const RAW_EXCERPT_CHARS: usize = 1000;
+
+/// With an API key, the URL of `field` must not carry credentials as well: the server would
+/// get two `Authorization` headers.
+pub(crate) fn check_credentials(
+    field: &'static str,
+    url: &str,
+    key: Option<&ApiKey>,
+) -> Result<(), AgentError> {
+    match crate::http::parse_base(url) {
+        Ok(parsed) if key.is_some() && crate::http::has_credentials(&parsed) => {
+            Err(AgentError::Config {
+                field,
+                expected: "a URL without credentials when an API key is set (one of the two)",
+                value: format!("{:?}", redact_url(url)),
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// What a chat-completions response says that we need.
 #[derive(Debug)]
 #[allow(clippy::struct_field_names, reason = "the response's own field names")]
-struct Completion {
-    text: Option<String>,
-    refusal: Option<String>,
-    finish_reason: Option<String>,
-    prompt_tokens: u64,
-    completion_tokens: u64,
-    /// The model id the server reports.
-    model: Option<String>,
+pub(crate) struct Completion {
+    pub text: Option<String>,
+    pub refusal: Option<String>,
+    pub finish_reason: Option<String>,
+    /// `usage.prompt_tokens`: `Some(0)` when absent, `None` when not a whole non-negative
+    /// number ([`token_count`]).
+    pub prompt_tokens: Option<u64>,
+    /// `usage.completion_tokens`, as `prompt_tokens`.
+    pub completion_tokens: Option<u64>,
+    /// The model id the server reports (a string of at most [`MODEL_ID_MAX_CHARS`]).
+    pub model: Option<String>,
 }
 
+// Only the fields the answer is made of must have their types: the rest (`model`,
+// `finish_reason`, `usage`) is read from whatever JSON the server sent, so that a proxy that
+// writes a count as a string or a float does not cost the answer.
 #[derive(Deserialize)]
 struct Envelope {
     #[serde(default)]
-    model: Option<String>,
+    model: Option<Value>,
     choices: Vec<Choice>,
     #[serde(default)]
-    usage: Option<Usage>,
+    usage: Option<Value>,
 }
 
 #[derive(Deserialize)]
@@ -405,7 +462,7 @@ struct Choice {
     #[serde(default)]
     message: Option<Message>,
     #[serde(default)]
-    finish_reason: Option<String>,
+    finish_reason: Option<Value>,
 }
 
 #[derive(Deserialize)]
@@ -429,23 +486,55 @@ struct Part {
     text: Option<String>,
 }
 
-#[derive(Deserialize)]
-struct Usage {
-    #[serde(default)]
-    prompt_tokens: Option<u64>,
-    #[serde(default)]
-    completion_tokens: Option<u64>,
+/// A token count as a server wrote it: absent or `null` is zero; a whole non-negative number
+/// (`700`, `700.0`, `"700"`) is itself; anything else (negative, a fraction, a word, a list)
+/// is `None`, not a count. The bound [`QueryUsage::MAX_TOKENS_PER_RESPONSE`] is applied
+/// where it is added.
+pub(crate) fn token_count(value: Option<&Value>) -> Option<u64> {
+    match value {
+        None | Some(Value::Null) => Some(0),
+        Some(Value::Number(n)) => n.as_u64().or_else(|| {
+            n.as_f64()
+                .filter(|f| f.fract() == 0.0 && *f >= 0.0 && *f < 18_446_744_073_709_551_616.0)
+                .map(|f| f as u64)
+        }),
+        Some(Value::String(s)) => {
+            let s = s.trim();
+            (!s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()))
+                .then(|| s.parse::<u64>().unwrap_or(u64::MAX))
+        }
+        Some(_) => None,
+    }
 }
 
 impl Completion {
-    fn parse(bytes: &[u8]) -> Result<Self, String> {
+    pub(crate) fn parse(bytes: &[u8]) -> Result<Self, String> {
         let envelope: Envelope = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
-        let usage = envelope.usage;
-        let model = envelope.model;
+        let (prompt_tokens, completion_tokens) = match &envelope.usage {
+            None | Some(Value::Null) => (Some(0), Some(0)),
+            Some(Value::Object(u)) => {
+                (token_count(u.get("prompt_tokens")), token_count(u.get("completion_tokens")))
+            }
+            Some(_) => (None, None),
+        };
+        let model = match envelope.model {
+            Some(Value::String(m))
+                if !m.is_empty()
+                    && m.chars().count() <= MODEL_ID_MAX_CHARS
+                    && !m.chars().any(char::is_control) =>
+            {
+                Some(m)
+            }
+            _ => None,
+        };
         let choice = envelope.choices.into_iter().next();
         let (message, finish_reason) = match choice {
             Some(c) => (c.message, c.finish_reason),
             None => (None, None),
+        };
+        let finish_reason = match finish_reason {
+            Some(Value::String(r)) => Some(r),
+            _ => None,
         };
         let (text, refusal) = match message {
             Some(m) => (
@@ -457,18 +546,11 @@ impl Completion {
             ),
             None => (None, None),
         };
-        Ok(Self {
-            text,
-            refusal,
-            finish_reason,
-            prompt_tokens: usage.as_ref().and_then(|u| u.prompt_tokens).unwrap_or(0),
-            completion_tokens: usage.as_ref().and_then(|u| u.completion_tokens).unwrap_or(0),
-            model,
-        })
+        Ok(Self { text, refusal, finish_reason, prompt_tokens, completion_tokens, model })
     }
 
     /// The answer text, or why there is no usable one.
-    fn check(&self, max_tokens: u32) -> Result<&str, String> {
+    pub(crate) fn check(&self, max_tokens: u32) -> Result<&str, String> {
         if self.finish_reason.as_deref() == Some("length") {
             return Err(format!(
                 "the answer was cut off at the token limit ({max_tokens}, finish_reason \"length\")"
@@ -476,7 +558,10 @@ impl Completion {
         }
         match (&self.text, &self.refusal) {
             (Some(t), _) if !t.trim().is_empty() => Ok(t),
-            (_, Some(r)) if !r.trim().is_empty() => Err(format!("the model refused: {r:?}")),
+            (_, Some(r)) if !r.trim().is_empty() => {
+                let shown: String = r.chars().take(RAW_EXCERPT_CHARS).collect();
+                Err(format!("the model refused: {shown:?}"))
+            }
             _ => Err("the answer is empty".into()),
         }
     }

@@ -6,6 +6,10 @@ use crate::error::AgentError;
 use crate::http::{HttpPolicy, ImageFormat};
 use crate::openai::{check_image, check_url};
 
+/// The most tags per view [`RamConfig::max_tags_per_view`] may ask for (RAM's vocabulary has
+/// a few thousand words).
+const MAX_TAGS_PER_VIEW: usize = 10_000;
+
 /// The RAM tagging client's settings. Every field has a default; unknown fields are refused.
 /// The contract (`POST {url}/tag`) is in `docs/backends.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -19,7 +23,8 @@ pub struct RamConfig {
     /// Map RAM's words to the dataset categories (couch → sofa, television → tv screen; see
     /// [`super::RAM_SYNONYMS`]). Default true.
     pub map_to_categories: bool,
-    /// Keep at most this many tags per view, in the server's order (0: all). Default 0.
+    /// Keep at most this many tags per view, in the server's order (0: all; at most 10000).
+    /// Default 0.
     pub max_tags_per_view: usize,
     /// Environment variable with a bearer token for the service; empty (the default) or unset
     /// sends none.
@@ -54,9 +59,20 @@ impl Default for RamConfig {
 }
 
 impl RamConfig {
-    /// `{url}/tag`.
-    pub fn tag_url(&self) -> String {
-        format!("{}/tag", self.url.trim_end_matches('/'))
+    /// `{url}/tag` by the join rule of `docs/backends.md` (as
+    /// [`crate::OpenAiConfig::chat_completions_url`]: `http://h:8001/?k=1` →
+    /// `http://h:8001/tag?k=1`).
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming `url` when it is not an http(s) URL with a host.
+    pub fn tag_url(&self) -> Result<String, AgentError> {
+        crate::http::endpoint(&self.url, "tag").map(String::from).map_err(|reason| {
+            AgentError::Config {
+                field: "url",
+                expected: "an http:// or https:// URL with a host",
+                value: format!("{:?} ({reason})", crate::http::redact_url(&self.url)),
+            }
+        })
     }
 
     /// Checks every field; the error names it.
@@ -72,6 +88,13 @@ impl RamConfig {
                 field: "threshold",
                 expected: "a score in 0..=1",
                 value: t.to_string(),
+            });
+        }
+        if self.max_tags_per_view > MAX_TAGS_PER_VIEW {
+            return Err(AgentError::Config {
+                field: "max_tags_per_view",
+                expected: "0 (all) to 10000 tags",
+                value: self.max_tags_per_view.to_string(),
             });
         }
         check_image(

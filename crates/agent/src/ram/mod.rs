@@ -13,4 +13,4 @@ mod tagger;
 
 pub use config::RamConfig;
 pub use synonyms::{RAM_SYNONYMS, category_for_tag, map_tags};
-pub use tagger::{RamTagger, parse_tag_response};
+pub use tagger::{MAX_TAG_BYTES, MAX_TAGS_PER_ANSWER, RamTagger, parse_tag_response};

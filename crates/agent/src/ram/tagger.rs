@@ -57,7 +57,8 @@ impl RamTagger {
         http: HttpClient,
     ) -> Result<Self, AgentError> {
         config.validate()?;
-        let url = config.tag_url();
+        let url = config.tag_url()?;
+        crate::openai::check_credentials("url", &config.url, key.as_ref())?;
         let shown_url = redact_url(&url);
         Ok(Self { config, http, key, url, shown_url })
     }
@@ -97,8 +98,17 @@ impl RamTagger {
     }
 }
 
+/// The most tags kept of one view's answer, in the server's order.
+pub const MAX_TAGS_PER_ANSWER: usize = 1_000;
+
+/// The longest tag kept, bytes (RAM's longest word is a few words long); a longer entry is
+/// skipped as not a tag.
+pub const MAX_TAG_BYTES: usize = 100;
+
 /// The tags of a RAM answer: `{"tags": [..]}`, `{"tags": "a | b"}` or a bare `"a | b"` string.
-/// Non-string entries and empty tags are skipped.
+/// Non-string entries, empty tags and tags longer than [`MAX_TAG_BYTES`] are skipped; at most
+/// [`MAX_TAGS_PER_ANSWER`] are kept (so that what a step records stays small whatever the
+/// server sends).
 ///
 /// # Errors
 /// A short reason when the body is not JSON or has no `tags`.
@@ -108,20 +118,28 @@ pub fn parse_tag_response(body: &[u8]) -> Result<Vec<String>, String> {
         Value::Object(map) => map.get("tags").ok_or("no \"tags\" field")?,
         other => other,
     };
-    let split = |s: &str| -> Vec<String> {
-        s.split('|').map(str::trim).filter(|t| !t.is_empty()).map(str::to_owned).collect()
-    };
+    let keep = |t: &&str| !t.is_empty() && t.len() <= MAX_TAG_BYTES;
     match tags {
-        Value::String(s) => Ok(split(s)),
+        Value::String(s) => Ok(s
+            .split('|')
+            .map(str::trim)
+            .filter(keep)
+            .take(MAX_TAGS_PER_ANSWER)
+            .map(str::to_owned)
+            .collect()),
         Value::Array(items) => Ok(items
             .iter()
             .filter_map(Value::as_str)
             .map(str::trim)
-            .filter(|t| !t.is_empty())
+            .filter(keep)
+            .take(MAX_TAGS_PER_ANSWER)
             .map(str::to_owned)
             .collect()),
         Value::Null => Ok(Vec::new()),
-        other => Err(format!("\"tags\" must be a list or a \" | \"-separated string, got {other}")),
+        other => {
+            let shown: String = other.to_string().chars().take(100).collect();
+            Err(format!("\"tags\" must be a list or a \" | \"-separated string, got {shown}"))
+        }
     }
 }
 
@@ -234,5 +252,17 @@ mod tests {
         assert!(tags(r#"{"labels": []}"#).is_err());
         assert!(tags("<html>").is_err());
         assert!(tags(r#"{"tags": 3}"#).is_err());
+    }
+
+    #[test]
+    fn hostile_answers_stay_small() {
+        let many = format!(r#"{{"tags": "{}"}}"#, "lamp | ".repeat(5_000));
+        assert_eq!(parse_tag_response(many.as_bytes()).map(|t| t.len()), Ok(super::MAX_TAGS_PER_ANSWER));
+        let long = format!(r#"{{"tags": ["{}", "lamp"]}}"#, "x".repeat(super::MAX_TAG_BYTES + 1));
+        assert_eq!(parse_tag_response(long.as_bytes()), Ok(vec!["lamp".to_owned()]));
+        let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+        assert!(parse_tag_response(deep.as_bytes()).unwrap_err().contains("not JSON"));
+        let wide = format!(r#"{{"tags": {{"a": "{}"}}}}"#, "y".repeat(10_000));
+        assert!(parse_tag_response(wide.as_bytes()).unwrap_err().len() < 300);
     }
 }

@@ -5,12 +5,26 @@
 //! every request it made has a price. List prices change and providers bill extras (cached
 //! input, images billed as tokens they report, batch discounts); the figure is an estimate from
 //! the servers' own `usage` token counts.
+//!
+//! A cost is never computed from counts that cannot be trusted: an episode whose servers
+//! reported an unusable token count (negative, fractional, not a number, or above
+//! `QueryUsage::MAX_TOKENS_PER_RESPONSE` for one response) has an unknown cost, and so has one
+//! whose cost would not be a finite number of dollars up to [`MAX_EPISODE_COST_USD`]. Prices
+//! in a table are at most [`MAX_PRICE_USD_PER_MTOK`].
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, bail};
+use rememnav_agent::EpisodeStats;
 use serde::{Deserialize, Serialize};
+
+/// The highest price a table may give, USD per million tokens (list prices are below 100).
+pub(super) const MAX_PRICE_USD_PER_MTOK: f64 = 10_000.0;
+
+/// The highest cost of one episode that is taken as a figure, USD; above it the token counts
+/// behind it are not believed and the cost is unknown.
+pub(super) const MAX_EPISODE_COST_USD: f64 = 1e6;
 
 /// The built-in table. Prices are the providers' public list prices on `date`; check them
 /// before relying on a figure.
@@ -94,11 +108,15 @@ impl PriceTable {
         let table: Self = toml::from_str(&text)
             .with_context(|| format!("in the price table {}", path.display()))?;
         for (model, p) in &table.models {
-            if !(p.input.is_finite() && p.input >= 0.0 && p.output.is_finite() && p.output >= 0.0) {
+            let valid = |price: f64| price.is_finite() && (0.0..=MAX_PRICE_USD_PER_MTOK).contains(&price);
+            if !(valid(p.input) && valid(p.output)) {
                 bail!(
-                    "{}: models.{model:?} must have non-negative input and output prices (USD \
-                     per million tokens)",
-                    path.display()
+                    "{}: models.{model:?} must have non-negative input and output prices of at \
+                     most {MAX_PRICE_USD_PER_MTOK} (USD per million tokens), got input = {}, \
+                     output = {}",
+                    path.display(),
+                    p.input,
+                    p.output
                 );
             }
         }
@@ -123,18 +141,18 @@ impl PriceTable {
     }
 }
 
-/// The cost of an episode's tokens: `Some(0)` when it made no request, `None` when it did and
-/// the model has no price.
-pub(super) fn episode_cost(
-    price: Option<Price>,
-    requests: u64,
-    prompt: u64,
-    completion: u64,
-) -> Option<f64> {
-    if requests == 0 {
+/// The cost of an episode's tokens: `Some(0)` when it made no VLM request, `None` (unknown)
+/// when it did and the model has no price, when a server reported an unusable token count,
+/// or when the figure is not a finite amount up to [`MAX_EPISODE_COST_USD`].
+pub(super) fn episode_cost(price: Option<Price>, stats: &EpisodeStats) -> Option<f64> {
+    if stats.vlm_requests == 0 {
         return Some(0.0);
     }
-    price.map(|p| p.cost(prompt, completion))
+    if stats.unusable_token_counts > 0 {
+        return None;
+    }
+    let cost = price?.cost(stats.prompt_tokens, stats.completion_tokens);
+    (cost.is_finite() && (0.0..=MAX_EPISODE_COST_USD).contains(&cost)).then_some(cost)
 }
 
 /// The expected requests, tokens and cost of a run of `episodes` episodes with `settings`, from
@@ -216,9 +234,39 @@ mod tests {
         let p = Price { input: 0.40, output: 1.60 };
         // 1,000,000 prompt tokens at $0.40 + 250,000 completion tokens at $1.60 = $0.80.
         assert!((p.cost(1_000_000, 250_000) - 0.80).abs() < 1e-12);
-        assert_eq!(episode_cost(None, 0, 0, 0), Some(0.0));
-        assert_eq!(episode_cost(None, 3, 10, 10), None, "unknown is never zero");
-        assert!((episode_cost(Some(p), 1, 2_000, 100).unwrap() - 0.00096).abs() < 1e-12);
+        let stats = |requests: u32, prompt: u64, completion: u64| EpisodeStats {
+            vlm_requests: requests,
+            prompt_tokens: prompt,
+            completion_tokens: completion,
+            ..EpisodeStats::default()
+        };
+        assert_eq!(episode_cost(None, &stats(0, 0, 0)), Some(0.0));
+        assert_eq!(episode_cost(None, &stats(3, 10, 10)), None, "unknown is never zero");
+        // 2,000 × $0.40 / 10⁶ + 100 × $1.60 / 10⁶ = $0.0008 + $0.00016.
+        assert!((episode_cost(Some(p), &stats(1, 2_000, 100)).unwrap() - 0.00096).abs() < 1e-12);
+    }
+
+    #[test]
+    fn absurd_counts_make_the_cost_unknown_never_a_garbage_figure() {
+        let p = Price { input: 0.40, output: 1.60 };
+        let unusable = EpisodeStats {
+            vlm_requests: 2,
+            prompt_tokens: 700,
+            unusable_token_counts: 1,
+            ..EpisodeStats::default()
+        };
+        assert_eq!(episode_cost(Some(p), &unusable), None);
+        // u64::MAX prompt tokens at $0.40 per million is about $7.4 × 10¹², far above the cap.
+        let saturated =
+            EpisodeStats { vlm_requests: 1, prompt_tokens: u64::MAX, ..EpisodeStats::default() };
+        assert_eq!(episode_cost(Some(p), &saturated), None);
+        let top = Price { input: MAX_PRICE_USD_PER_MTOK, output: MAX_PRICE_USD_PER_MTOK };
+        let at_cap =
+            EpisodeStats { vlm_requests: 1, prompt_tokens: 100_000_000, ..EpisodeStats::default() };
+        // 10⁸ tokens × $10⁴ / 10⁶ = $10⁶: exactly the cap, still a figure.
+        assert_eq!(episode_cost(Some(top), &at_cap), Some(MAX_EPISODE_COST_USD));
+        let over = EpisodeStats { prompt_tokens: 100_000_001, ..at_cap };
+        assert_eq!(episode_cost(Some(top), &over), None);
     }
 
     #[test]
@@ -243,5 +291,8 @@ mod tests {
         std::fs::write(&path, "date = \"x\"\n[models.m]\ninput = -1.0\noutput = 0.0\n").unwrap();
         let err = format!("{:#}", PriceTable::load(&path).unwrap_err());
         assert!(err.contains("models.\"m\"") && err.contains("non-negative"), "{err}");
+        std::fs::write(&path, "date = \"x\"\n[models.m]\ninput = 1.0\noutput = 1e300\n").unwrap();
+        let err = format!("{:#}", PriceTable::load(&path).unwrap_err());
+        assert!(err.contains("models.\"m\"") && err.contains("output = 1e300"), "{err}");
     }
 }

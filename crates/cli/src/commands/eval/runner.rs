@@ -296,12 +296,7 @@ fn run_recorded(
         tagger_calls += u32::from(r.tags.is_some());
     }
     let stats = EpisodeStats::of(&run.records);
-    let cost_usd = super::prices::episode_cost(
-        shared.price,
-        u64::from(stats.vlm_requests),
-        stats.prompt_tokens,
-        stats.completion_tokens,
-    );
+    let cost_usd = super::prices::episode_cost(shared.price, &stats);
     let line = EpisodeLine {
         episode_id: e.episode_id.clone(),
         scene_id: e.scene_id.clone(),

@@ -247,7 +247,7 @@ fn resolve_openai(
     if let Some(t) = pick(args.temperature, file.temperature) {
         c.temperature = t;
     }
-    c.validate().context("invalid VLM client configuration (--vlm-url, --vlm-model, [openai])")?;
+    c.validate().map_err(|e| backend_error("openai", OPENAI_FLAGS, e))?;
     Ok(c)
 }
 
@@ -270,8 +270,45 @@ fn resolve_ram(
     if let Some(url) = pick(args.ram_url.clone(), file.ram_url.clone()) {
         c.url = url;
     }
-    c.validate().context("invalid RAM client configuration (--ram-url, [ram])")?;
+    c.validate().map_err(|e| backend_error("ram", RAM_FLAGS, e))?;
     Ok(c)
+}
+
+/// The flags that set fields of `[openai]` (field, flag).
+const OPENAI_FLAGS: &[(&str, &str)] = &[
+    ("base_url", "--vlm-url"),
+    ("model", "--vlm-model"),
+    ("temperature", "--temperature"),
+    ("api_key_env", "--api-key-env"),
+];
+
+/// The flags that set fields of `[ram]`.
+const RAM_FLAGS: &[(&str, &str)] = &[("url", "--ram-url")];
+
+/// A backend client's configuration error as the user wrote it: the key of the config file
+/// (`openai.http.request_timeout_secs`) and the flag that also sets it, if any. Every duration
+/// and size of `[openai]`, `[ram]` and their flags is checked here, at load time, against
+/// upper as well as lower bounds (`HttpPolicy::validate`, `docs/backends.md`).
+fn backend_error(
+    table: &str,
+    flags: &[(&str, &str)],
+    error: rememnav_agent::AgentError,
+) -> anyhow::Error {
+    let which = if table == "openai" { "VLM" } else { "RAM" };
+    match error {
+        rememnav_agent::AgentError::Config { field, expected, value } => {
+            let flag = flags
+                .iter()
+                .find(|(f, _)| *f == field)
+                .map(|(_, flag)| format!(" (or {flag})"))
+                .unwrap_or_default();
+            anyhow::anyhow!(
+                "invalid {which} client configuration: `{table}.{field}`{flag} must be \
+                 {expected}, got {value}"
+            )
+        }
+        other => anyhow::Error::new(other).context(format!("invalid {which} client configuration")),
+    }
 }
 
 /// The reasoner and tagger chosen by the flags over the config file, with their clients'
@@ -335,15 +372,19 @@ impl BackendSettings {
         let reasoner: Arc<dyn Reasoner> = match self.reasoner {
             ReasonerChoice::Oracle => Arc::new(OracleReasoner::new(self.oracle)?),
             ReasonerChoice::OpenAi => Arc::new(
-                OpenAiReasoner::new(self.openai.clone()).context("setting up --reasoner openai")?,
+                OpenAiReasoner::new(self.openai.clone())
+                    .map_err(|e| backend_error("openai", OPENAI_FLAGS, e))
+                    .context("setting up --reasoner openai")?,
             ),
         };
         let tagger: Option<Arc<dyn Tagger>> = match self.tagger {
             _ if !grounding => None,
             TaggerChoice::Oracle => Some(Arc::new(OracleTagger::new(self.oracle)?)),
-            TaggerChoice::Ram => {
-                Some(Arc::new(RamTagger::new(self.ram.clone()).context("setting up --tagger ram")?))
-            }
+            TaggerChoice::Ram => Some(Arc::new(
+                RamTagger::new(self.ram.clone())
+                    .map_err(|e| backend_error("ram", RAM_FLAGS, e))
+                    .context("setting up --tagger ram")?,
+            )),
             TaggerChoice::None => None,
         };
         Ok((reasoner, tagger))
