@@ -238,12 +238,9 @@ fn comparable(c: &CompletionFields) -> CompletionFields {
 fn chat_completion(data: &[u8]) -> Result<(), String> {
     let max_tokens = 1024;
     let ours = completion(data, max_tokens);
-    let Ok(value) = serde_json::from_slice::<Value>(data) else {
-        return match ours {
-            Ok(_) => Err("a body serde_json refuses was read as a chat completion".into()),
-            Err(_) => Ok(()),
-        };
-    };
+    // serde_json skips the fields a struct ignores without checking their UTF-8 or number
+    // ranges, so a body that is not valid as a whole may still be read: nothing to compare.
+    let Ok(value) = serde_json::from_slice::<Value>(data) else { return Ok(()) };
     let Some(expected) = reference_completion(&value, max_tokens) else { return Ok(()) };
     // The canonical text of the value has no duplicate keys: a well-formed body must be read.
     let canonical = serde_json::to_vec(&value).map_err(|e| e.to_string())?;
