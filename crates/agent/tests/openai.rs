@@ -34,6 +34,7 @@ fn fast_policy() -> HttpPolicy {
         jitter_fraction: 0.5,
         max_retry_after_secs: 5.0,
         max_concurrency: 8,
+        max_response_bytes: 1 << 20,
     }
 }
 
@@ -574,10 +575,13 @@ async fn auth_and_model_errors_are_permanent_and_never_echo_the_key() {
 
 #[test]
 fn the_api_key_is_in_no_debug_info_or_config_output() {
-    let mut c = config("http://user:pw-in-url@127.0.0.1:9");
+    let mut c = config("http://127.0.0.1:9");
     c.api_key_env = "RMN_TEST_KEY_VAR".into();
     let r = reasoner(c.clone());
     assert!(r.has_api_key());
+    // Credentials in the URL go without a key (with one they are refused: two credentials).
+    let in_url = config("http://user:pw-in-url@127.0.0.1:9");
+    let r_url = OpenAiReasoner::with_api_key(in_url, None).unwrap();
     let outputs = [
         format!("{r:?}"),
         serde_json::to_string(&r.info()).unwrap(),
@@ -587,9 +591,12 @@ fn the_api_key_is_in_no_debug_info_or_config_output() {
     for text in &outputs {
         assert!(!text.contains(KEY) && !text.contains("0123456789"), "{text}");
     }
-    let info = serde_json::to_string(&r.info()).unwrap();
+    let info = serde_json::to_string(&r_url.info()).unwrap();
     assert!(info.contains("\"base_url\":\"http://127.0.0.1:9/v1\""), "{info}");
-    assert!(!info.contains("pw-in-url"), "{info}");
+    for text in [info, format!("{r_url:?}")] {
+        assert!(!text.contains("pw-in-url"), "{text}");
+    }
+    let info = serde_json::to_string(&r.info()).unwrap();
     assert!(info.contains("RMN_TEST_KEY_VAR") && info.contains("\"api_key_present\":true"));
 }
 
@@ -610,6 +617,11 @@ fn configs_have_defaults_refuse_unknown_fields_and_name_bad_ones() {
         ("max_tokens", json!({"max_tokens": 0})),
         ("jpeg_quality", json!({"jpeg_quality": 0})),
         ("http.max_concurrency", json!({"http": {"max_concurrency": 0}})),
+        ("max_tokens", json!({"max_tokens": 10_000_001})),
+        ("max_image_side_px", json!({"max_image_side_px": 65_536})),
+        ("http.request_timeout_secs", json!({"http": {"request_timeout_secs": 1e300}})),
+        ("http.max_response_bytes", json!({"http": {"max_response_bytes": 0}})),
+        ("http.max_concurrency", json!({"http": {"max_concurrency": u64::MAX}})),
     ] {
         let c: OpenAiConfig = serde_json::from_value(bad).unwrap();
         let err = OpenAiReasoner::new(c).unwrap_err().to_string();
@@ -729,4 +741,157 @@ async fn an_infrastructure_failure_ends_the_episode_with_a_categorised_error() {
         rememnav_agent::AgentError::Backend(e) => assert!(e.is_transient()),
         other => panic!("{other:?}"),
     }
+}
+
+#[tokio::test]
+async fn base_urls_join_to_the_documented_request_paths() {
+    let server = StandIn::start(sensible).await;
+    let i = inputs();
+    let host = server.addr;
+    for (base, path, query) in [
+        (format!("http://{host}/v1"), "/v1/chat/completions", None),
+        (format!("http://{host}/v1/"), "/v1/chat/completions", None),
+        (format!("http://{host}/v1/?x=1"), "/v1/chat/completions", Some("x=1")),
+        (format!("http://{host}/proxy/v1?a=b&c=d#frag"), "/proxy/v1/chat/completions", Some("a=b&c=d")),
+        (format!("http://{host}"), "/chat/completions", None),
+    ] {
+        let r = reasoner(OpenAiConfig { base_url: base.clone(), ..config(&server.url()) });
+        r.navigate(&nav(&i)).await.unwrap();
+        let seen = server.seen();
+        let last = seen.last().unwrap();
+        assert_eq!((last.path.as_str(), last.query.as_deref()), (path, query), "{base}");
+    }
+}
+
+#[tokio::test]
+async fn credentials_in_the_url_are_sent_as_basic_auth_and_never_shown() {
+    let server = StandIn::start(sensible).await;
+    let i = inputs();
+    let base = format!("http://user:pa55word@{}/v1?key=q-secret", server.addr);
+    let r = OpenAiReasoner::with_api_key(OpenAiConfig { base_url: base.clone(), ..config("") }, None)
+        .unwrap();
+    r.navigate(&nav(&i)).await.unwrap();
+    let seen = server.seen();
+    let auth = seen[0].headers.get("authorization").unwrap().to_str().unwrap();
+    // base64("user:pa55word") = "dXNlcjpwYTU1d29yZA==".
+    assert_eq!(auth, "Basic dXNlcjpwYTU1d29yZA==");
+    assert_eq!(seen[0].query.as_deref(), Some("key=q-secret"));
+    let info = serde_json::to_string(&r.info()).unwrap();
+    assert!(!info.contains("pa55word") && !info.contains("q-secret"), "{info}");
+    server.push(Reply::Raw(401, vec![], "no".into()));
+    let err = r.navigate(&nav(&i)).await.unwrap_err().to_string();
+    assert!(!err.contains("pa55word") && !err.contains("q-secret") && !err.contains("user@"), "{err}");
+    // Credentials and a key would send two Authorization headers: refused, the URL shown bare.
+    let err = OpenAiReasoner::with_api_key(OpenAiConfig { base_url: base, ..config("") }, ApiKey::new(KEY))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("base_url") && !err.contains("pa55word"), "{err}");
+}
+
+#[tokio::test]
+async fn a_huge_retry_after_is_refused_at_once_not_a_panic() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    for value in ["1e300", "18446744073709551616", "Fri, 31 Dec 9999 23:59:59 GMT"] {
+        server.push(Reply::Raw(429, vec![("retry-after", value.into())], "slow down".into()));
+        let begin = Instant::now();
+        let err = r.navigate(&nav(&i)).await.unwrap_err();
+        assert!(begin.elapsed() < Duration::from_secs(2), "{value}");
+        match &err {
+            BackendError::Transport { transient: true, retry_after, .. } => {
+                assert_eq!(*retry_after, Some(rememnav_agent::http::RETRY_AFTER_CEILING), "{value}");
+            }
+            other => panic!("{value}: {other:?}"),
+        }
+    }
+}
+
+#[tokio::test]
+async fn a_body_over_the_cap_is_a_permanent_error_and_an_error_body_only_an_excerpt() {
+    let server = StandIn::start(sensible).await;
+    let policy = HttpPolicy { max_response_bytes: 4096, ..fast_policy() };
+    let r = reasoner(OpenAiConfig { http: policy, ..config(&server.url()) });
+    let i = inputs();
+    let big = format!("{{\"choices\": [], \"pad\": \"{}\"}}", "x".repeat(5000));
+    server.push(Reply::Raw(200, vec![("content-type", "application/json".into())], big.clone()));
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(!err.is_transient(), "{err}");
+    assert!(err.to_string().contains("http.max_response_bytes = 4096"), "{err}");
+    assert_eq!(err.usage().unwrap().requests, 1, "not retried");
+    // An error answer of any size is cut to an excerpt, and still retried when transient.
+    server.push(Reply::Raw(503, vec![], big));
+    let answer = r.navigate(&nav(&i)).await.unwrap();
+    assert_eq!(answer.usage.unwrap().retries, 1);
+}
+
+#[tokio::test]
+async fn absurd_token_counts_are_counted_as_unusable_not_added() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(config(&server.url()));
+    let i = inputs();
+    let answer = r#"{"description": "d", "rationale": "r", "target_visible": false, "direction": 90}"#;
+    let body = |usage: Value| {
+        Reply::Json(200, json!({"choices": [{"message": {"content": answer}, "finish_reason": "stop"}],
+            "usage": usage}))
+    };
+    let cases = [
+        (json!({"prompt_tokens": u64::MAX, "completion_tokens": 5}), (0, 5, 1)),
+        (json!({"prompt_tokens": -1, "completion_tokens": 1.5}), (0, 0, 2)),
+        (json!({"prompt_tokens": "700", "completion_tokens": 30.0}), (700, 30, 0)),
+        (json!({"prompt_tokens": "lots", "completion_tokens": [1]}), (0, 0, 2)),
+        (json!("not an object"), (0, 0, 2)),
+        (json!({"prompt_tokens": 10_000_001, "completion_tokens": 10_000_000}), (0, 10_000_000, 1)),
+    ];
+    for (usage, (prompt, completion, unusable)) in cases {
+        server.push(body(usage.clone()));
+        let got = r.navigate(&nav(&i)).await.unwrap().usage.unwrap();
+        assert_eq!(
+            (got.prompt_tokens, got.completion_tokens, got.unusable_token_counts),
+            (prompt, completion, unusable),
+            "{usage}"
+        );
+    }
+}
+
+#[tokio::test]
+async fn an_over_long_answer_is_unusable_and_kept_as_an_excerpt() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(OpenAiConfig { reask: false, max_tokens: 16, ..config(&server.url()) });
+    let i = inputs();
+    // 16 tokens allow 64 KiB (the floor); this answer is 100 KB of valid JSON.
+    let long = format!(r#"{{"direction": 90, "target_visible": false, "rationale": "{}"}}"#, "a".repeat(100_000));
+    server.push(completion(&long, "stop"));
+    match r.navigate(&nav(&i)).await.unwrap_err() {
+        BackendError::Unusable { reason, raw, .. } => {
+            assert!(reason.contains("bytes long"), "{reason}");
+            let raw = raw.unwrap();
+            assert!(raw.len() < 2_000 && raw.ends_with("bytes in all)"), "{}", raw.len());
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[tokio::test]
+async fn wrong_types_and_deep_nesting_are_categorised_errors() {
+    let server = StandIn::start(sensible).await;
+    let r = reasoner(OpenAiConfig { reask: false, ..config(&server.url()) });
+    let i = inputs();
+    let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+    server.push(Reply::Raw(200, vec![], format!(r#"{{"choices": {deep}}}"#)));
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(matches!(err, BackendError::Transport { transient: false, .. }), "{err}");
+    assert!(err.to_string().contains("not a chat completion"), "{err}");
+    server.push(Reply::Json(200, json!({"choices": [{"message": {"content": 7}}]})));
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(err.to_string().contains("not a chat completion"), "{err}");
+    // A deeply nested answer text is unusable (the loose parser's depth bound), not a crash.
+    let nested = format!("{{\"direction\": {}90{}}}", "[".repeat(20_000), "]".repeat(20_000));
+    server.push(completion(&nested, "stop"));
+    let err = r.navigate(&nav(&i)).await.unwrap_err();
+    assert!(matches!(err, BackendError::Unusable { .. }), "{err}");
+    // The model id, finish reason and usage may have any type: the answer is still used.
+    server.push(Reply::Json(200, json!({"model": {"x": 1}, "choices": [{"finish_reason": 3,
+        "message": {"content": r#"{"direction": 90, "target_visible": false}"#}}], "usage": [1]})));
+    assert!(r.navigate(&nav(&i)).await.is_ok());
 }

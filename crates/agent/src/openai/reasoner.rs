@@ -39,7 +39,6 @@ use crate::usage::QueryUsage;
 ///   tokens from `usage`, images).
 ///
 /// The HTTP client needs a Tokio runtime with I/O and time enabled.
-#[derive(Debug)]
 pub struct OpenAiReasoner {
     config: OpenAiConfig,
     http: HttpClient,
@@ -50,6 +49,19 @@ pub struct OpenAiReasoner {
     /// The model ids the server said it answered with (`model` of the responses), in order of
     /// first appearance: servers map names to versions (`gpt-4.1-mini` → a dated snapshot).
     served: std::sync::Mutex<Vec<String>>,
+}
+
+impl std::fmt::Debug for OpenAiReasoner {
+    // The request URL may hold credentials: only the shown one is printed.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OpenAiReasoner")
+            .field("url", &self.shown_url)
+            .field("model", &self.config.model)
+            .field("key", &self.key)
+            .field("http", &self.http)
+            .field("cache", &self.cache)
+            .finish_non_exhaustive()
+    }
 }
 
 impl OpenAiReasoner {

@@ -22,13 +22,23 @@ use crate::usage::QueryUsage;
 /// [`ViewTags::usage`]. A view that fails after the retries fails the call with
 /// [`BackendError::Transport`]; a body that does not follow the contract is a permanent
 /// transport error (a misconfigured URL must not pass for "no tags").
-#[derive(Debug)]
 pub struct RamTagger {
     config: RamConfig,
     http: HttpClient,
     key: Option<ApiKey>,
     url: String,
     shown_url: String,
+}
+
+impl std::fmt::Debug for RamTagger {
+    // The request URL may hold credentials: only the shown one is printed.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RamTagger")
+            .field("url", &self.shown_url)
+            .field("key", &self.key)
+            .field("http", &self.http)
+            .finish_non_exhaustive()
+    }
 }
 
 type ViewFuture<'a> =

@@ -79,6 +79,8 @@ pub fn sensible(request: &Value) -> Reply {
 #[derive(Debug, Clone)]
 pub struct Seen {
     pub path: String,
+    /// The query string, without `?`.
+    pub query: Option<String>,
     pub headers: HeaderMap,
     pub body: Value,
     pub raw_body: String,
@@ -211,6 +213,7 @@ async fn handle(
     if inner.record {
         inner.seen.lock().unwrap().push(Seen {
             path: uri.path().to_owned(),
+            query: uri.query().map(str::to_owned),
             headers,
             body: parsed,
             raw_body: String::from_utf8_lossy(&body).into_owned(),
