@@ -85,7 +85,7 @@ fn timeout(
     if value.is_finite() && value > 0.0 && value <= high {
         Ok(())
     } else {
-        Err(AgentError::Config { field, expected, value: format!("{value}") })
+        Err(AgentError::Config { field, expected, value: format!("{value:?}") })
     }
 }
 
@@ -99,7 +99,7 @@ fn delay(
     if value.is_finite() && (0.0..=high).contains(&value) {
         Ok(())
     } else {
-        Err(AgentError::Config { field, expected, value: format!("{value}") })
+        Err(AgentError::Config { field, expected, value: format!("{value:?}") })
     }
 }
 

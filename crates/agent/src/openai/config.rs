@@ -174,7 +174,7 @@ impl OpenAiConfig {
             return Err(AgentError::Config {
                 field: "temperature",
                 expected: "a number in 0..=2",
-                value: self.temperature.to_string(),
+                value: format!("{:?}", self.temperature),
             });
         }
         if self.max_tokens == 0

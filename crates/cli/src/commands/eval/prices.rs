@@ -112,8 +112,8 @@ impl PriceTable {
             if !(valid(p.input) && valid(p.output)) {
                 bail!(
                     "{}: models.{model:?} must have non-negative input and output prices of at \
-                     most {MAX_PRICE_USD_PER_MTOK} (USD per million tokens), got input = {}, \
-                     output = {}",
+                     most {MAX_PRICE_USD_PER_MTOK} (USD per million tokens), got input = {:?}, \
+                     output = {:?}",
                     path.display(),
                     p.input,
                     p.output

@@ -831,6 +831,81 @@ mod tests {
         }
     }
 
+    fn backend_args(vlm_url: Option<&str>) -> BackendArgs {
+        BackendArgs {
+            reasoner: Some(ReasonerChoice::OpenAi),
+            tagger: Some(TaggerChoice::Ram),
+            vlm_url: vlm_url.map(str::to_owned),
+            vlm_model: None,
+            api_key_env: None,
+            structured_output: None,
+            temperature: None,
+            ram_url: None,
+            oracle_noise: None,
+        }
+    }
+
+    /// The error of resolving the backends from `toml`, with its chain.
+    fn backend_error_of(toml: &str) -> String {
+        let file: FileConfig = toml::from_str(toml).unwrap_or_else(|e| panic!("{toml}: {e}"));
+        match BackendSettings::resolve(&backend_args(None), &file, None) {
+            Ok(_) => String::new(),
+            Err(e) => format!("{e:#}"),
+        }
+    }
+
+    /// Every duration and size of `[openai]`, `[ram]` and their `http` tables, above its
+    /// upper bound, is an error naming its key; the bound itself loads.
+    #[test]
+    fn every_backend_duration_and_size_is_checked_at_load_naming_its_key() {
+        let http = [
+            ("connect_timeout_secs", "600.0", "600.5"),
+            ("request_timeout_secs", "86400.0", "1e300"),
+            ("max_retries", "100", "101"),
+            ("initial_backoff_secs", "3600.0", "3600.5"),
+            ("max_backoff_secs", "3600.0", "1e19"),
+            ("max_retry_after_secs", "86400.0", "86401.0"),
+            ("max_concurrency", "4096", "4097"),
+            ("max_response_bytes", "1073741824", "1073741825"),
+        ];
+        for table in ["openai", "ram"] {
+            for (key, good, bad) in http {
+                let toml = format!("[{table}.http]\n{key} = {good}\n");
+                assert_eq!(backend_error_of(&toml), "", "{toml}");
+                let toml = format!("[{table}.http]\n{key} = {bad}\n");
+                let err = backend_error_of(&toml);
+                assert!(err.contains(&format!("`{table}.http.{key}`")), "{toml}: {err}");
+                assert!(err.contains(bad), "the value is quoted: {err}");
+            }
+        }
+        for (toml, key) in [
+            ("[openai]\nmax_tokens = 10000001\n", "`openai.max_tokens`"),
+            ("[openai]\nmax_image_side_px = 65536\n", "`openai.max_image_side_px`"),
+            ("[openai]\ntemperature = 1e300\n", "`openai.temperature` (or --temperature)"),
+            ("[ram]\nmax_tags_per_view = 10001\n", "`ram.max_tags_per_view`"),
+            ("[ram]\nmax_image_side_px = 8\n", "`ram.max_image_side_px`"),
+            ("[ram]\nurl = \"localhost:8001\"\n", "`ram.url` (or --ram-url)"),
+        ] {
+            let err = backend_error_of(toml);
+            assert!(err.contains(key), "{toml}: {err}");
+        }
+        // A value too large for its type is refused by the file's parser, naming the key.
+        let err = toml::from_str::<FileConfig>("[openai.http]\nmax_retries = 99999999999\n")
+            .map(|_| String::new())
+            .unwrap_or_else(|e| e.to_string());
+        assert!(err.contains("max_retries"), "{err}");
+    }
+
+    #[test]
+    fn a_bad_vlm_url_names_the_key_and_the_flag_without_its_credentials() {
+        let file = FileConfig::default();
+        let err = BackendSettings::resolve(&backend_args(Some("ftp://u:secret@h/v1")), &file, None)
+            .map(|_| String::new())
+            .unwrap_or_else(|e| format!("{e:#}"));
+        assert!(err.contains("`openai.base_url` (or --vlm-url)"), "{err}");
+        assert!(!err.contains("secret"), "{err}");
+    }
+
     #[test]
     fn file_keys_are_the_flag_names() {
         let f: FileConfig = toml::from_str("max-steps = 8\nno-memory = true\n").unwrap();
