@@ -139,3 +139,22 @@ async fn connection_refused_and_timeouts_are_transient() {
         .unwrap_err();
     assert!(err.is_transient() && err.to_string().contains("no answer within"), "{err}");
 }
+
+#[tokio::test]
+async fn the_tag_url_keeps_a_path_prefix_and_query_and_ignores_a_trailing_slash() {
+    let server = StandIn::start(|_| Reply::Json(200, json!({"tags": ["lamp"]}))).await;
+    let obs = observation();
+    for (url, path, query) in [
+        (format!("{}/", server.url()), "/tag", None),
+        (format!("{}/ram/?token=t1", server.url()), "/ram/tag", Some("token=t1")),
+        (format!("{}/ram#frag", server.url()), "/ram/tag", None),
+    ] {
+        let tagger = RamTagger::new(config(&url)).unwrap();
+        tagger.tag(&TagRequest { context: ctx(), observation: &obs }).await.unwrap();
+        let seen = server.seen();
+        let last = seen.last().unwrap();
+        assert_eq!((last.path.as_str(), last.query.as_deref()), (path, query), "{url}");
+        let shown = format!("{tagger:?} {}", serde_json::to_string(&tagger.info()).unwrap());
+        assert!(!shown.contains("token=t1"), "{shown}");
+    }
+}
