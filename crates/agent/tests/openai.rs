@@ -752,7 +752,11 @@ async fn base_urls_join_to_the_documented_request_paths() {
         (format!("http://{host}/v1"), "/v1/chat/completions", None),
         (format!("http://{host}/v1/"), "/v1/chat/completions", None),
         (format!("http://{host}/v1/?x=1"), "/v1/chat/completions", Some("x=1")),
-        (format!("http://{host}/proxy/v1?a=b&c=d#frag"), "/proxy/v1/chat/completions", Some("a=b&c=d")),
+        (
+            format!("http://{host}/proxy/v1?a=b&c=d#frag"),
+            "/proxy/v1/chat/completions",
+            Some("a=b&c=d"),
+        ),
         (format!("http://{host}"), "/chat/completions", None),
     ] {
         let r = reasoner(OpenAiConfig { base_url: base.clone(), ..config(&server.url()) });
@@ -768,8 +772,9 @@ async fn credentials_in_the_url_are_sent_as_basic_auth_and_never_shown() {
     let server = StandIn::start(sensible).await;
     let i = inputs();
     let base = format!("http://user:pa55word@{}/v1?key=q-secret", server.addr);
-    let r = OpenAiReasoner::with_api_key(OpenAiConfig { base_url: base.clone(), ..config("") }, None)
-        .unwrap();
+    let r =
+        OpenAiReasoner::with_api_key(OpenAiConfig { base_url: base.clone(), ..config("") }, None)
+            .unwrap();
     r.navigate(&nav(&i)).await.unwrap();
     let seen = server.seen();
     let auth = seen[0].headers.get("authorization").unwrap().to_str().unwrap();
@@ -780,11 +785,17 @@ async fn credentials_in_the_url_are_sent_as_basic_auth_and_never_shown() {
     assert!(!info.contains("pa55word") && !info.contains("q-secret"), "{info}");
     server.push(Reply::Raw(401, vec![], "no".into()));
     let err = r.navigate(&nav(&i)).await.unwrap_err().to_string();
-    assert!(!err.contains("pa55word") && !err.contains("q-secret") && !err.contains("user@"), "{err}");
+    assert!(
+        !err.contains("pa55word") && !err.contains("q-secret") && !err.contains("user@"),
+        "{err}"
+    );
     // Credentials and a key would send two Authorization headers: refused, the URL shown bare.
-    let err = OpenAiReasoner::with_api_key(OpenAiConfig { base_url: base, ..config("") }, ApiKey::new(KEY))
-        .unwrap_err()
-        .to_string();
+    let err = OpenAiReasoner::with_api_key(
+        OpenAiConfig { base_url: base, ..config("") },
+        ApiKey::new(KEY),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("base_url") && !err.contains("pa55word"), "{err}");
 }
 
@@ -800,7 +811,11 @@ async fn a_huge_retry_after_is_refused_at_once_not_a_panic() {
         assert!(begin.elapsed() < Duration::from_secs(2), "{value}");
         match &err {
             BackendError::Transport { transient: true, retry_after, .. } => {
-                assert_eq!(*retry_after, Some(rememnav_agent::http::RETRY_AFTER_CEILING), "{value}");
+                assert_eq!(
+                    *retry_after,
+                    Some(rememnav_agent::http::RETRY_AFTER_CEILING),
+                    "{value}"
+                );
             }
             other => panic!("{value}: {other:?}"),
         }
@@ -830,10 +845,14 @@ async fn absurd_token_counts_are_counted_as_unusable_not_added() {
     let server = StandIn::start(sensible).await;
     let r = reasoner(config(&server.url()));
     let i = inputs();
-    let answer = r#"{"description": "d", "rationale": "r", "target_visible": false, "direction": 90}"#;
+    let answer =
+        r#"{"description": "d", "rationale": "r", "target_visible": false, "direction": 90}"#;
     let body = |usage: Value| {
-        Reply::Json(200, json!({"choices": [{"message": {"content": answer}, "finish_reason": "stop"}],
-            "usage": usage}))
+        Reply::Json(
+            200,
+            json!({"choices": [{"message": {"content": answer}, "finish_reason": "stop"}],
+            "usage": usage}),
+        )
     };
     let cases = [
         (json!({"prompt_tokens": u64::MAX, "completion_tokens": 5}), (0, 5, 1)),
@@ -860,7 +879,10 @@ async fn an_over_long_answer_is_unusable_and_kept_as_an_excerpt() {
     let r = reasoner(OpenAiConfig { reask: false, max_tokens: 16, ..config(&server.url()) });
     let i = inputs();
     // 16 tokens allow 64 KiB (the floor); this answer is 100 KB of valid JSON.
-    let long = format!(r#"{{"direction": 90, "target_visible": false, "rationale": "{}"}}"#, "a".repeat(100_000));
+    let long = format!(
+        r#"{{"direction": 90, "target_visible": false, "rationale": "{}"}}"#,
+        "a".repeat(100_000)
+    );
     server.push(completion(&long, "stop"));
     match r.navigate(&nav(&i)).await.unwrap_err() {
         BackendError::Unusable { reason, raw, .. } => {
@@ -891,7 +913,10 @@ async fn wrong_types_and_deep_nesting_are_categorised_errors() {
     let err = r.navigate(&nav(&i)).await.unwrap_err();
     assert!(matches!(err, BackendError::Unusable { .. }), "{err}");
     // The model id, finish reason and usage may have any type: the answer is still used.
-    server.push(Reply::Json(200, json!({"model": {"x": 1}, "choices": [{"finish_reason": 3,
-        "message": {"content": r#"{"direction": 90, "target_visible": false}"#}}], "usage": [1]})));
+    server.push(Reply::Json(
+        200,
+        json!({"model": {"x": 1}, "choices": [{"finish_reason": 3,
+        "message": {"content": r#"{"direction": 90, "target_visible": false}"#}}], "usage": [1]}),
+    ));
     assert!(r.navigate(&nav(&i)).await.is_ok());
 }

@@ -414,7 +414,11 @@ fn read_request(reader: &mut impl std::io::BufRead) -> Option<Value> {
 }
 
 /// Answers every request of one connection as `how` says.
-fn hostile_connection(stream: std::net::TcpStream, how: Hostile, requests: &std::sync::atomic::AtomicUsize) {
+fn hostile_connection(
+    stream: std::net::TcpStream,
+    how: Hostile,
+    requests: &std::sync::atomic::AtomicUsize,
+) {
     use std::io::Write;
     let mut reader = std::io::BufReader::new(stream.try_clone().unwrap());
     let mut out = stream;
@@ -422,15 +426,21 @@ fn hostile_connection(stream: std::net::TcpStream, how: Hostile, requests: &std:
         let n = requests.fetch_add(1, Ordering::SeqCst);
         let head = |status: &str, extra: &str| format!("HTTP/1.1 {status}\r\n{extra}\r\n");
         let json_reply = |body: &[u8]| {
-            let mut reply = head("200 OK", &format!("content-type: application/json\r\ncontent-length: {}\r\n", body.len())).into_bytes();
+            let mut reply = head(
+                "200 OK",
+                &format!("content-type: application/json\r\ncontent-length: {}\r\n", body.len()),
+            )
+            .into_bytes();
             reply.extend_from_slice(body);
             reply
         };
         let sent = match how {
-            Hostile::HugeRetryAfter => {
-                out.write_all(head("429 Too Many Requests", "retry-after: 1e300\r\ncontent-length: 2\r\n").as_bytes())
-                    .and_then(|()| out.write_all(b"{}"))
-            }
+            Hostile::HugeRetryAfter => out
+                .write_all(
+                    head("429 Too Many Requests", "retry-after: 1e300\r\ncontent-length: 2\r\n")
+                        .as_bytes(),
+                )
+                .and_then(|()| out.write_all(b"{}")),
             Hostile::AbsurdUsage => {
                 let usage = match n % 3 {
                     0 => json!({"prompt_tokens": u64::MAX, "completion_tokens": -5}),
@@ -440,14 +450,26 @@ fn hostile_connection(stream: std::net::TcpStream, how: Hostile, requests: &std:
                 out.write_all(&json_reply(hostile_answer(&request, &usage).as_bytes()))
             }
             Hostile::AnnouncedHundredMegabytes => out
-                .write_all(head("200 OK", "content-type: application/json\r\ncontent-length: 100000000\r\n").as_bytes())
+                .write_all(
+                    head(
+                        "200 OK",
+                        "content-type: application/json\r\ncontent-length: 100000000\r\n",
+                    )
+                    .as_bytes(),
+                )
                 .and_then(|()| out.write_all(&[b' '; 65_536])),
             Hostile::ChunkedHundredMegabytes | Hostile::Endless => {
                 let (chunk, pause) = match how {
                     Hostile::Endless => (vec![b' '; 1], std::time::Duration::from_millis(50)),
                     _ => (vec![b' '; 1 << 20], std::time::Duration::ZERO),
                 };
-                let mut result = out.write_all(head("200 OK", "content-type: application/json\r\ntransfer-encoding: chunked\r\n").as_bytes());
+                let mut result = out.write_all(
+                    head(
+                        "200 OK",
+                        "content-type: application/json\r\ntransfer-encoding: chunked\r\n",
+                    )
+                    .as_bytes(),
+                );
                 let mut sent = 0usize;
                 while result.is_ok() && (matches!(how, Hostile::Endless) || sent < 100_000_000) {
                     result = out
@@ -644,5 +666,8 @@ fn out_of_range_durations_and_sizes_in_the_config_file_name_their_key() {
         &["--reasoner", "openai", "--vlm-url", "ftp://user:pw@h/v1", "--tagger", "none"],
     );
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("`openai.base_url` (or --vlm-url)") && !stderr.contains("pw"), "{stderr}");
+    assert!(
+        stderr.contains("`openai.base_url` (or --vlm-url)") && !stderr.contains("pw"),
+        "{stderr}"
+    );
 }

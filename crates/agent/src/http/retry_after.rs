@@ -57,9 +57,15 @@ mod tests {
         for huge in ["1e300", "18446744073709551615", "99999999999999999999999", "31536001"] {
             assert_eq!(parse_retry_after(huge, now), Some(RETRY_AFTER_CEILING), "{huge}");
         }
-        assert_eq!(parse_retry_after("Fri, 31 Dec 9999 23:59:59 GMT", now), Some(RETRY_AFTER_CEILING));
+        assert_eq!(
+            parse_retry_after("Fri, 31 Dec 9999 23:59:59 GMT", now),
+            Some(RETRY_AFTER_CEILING)
+        );
         assert_eq!(parse_retry_after("31536000", now), Some(RETRY_AFTER_CEILING));
-        assert_eq!(parse_retry_after("31535999.5", now), Some(Duration::from_millis(31_535_999_500)));
+        assert_eq!(
+            parse_retry_after("31535999.5", now),
+            Some(Duration::from_millis(31_535_999_500))
+        );
         for bad in ["inf", "NaN", "-1e300", "-0.5"] {
             assert_eq!(parse_retry_after(bad, now), None, "{bad}");
         }

@@ -244,7 +244,8 @@ impl OpenAiReasoner {
                 }
             }
             let longest = longest_answer_bytes(self.config.max_tokens);
-            let raw = completion.text.as_deref().map_or_else(String::new, |t| kept_answer(t, longest));
+            let raw =
+                completion.text.as_deref().map_or_else(String::new, |t| kept_answer(t, longest));
             let verdict = completion.check(self.config.max_tokens).and_then(|text| {
                 if text.len() > longest {
                     return Err(format!(

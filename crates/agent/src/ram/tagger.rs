@@ -267,7 +267,10 @@ mod tests {
     #[test]
     fn hostile_answers_stay_small() {
         let many = format!(r#"{{"tags": "{}"}}"#, "lamp | ".repeat(5_000));
-        assert_eq!(parse_tag_response(many.as_bytes()).map(|t| t.len()), Ok(super::MAX_TAGS_PER_ANSWER));
+        assert_eq!(
+            parse_tag_response(many.as_bytes()).map(|t| t.len()),
+            Ok(super::MAX_TAGS_PER_ANSWER)
+        );
         let long = format!(r#"{{"tags": ["{}", "lamp"]}}"#, "x".repeat(super::MAX_TAG_BYTES + 1));
         assert_eq!(parse_tag_response(long.as_bytes()), Ok(vec!["lamp".to_owned()]));
         let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));

@@ -19,10 +19,18 @@ pub const TARGETS: &[Target] = &[
         about: "Retry-After values (delay-seconds, fractions, HTTP-dates): never a panic, never past the cap",
         run: retry_after,
         seeds: || {
-            ["120", "0", " 1.5 ", "Sun, 06 Nov 1994 08:49:37 GMT", "Fri, 31 Dec 9999 23:59:59 GMT", "1e300", "-0"]
-                .iter()
-                .map(|s| s.as_bytes().to_vec())
-                .collect()
+            [
+                "120",
+                "0",
+                " 1.5 ",
+                "Sun, 06 Nov 1994 08:49:37 GMT",
+                "Fri, 31 Dec 9999 23:59:59 GMT",
+                "1e300",
+                "-0",
+            ]
+            .iter()
+            .map(|s| s.as_bytes().to_vec())
+            .collect()
         },
         max_len: 64,
         test_cases: 20_000,
@@ -197,14 +205,17 @@ fn reference_completion(v: &Value, max_tokens: u32) -> Option<CompletionFields> 
             Some(_) => return None,
         };
         if i == 0 {
-            let finish_reason = choice.get("finish_reason").and_then(Value::as_str).map(str::to_owned);
+            let finish_reason =
+                choice.get("finish_reason").and_then(Value::as_str).map(str::to_owned);
             first = Some((text, refusal, finish_reason));
         }
     }
     let (text, refusal, finish_reason) = first.unwrap_or((None, None, None));
     let (prompt_tokens, completion_tokens) = match body.get("usage") {
         None | Some(Value::Null) => (Some(0), Some(0)),
-        Some(Value::Object(u)) => (reference_tokens(u.get("prompt_tokens")), reference_tokens(u.get("completion_tokens"))),
+        Some(Value::Object(u)) => {
+            (reference_tokens(u.get("prompt_tokens")), reference_tokens(u.get("completion_tokens")))
+        }
         Some(_) => (None, None),
     };
     let model = body
@@ -213,7 +224,9 @@ fn reference_completion(v: &Value, max_tokens: u32) -> Option<CompletionFields> 
         .filter(|m| !m.is_empty() && m.chars().count() <= 200 && !m.chars().any(char::is_control))
         .map(str::to_owned);
     let checked = if finish_reason.as_deref() == Some("length") {
-        Err(format!("the answer was cut off at the token limit ({max_tokens}, finish_reason \"length\")"))
+        Err(format!(
+            "the answer was cut off at the token limit ({max_tokens}, finish_reason \"length\")"
+        ))
     } else {
         match (&text, &refusal) {
             (Some(t), _) if !t.trim().is_empty() => Ok(t.clone()),
@@ -221,7 +234,15 @@ fn reference_completion(v: &Value, max_tokens: u32) -> Option<CompletionFields> 
             _ => Err("the answer is empty".into()),
         }
     };
-    Some(CompletionFields { text, refusal, finish_reason, prompt_tokens, completion_tokens, model, checked })
+    Some(CompletionFields {
+        text,
+        refusal,
+        finish_reason,
+        prompt_tokens,
+        completion_tokens,
+        model,
+        checked,
+    })
 }
 
 /// The fields compared (the reason of a refusal is a message, compared as "an error").
@@ -252,7 +273,9 @@ fn chat_completion(data: &[u8]) -> Result<(), String> {
     if let Ok(c) = ours
         && comparable(&c) != expected
     {
-        return Err(format!("read {c:?} from the original bytes, serde_json's value says {expected:?}"));
+        return Err(format!(
+            "read {c:?} from the original bytes, serde_json's value says {expected:?}"
+        ));
     }
     Ok(())
 }
@@ -285,7 +308,9 @@ fn answer_text(data: &[u8]) -> Result<(), String> {
         if let Value::Object(map) = &theirs
             && extracted.as_ref() != Ok(map)
         {
-            return Err(format!("the answer extraction gave {extracted:?} where serde_json gives {theirs}"));
+            return Err(format!(
+                "the answer extraction gave {extracted:?} where serde_json gives {theirs}"
+            ));
         }
     }
     if let Ok(Value::Object(map)) = &ours
@@ -303,7 +328,9 @@ fn ram_tags(data: &[u8]) -> Result<(), String> {
         if tags.len() > MAX_TAGS_PER_ANSWER {
             return Err(format!("{} tags kept", tags.len()));
         }
-        if let Some(bad) = tags.iter().find(|t| t.is_empty() || t.len() > MAX_TAG_BYTES || t.trim() != t.as_str()) {
+        if let Some(bad) =
+            tags.iter().find(|t| t.is_empty() || t.len() > MAX_TAG_BYTES || t.trim() != t.as_str())
+        {
             return Err(format!("tag {bad:?} kept"));
         }
     }
@@ -321,7 +348,9 @@ fn ram_tags(data: &[u8]) -> Result<(), String> {
         None => None,
         Some(Value::Null) => Some(Vec::new()),
         Some(Value::String(s)) => Some(s.split('|').map(str::to_owned).collect()),
-        Some(Value::Array(items)) => Some(items.iter().filter_map(|v| v.as_str().map(str::to_owned)).collect()),
+        Some(Value::Array(items)) => {
+            Some(items.iter().filter_map(|v| v.as_str().map(str::to_owned)).collect())
+        }
         Some(_) => None,
     }
     .map(|all| {
@@ -353,9 +382,14 @@ fn base_url(data: &[u8]) -> Result<(), String> {
         return Err(format!("{text:?} is shown as {shown:?}, with credentials"));
     }
     let Ok(joined) = endpoint(text, "chat/completions") else { return Ok(()) };
-    let base = url::Url::parse(text.trim()).map_err(|e| format!("{text:?} joined but does not parse: {e}"))?;
-    let joined = url::Url::parse(&joined).map_err(|e| format!("joined {joined:?} does not parse: {e}"))?;
-    if joined.host_str() != base.host_str() || joined.port() != base.port() || joined.scheme() != base.scheme() {
+    let base = url::Url::parse(text.trim())
+        .map_err(|e| format!("{text:?} joined but does not parse: {e}"))?;
+    let joined =
+        url::Url::parse(&joined).map_err(|e| format!("joined {joined:?} does not parse: {e}"))?;
+    if joined.host_str() != base.host_str()
+        || joined.port() != base.port()
+        || joined.scheme() != base.scheme()
+    {
         return Err(format!("{text:?} joined to another server: {joined}"));
     }
     if joined.query() != base.query() || joined.fragment().is_some() {
@@ -374,7 +408,9 @@ fn base_url(data: &[u8]) -> Result<(), String> {
 fn jpeg_seeds() -> Vec<Vec<u8>> {
     // width, height, quality, content mode, strips, then content bytes.
     let mut seeds = Vec::new();
-    for (w, h, q, mode) in [(31u8, 23u8, 85u8, 0u8), (8, 8, 95, 1), (47, 5, 50, 2), (0, 0, 1, 1), (16, 40, 100, 0)] {
+    for (w, h, q, mode) in
+        [(31u8, 23u8, 85u8, 0u8), (8, 8, 95, 1), (47, 5, 50, 2), (0, 0, 1, 1), (16, 40, 100, 0)]
+    {
         let mut s = vec![w, h, q, mode, 3];
         s.extend((0..120u32).map(|i| (i * 37 % 251) as u8));
         seeds.push(s);
@@ -383,7 +419,8 @@ fn jpeg_seeds() -> Vec<Vec<u8>> {
 }
 
 fn psnr_db(a: &[u8], b: &[u8]) -> f64 {
-    let mse = a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2)).sum::<f64>() / a.len() as f64;
+    let mse = a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2)).sum::<f64>()
+        / a.len() as f64;
     10.0 * (255.0 * 255.0 / mse.max(1e-12)).log10()
 }
 
@@ -417,8 +454,17 @@ fn jpeg_round_trip(data: &[u8]) -> Result<(), String> {
     let (width, height) = (usize::from(w % 64) + 1, usize::from(h % 64) + 1);
     let strips = usize::from(strips % 4) + 1;
     let rgb: Vec<u8> = match mode % 3 {
-        0 if !content.is_empty() => content.iter().copied().cycle().take(width * height * 3).collect(),
-        2 => content.iter().copied().chain([128, 128, 128]).take(3).cycle().take(width * height * 3).collect(),
+        0 if !content.is_empty() => {
+            content.iter().copied().cycle().take(width * height * 3).collect()
+        }
+        2 => content
+            .iter()
+            .copied()
+            .chain([128, 128, 128])
+            .take(3)
+            .cycle()
+            .take(width * height * 3)
+            .collect(),
         _ => smooth(width, height, content),
     };
     let (w32, h32) = (width as u32, height as u32);
@@ -431,7 +477,11 @@ fn jpeg_round_trip(data: &[u8]) -> Result<(), String> {
     }
     let back = decoded(&ours)?;
     if (back.width(), back.height()) != (w32, h32) {
-        return Err(format!("a {width}×{height} image decoded as {}×{}", back.width(), back.height()));
+        return Err(format!(
+            "a {width}×{height} image decoded as {}×{}",
+            back.width(),
+            back.height()
+        ));
     }
     let psnr = psnr_db(&rgb, back.as_raw());
     let quality = quality.clamp(1, 100);

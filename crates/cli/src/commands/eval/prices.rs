@@ -108,7 +108,8 @@ impl PriceTable {
         let table: Self = toml::from_str(&text)
             .with_context(|| format!("in the price table {}", path.display()))?;
         for (model, p) in &table.models {
-            let valid = |price: f64| price.is_finite() && (0.0..=MAX_PRICE_USD_PER_MTOK).contains(&price);
+            let valid =
+                |price: f64| price.is_finite() && (0.0..=MAX_PRICE_USD_PER_MTOK).contains(&price);
             if !(valid(p.input) && valid(p.output)) {
                 bail!(
                     "{}: models.{model:?} must have non-negative input and output prices of at \
