@@ -285,7 +285,7 @@ mod tests {
         for (key, set) in outside {
             let mut p = HttpPolicy::default();
             set(&mut p);
-            let err = p.validate().map(|()| String::new()).unwrap_or_else(|e| e.to_string());
+            let err = p.validate().map_or_else(|e| e.to_string(), |()| String::new());
             assert!(err.contains(&format!("`http.{key}`")), "{key}: {err:?}");
         }
     }
@@ -296,6 +296,6 @@ mod tests {
         let ceiling = super::super::RETRY_AFTER_CEILING;
         assert_eq!(p.wait_before(0, Some(ceiling)), None);
         let unchecked = HttpPolicy { initial_backoff_secs: 1e300, max_backoff_secs: 1e300, ..p };
-        assert_eq!(unchecked.backoff(3, 0.0), Duration::from_secs(3_600));
+        assert_eq!(unchecked.backoff(3, 0.0), Duration::from_hours(1));
     }
 }

@@ -5,7 +5,7 @@ use std::time::{Duration, SystemTime};
 /// The longest delay [`parse_retry_after`] returns: a longer one (`"1e300"`, a date in the year
 /// 9999) is clamped to it. Far above any `http.max_retry_after_secs` a policy accepts, so a
 /// clamped value is still refused as "too long to wait for", never waited for.
-pub const RETRY_AFTER_CEILING: Duration = Duration::from_secs(365 * 24 * 3600);
+pub const RETRY_AFTER_CEILING: Duration = Duration::from_hours(365 * 24);
 
 /// The delay a `Retry-After` value asks for, measured from `now`: `"120"` → 120 s,
 /// `"Fri, 31 Dec 1999 23:59:59 GMT"` → the time until then (zero if past). Fractional seconds

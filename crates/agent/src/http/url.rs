@@ -89,7 +89,7 @@ mod tests {
     use super::*;
 
     fn joined(base: &str) -> String {
-        endpoint(base, "chat/completions").map(String::from).unwrap_or_else(|e| e)
+        endpoint(base, "chat/completions").map_or_else(|e| e, String::from)
     }
 
     #[test]

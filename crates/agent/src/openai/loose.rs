@@ -296,9 +296,8 @@ mod tests {
             "[0.1, 2.5e10, -3]",
         ] {
             let ours = parse(text);
-            match serde_json::from_str::<serde_json::Value>(text) {
-                Ok(theirs) => assert_eq!(ours, Ok(theirs), "{text}"),
-                Err(_) => {}
+            if let Ok(theirs) = serde_json::from_str::<serde_json::Value>(text) {
+                assert_eq!(ours, Ok(theirs), "{text}");
             }
         }
         assert_eq!(parse(r#""\ud83d\ude00""#), Ok(json!("😀")));
