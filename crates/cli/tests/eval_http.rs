@@ -357,7 +357,7 @@ fn costs_come_from_the_dated_price_table_and_unknown_models_cost_unknown() {
 enum Hostile {
     /// 429 with `Retry-After: 1e300`.
     HugeRetryAfter,
-    /// Valid answers whose `usage` holds u64::MAX, negative, fractional and string counts.
+    /// Valid answers whose `usage` holds `u64::MAX`, negative, fractional and string counts.
     AbsurdUsage,
     /// `Content-Length: 100000000`, then a little of it.
     AnnouncedHundredMegabytes,
@@ -457,7 +457,7 @@ fn hostile_connection(
                     )
                     .as_bytes(),
                 )
-                .and_then(|()| out.write_all(&[b' '; 65_536])),
+                .and_then(|()| out.write_all(&vec![b' '; 65_536])),
             Hostile::ChunkedHundredMegabytes | Hostile::Endless => {
                 let (chunk, pause) = match how {
                     Hostile::Endless => (vec![b' '; 1], std::time::Duration::from_millis(50)),
@@ -488,7 +488,7 @@ fn hostile_connection(
                 out.write_all(&json_reply(body.as_bytes()))
             }
             Hostile::WrongTypes => {
-                let body = if n % 2 == 0 {
+                let body = if n.is_multiple_of(2) {
                     json!({"choices": {"a": 1}, "usage": 7})
                 } else {
                     json!({"choices": [{"message": {"content": 42}}]})

@@ -345,13 +345,13 @@ fn ram_tags(data: &[u8]) -> Result<(), String> {
         other => Some(other),
     };
     let expected: Option<Vec<String>> = match tags {
-        None => None,
         Some(Value::Null) => Some(Vec::new()),
         Some(Value::String(s)) => Some(s.split('|').map(str::to_owned).collect()),
         Some(Value::Array(items)) => {
             Some(items.iter().filter_map(|v| v.as_str().map(str::to_owned)).collect())
         }
-        Some(_) => None,
+        // No `tags`, or `tags` of another type: not the contract.
+        _ => None,
     }
     .map(|all| {
         all.iter()

@@ -891,8 +891,7 @@ mod tests {
         }
         // A value too large for its type is refused by the file's parser, naming the key.
         let err = toml::from_str::<FileConfig>("[openai.http]\nmax_retries = 99999999999\n")
-            .map(|_| String::new())
-            .unwrap_or_else(|e| e.to_string());
+            .map_or_else(|e| e.to_string(), |_| String::new());
         assert!(err.contains("max_retries"), "{err}");
     }
 
@@ -900,8 +899,7 @@ mod tests {
     fn a_bad_vlm_url_names_the_key_and_the_flag_without_its_credentials() {
         let file = FileConfig::default();
         let err = BackendSettings::resolve(&backend_args(Some("ftp://u:secret@h/v1")), &file, None)
-            .map(|_| String::new())
-            .unwrap_or_else(|e| format!("{e:#}"));
+            .map_or_else(|e| format!("{e:#}"), |_| String::new());
         assert!(err.contains("`openai.base_url` (or --vlm-url)"), "{err}");
         assert!(!err.contains("secret"), "{err}");
     }
