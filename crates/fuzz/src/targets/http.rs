@@ -495,7 +495,10 @@ fn jpeg_round_trip(data: &[u8]) -> Result<(), String> {
             "{width}×{height} q{quality}: {psnr:.2} dB, the reference encoder {reference_psnr:.2} dB"
         ));
     }
-    if mode % 3 != 0 && quality >= 50 && psnr < 30.0 {
+    // Only a gradient spread over 16 pixels or more is smooth: across fewer, the corner colours
+    // stand side by side as edges, which 4:2:0 chroma blurs in any encoder (the reference
+    // comparison above covers those).
+    if mode % 3 != 0 && width >= 16 && height >= 16 && quality >= 50 && psnr < 30.0 {
         return Err(format!("smooth {width}×{height} q{quality}: only {psnr:.2} dB"));
     }
     Ok(())
