@@ -65,6 +65,10 @@ pub(crate) struct ServeArgs {
     /// Largest request body, in MiB.
     #[arg(long, value_name = "MIB", default_value_t = 64)]
     pub max_body_mib: usize,
+    /// Most memory all request bodies being read or waiting for their step may take together,
+    /// in MiB (at least --max-body-mib, at most 1048576); a body that does not fit gets 429.
+    #[arg(long, value_name = "MIB", default_value_t = 2048)]
+    pub body_budget_mib: usize,
     /// Free buffers kept for the next steps, in MiB (0: none). Each step's body and images
     /// (10–20 MB for six 640×480 views) go back to a pool when the step is answered; reusing
     /// them spares the kernel faulting in and zeroing fresh memory every step. Up to this much

@@ -1199,3 +1199,50 @@ fn the_bearer_scheme_matches_in_any_case_and_refused_or_random_requests_create_n
     }
     assert_eq!(counts[0], counts[1], "random requests grew the label set");
 }
+
+#[test]
+fn bodies_held_in_memory_together_stay_within_the_body_budget() {
+    let server = Server::start(
+        &["--max-body-mib", "2", "--body-budget-mib", "3", "--body-timeout-s", "30"],
+        &[],
+    );
+    // Two half-sent steps announce 2 MiB and 1 MiB: together they hold the whole budget.
+    let mut holders = Vec::new();
+    for mib in [2u32, 1] {
+        let mut s = server.connect(Duration::from_secs(10));
+        s.write_all(
+            format!(
+                "POST /v1/episodes/none/step HTTP/1.1\r\nhost: x\r\ncontent-type: \
+                 application/json\r\ncontent-length: {}\r\n\r\n{{\"pose\":",
+                mib << 20
+            )
+            .as_bytes(),
+        )
+        .unwrap();
+        holders.push(s);
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let text = server.metrics(None);
+    assert!(text.contains(&format!("rememnav_body_held_bytes {}\n", 3 << 20)), "{text}");
+    // A third body, however small, gets 429 naming the flag, and the service still answers.
+    let mut third = server.connect(Duration::from_secs(10));
+    third
+        .write_all(b"POST /v1/episodes HTTP/1.1\r\nhost: x\r\ncontent-length: 2\r\n\r\n{}")
+        .unwrap();
+    let mut answer = vec![0u8; 4096];
+    let n = third.read(&mut answer).unwrap();
+    let answer = String::from_utf8_lossy(&answer[..n]).into_owned();
+    assert!(answer.starts_with("HTTP/1.1 429"), "{answer}");
+    assert!(
+        answer.contains("body_budget_exhausted") && answer.contains("--body-budget-mib"),
+        "{answer}"
+    );
+    assert_eq!(server.call("GET", "/healthz", None, None).0, 200);
+    // Bodies dropped give their hold back.
+    drop(holders);
+    let began = Instant::now();
+    while !server.metrics(None).contains("rememnav_body_held_bytes 0\n") {
+        assert!(began.elapsed() < Duration::from_secs(5), "{}", server.metrics(None));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -512,26 +512,30 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
     for &l in &lines {
         *failure_modes.entry(l.stop_reason.as_str().to_owned()).or_default() += 1;
         let s = &l.stats;
-        totals.steps += u64::from(s.steps);
-        totals.target_claims += u64::from(s.target_claims);
-        totals.claims_rejected += u64::from(s.claims_rejected);
-        totals.trigger_hits += u64::from(s.trigger_hits);
-        totals.corrections += u64::from(s.corrections);
-        totals.corrections_changed += u64::from(s.corrections_changed);
-        totals.fallbacks += u64::from(s.fallbacks);
-        totals.revisits += u64::from(s.revisits);
-        totals.collisions += u64::from(l.collisions);
-        totals.reasoner_queries += u64::from(l.reasoner_queries);
-        totals.tagger_calls += u64::from(l.tagger_calls);
-        totals.vlm_requests += u64::from(s.vlm_requests);
-        totals.tag_requests += u64::from(s.tag_requests);
-        totals.retries += u64::from(s.retries);
-        totals.reasks += u64::from(s.reasks);
-        totals.parse_fallbacks += u64::from(s.parse_fallbacks);
-        totals.prompt_tokens += s.prompt_tokens;
-        totals.completion_tokens += s.completion_tokens;
-        totals.images_sent += u64::from(s.images_sent);
-        totals.image_pixels += s.image_pixels;
+        totals.steps = totals.steps.saturating_add(u64::from(s.steps));
+        totals.target_claims = totals.target_claims.saturating_add(u64::from(s.target_claims));
+        totals.claims_rejected =
+            totals.claims_rejected.saturating_add(u64::from(s.claims_rejected));
+        totals.trigger_hits = totals.trigger_hits.saturating_add(u64::from(s.trigger_hits));
+        totals.corrections = totals.corrections.saturating_add(u64::from(s.corrections));
+        totals.corrections_changed =
+            totals.corrections_changed.saturating_add(u64::from(s.corrections_changed));
+        totals.fallbacks = totals.fallbacks.saturating_add(u64::from(s.fallbacks));
+        totals.revisits = totals.revisits.saturating_add(u64::from(s.revisits));
+        totals.collisions = totals.collisions.saturating_add(u64::from(l.collisions));
+        totals.reasoner_queries =
+            totals.reasoner_queries.saturating_add(u64::from(l.reasoner_queries));
+        totals.tagger_calls = totals.tagger_calls.saturating_add(u64::from(l.tagger_calls));
+        totals.vlm_requests = totals.vlm_requests.saturating_add(u64::from(s.vlm_requests));
+        totals.tag_requests = totals.tag_requests.saturating_add(u64::from(s.tag_requests));
+        totals.retries = totals.retries.saturating_add(u64::from(s.retries));
+        totals.reasks = totals.reasks.saturating_add(u64::from(s.reasks));
+        totals.parse_fallbacks =
+            totals.parse_fallbacks.saturating_add(u64::from(s.parse_fallbacks));
+        totals.prompt_tokens = totals.prompt_tokens.saturating_add(s.prompt_tokens);
+        totals.completion_tokens = totals.completion_tokens.saturating_add(s.completion_tokens);
+        totals.images_sent = totals.images_sent.saturating_add(u64::from(s.images_sent));
+        totals.image_pixels = totals.image_pixels.saturating_add(s.image_pixels);
         cost = match (cost, l.cost_usd) {
             (Some(a), Some(b)) => Some(a + b),
             _ => None,
@@ -643,7 +647,10 @@ pub(super) fn table(s: &Summary) -> String {
                 let _ = writeln!(out, "estimated cost: ${c:.4} (VLM tokens at list prices)");
             }
             None => {
-                let _ = writeln!(out, "estimated cost: unknown (the model has no price; --prices)");
+                let _ = writeln!(
+                    out,
+                    "estimated cost: unknown (the model has no price, see --prices, or an answer's token counts were unusable)"
+                );
             }
         }
     }
@@ -774,6 +781,19 @@ mod tests {
         assert_eq!(s.failure_modes.values().sum::<usize>(), 2);
         assert!(!s.failure_modes.contains_key("budget"));
         assert!(table(&s).contains("cut short by the budget: 1 episodes"), "{}", table(&s));
+    }
+
+    #[test]
+    fn totals_of_absurd_counts_in_a_results_file_saturate() {
+        let mut lines: Vec<EpisodeLine> =
+            ["a", "b"].iter().map(|id| serde_json::from_str(&line(id)).unwrap()).collect();
+        for (i, l) in lines.iter_mut().enumerate() {
+            l.index = i;
+            l.stats.prompt_tokens = u64::MAX - 1;
+            l.stats.image_pixels = u64::MAX;
+        }
+        let s = summarize(&lines, 2);
+        assert_eq!((s.totals.prompt_tokens, s.totals.image_pixels), (u64::MAX, u64::MAX));
     }
 
     #[test]

@@ -17,6 +17,7 @@ use axum::body::Body;
 use axum::http::StatusCode;
 use http_body_util::BodyExt;
 
+use super::budget::{BodyBudget, BodyHold};
 use super::error::ApiError;
 use super::pool::Pools;
 
@@ -25,6 +26,8 @@ use super::pool::Pools;
 pub(super) struct PooledBuffer {
     bytes: Vec<u8>,
     pools: Arc<Pools>,
+    /// The body budget this body holds until the buffer is dropped.
+    hold: BodyHold,
 }
 
 impl Deref for PooledBuffer {
@@ -60,16 +63,19 @@ pub(super) struct BodyLimits {
 /// Reads `body` (announced as `content_length` bytes, when the request says) into a buffer from
 /// `pools`; a body over the limit is refused (413) before any of it is read when its length
 /// is announced, else as soon as it passes the limit; a body that has not arrived whole within
-/// the timeout is refused (408), however slowly it was trickling in.
+/// the timeout is refused (408), however slowly it was trickling in. The body holds its size of
+/// `budget` until the buffer is dropped: all of an announced length before reading, else
+/// growing (doubling) as the bytes arrive.
 ///
 /// # Errors
-/// 413 `body_too_large`; 408 `body_timeout`; 400 `unreadable_body` when the connection fails
-/// mid-body.
+/// 413 `body_too_large`; 408 `body_timeout`; 429 `body_budget_exhausted`; 400
+/// `unreadable_body` when the connection fails mid-body.
 pub(super) async fn read(
     body: Body,
     content_length: Option<u64>,
     limits: BodyLimits,
     pools: &Arc<Pools>,
+    budget: &Arc<BodyBudget>,
 ) -> Result<PooledBuffer, ApiError> {
     let deadline = tokio::time::Instant::now() + limits.timeout;
     let limit = limits.max_bytes;
@@ -77,8 +83,13 @@ pub(super) async fn read(
         Some(n) => Some(usize::try_from(n).ok().filter(|&n| n <= limit).ok_or_else(too_large)?),
         None => None,
     };
-    let mut buffer =
-        PooledBuffer { bytes: pools.bytes.take(announced.unwrap_or(0)), pools: Arc::clone(pools) };
+    let mut hold = budget.hold();
+    hold.grow(announced.unwrap_or(0))?;
+    let mut buffer = PooledBuffer {
+        bytes: pools.bytes.take(announced.unwrap_or(0)),
+        pools: Arc::clone(pools),
+        hold,
+    };
     let mut body = body;
     let timed_out = || {
         ApiError::new(
@@ -102,8 +113,14 @@ pub(super) async fn read(
         })?;
         // Trailers carry nothing a step needs.
         let Ok(chunk) = frame.into_data() else { continue };
-        if buffer.bytes.len().saturating_add(chunk.len()) > limit {
+        let needed = buffer.bytes.len().saturating_add(chunk.len());
+        if needed > limit {
             return Err(too_large());
+        }
+        if needed > buffer.hold.bytes() {
+            let held = buffer.hold.bytes();
+            let target = needed.max(held.saturating_mul(2)).min(limit);
+            buffer.hold.grow(target - held)?;
         }
         buffer.bytes.extend_from_slice(&chunk);
         // `chunk` is dropped here, before the next read: hyper's read buffer is then not shared
@@ -400,10 +417,11 @@ mod tests {
     #[test]
     fn bodies_are_read_into_pooled_buffers_within_the_limit() {
         let pools = Pools::new(1 << 20);
+        let budget = BodyBudget::new(1 << 20);
         let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
         let read = |body: &'static [u8], length: Option<u64>, limit: usize| {
             let limits = BodyLimits { max_bytes: limit, timeout: Duration::from_secs(5) };
-            runtime.block_on(super::read(Body::from(body), length, limits, &pools))
+            runtime.block_on(super::read(Body::from(body), length, limits, &pools, &budget))
         };
         let first = read(b"hello", Some(5), 16).unwrap();
         assert_eq!(&*first, b"hello");
@@ -416,11 +434,38 @@ mod tests {
         // Announced too large: refused before reading; too large while streaming: refused too.
         assert_eq!(read(b"x", Some(17), 16).unwrap_err().code, "body_too_large");
         assert_eq!(read(b"0123456789abcdefg", None, 16).unwrap_err().code, "body_too_large");
+        assert_eq!(budget.held_bytes(), 0, "refused and dropped bodies hold nothing");
+    }
+
+    #[test]
+    fn bodies_in_memory_together_stay_within_the_body_budget() {
+        let pools = Pools::new(0);
+        let budget = BodyBudget::new(8);
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+        let limits = BodyLimits { max_bytes: 16, timeout: Duration::from_secs(5) };
+        let read = |body: &'static [u8], length: Option<u64>| {
+            runtime.block_on(super::read(Body::from(body), length, limits, &pools, &budget))
+        };
+        // Announced: held whole before reading; streamed: held as it arrives.
+        let first = read(b"hello", Some(5)).unwrap();
+        assert_eq!(budget.held_bytes(), 5);
+        let err = read(b"world", Some(5)).unwrap_err();
+        assert_eq!(
+            (err.status, err.code),
+            (StatusCode::TOO_MANY_REQUESTS, "body_budget_exhausted")
+        );
+        assert_eq!(read(b"world", None).unwrap_err().code, "body_budget_exhausted");
+        assert_eq!(budget.held_bytes(), 5, "a refused body gives back what it held");
+        let small = read(b"abc", None).unwrap();
+        assert_eq!((&*small, budget.held_bytes()), (&b"abc"[..], 8));
+        drop((first, small));
+        assert_eq!(budget.held_bytes(), 0);
     }
 
     #[test]
     fn a_body_that_stops_arriving_is_refused_at_the_timeout() {
         let pools = Pools::new(0);
+        let budget = BodyBudget::new(1 << 20);
         let runtime = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
         // One chunk, then nothing: the sender is kept alive, so the body never ends.
         let (mut sender, channel) =
@@ -430,7 +475,7 @@ mod tests {
         let err = runtime.block_on(async {
             sender.send_data(axum::body::Bytes::from_static(b"half")).await.unwrap();
             let began = tokio::time::Instant::now();
-            let err = super::read(body, Some(100), limits, &pools).await.unwrap_err();
+            let err = super::read(body, Some(100), limits, &pools, &budget).await.unwrap_err();
             let waited = began.elapsed();
             assert!(waited >= limits.timeout && waited < Duration::from_secs(3), "{waited:?}");
             err

@@ -96,9 +96,105 @@ impl Drop for Reservation {
     }
 }
 
+/// What request bodies being read or waiting for their step may take together, over every
+/// connection (`--body-budget-mib`): without it, `--max-connections` bodies of `--max-body-mib`
+/// each could be in memory at once, far more than a machine has.
+#[derive(Debug)]
+pub(super) struct BodyBudget {
+    /// Bytes every body in memory may take together.
+    pub total_bytes: usize,
+    held: AtomicUsize,
+}
+
+impl BodyBudget {
+    /// A budget of `total_bytes`.
+    pub(super) fn new(total_bytes: usize) -> Arc<Self> {
+        Arc::new(Self { total_bytes, held: AtomicUsize::new(0) })
+    }
+
+    /// Bytes held now.
+    pub(super) fn held_bytes(&self) -> usize {
+        self.held.load(Ordering::Relaxed)
+    }
+
+    /// An empty hold on this budget, for one body.
+    pub(super) fn hold(self: &Arc<Self>) -> BodyHold {
+        BodyHold { budget: Arc::clone(self), bytes: 0 }
+    }
+}
+
+/// Bytes of the body budget held by one body; given back when dropped.
+#[derive(Debug)]
+pub(super) struct BodyHold {
+    budget: Arc<BodyBudget>,
+    bytes: usize,
+}
+
+impl BodyHold {
+    /// Bytes held.
+    pub(super) fn bytes(&self) -> usize {
+        self.bytes
+    }
+
+    /// Holds `more` bytes too: refused (429, try again) when the bodies in memory would pass
+    /// the budget together.
+    pub(super) fn grow(&mut self, more: usize) -> Result<(), ApiError> {
+        let total = self.budget.total_bytes;
+        self.budget
+            .held
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |held| {
+                held.checked_add(more).filter(|&after| after <= total)
+            })
+            .map_err(|held| {
+                ApiError::new(
+                    StatusCode::TOO_MANY_REQUESTS,
+                    "body_budget_exhausted",
+                    format!(
+                        "request bodies in memory hold {} of the service's --body-budget-mib {} \
+                         MiB and this one needs {} MiB more; send it again shortly",
+                        held.div_ceil(1 << 20),
+                        total >> 20,
+                        more.div_ceil(1 << 20)
+                    ),
+                )
+                .retry_after(1)
+            })?;
+        self.bytes += more;
+        Ok(())
+    }
+}
+
+impl Drop for BodyHold {
+    fn drop(&mut self) {
+        self.budget.held.fetch_sub(self.bytes, Ordering::AcqRel);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn body_holds_are_bounded_in_total_and_given_back() {
+        let budget = BodyBudget::new(100);
+        let mut a = budget.hold();
+        a.grow(60).unwrap();
+        let mut b = budget.hold();
+        let err = b.grow(41).unwrap_err();
+        assert_eq!(
+            (err.status, err.code, err.retry_after_s),
+            (StatusCode::TOO_MANY_REQUESTS, "body_budget_exhausted", Some(1))
+        );
+        assert!(err.message.contains("--body-budget-mib"), "{}", err.message);
+        assert_eq!((b.bytes(), budget.held_bytes()), (0, 60), "a refused grow holds nothing");
+        b.grow(40).unwrap();
+        assert_eq!(budget.held_bytes(), 100);
+        drop(a);
+        assert_eq!(budget.held_bytes(), 40);
+        b.grow(usize::MAX).unwrap_err();
+        drop(b);
+        assert_eq!(budget.held_bytes(), 0);
+    }
 
     #[test]
     fn reservations_are_bounded_per_step_and_in_total_and_given_back() {

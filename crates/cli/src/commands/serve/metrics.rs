@@ -180,6 +180,8 @@ pub(super) struct Gauges {
     pub open_connections: usize,
     /// Bytes of the decoding budget reserved by steps in flight.
     pub decode_reserved_bytes: usize,
+    /// Bytes of the body budget held by request bodies in memory.
+    pub body_held_bytes: usize,
 }
 
 /// The service's metrics.
@@ -208,6 +210,7 @@ pub(super) struct Metrics {
     pooled_bytes: Gauge,
     open_connections: Gauge,
     decode_reserved: Gauge,
+    body_held: Gauge,
 }
 
 impl Default for Metrics {
@@ -245,8 +248,13 @@ impl Metrics {
             connections_refused,
             accept_errors,
         ]: [Counter; 12] = Default::default();
-        let (live_episodes, pooled_bytes, open_connections, decode_reserved) =
-            (Gauge::default(), Gauge::default(), Gauge::default(), Gauge::default());
+        let (live_episodes, pooled_bytes, open_connections, decode_reserved, body_held) = (
+            Gauge::default(),
+            Gauge::default(),
+            Gauge::default(),
+            Gauge::default(),
+            Gauge::default(),
+        );
         registry.register(
             "rememnav_http_requests",
             "HTTP requests by route, method and status",
@@ -326,6 +334,11 @@ impl Metrics {
                 "Decoding memory reserved by steps in flight (--decode-budget-mib)",
                 &decode_reserved,
             ),
+            (
+                "rememnav_body_held_bytes",
+                "Request bodies in memory (--body-budget-mib)",
+                &body_held,
+            ),
         ] {
             registry.register(name, help, gauge.clone());
         }
@@ -353,6 +366,7 @@ impl Metrics {
             pooled_bytes,
             open_connections,
             decode_reserved,
+            body_held,
         }
     }
 
@@ -421,6 +435,7 @@ impl Metrics {
         self.pooled_bytes.set(gauge_value(gauges.pooled_bytes));
         self.open_connections.set(gauge_value(gauges.open_connections));
         self.decode_reserved.set(gauge_value(gauges.decode_reserved_bytes));
+        self.body_held.set(gauge_value(gauges.body_held_bytes));
         let mut out = String::with_capacity(8192);
         if let Err(e) =
             prometheus_client::encoding::prometheus_text::encode(&mut out, &self.registry)
@@ -481,6 +496,7 @@ mod tests {
             pooled_bytes: 4096,
             open_connections: 2,
             decode_reserved_bytes: 7,
+            body_held_bytes: 9,
         });
         for line in [
             "rememnav_http_requests_total{route=\"/v1/episodes\",method=\"POST\",status=\"201\"} 2\n",
@@ -493,6 +509,7 @@ mod tests {
             "rememnav_buffer_pool_bytes 4096\n",
             "rememnav_open_connections 2\n",
             "rememnav_decode_reserved_bytes 7\n",
+            "rememnav_body_held_bytes 9\n",
         ] {
             assert!(text.contains(line), "{line:?} missing from:\n{text}");
         }

@@ -57,6 +57,14 @@ fn check_limits(args: &ServeArgs) -> anyhow::Result<()> {
     in_range("--body-timeout-s", args.body_timeout_s, 1..=3600, "seconds")?;
     in_range("--connection-idle-timeout-s", args.connection_idle_timeout_s, 1..=3600, "seconds")?;
     in_range("--shutdown-timeout-s", args.shutdown_timeout_s, 1..=3600, "seconds")?;
+    in_range("--body-budget-mib", args.body_budget_mib, 1..=1 << 20, "MiB")?;
+    if args.body_budget_mib < args.max_body_mib {
+        bail!(
+            "--body-budget-mib {} is below --max-body-mib {}: the largest body could never be read",
+            args.body_budget_mib,
+            args.max_body_mib
+        );
+    }
     in_range("--max-step-decode-mib", args.max_step_decode_mib, 1..=65_536, "MiB")?;
     in_range("--decode-budget-mib", args.decode_budget_mib, 1..=1 << 20, "MiB")?;
     if args.decode_budget_mib < args.max_step_decode_mib {
@@ -103,6 +111,7 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         "tagger": tagger.as_ref().map(|t| t.info()),
         "auth": token.is_some(),
         "max_body_mib": args.max_body_mib,
+        "body_budget_mib": args.body_budget_mib,
         "buffer_pool_mib": args.buffer_pool_mib,
         "max_image_side_px": args.max_image_side,
         "max_episodes": args.max_episodes,
@@ -133,6 +142,7 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         needs_semantics: backends.reasoner == ReasonerChoice::Oracle
             || backends.tagger == TaggerChoice::Oracle,
         settings,
+        body_budget: budget::BodyBudget::new(args.body_budget_mib << 20),
         decode_budget: budget::DecodeBudget::new(
             args.max_step_decode_mib << 20,
             args.decode_budget_mib << 20,

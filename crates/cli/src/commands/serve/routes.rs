@@ -26,7 +26,7 @@ use super::api::{
     self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
 };
 use super::body::{self, BodyLimits, Form, PooledBuffer};
-use super::budget::DecodeBudget;
+use super::budget::{BodyBudget, DecodeBudget};
 use super::conn::OpenConnections;
 use super::decode::Parts;
 use super::error::ApiError;
@@ -68,6 +68,8 @@ pub(super) struct Service {
     pub settings: Value,
     /// What decoding steps' images may take.
     pub decode_budget: Arc<DecodeBudget>,
+    /// What request bodies in memory may take together.
+    pub body_budget: Arc<BodyBudget>,
     /// Steps running now, for the shutdown.
     pub steps_in_flight: Arc<StepsInFlight>,
     /// Connections open now, for `/metrics`.
@@ -256,7 +258,8 @@ async fn read_body(
         .get(header::CONTENT_LENGTH)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.trim().parse::<u64>().ok());
-    body::read(request.into_body(), content_length, limits, &service.pools).await
+    body::read(request.into_body(), content_length, limits, &service.pools, &service.body_budget)
+        .await
 }
 
 fn create_episode(service: &Service, body: &[u8]) -> Result<Created, ApiError> {
@@ -628,6 +631,7 @@ async fn metrics(State(service): State<Arc<Service>>) -> Response {
             pooled_bytes: service.pools.held_bytes(),
             open_connections: service.open_connections.get(),
             decode_reserved_bytes: service.decode_budget.reserved_bytes(),
+            body_held_bytes: service.body_budget.held_bytes(),
         })
         .into_response();
     response
