@@ -1,6 +1,8 @@
 //! Ids that become file names: every episode or scene id written under a run directory (maps,
 //! recordings) goes through [`file_name_for_id`], so that no id can name a path outside it.
 
+use rememnav_geometry::fnv1a;
+
 /// The longest file stem made from an id (characters), before the hash suffix.
 const MAX_STEM_CHARS: usize = 96;
 
@@ -23,13 +25,6 @@ pub(crate) fn file_name_for_id(id: &str, extension: &str) -> String {
         return format!("{stem}-{:016x}.{extension}", fnv1a(id.as_bytes()));
     }
     format!("{stem}.{extension}")
-}
-
-/// FNV-1a, 64-bit: a stable hash (the same on every platform and build).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes
-        .iter()
-        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 #[cfg(test)]

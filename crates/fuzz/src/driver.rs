@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 use std::time::{Duration, Instant};
 
+use rememnav_geometry::fnv1a;
+
 use crate::{Mutator, Target};
 
 /// One failing input.
@@ -156,13 +158,6 @@ fn save(dir: &Path, target: &str, input: &[u8]) -> std::io::Result<PathBuf> {
     let path = dir.join(format!("{:016x}.bin", fnv1a(input)));
     std::fs::write(&path, input)?;
     Ok(path)
-}
-
-/// FNV-1a, 64-bit.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes
-        .iter()
-        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 #[cfg(test)]

@@ -89,6 +89,7 @@ pub mod draw;
 mod environment;
 mod error;
 pub mod habitat;
+mod hash;
 mod image;
 mod lazy;
 mod mask;
@@ -106,6 +107,7 @@ pub use environment::{
     Environment, MotionSummary, Observation, PrivilegedObservation, StepResult, ViewObservation,
 };
 pub use error::GeometryError;
+pub use hash::fnv1a;
 pub use image::{DepthImage, ImageBuf, RgbImage, SemanticImage};
 pub use lazy::{LazyImage, LazyRgbImage};
 pub use mask::ImageMask;

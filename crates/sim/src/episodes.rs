@@ -242,7 +242,7 @@ impl Default for EpisodeConfig {
 
 /// FNV-1a of a string, to mix the scene id into the seed.
 fn fnv1a(s: &str) -> u64 {
-    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    rememnav_geometry::fnv1a(s.as_bytes())
 }
 
 /// Ground truth prepared for one scene: nav grid, goal instances and their fields.

@@ -8,12 +8,12 @@ use rememnav_agent::AgentConfig;
 use rememnav_geometry::{CameraIntrinsics, CameraMount};
 use serde_json::Value;
 
-use super::api::{self, CreateEpisode, Expect, StepRequest};
+use super::api::{self, CreateEpisode, Expect};
 use super::budget::DecodeBudget;
 use super::decode::{self, DepthEncoding, Parts, RgbFormat};
 use super::error::ApiError;
 use super::pool::Pools;
-use super::{body, lift};
+use super::{body, lift, routes};
 
 /// An error as the client would read it: status, code, field and message.
 fn text(error: &ApiError) -> String {
@@ -157,26 +157,11 @@ pub fn step(
     let mount = CameraMount::new(0.88, -0.25).map_err(|e| e.to_string())?;
     let categories = Arc::new(STEP_CATEGORIES.iter().map(|c| (*c).to_owned()).collect());
     let run = || -> Result<StepSummary, ApiError> {
-        let (json, form) = match content_type {
-            Some(content_type) => {
-                let boundary = body::boundary(content_type)?;
-                let mut form = body::parse_form(body, &boundary)?;
-                let json = form.parts.remove("request").ok_or_else(|| {
-                    ApiError::field("request", "a multipart step needs a part named `request`")
-                })?;
-                (json, Some(form))
-            }
-            None => (0..body.len(), None),
-        };
+        let boundary = content_type.map(body::boundary).transpose()?;
+        let (json, form) = routes::split_step_body(body, boundary.as_deref())?;
         let json = &body[json];
         let lifted = lift::lift(json);
-        let request: StepRequest = match api::parse(lifted.json()) {
-            Ok(request) => request,
-            Err(e) if lifted.lifted_any() => {
-                return Err(api::parse::<StepRequest>(json).err().unwrap_or(e));
-            }
-            Err(e) => return Err(e),
-        };
+        let request = routes::parse_step_request(&lifted, json)?;
         let expect = Expect {
             intrinsics: &intrinsics,
             mount: &mount,

@@ -30,7 +30,7 @@ use super::budget::{BodyBudget, DecodeBudget};
 use super::conn::OpenConnections;
 use super::decode::Parts;
 use super::error::ApiError;
-use super::lift;
+use super::lift::{self, Lifted};
 use super::metrics::{Gauges, MethodLabel, Metrics, Route};
 use super::pool::Pools;
 use super::state::{Episode, Registry, StepsInFlight};
@@ -374,15 +374,34 @@ impl StepBody {
     /// Where the JSON is in the body, and the binary parts of a multipart body (split here, on
     /// the step's blocking thread: it scans the whole body).
     fn split(&self) -> Result<(Range<usize>, Option<Form>), ApiError> {
-        let Some(boundary) = &self.boundary else { return Ok((0..self.bytes.len(), None)) };
-        let mut form = body::parse_form(&self.bytes, boundary)?;
-        let json = form.parts.remove("request").ok_or_else(|| {
-            ApiError::field(
-                "request",
-                "a multipart step needs a part named `request` holding the JSON",
-            )
-        })?;
-        Ok((json, Some(form)))
+        split_step_body(&self.bytes, self.boundary.as_deref())
+    }
+}
+
+/// Where the JSON is in a step body, and the binary parts when it is `multipart/form-data`
+/// with `boundary`.
+pub(super) fn split_step_body(
+    bytes: &[u8],
+    boundary: Option<&str>,
+) -> Result<(Range<usize>, Option<Form>), ApiError> {
+    let Some(boundary) = boundary else { return Ok((0..bytes.len(), None)) };
+    let mut form = body::parse_form(bytes, boundary)?;
+    let json = form.parts.remove("request").ok_or_else(|| {
+        ApiError::field("request", "a multipart step needs a part named `request` holding the JSON")
+    })?;
+    Ok((json, Some(form)))
+}
+
+/// The step request in `lifted` (the lifted form of `json`); when it does not parse, the error
+/// is that of `json` as sent (positions, values), not of its skeleton.
+pub(super) fn parse_step_request<'l>(
+    lifted: &'l Lifted<'_>,
+    json: &[u8],
+) -> Result<StepRequest<'l>, ApiError> {
+    match api::parse(lifted.json()) {
+        Ok(request) => Ok(request),
+        Err(e) if lifted.lifted_any() => Err(api::parse::<StepRequest>(json).err().unwrap_or(e)),
+        Err(e) => Err(e),
     }
 }
 
@@ -491,14 +510,7 @@ fn run_step(
     let (json, parts) = body.split()?;
     let json = &body.bytes[json];
     let lifted = lift::lift(json);
-    let request: StepRequest = match api::parse(lifted.json()) {
-        Ok(request) => request,
-        // The error of the body as sent (positions, values), not of its skeleton.
-        Err(e) if lifted.lifted_any() => {
-            return Err(api::parse::<StepRequest>(json).err().unwrap_or(e));
-        }
-        Err(e) => return Err(e),
-    };
+    let request = parse_step_request(&lifted, json)?;
     if let Some(answer) = settled(episode, id, request.step)? {
         return Ok(answer);
     }
