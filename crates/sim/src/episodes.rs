@@ -45,7 +45,7 @@
 //! - ids: `episode_id` and `scene_id` are 1 to [`MAX_ID_BYTES`] bytes without control
 //!   characters, episode ids are unique, and a scene id names a file stem (no `/` or `\`, not
 //!   `.` or `..`), since it names `<scene-dir>/<scene_id>.rvox`;
-//! - numbers: every position and view point is finite and within [`MAX_COORDINATE_M`](crate::MAX_COORDINATE_M), a
+//! - numbers: every position and view point is finite and within [`MAX_COORDINATE_M`], a
 //!   start is on the floor plane (`|z| ≤` [`START_HEIGHT_TOLERANCE_M`]), `start_yaw_rad` is
 //!   within ±2π and agrees with `start_rotation`, distances are finite and ≥ 0;
 //! - references: the target is an HM3D goal category with goals in `goals_by_category`, of that

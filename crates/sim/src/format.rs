@@ -42,7 +42,7 @@
 //!   checked against [`MIN_VOXEL_SIZE_M`](crate::MIN_VOXEL_SIZE_M),
 //!   [`MAX_VOXEL_SIZE_M`](crate::MAX_VOXEL_SIZE_M),
 //!   [`MAX_COORDINATE_M`](crate::MAX_COORDINATE_M),
-//!   [`MAX_SIDE_CELLS`](crate::MAX_SIDE_CELLS) and [`MAX_CELLS`](crate::MAX_CELLS), and the
+//!   [`MAX_SIDE_CELLS`](crate::MAX_SIDE_CELLS) and [`MAX_CELLS`], and the
 //!   runs must cover exactly `nx·ny·nz` cells with values inside the palette, all before the
 //!   cells are allocated;
 //! - the tables are bounded by [`MAX_PALETTE_ENTRIES`](crate::MAX_PALETTE_ENTRIES),
