@@ -118,8 +118,14 @@ def test_config_and_ablations(scene, episodes):
 
 def test_backend_reprs_never_show_a_key(monkeypatch):
     monkeypatch.setenv("MY_VLM_KEY", "sk-secret-123")
-    vlm = rememnav.OpenAiReasoner("http://user:pw@localhost:9/v1", "qwen", api_key_env="MY_VLM_KEY")
+    vlm = rememnav.OpenAiReasoner("http://localhost:9/v1", "qwen", api_key_env="MY_VLM_KEY")
+    # Credentials in the URL are sent as Basic auth, and never shown either.
+    basic = rememnav.OpenAiReasoner("http://user:pw@localhost:9/v1?key=k", "qwen")
     ram = rememnav.RamTagger("http://localhost:9", api_key_env="MY_VLM_KEY")
-    for text in (repr(vlm), str(vlm.info), repr(ram), str(ram.info)):
-        assert "sk-secret-123" not in text and "pw@" not in text
+    for text in (repr(vlm), str(vlm.info), repr(basic), str(basic.info), repr(ram), str(ram.info)):
+        assert "sk-secret-123" not in text and "pw@" not in text and "key=k" not in text
     assert vlm.info["kind"] == "openai" and vlm.info["model"] == "qwen"
+    # Both at once would send two Authorization headers: refused, naming the field, not the secret.
+    with pytest.raises(ValueError, match="base_url") as refused:
+        rememnav.OpenAiReasoner("http://user:pw@localhost:9/v1", "qwen", api_key_env="MY_VLM_KEY")
+    assert "pw" not in str(refused.value) and "sk-secret-123" not in str(refused.value)
