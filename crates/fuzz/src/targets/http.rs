@@ -485,10 +485,9 @@ fn jpeg_round_trip(data: &[u8]) -> Result<(), String> {
     }
     let psnr = psnr_db(&rgb, back.as_raw());
     let quality = quality.clamp(1, 100);
-    // No bound relative to jpeg-encoder: 907712 cases found this encoder up to 4-7 dB worse on
-    // some small, noisy or colourful images at every quality (e.g. 56×11 at quality 31: 38.1
-    // against 45.1 dB; 32×24 noise at 85: 13.3 against 17.4 dB), a gap of the encoder reported
-    // to its owner, not a property this target can hold yet.
+    // No bound relative to jpeg-encoder: on some small, noisy or colourful images this encoder
+    // is measurably worse (docs/backends.md, "Our JPEG encoder"), a gap of the encoder to fix,
+    // not a property this target can hold yet.
     // Only a gradient spread over 16 pixels or more is smooth: across fewer, the corner colours
     // stand side by side as edges, which 4:2:0 chroma blurs in any encoder.
     if mode % 3 != 0 && width >= 16 && height >= 16 && quality >= 50 && psnr < 30.0 {
