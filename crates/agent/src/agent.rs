@@ -12,8 +12,8 @@ use rememnav_memory::{EpisodicMemory, GoalBuffer, MemoryNode, Trigger, TriggerQu
 
 use crate::backend::WithUsage;
 use crate::backend::{
-    ActionMode, CorrectRequest, NavigateAnswer, NavigateRequest, QueryContext, Reasoner,
-    SelectActionRequest, TagRequest, Tagger, VerifyRequest, ViewTags,
+    ActionMode, CorrectRequest, CorrectionContext, NavigateAnswer, NavigateRequest, QueryContext,
+    Reasoner, SelectActionRequest, TagRequest, Tagger, VerifyRequest, ViewTags,
 };
 use crate::config::AgentConfig;
 use crate::error::{AgentError, BackendError, QueryKind};
@@ -529,12 +529,17 @@ impl Agent {
             });
             initial_mask = Some(mask);
             if let Some(node) = retrieved {
+                let rationale = (!initial.target_visible).then_some(initial.rationale.as_str());
                 let request = CorrectRequest {
                     navigate: navigate_request,
-                    initial: &initial,
+                    initial_direction: a_dir,
                     historical_description: &node.description,
-                    steps_ago: t.saturating_sub(node.hit.step),
-                    distance_m: (node.position - position).xy().norm(),
+                    historical_position: node.position,
+                    context: self.config.correction_context.then(|| CorrectionContext {
+                        initial_rationale: rationale,
+                        steps_ago: t.saturating_sub(node.hit.step),
+                        distance_m: (node.position - position).xy().norm(),
+                    }),
                 };
                 let begin = Instant::now();
                 let result = self.reasoner.correct(&request).await;

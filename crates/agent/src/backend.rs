@@ -13,7 +13,7 @@
 use std::future::Future;
 use std::pin::Pin;
 
-use rememnav_geometry::{LazyRgbImage, Observation, PolarAction, ViewLabel};
+use rememnav_geometry::{LazyRgbImage, Observation, Point3, PolarAction, ViewLabel};
 use serde::{Deserialize, Serialize};
 
 use crate::error::BackendError;
@@ -118,15 +118,36 @@ pub struct NavigateAnswer {
     pub usage: Option<QueryUsage>,
 }
 
-/// The history-conditioned revision (Eq. 7): the navigate inputs plus the retrieved node.
+/// The history-conditioned revision (Eq. 7): the navigate inputs (panorama, 𝒮ₜ, target), the
+/// direction being revised and the retrieved node `i*`.
+///
+/// Eq. 7's inputs are the panorama, 𝒮ₜ, c and `d_{i*}`; the initial direction is what the
+/// correction revises (the trigger fired for it). Everything else the agent knows (the initial
+/// rationale, how long ago and how far the node is) travels only in
+/// [`context`](Self::context), which is `None` unless
+/// [`crate::AgentConfig::correction_context`] is on.
 #[derive(Debug, Clone, Copy)]
 pub struct CorrectRequest<'a> {
     /// What was asked at the initial decision.
     pub navigate: NavigateRequest<'a>,
-    /// The initial answer.
-    pub initial: &'a NavigateAnswer,
+    /// `a_dir`: the initial direction, in which the trigger found the retrieved node.
+    pub initial_direction: ViewLabel,
     /// `d_{i*}`: the retrieved node's description.
     pub historical_description: &'a str,
+    /// `p_{i*}`: the retrieved node's world position, as the agent stored it in 𝓜.
+    pub historical_position: Point3,
+    /// Context beyond Eq. 7, only with [`crate::AgentConfig::correction_context`].
+    pub context: Option<CorrectionContext<'a>>,
+}
+
+/// What a correction prompt may add to Eq. 7's inputs when
+/// [`crate::AgentConfig::correction_context`] is on (off by default: the paper's query has
+/// none of it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorrectionContext<'a> {
+    /// The initial decision's rationale `e_t`; `None` after a rejected claim, whose rationale
+    /// says that the target is visible.
+    pub initial_rationale: Option<&'a str>,
     /// How many steps ago the retrieved node was stored.
     pub steps_ago: u32,
     /// Planar distance from the agent to the retrieved node (metres).

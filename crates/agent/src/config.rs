@@ -66,8 +66,8 @@ pub struct SamplingConfig {
     /// Forward move (metres) when no candidate exists in any view. VLMnav's default: 0.2 m.
     pub fallback_move_m: Real,
     /// Shorten rays at obstacles lower than the body that the floor mask sees under (tables,
-    /// chairs): see [`crate::sampling::clip_rays_to_obstacles`]. Not in the reference; `false`
-    /// reproduces it.
+    /// chairs): see [`crate::sampling::clip_rays_to_obstacles`]. Neither the paper nor
+    /// VLMnav/WMNav has it: `false` (the default) reproduces them.
     pub clip_to_obstacles: bool,
     /// Radius of the agent's body for that clipping (metres). The paper's agent: 0.18 m.
     pub body_radius_m: Real,
@@ -92,7 +92,7 @@ impl Default for SamplingConfig {
             edge_margin_fraction: 0.04,
             goal_spacing_fraction: 0.45,
             fallback_move_m: 0.2,
-            clip_to_obstacles: true,
+            clip_to_obstacles: false,
             body_radius_m: 0.18,
             body_height_m: 0.88,
         }
@@ -118,6 +118,35 @@ pub struct AgentConfig {
     pub modules: ModuleSwitches,
     /// Action sampling.
     pub sampling: SamplingConfig,
+    /// The correction query also says how many steps ago and how far away the retrieved place
+    /// is, and quotes the initial rationale (never after a rejected claim). Not in Eq. 7, whose
+    /// inputs are the panorama, 𝒮ₜ, c and `d_{i*}`: `false` (the default) is the paper's query.
+    pub correction_context: bool,
+    /// When goal estimates are discarded (`docs/paper-fidelity.md` § Goal buffer).
+    pub goal_buffer: GoalBufferPolicy,
+}
+
+/// When the goal buffer 𝒢 forgets its estimates. The paper keeps every estimate of an episode
+/// and says nothing about discarding them; then an estimate from a claim the agent has since
+/// abandoned (a look-alike it walked up to, a target it lost sight of) can stop it anywhere near
+/// that old spot. Both rules are on by default; switching both off is the paper's literal
+/// reading.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GoalBufferPolicy {
+    /// Clear 𝒢 at a step whose decision is not a verified claim (f̃ = 0: the target is not
+    /// claimed, or its claim is rejected). A verified claim whose approach finds no arrow near
+    /// the target keeps 𝒢. Default true.
+    pub clear_when_abandoned: bool,
+    /// Clear 𝒢 before adding an estimate farther than this (planar metres) from its mean: the
+    /// agent is approaching another object. 0 switches the rule off. Default 2.0 m.
+    pub restart_distance_m: Real,
+}
+
+impl Default for GoalBufferPolicy {
+    fn default() -> Self {
+        Self { clear_when_abandoned: true, restart_distance_m: 2.0 }
+    }
 }
 
 impl Default for AgentConfig {
@@ -129,6 +158,8 @@ impl Default for AgentConfig {
             max_steps: 40,
             modules: ModuleSwitches::default(),
             sampling: SamplingConfig::default(),
+            correction_context: false,
+            goal_buffer: GoalBufferPolicy::default(),
         }
     }
 }
@@ -209,6 +240,14 @@ impl AgentConfig {
         fraction("sampling.goal_spacing_fraction", s.goal_spacing_fraction)?;
         positive("sampling.fallback_move_m", s.fallback_move_m)?;
         positive("sampling.body_radius_m", s.body_radius_m)?;
+        let g = &self.goal_buffer;
+        if !(g.restart_distance_m.is_finite() && g.restart_distance_m >= 0.0) {
+            return bad(
+                "goal_buffer.restart_distance_m",
+                "a finite number ≥ 0 (0 switches the rule off)",
+                format!("{:?}", g.restart_distance_m),
+            );
+        }
         if !(s.body_height_m.is_finite() && s.body_height_m > s.floor_tolerance_m) {
             return bad(
                 "sampling.body_height_m",

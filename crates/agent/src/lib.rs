@@ -74,10 +74,10 @@ mod usage;
 pub use agent::Agent;
 pub use backend::{
     ActionMode, BackendInfo, BackendResult, BoxFuture, CorrectAnswer, CorrectRequest,
-    NavigateAnswer, NavigateRequest, QueryContext, Reasoner, SelectActionAnswer,
+    CorrectionContext, NavigateAnswer, NavigateRequest, QueryContext, Reasoner, SelectActionAnswer,
     SelectActionRequest, TagRequest, Tagger, VerifyAnswer, VerifyRequest, ViewTags,
 };
-pub use config::{AgentConfig, ModuleSwitches, SamplingConfig};
+pub use config::{AgentConfig, GoalBufferPolicy, ModuleSwitches, SamplingConfig};
 pub use episode::{EpisodeEnd, EpisodeRun, run_episode};
 pub use error::{AgentError, BackendError, QueryKind};
 pub use http::{ApiKey, HttpClient, HttpPolicy, ImageFormat};

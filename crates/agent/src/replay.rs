@@ -73,12 +73,15 @@ fn describe_navigate(r: &NavigateRequest<'_>) -> RequestDescription {
 
 fn describe_correct(r: &CorrectRequest<'_>) -> RequestDescription {
     let mut d = describe_navigate(&r.navigate);
-    d.insert("prompt".into(), prompt_hash("correct"));
-    d.insert("initial_direction".into(), r.initial.direction.degrees().into());
-    d.insert("initial_rationale".into(), r.initial.rationale.clone().into());
+    let template = if r.context.is_some() { "correct_with_context" } else { "correct" };
+    d.insert("prompt".into(), prompt_hash(template));
+    d.insert("initial_direction".into(), r.initial_direction.degrees().into());
     d.insert("historical_description".into(), r.historical_description.into());
-    d.insert("steps_ago".into(), r.steps_ago.into());
-    d.insert("distance_m".into(), json!(r.distance_m));
+    if let Some(c) = &r.context {
+        d.insert("initial_rationale".into(), c.initial_rationale.map(str::to_owned).into());
+        d.insert("steps_ago".into(), c.steps_ago.into());
+        d.insert("distance_m".into(), json!(c.distance_m));
+    }
     d
 }
 

@@ -15,11 +15,12 @@ use rememnav_agent::openai::{
 };
 use rememnav_agent::sampling::Candidate;
 use rememnav_agent::{
-    ActionMode, Agent, AgentConfig, ApiKey, BackendError, CorrectRequest, EpisodeStats, HttpPolicy,
-    ImageFormat, NavigateAnswer, NavigateRequest, QueryContext, QueryKind, RamConfig, RamTagger,
-    Reasoner, SelectActionRequest, Tagger, VerifyRequest, ViewTags, run_episode,
+    ActionMode, Agent, AgentConfig, ApiKey, BackendError, CorrectRequest, CorrectionContext,
+    EpisodeStats, HttpPolicy, ImageFormat, NavigateAnswer, NavigateRequest, QueryContext,
+    QueryKind, RamConfig, RamTagger, Reasoner, SelectActionRequest, Tagger, VerifyRequest,
+    ViewTags, run_episode,
 };
-use rememnav_geometry::{LazyRgbImage, Observation, Pixel, PolarAction, ViewLabel, draw};
+use rememnav_geometry::{LazyRgbImage, Observation, Pixel, Point3, PolarAction, ViewLabel, draw};
 use serde_json::{Value, json};
 
 const KEY: &str = "sk-test-0123456789-secret";
@@ -252,10 +253,10 @@ async fn the_other_three_queries_parse_their_answers() {
     };
     let correct = CorrectRequest {
         navigate: nav(&i),
-        initial: &initial,
+        initial_direction: initial.direction,
         historical_description: "a bedroom with a blue bed",
-        steps_ago: 4,
-        distance_m: 2.5,
+        historical_position: Point3::new(1.0, 0.0, 0.0),
+        context: None,
     };
     assert_eq!(r.correct(&correct).await.unwrap().direction, ViewLabel::Deg90);
     let cands = candidates(4);
@@ -475,10 +476,10 @@ async fn correct_resends_the_panorama_of_navigate_and_a_new_panorama_is_encoded_
     let initial = r.navigate(&nav(&i)).await.unwrap();
     let correct = CorrectRequest {
         navigate: nav(&i),
-        initial: &initial,
+        initial_direction: initial.direction,
         historical_description: "a bedroom",
-        steps_ago: 2,
-        distance_m: 1.0,
+        historical_position: Point3::new(1.0, 0.0, 0.0),
+        context: None,
     };
     r.correct(&correct).await.unwrap();
     // Another panorama (one view six times) of the same size: not the cached one.
@@ -672,10 +673,23 @@ fn prompt_snapshots() {
             "sofa",
             Some(&tags),
             ViewLabel::Deg90,
-            "an open door",
             "a kitchen with a fridge and a table",
-            5,
-            3.24,
+            None,
+        )),
+    );
+    let context = CorrectionContext {
+        initial_rationale: Some("an open door"),
+        steps_ago: 5,
+        distance_m: 3.24,
+    };
+    snapshot(
+        "correct_with_context",
+        &show(&prompts::correct(
+            "sofa",
+            Some(&tags),
+            ViewLabel::Deg90,
+            "a kitchen with a fridge and a table",
+            Some(&context),
         )),
     );
     snapshot("verify", &show(&prompts::verify("sofa", ViewLabel::Deg210)));

@@ -72,7 +72,7 @@ impl Reasoner for Script {
     ) -> BoxFuture<'a, BackendResult<CorrectAnswer>> {
         self.log(format!("correct {}", r.historical_description));
         let next = self.correct.lock().unwrap().pop_front();
-        let keep = r.initial.direction;
+        let keep = r.initial_direction;
         Box::pin(async move {
             next.unwrap_or_else(|| {
                 Ok(CorrectAnswer {

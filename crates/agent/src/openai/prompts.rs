@@ -10,7 +10,7 @@
 use rememnav_geometry::ViewLabel;
 use serde_json::{Value, json};
 
-use crate::backend::{ActionMode, ViewTags};
+use crate::backend::{ActionMode, CorrectionContext, ViewTags};
 
 /// One chat: the system message and the user message's text.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -45,8 +45,8 @@ pub fn target_name(category: &str) -> String {
 fn panorama_explained(target: &str) -> String {
     format!(
         "TASK: find the nearest {target} in this home and get close to it.\n\n\
-The image is a panorama of six views around you. Each view is labelled in red with its \
-angle: Angle 30, Angle 90 and Angle 150 in the top row, Angle 210, Angle 270 and Angle 330 in \
+The image is a panorama of six views around you, separated by white lines. Each view has its \
+angle written in white on a black box in its top-left corner: Angle 30, Angle 90 and Angle 150 in the top row, Angle 210, Angle 270 and Angle 330 in \
 the bottom row. Angles are measured clockwise from the direction you face: 30 and 330 are \
 ahead of you, 90 is to your right, 270 to your left, 150 and 210 behind you."
     )
@@ -87,30 +87,40 @@ false>, \"direction\": <one of 30, 90, 150, 210, 270, 330>}}",
     Prompt { system: SYSTEM.to_owned(), user }
 }
 
-/// The correction prompt (Eq. 7): the navigation inputs, the original choice and the
-/// retrieved historical description.
+/// The correction prompt (Eq. 7): the navigation inputs (panorama, tag lines, target), the
+/// direction being revised and the retrieved historical description `d_{i*}`.
+///
+/// With `context` (only when [`crate::AgentConfig::correction_context`] is on) it also says how
+/// many steps ago and how far away the retrieved place is, and quotes the initial rationale when
+/// the context carries one (never after a rejected claim).
 pub fn correct(
     target: &str,
     tags: Option<&[ViewTags]>,
     initial_direction: ViewLabel,
-    initial_rationale: &str,
     historical_description: &str,
-    steps_ago: u32,
-    distance_m: f64,
+    context: Option<&CorrectionContext<'_>>,
 ) -> Prompt {
     let target = target_name(target);
     let a = initial_direction.degrees();
-    let because = if initial_rationale.trim().is_empty() {
-        String::new()
-    } else {
-        format!(" because: \"{}\"", initial_rationale.trim())
+    let (because, place) = match context {
+        None => (String::new(), "a place you have already visited".to_owned()),
+        Some(c) => {
+            let because = match c.initial_rationale.map(str::trim) {
+                Some(r) if !r.is_empty() => format!(" because: \"{r}\""),
+                _ => String::new(),
+            };
+            let steps = if c.steps_ago == 1 {
+                "1 step".to_owned()
+            } else {
+                format!("{} steps", c.steps_ago)
+            };
+            (because, format!("a place you visited {steps} ago, {:.1} m from here,", c.distance_m))
+        }
     };
-    let steps = if steps_ago == 1 { "1 step".to_owned() } else { format!("{steps_ago} steps") };
     let user = format!(
         "{}{}\n\n\
 You first chose direction {a}{because}.\n\
-But you have already been there: a place you visited {steps} ago lies in direction {a}, \
-{distance_m:.1} m from here. There you described the scene as:\n\"{}\"\n\n\
+But {place} lies in direction {a}. There you described the scene as:\n\"{}\"\n\n\
 Going that way again probably repeats exploration. Reconsider the direction: keep {a} only if \
 it still leads to unexplored space where a {target} is likely; otherwise choose the direction \
 most likely to lead to a {target} that you have not explored.\n\n\
@@ -163,10 +173,8 @@ Answer with only this JSON object:\n\
         ),
         ActionMode::Approach => format!(
             "TASK: get as close as possible to the {target} in this view.\n\n{arrows}\n\n\
-First make sure that a real {target} is in the image. {LOOK_ALIKES} If there is none, or you \
-are not sure, answer 0. Otherwise choose the arrow whose tip is closest to the {target}: close \
-enough that a person standing there could touch it. If no arrow ends near the {target}, answer \
-0.\n\n\
+Choose the arrow whose tip is closest to the {target}: close enough that a person standing \
+there could touch it. If no arrow ends near the {target}, answer 0.\n\n\
 Answer with only this JSON object:\n\
 {{\"rationale\": \"<where the {target} is and why this arrow>\", \"action\": <an arrow number \
 from 0 to {n}>}}"
@@ -286,14 +294,18 @@ pub fn template_hashes() -> std::collections::BTreeMap<&'static str, String> {
     out.insert("navigate_without_tags", text_hash(&full(navigate("{target}", None))));
     out.insert(
         "correct",
+        text_hash(&full(correct("{target}", Some(&tags), ViewLabel::Deg90, "{description}", None))),
+    );
+    let context =
+        CorrectionContext { initial_rationale: Some("{rationale}"), steps_ago: 3, distance_m: 1.5 };
+    out.insert(
+        "correct_with_context",
         text_hash(&full(correct(
             "{target}",
             Some(&tags),
             ViewLabel::Deg90,
-            "{rationale}",
             "{description}",
-            3,
-            1.5,
+            Some(&context),
         ))),
     );
     out.insert("verify", text_hash(&full(verify("{target}", ViewLabel::Deg90))));

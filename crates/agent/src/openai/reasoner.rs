@@ -640,11 +640,9 @@ impl Reasoner for OpenAiReasoner {
             let prompt = prompts::correct(
                 nav.target,
                 nav.tags,
-                request.initial.direction,
-                &request.initial.rationale,
+                request.initial_direction,
                 request.historical_description,
-                request.steps_ago,
-                request.distance_m,
+                request.context.as_ref(),
             );
             let (mut answer, raw, usage) = self
                 .ask(QueryKind::Correct, prompt, &[nav.panorama], SchemaKind::Correct, |m| {

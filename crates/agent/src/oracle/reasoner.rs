@@ -227,7 +227,7 @@ impl OracleReasoner {
     fn correct_now(&self, request: &CorrectRequest<'_>) -> BackendResult<CorrectAnswer> {
         let navigate = &request.navigate;
         let target = category_for_name(navigate.target);
-        let initial = request.initial.direction;
+        let initial = request.initial_direction;
         let scenes =
             panorama(navigate.observation, self.config.floor_tolerance_m, QueryKind::Correct)?;
         let draws = self.draws(navigate.context, QueryKind::Correct);
@@ -236,10 +236,8 @@ impl OracleReasoner {
         };
         if draws.bernoulli(self.config.noise.correction_keep_rate, Purpose::Keep, 0) {
             return keep(format!(
-                "keeping angle {} although the agent was there {} steps ago ({:.1} m away)",
+                "keeping angle {} although the agent has been there before",
                 initial.degrees(),
-                request.steps_ago,
-                request.distance_m
             ));
         }
         let i = initial.index();
@@ -265,10 +263,8 @@ impl OracleReasoner {
         Ok(CorrectAnswer {
             direction: choice.view,
             rationale: format!(
-                "angle {} leads back to where the agent was {} steps ago ({:.1} m away); {}",
+                "angle {} leads back to where the agent has been; {}",
                 initial.degrees(),
-                request.steps_ago,
-                request.distance_m,
                 choice.rationale
             ),
             raw: None,

@@ -414,15 +414,15 @@ async fn correction_avoids_the_initial_direction_unless_it_keeps_it() {
     };
     let request = CorrectRequest {
         navigate: navigate_request,
-        initial: &initial,
+        initial_direction: initial.direction,
         historical_description: "Angle 90: nightstand",
-        steps_ago: 2,
-        distance_m: 0.5,
+        historical_position: Point3::new(1.0, 0.0, 0.0),
+        context: None,
     };
     let r = reasoner(OracleNoise::none());
     let answer = r.correct(&request).await.unwrap();
     assert_ne!(answer.direction, ViewLabel::Deg90);
-    assert!(answer.rationale.contains("2 steps ago"), "{}", answer.rationale);
+    assert!(answer.rationale.contains("has been"), "{}", answer.rationale);
     let r = OracleReasoner::new(OracleConfig {
         correction_avoids_neighbours: true,
         ..OracleConfig::perfect(0)
