@@ -68,6 +68,7 @@ mod record;
 pub mod recording;
 pub mod replay;
 pub mod sampling;
+pub mod stages;
 mod stats;
 mod usage;
 

@@ -78,6 +78,13 @@ pub enum Fallback {
         /// The view of the claim.
         view: ViewLabel,
     },
+    /// The verified view had no approach arrow: the agent explored instead (the same view's
+    /// exploration arrows, then the other views'), under the exploration prompt and without a
+    /// goal estimate.
+    NoApproachCandidate {
+        /// The verified view.
+        view: ViewLabel,
+    },
     /// The chosen view offered no candidate arrow; the view with the longest free ray was used.
     NoCandidateInView {
         /// The view that had no candidate.
@@ -184,6 +191,10 @@ pub struct GoalBufferRecord {
     pub mean: Option<Point3>,
     /// Planar distance from the agent (at the start of the step) to ḡ (Eq. 15).
     pub planar_distance_m: Option<Real>,
+    /// Estimates dropped at this step and why ([`crate::GoalBufferPolicy`]); the other fields
+    /// describe the buffer after the drop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discarded: Option<crate::stages::GoalDiscard>,
 }
 
 /// The images of a step, shared (not serialised): recordings encode them. They are drawn when

@@ -121,7 +121,9 @@ impl EpisodeStats {
                         s.unusable_answers += 1;
                         s.parse_fallbacks += u32::from(*query == QueryKind::Tag);
                     }
-                    Fallback::NoCandidateInView { .. } => s.no_candidate_views += 1,
+                    Fallback::NoCandidateInView { .. } | Fallback::NoApproachCandidate { .. } => {
+                        s.no_candidate_views += 1;
+                    }
                     Fallback::TargetNotVerifiable { .. } | Fallback::NoCandidateAnywhere { .. } => {
                     }
                 }

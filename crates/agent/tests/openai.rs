@@ -728,7 +728,8 @@ async fn an_episode_runs_end_to_end_with_both_http_backends() {
     assert_eq!((stats.retries, stats.reasks, stats.parse_fallbacks), (0, 0, 0));
     assert_eq!(stats.prompt_tokens, 1000 * u64::from(stats.vlm_requests));
     let first = &run.records[0];
-    assert_eq!(first.tags.as_ref().unwrap()[0].tags, ["sofa", "tv screen", "lamp"]);
+    // 𝒮ₜ holds RAM's words as RAM returned them (the paper's S_t).
+    assert_eq!(first.tags.as_ref().unwrap()[0].tags, ["couch", "television", "lamp"]);
     assert_eq!(first.tag_usage.unwrap().images, 6);
     let json = serde_json::to_string(first).unwrap();
     assert!(json.contains("\"usage\":{\"requests\":1"), "{json}");

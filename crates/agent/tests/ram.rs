@@ -73,16 +73,12 @@ async fn rams_own_string_and_unmapped_tags() {
     let server =
         StandIn::start(|_| Reply::Json(200, json!("television | toilet bowl | Couch"))).await;
     let obs = observation();
-    let mapped = RamTagger::new(config(&server.url())).unwrap();
+    let mapped =
+        RamTagger::new(RamConfig { map_to_categories: true, ..config(&server.url()) }).unwrap();
     let tags = mapped.tag(&TagRequest { context: ctx(), observation: &obs }).await.unwrap();
     assert_eq!(tags[0].tags, ["tv screen", "toilet", "sofa"]);
     assert_eq!(tags[0].line(), "Angle 30: tv screen, toilet, sofa");
-    let raw = RamTagger::new(RamConfig {
-        map_to_categories: false,
-        max_tags_per_view: 2,
-        ..config(&server.url())
-    })
-    .unwrap();
+    let raw = RamTagger::new(RamConfig { max_tags_per_view: 2, ..config(&server.url()) }).unwrap();
     let tags = raw.tag(&TagRequest { context: ctx(), observation: &obs }).await.unwrap();
     assert_eq!(tags[5].tags, ["television", "toilet bowl"]);
     assert!(server.seen()[0].body.get("threshold").is_none());

@@ -11,9 +11,13 @@ use rememnav_geometry::{
 
 use super::*;
 use crate::backend::{
-    BackendInfo, BackendResult, BoxFuture, CorrectAnswer, SelectActionAnswer, VerifyAnswer,
+    BackendInfo, BackendResult, BoxFuture, CorrectAnswer, NavigateAnswer, SelectActionAnswer,
+    SelectActionRequest, TagRequest, VerifyAnswer, VerifyRequest, ViewTags,
 };
+use crate::error::{BackendError, QueryKind};
+use crate::record::Fallback;
 use crate::sampling::test_scenes::floor_and_wall_depth;
+use rememnav_geometry::{Camera, Real, endpoint_in_world};
 
 /// Answers from queues (default when a queue is empty) and a log of the calls.
 #[derive(Default)]

@@ -20,8 +20,9 @@ pub struct RamConfig {
     /// Sent as `threshold` (one score threshold for every class); `None`: the server's default
     /// (RAM's per-class thresholds). Default `None`.
     pub threshold: Option<f64>,
-    /// Map RAM's words to the dataset categories (couch → sofa, television → tv screen; see
-    /// [`super::RAM_SYNONYMS`]). Default true.
+    /// Replace RAM's words by the dataset categories' names in 𝒮ₜ (couch → sofa, television →
+    /// tv screen; see [`super::RAM_SYNONYMS`]). Default false: the paper puts RAM's labels into
+    /// 𝒮ₜ as RAM returns them (`docs/paper-fidelity.md`).
     pub map_to_categories: bool,
     /// Keep at most this many tags per view, in the server's order (0: all; at most 10000).
     /// Default 0.
@@ -47,7 +48,7 @@ impl Default for RamConfig {
         Self {
             url: "http://localhost:8001".into(),
             threshold: None,
-            map_to_categories: true,
+            map_to_categories: false,
             max_tags_per_view: 0,
             api_key_env: String::new(),
             image_format: ImageFormat::Jpeg,
