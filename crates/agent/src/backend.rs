@@ -211,7 +211,7 @@ pub enum ActionMode {
     Approach,
 }
 
-/// The choice among numbered arrows (Eq. 11).
+/// The choice among numbered arrows (Eq. 12).
 #[derive(Debug, Clone, Copy)]
 pub struct SelectActionRequest<'a> {
     /// Seeding and logging context.
@@ -230,7 +230,7 @@ pub struct SelectActionRequest<'a> {
     pub mode: ActionMode,
 }
 
-/// m* (Eq. 11).
+/// m* (Eq. 12).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SelectActionAnswer {
     /// The chosen arrow's number, 1..=N. In [`ActionMode::Approach`], 0 means that no arrow
@@ -308,7 +308,7 @@ pub trait Reasoner: Send + Sync {
         request: &'a VerifyRequest<'a>,
     ) -> BoxFuture<'a, BackendResult<VerifyAnswer>>;
 
-    /// Arrow selection (Eq. 11).
+    /// Arrow selection (Eq. 12).
     fn select_action<'a>(
         &'a self,
         request: &'a SelectActionRequest<'a>,

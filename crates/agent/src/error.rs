@@ -14,7 +14,7 @@ pub enum QueryKind {
     Correct,
     /// Single-view target verification (Eq. 8).
     Verify,
-    /// Choice among the numbered arrows (Eq. 11).
+    /// Choice among the numbered arrows (Eq. 12).
     SelectAction,
     /// Per-view tagging (RAM).
     Tag,

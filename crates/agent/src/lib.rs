@@ -18,23 +18,28 @@
 //!
 //! # One decision step
 //!
+//! [`Agent::step`] runs the [`stages`] in this order (`docs/paper-fidelity.md` maps each to
+//! its equation and test):
+//!
 //! 1. **Stop check** (Eq. 15): when the goal buffer is non-empty and the planar distance to its
 //!    mean is below `d_stop`, the step is STOP and nothing is asked.
-//! 2. **Tagging** (if `semantic_grounding`): "Angle α: tag, tag" lines ([`ViewTags::line`]).
+//! 2. **Ground** (if `semantic_grounding`): 𝒮ₜ, "Angle α: tag, tag" lines as the tagger
+//!    returned them ([`ViewTags::line`]).
 //! 3. **Navigate** (Eq. 1) over the 2×3 panorama with 10 px gaps and "Angle α" labels.
 //! 4. **Verify** (Eq. 8–9) the single view `a_dir` when the target is claimed visible (if
-//!    `target_verification`; when off, f̃ = f).
-//! 5. **Trigger and correction** (Eq. 4–7) when f̃ = 0 (if `memory_correction`): the nodes of
+//!    `target_verification`; when off, f̃ = f). A step with f̃ = 0 empties the goal buffer
+//!    ([`GoalBufferPolicy::clear_when_abandoned`]).
+//! 5. **Recall and correct** (Eq. 4–7) when f̃ = 0 (if `memory_correction`): the nodes of
 //!    𝓜ₜ₋₁ (stored at steps before t) are tested in view `a_dir` with that view's navigability
 //!    mask; on a hit the furthest node's description goes to the correction query, whose
-//!    direction replaces `a_dir`.
-//! 6. **Memory append** (Eq. 3) of (pₜ, dₜ) at every non-stop step, approach steps included.
-//! 7. **Action sampling** (Eq. 10–11) in the final view ā: mask, rays, explored map, proposer
-//!    (explore, or approach when f̃ = 1), numbered arrows, select-action.
-//! 8. **Goal estimate** (Eq. 12–13) when approaching: the chosen arrow's end point, whether or
-//!    not the move will reach it (the motion stops at the obstacle, which is the point). When
-//!    the reasoner answers 0 to the approach query (no arrow ends at the target, as WMNav's
-//!    `GoalVLM` may), the step explores in the same view instead and adds no estimate
+//!    direction is ā (Eq. 10).
+//! 6. **Remember** (Eq. 3) (pₜ, dₜ) at every non-stop step, approach steps included.
+//! 7. **Sample** (Eq. 11) in the final view ā: mask, rays, explored map, proposer (explore, or
+//!    approach when f̃ = 1), numbered arrows; **select** (Eq. 12).
+//! 8. **Estimate** (Eq. 13–14) when an approach arrow was chosen: its end point, whether or not
+//!    the move will reach it (the motion stops at the obstacle, which is the point). When the
+//!    reasoner answers 0 to the approach query (no arrow ends near the target: WMNav's approach
+//!    rule), the step explores in the same view instead and adds no estimate
 //!    ([`ApproachRecord`]).
 //!
 //! # Fallbacks (each recorded as a [`Fallback`] in the step record)
@@ -45,10 +50,13 @@
 //!   ([`Fallback::TargetNotVerifiable`]), so the step explores.
 //! * Correction answer unusable: the initial direction is kept.
 //! * Tagging unusable: navigate without tag lines.
+//! * The verified view has no approach arrow: its exploration arrows under the exploration
+//!   prompt, no goal estimate ([`Fallback::NoApproachCandidate`]).
 //! * No candidate in the final view: the other views by decreasing longest free ray, exploring;
 //!   none anywhere: a [`SamplingConfig::fallback_move_m`] move along the longest free ray.
 //! * Select-action answer unusable or naming no candidate: the candidate closest to the view's
-//!   centre line (longest on ties), i.e. the arrow that best follows the chosen direction.
+//!   centre line (longest on ties), i.e. the arrow that best follows the chosen direction; when
+//!   approaching, no goal estimate.
 //!
 //! Transport failures ([`BackendError::Transport`], [`BackendError::Unsupported`]) are not
 //! fallen back from: the step fails with the error, and the runner decides (retry, skip the

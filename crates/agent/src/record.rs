@@ -248,7 +248,7 @@ pub struct StepRecord {
     pub approach: Option<ApproachRecord>,
     /// The action executed.
     pub action: Action,
-    /// The goal estimate added this step (Eq. 12), when approaching.
+    /// The goal estimate added this step (Eq. 13), when approaching.
     pub goal_estimate: Option<Point3>,
     /// The goal buffer after the step.
     pub goal_buffer: GoalBufferRecord,

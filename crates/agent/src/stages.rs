@@ -11,7 +11,7 @@
 //! | recall (trigger) | Eq. 4–6 | [`recall`] | [`Recall`] |
 //! | correct | Eq. 7 | [`correct`] | [`Correction`] |
 //! | remember | Eq. 2–3 | [`remember`] | — |
-//! | sample | Eq. 10–11 | [`sample`] | [`Candidates`] |
+//! | sample | Eq. 11 (in the view ā of Eq. 10) | [`sample`] | [`Candidates`] |
 //! | select | Eq. 12 | [`select`] | [`Selection`] |
 //! | estimate | Eq. 13–15 | [`estimate`], [`forget_abandoned`] | [`GoalUpdate`] |
 //!
@@ -424,7 +424,7 @@ pub fn remember(
     Ok(())
 }
 
-/// The sampling stage's result (Eq. 10–11).
+/// The sampling stage's result (Eq. 11).
 #[derive(Debug, Clone)]
 pub struct Candidates {
     /// The view the candidates are in (another one than asked after a fallback).

@@ -17,6 +17,7 @@ use crate::backend::{
 use crate::error::{BackendError, QueryKind};
 use crate::record::Fallback;
 use crate::sampling::test_scenes::floor_and_wall_depth;
+use crate::stages::{DiscardReason, default_candidate};
 use rememnav_geometry::{Camera, Real, endpoint_in_world};
 
 /// Answers from queues (default when a queue is empty) and a log of the calls.
@@ -27,6 +28,8 @@ struct Script {
     correct: Mutex<VecDeque<BackendResult<CorrectAnswer>>>,
     select: Mutex<VecDeque<BackendResult<SelectActionAnswer>>>,
     calls: Mutex<Vec<String>>,
+    /// Each correction request's extra context: (initial rationale, steps ago).
+    correct_contexts: Mutex<Vec<Option<(Option<String>, u32)>>>,
 }
 
 fn nav(direction: ViewLabel, target_visible: bool, description: &str) -> NavigateAnswer {
@@ -75,6 +78,10 @@ impl Reasoner for Script {
         r: &'a CorrectRequest<'a>,
     ) -> BoxFuture<'a, BackendResult<CorrectAnswer>> {
         self.log(format!("correct {}", r.historical_description));
+        self.correct_contexts
+            .lock()
+            .unwrap()
+            .push(r.context.map(|c| (c.initial_rationale.map(str::to_owned), c.steps_ago)));
         let next = self.correct.lock().unwrap().pop_front();
         let keep = r.initial_direction;
         Box::pin(async move {
@@ -430,4 +437,199 @@ fn an_approach_answered_with_zero_explores_the_same_view_without_a_goal_estimate
     // Exploration arrows are clipped and capped, unlike the approach ones.
     assert!(record.candidates.iter().all(|c| c.action.r_m <= 1.7 + 1e-9));
     assert!(record.fallbacks.is_empty());
+}
+
+fn claim(script: &Script, view: ViewLabel, verified: bool) {
+    script.navigate.lock().unwrap().push_back(Ok(nav(view, true, "a bed, maybe")));
+    script.verify.lock().unwrap().push_back(Ok(VerifyAnswer {
+        verified,
+        rationale: String::new(),
+        raw: None,
+        usage: None,
+    }));
+}
+
+fn choose(script: &Script, number: u32) {
+    script.select.lock().unwrap().push_back(Ok(SelectActionAnswer {
+        number,
+        rationale: String::new(),
+        raw: None,
+        usage: None,
+    }));
+}
+
+#[test]
+fn an_approached_view_without_approach_arrows_explores_under_the_exploration_prompt() {
+    // Walls 0.4 m away (nearer than the nearest floor the camera sees) in every view but 150:
+    // the verified view 90 has no approach arrow and no exploration arrow.
+    let script = Arc::new(Script::default());
+    claim(&script, ViewLabel::Deg90, true);
+    let mut agent = new_agent(&script, AgentConfig::default());
+    let mut walls = [0.4; 6];
+    walls[ViewLabel::Deg150.index()] = 4.0;
+    let record = block_on(agent.step(&observation(0, origin(0.0), walls))).unwrap();
+    let calls = script.calls();
+    assert_eq!(calls.len(), 3, "{calls:?}");
+    assert!(
+        calls[2].starts_with("select 150 Explore"),
+        "never under the approach prompt: {calls:?}"
+    );
+    assert_eq!(
+        record.fallbacks,
+        vec![
+            Fallback::NoApproachCandidate { view: ViewLabel::Deg90 },
+            Fallback::NoCandidateInView { view: ViewLabel::Deg90, used: Some(ViewLabel::Deg150) },
+        ]
+    );
+    assert!(record.verified_target);
+    assert_eq!(record.mode, Some(ActionMode::Explore));
+    assert_eq!(record.final_direction, Some(ViewLabel::Deg150));
+    assert!(record.goal_estimate.is_none() && agent.goal_buffer().is_empty());
+}
+
+#[test]
+fn an_unusable_or_out_of_range_approach_answer_moves_but_estimates_no_goal() {
+    let script = Arc::new(Script::default());
+    claim(&script, ViewLabel::Deg90, true);
+    script.select.lock().unwrap().push_back(Err(unusable(QueryKind::SelectAction)));
+    claim(&script, ViewLabel::Deg90, true);
+    choose(&script, 99);
+    let mut agent = new_agent(&script, AgentConfig::default());
+    let mut walls = OPEN;
+    walls[ViewLabel::Deg90.index()] = 2.5;
+    for step in 0..2 {
+        let record = block_on(agent.step(&observation(step, origin(0.0), walls))).unwrap();
+        assert_eq!(record.mode, Some(ActionMode::Approach));
+        let Action::Move(action) = record.action else { panic!("a move") };
+        let fallback = default_candidate(&record.candidates, ViewLabel::Deg90).unwrap();
+        assert_eq!(action, fallback.action, "the documented fallback move");
+        assert!(record.goal_estimate.is_none(), "step {step}: no made-up estimate");
+        assert!(agent.goal_buffer().is_empty());
+        assert!(
+            record.fallbacks.iter().any(|f| matches!(f,
+                Fallback::UnusableAnswer { query: QueryKind::SelectAction, applied }
+                    if applied.ends_with("no goal estimate"))),
+            "{:?}",
+            record.fallbacks
+        );
+    }
+}
+
+/// Step 0 approaches a verified claim in view 90 (one estimate); step 1, 4 m away, the claim is
+/// gone (navigate sees no target, or verification rejects it); step 2 stands 0.3 m from the old
+/// estimate, inside d_stop of the buffer's mean had it been kept.
+fn abandoned_claim_episode(config: AgentConfig, rejected: bool) -> (Vec<StepRecord>, Point3) {
+    let script = Arc::new(Script::default());
+    claim(&script, ViewLabel::Deg90, true);
+    if rejected {
+        claim(&script, ViewLabel::Deg30, false);
+    } else {
+        script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg30, false, "a hall")));
+    }
+    let mut agent = new_agent(&script, config);
+    let mut walls = OPEN;
+    walls[ViewLabel::Deg90.index()] = 2.5;
+    let first = block_on(agent.step(&observation(0, origin(0.0), walls))).unwrap();
+    let estimate = first.goal_estimate.unwrap();
+    let away = AgentPose::new(Point3::new(estimate.x + 4.0, estimate.y, 0.0), 0.0).unwrap();
+    let second = block_on(agent.step(&observation(1, away, OPEN))).unwrap();
+    let near = AgentPose::new(Point3::new(estimate.x + 0.3, estimate.y, 0.0), 0.0).unwrap();
+    let third = block_on(agent.step(&observation(2, near, OPEN))).unwrap();
+    (vec![first, second, third], estimate)
+}
+
+#[test]
+fn estimates_of_an_abandoned_claim_cannot_stop_the_agent() {
+    for rejected in [false, true] {
+        let (records, estimate) = abandoned_claim_episode(AgentConfig::default(), rejected);
+        let discarded = records[1].goal_buffer.discarded.as_ref().unwrap();
+        assert_eq!(discarded.reason, DiscardReason::ClaimAbandoned);
+        assert_eq!(discarded.estimates, vec![estimate]);
+        assert!(records[1].goal_buffer.estimates.is_empty());
+        assert!(!records[2].stop_check, "rejected={rejected}: stale estimate stopped the agent");
+        assert!(matches!(records[2].action, Action::Move(_)));
+    }
+    // The paper's literal reading (never discard) stops at the stale estimate.
+    let mut config = AgentConfig::default();
+    config.goal_buffer.clear_when_abandoned = false;
+    let (records, _) = abandoned_claim_episode(config, true);
+    assert!(records[1].goal_buffer.discarded.is_none());
+    assert!(records[2].stop_check && records[2].action == Action::Stop);
+}
+
+#[test]
+fn an_estimate_far_from_the_mean_restarts_the_buffer_and_a_near_one_joins_it() {
+    let script = Arc::new(Script::default());
+    for _ in 0..3 {
+        claim(&script, ViewLabel::Deg90, true);
+    }
+    let mut agent = new_agent(&script, AgentConfig::default());
+    let mut walls = OPEN;
+    walls[ViewLabel::Deg90.index()] = 2.5;
+    let first = block_on(agent.step(&observation(0, origin(0.0), walls))).unwrap();
+    let e0 = first.goal_estimate.unwrap();
+    // From 1.2 m further along −Y (view 90 looks along −Y at heading 0): an estimate near e0
+    // (planar distance < 2 m) joins the buffer.
+    let pose = AgentPose::new(Point3::new(0.0, 1.2, 0.0), 0.0).unwrap();
+    let second = block_on(agent.step(&observation(1, pose, walls))).unwrap();
+    let e1 = second.goal_estimate.unwrap();
+    assert!((e1 - e0).xy().norm() < 2.0, "{e0} {e1}");
+    assert!(second.goal_buffer.discarded.is_none());
+    assert_eq!(agent.goal_buffer().len(), 2);
+    // From 6 m away: the new estimate is another object; the buffer restarts with it.
+    let pose = AgentPose::new(Point3::new(6.0, 0.0, 0.0), 0.0).unwrap();
+    let third = block_on(agent.step(&observation(2, pose, walls))).unwrap();
+    let e2 = third.goal_estimate.unwrap();
+    let discarded = third.goal_buffer.discarded.as_ref().unwrap();
+    let mean = Point3::from((e0.coords + e1.coords) / 2.0);
+    let DiscardReason::FarFromMean { distance_m } = discarded.reason else { panic!("far") };
+    assert!((distance_m - (e2 - mean).xy().norm()).abs() < 1e-9 && distance_m > 2.0);
+    assert_eq!(discarded.estimates, vec![e0, e1]);
+    assert_eq!(agent.goal_buffer().estimates(), &[e2]);
+}
+
+#[test]
+fn a_rejected_claim_with_a_real_trigger_hit_is_corrected_without_quoting_the_claim() {
+    // Eq. 10: f = 1, v = 0 → ā = ã (the correction of a_dir), not a_dir.
+    for correction_context in [false, true] {
+        let script = Arc::new(Script::default());
+        script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg30, false, "a kitchen")));
+        claim(&script, ViewLabel::Deg30, false);
+        script.correct.lock().unwrap().push_back(Ok(CorrectAnswer {
+            direction: ViewLabel::Deg270,
+            rationale: String::new(),
+            raw: None,
+            usage: None,
+        }));
+        let config = AgentConfig { correction_context, ..AgentConfig::default() };
+        let mut agent = new_agent(&script, config);
+        let first = AgentPose::new(Point3::new(2.0, 0.0, 0.0), 0.0).unwrap();
+        block_on(agent.step(&observation(0, first, OPEN))).unwrap();
+        script.calls();
+        let record = block_on(agent.step(&observation(1, origin(30.0), OPEN))).unwrap();
+        let calls = script.calls();
+        assert_eq!(calls[1..3], ["verify 30".to_owned(), "correct a kitchen".to_owned()]);
+        assert!(calls[3].starts_with("select 270 Explore"), "{calls:?}");
+        assert!(!record.verified_target);
+        assert_eq!(record.trigger.as_ref().unwrap().hits.len(), 1);
+        assert_eq!(record.final_direction, Some(ViewLabel::Deg270));
+        let contexts = script.correct_contexts.lock().unwrap().clone();
+        // Eq. 7 by default: no context; with it, the claim's rationale is never quoted.
+        let expected = correction_context.then_some((None, 1));
+        assert_eq!(contexts, vec![expected]);
+    }
+}
+
+#[test]
+fn with_correction_context_an_unclaimed_rationale_and_the_distance_in_steps_are_passed() {
+    let script = Arc::new(Script::default());
+    script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg30, false, "a kitchen")));
+    script.navigate.lock().unwrap().push_back(Ok(nav(ViewLabel::Deg30, false, "a hall")));
+    let config = AgentConfig { correction_context: true, ..AgentConfig::default() };
+    let mut agent = new_agent(&script, config);
+    let first = AgentPose::new(Point3::new(2.0, 0.0, 0.0), 0.0).unwrap();
+    block_on(agent.step(&observation(0, first, OPEN))).unwrap();
+    block_on(agent.step(&observation(1, origin(30.0), OPEN))).unwrap();
+    let contexts = script.correct_contexts.lock().unwrap().clone();
+    assert_eq!(contexts, vec![Some((Some("scripted".to_owned()), 1))]);
 }

@@ -1,4 +1,4 @@
-//! The four prompts (paper Eq. 1, 7, 8, 11), the re-ask, and the JSON schemas of the answers.
+//! The four prompts (paper Eq. 1, 7, 8, 12), the re-ask, and the JSON schemas of the answers.
 //!
 //! Written for this project after the paper and the prompts of VLMnav and WMNav
 //! (`shared/reference/vlm-navigators.md` § 1.9, 2.5–2.8): a system message that says what the
@@ -151,7 +151,7 @@ false>}}",
     Prompt { system: SYSTEM.to_owned(), user }
 }
 
-/// The action-selection prompt over `n` numbered arrows (Eq. 11), exploring or approaching.
+/// The action-selection prompt over `n` numbered arrows (Eq. 12), exploring or approaching.
 pub fn select_action(target: &str, view: ViewLabel, n: usize, mode: ActionMode) -> Prompt {
     let target = target_name(target);
     let arrows = format!(
@@ -249,7 +249,7 @@ pub enum SchemaKind {
     Correct,
     /// Eq. 8.
     Verify,
-    /// Eq. 11 over `n` arrows.
+    /// Eq. 12 over `n` arrows.
     SelectAction {
         /// Number of arrows.
         n: usize,

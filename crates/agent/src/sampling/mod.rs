@@ -1,5 +1,5 @@
 //! From the final view's depth image to numbered, collision-free candidate moves (paper
-//! Eq. 10–11), following VLMnav/WMNav (`shared/reference/vlm-navigators.md` §§ 1.3–1.7, 2.8).
+//! Eq. 11), following VLMnav/WMNav (`shared/reference/vlm-navigators.md` §§ 1.3–1.7, 2.8).
 //!
 //! 1. [`navigability_mask`]: floor pixels from depth.
 //! 2. Rays over ±1.5·HFOV/2, traced in image space from the agent's floor point to the
