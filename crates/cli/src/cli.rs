@@ -182,7 +182,7 @@ pub(crate) enum NoiseChoice {
 }
 
 /// The reasoner and tagger backends and their servers (shared by `eval` and `serve`).
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 #[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
 pub(crate) struct BackendArgs {
     /// Reasoner backend [default: oracle].
@@ -220,11 +220,28 @@ pub(crate) struct BackendArgs {
 /// `rememnav eval`. Options left out take the value of `--config`, else the default shown.
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
-#[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
-#[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
 pub(crate) struct EvalArgs {
     #[command(subcommand)]
     pub action: Option<EvalAction>,
+    // The run's options; `eval ablations` takes the same ones. Read through `Deref`
+    // (`args.limit`). A plain comment: clap would print a doc comment here as help text.
+    #[command(flatten)]
+    pub run: EvalRunArgs,
+}
+
+impl std::ops::Deref for EvalArgs {
+    type Target = EvalRunArgs;
+
+    fn deref(&self) -> &EvalRunArgs {
+        &self.run
+    }
+}
+
+/// The options of one evaluation run (`rememnav eval` and each run of `eval ablations`).
+#[derive(Debug, Clone, Args)]
+#[allow(clippy::struct_excessive_bools, reason = "clap flags: each bool is one switch")]
+#[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
+pub(crate) struct EvalRunArgs {
     /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -349,6 +366,38 @@ pub(crate) enum EvalAction {
     /// Combine the run directories of the shards of one run (`--shard I/N`) into one run
     /// directory whose `episodes.jsonl` and `summary.json` equal the unsharded run's.
     Merge(EvalMergeArgs),
+    /// Paired comparison of two runs of one protocol on one episode set: differences B − A in
+    /// SR, SPL and SoftSPL with 95% bootstrap intervals and McNemar's exact test for SR,
+    /// overall and per category. Refuses runs of different protocols or episode sets.
+    Compare(EvalCompareArgs),
+    /// The module ablations (the paper's Table 4): the full agent and each module switched off,
+    /// each run (resumably) into its own directory under --out, then their SR, SPL and SoftSPL
+    /// with intervals and paired differences against the full agent, printed and written to
+    /// `ablations.json`. Takes the options of `rememnav eval` but the module switches.
+    Ablations(EvalAblationsArgs),
+}
+
+/// `rememnav eval compare`.
+#[derive(Debug, Args)]
+pub(crate) struct EvalCompareArgs {
+    /// Run directory A (the baseline).
+    #[arg(value_name = "RUN_A")]
+    pub a: PathBuf,
+    /// Run directory B (differences are B − A).
+    #[arg(value_name = "RUN_B")]
+    pub b: PathBuf,
+    /// Print the comparison as JSON on stdout (no table).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `rememnav eval ablations`: `--out DIR` is the directory holding the variants' run
+/// directories; `--json` prints `ablations.json` instead of the table.
+#[derive(Debug, Args)]
+pub(crate) struct EvalAblationsArgs {
+    // A plain comment: clap would print a doc comment here as help text.
+    #[command(flatten)]
+    pub run: EvalRunArgs,
 }
 
 /// `rememnav eval merge`.

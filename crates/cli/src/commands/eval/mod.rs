@@ -1,7 +1,9 @@
 //! `rememnav eval`: the agent on an episode set, with resumable per-episode results, a summary
-//! and maps in a run directory.
+//! and maps in a run directory; `eval merge`, `eval compare` and `eval ablations` on top.
 
+mod ablations;
 mod budget;
+mod compare;
 pub(crate) mod fuzzing;
 mod hook;
 mod lock;
@@ -13,6 +15,7 @@ mod results;
 mod runner;
 mod settings;
 mod source;
+mod stats;
 
 pub(crate) use settings::{BackendSettings, FileConfig, load_backend_file};
 
@@ -204,8 +207,13 @@ pub(crate) fn run_silently(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
 
 #[allow(clippy::too_many_lines, reason = "the run's steps in order; each is a call")]
 fn run_and_print(args: &EvalArgs, quiet: bool, print: bool) -> anyhow::Result<()> {
-    if let Some(crate::cli::EvalAction::Merge(merge_args)) = &args.action {
-        return merge::run(merge_args);
+    match &args.action {
+        Some(crate::cli::EvalAction::Merge(merge_args)) => return merge::run(merge_args),
+        Some(crate::cli::EvalAction::Compare(compare_args)) => return compare::run(compare_args),
+        Some(crate::cli::EvalAction::Ablations(ablations_args)) => {
+            return ablations::run(ablations_args, quiet);
+        }
+        None => {}
     }
     let settings = EvalSettings::resolve(args, quiet)?;
     let gate = budget::gate(&settings)?;

@@ -7,8 +7,10 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use rememnav_agent::{EpisodeEnd, EpisodeStats};
-use rememnav_sim::{AggregateMetrics, EpisodeMetrics, aggregate_by};
+use rememnav_sim::{AggregateMetrics, EpisodeMetrics};
 use serde::{Deserialize, Serialize};
+
+use super::stats::{self, Interval};
 
 /// Why an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
@@ -151,7 +153,8 @@ pub(super) struct EpisodeLine {
 }
 
 impl EpisodeLine {
-    fn metrics(&self) -> EpisodeMetrics {
+    /// The line's metrics, as the simulator's aggregates take them.
+    pub(super) fn metrics(&self) -> EpisodeMetrics {
         EpisodeMetrics {
             success: self.success,
             spl: self.spl,
@@ -355,25 +358,44 @@ impl LineWriter {
     }
 }
 
-/// Success rate and friends over a group of episodes.
+/// Success rate and friends over a group of episodes, with 95% intervals (`null` for an empty
+/// group; see [`super::stats`] and `docs/evaluation.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct Row {
     pub episodes: usize,
     pub sr: f64,
+    /// Wilson score interval of `sr`.
+    #[serde(default)]
+    pub sr_ci95: Option<Interval>,
     pub spl: f64,
+    /// Seeded percentile-bootstrap interval of `spl`.
+    #[serde(default)]
+    pub spl_ci95: Option<Interval>,
     pub soft_spl: f64,
+    /// Seeded percentile-bootstrap interval of `soft_spl`.
+    #[serde(default)]
+    pub soft_spl_ci95: Option<Interval>,
     /// Mean final distance to goal over the episodes where it is defined (metres).
     pub dtg: Option<f64>,
     pub unreachable: usize,
 }
 
-impl From<AggregateMetrics> for Row {
-    fn from(a: AggregateMetrics) -> Self {
+impl Row {
+    /// The row of `episodes` (scored episodes, in episode order).
+    pub(super) fn of(episodes: &[&EpisodeMetrics]) -> Self {
+        let a = AggregateMetrics::of(episodes.iter().copied());
+        let successes = episodes.iter().filter(|m| m.success).count();
+        let spl: Vec<f64> = episodes.iter().map(|m| m.spl).collect();
+        let soft_spl: Vec<f64> = episodes.iter().map(|m| m.soft_spl).collect();
+        let ci = stats::bootstrap_means(&[&spl, &soft_spl], stats::BOOTSTRAP_SEED);
         Self {
             episodes: a.episodes,
             sr: a.success_rate,
+            sr_ci95: stats::wilson(successes, a.episodes),
             spl: a.spl,
+            spl_ci95: ci[0],
             soft_spl: a.soft_spl,
+            soft_spl_ci95: ci[1],
             dtg: a.distance_to_goal,
             unreachable: a.unreachable,
         }
@@ -451,8 +473,17 @@ pub(super) struct Summary {
     #[serde(default)]
     pub budget_cut: usize,
     pub sr: f64,
+    /// Wilson score interval of `sr` (`null` without scored episodes).
+    #[serde(default)]
+    pub sr_ci95: Option<Interval>,
     pub spl: f64,
+    /// Seeded percentile-bootstrap interval of `spl` (`null` without scored episodes).
+    #[serde(default)]
+    pub spl_ci95: Option<Interval>,
     pub soft_spl: f64,
+    /// Seeded percentile-bootstrap interval of `soft_spl` (`null` without scored episodes).
+    #[serde(default)]
+    pub soft_spl_ci95: Option<Interval>,
     pub dtg: Option<f64>,
     pub unreachable: usize,
     pub per_category: Vec<CategoryRow>,
@@ -499,10 +530,14 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         lines.iter().partition(|l| l.stop_reason == StopReason::Budget);
     lines.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.episode_id.cmp(&b.episode_id)));
     let metrics: Vec<EpisodeMetrics> = lines.iter().map(|l| l.metrics()).collect();
-    let all = Row::from(AggregateMetrics::of(&metrics));
-    let per_category = aggregate_by(lines.iter().map(|l| &l.object_category).zip(&metrics))
+    let all = Row::of(&metrics.iter().collect::<Vec<_>>());
+    let mut by_category: BTreeMap<&str, Vec<&EpisodeMetrics>> = BTreeMap::new();
+    for (l, m) in lines.iter().zip(&metrics) {
+        by_category.entry(l.object_category.as_str()).or_default().push(m);
+    }
+    let per_category = by_category
         .into_iter()
-        .map(|(category, a)| CategoryRow { category, row: a.into() })
+        .map(|(category, group)| CategoryRow { category: category.to_owned(), row: Row::of(&group) })
         .collect();
     let mut failure_modes: BTreeMap<String, usize> =
         StopReason::ALL.iter().map(|r| (r.as_str().to_owned(), 0)).collect();
@@ -561,8 +596,11 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         complete: lines.len() >= selected,
         budget_cut: cut.len(),
         sr: all.sr,
+        sr_ci95: all.sr_ci95,
         spl: all.spl,
+        spl_ci95: all.spl_ci95,
         soft_spl: all.soft_spl,
+        soft_spl_ci95: all.soft_spl_ci95,
         dtg: all.dtg,
         unreachable: all.unreachable,
         per_category,
@@ -574,6 +612,14 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
 
 fn dtg(d: Option<f64>) -> String {
     d.map_or_else(|| "-".to_owned(), |d| format!("{d:.2}"))
+}
+
+/// `0.853 [0.830, 0.874]`; the value alone without an interval.
+pub(super) fn with_ci(value: f64, ci: Option<Interval>) -> String {
+    match ci {
+        Some([low, high]) => format!("{value:.3} [{low:.3}, {high:.3}]"),
+        None => format!("{value:.3}"),
+    }
 }
 
 /// The printed table: totals, per-category rows, failure modes and latency.
@@ -588,12 +634,12 @@ pub(super) fn table(s: &Summary) -> String {
     }
     let _ = writeln!(
         out,
-        "episodes {}{}  SR {:.3}  SPL {:.3}  SoftSPL {:.3}  DTG {} m",
+        "episodes {}{}  SR {}  SPL {}  SoftSPL {}  DTG {} m",
         s.episodes,
         if s.complete { String::new() } else { format!(" of {}", s.selected) },
-        s.sr,
-        s.spl,
-        s.soft_spl,
+        with_ci(s.sr, s.sr_ci95),
+        with_ci(s.spl, s.spl_ci95),
+        with_ci(s.soft_spl, s.soft_spl_ci95),
         dtg(s.dtg)
     );
     if s.budget_cut > 0 {
@@ -606,18 +652,18 @@ pub(super) fn table(s: &Summary) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "{:<16} {:>8} {:>7} {:>7} {:>8} {:>7}",
-        "category", "episodes", "SR", "SPL", "SoftSPL", "DTG m"
+        "{:<16} {:>8} {:>20} {:>20} {:>20} {:>7}",
+        "category", "episodes", "SR [95% CI]", "SPL [95% CI]", "SoftSPL [95% CI]", "DTG m"
     );
     for c in &s.per_category {
         let _ = writeln!(
             out,
-            "{:<16} {:>8} {:>7.3} {:>7.3} {:>8.3} {:>7}",
+            "{:<16} {:>8} {:>20} {:>20} {:>20} {:>7}",
             c.category,
             c.row.episodes,
-            c.row.sr,
-            c.row.spl,
-            c.row.soft_spl,
+            with_ci(c.row.sr, c.row.sr_ci95),
+            with_ci(c.row.spl, c.row.spl_ci95),
+            with_ci(c.row.soft_spl, c.row.soft_spl_ci95),
             dtg(c.row.dtg)
         );
     }
@@ -781,6 +827,35 @@ mod tests {
         assert_eq!(s.failure_modes.values().sum::<usize>(), 2);
         assert!(!s.failure_modes.contains_key("budget"));
         assert!(table(&s).contains("cut short by the budget: 1 episodes"), "{}", table(&s));
+    }
+
+    #[test]
+    fn the_summary_and_each_category_carry_intervals_and_the_table_shows_them() {
+        let mut lines: Vec<EpisodeLine> = (0..10)
+            .map(|i| serde_json::from_str(&line(&format!("e{i}"))).unwrap())
+            .collect();
+        for (i, l) in lines.iter_mut().enumerate() {
+            l.index = i;
+            l.success = i < 8;
+            l.object_category = if i % 2 == 0 { "bed" } else { "chair" }.to_owned();
+        }
+        let s = summarize(&lines, 10);
+        let [lo, hi] = s.sr_ci95.unwrap();
+        assert!((lo - 0.490_162_471_536_641_8).abs() < 1e-12 && (hi - 0.943_317_848_545_624_7).abs() < 1e-12);
+        assert!(s.spl_ci95.is_some() && s.soft_spl_ci95.is_some());
+        assert_eq!(s.per_category.len(), 2);
+        // bed: episodes 0, 2, 4, 6, 8 all succeed; chair: 1, 3, 5 of 1, 3, 5, 7, 9.
+        assert_eq!(s.per_category[0].row.sr_ci95, stats::wilson(5, 5));
+        assert_eq!(s.per_category[1].row.sr_ci95, stats::wilson(3, 5));
+        let text = table(&s);
+        assert!(text.contains("SR 0.800 [0.490, 0.943]"), "{text}");
+        let json = serde_json::to_value(&s).unwrap();
+        assert_eq!(json["per_category"][0]["sr_ci95"][1], 1.0);
+        // No scored episodes: no intervals (`null`), and the table shows the value alone.
+        let empty = summarize(&[], 3);
+        assert_eq!((empty.sr_ci95, empty.spl_ci95, empty.soft_spl_ci95), (None, None, None));
+        assert!(serde_json::to_value(&empty).unwrap()["sr_ci95"].is_null());
+        assert!(table(&empty).contains("SR 0.000  SPL"), "{}", table(&empty));
     }
 
     #[test]
