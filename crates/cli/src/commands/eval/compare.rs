@@ -153,7 +153,7 @@ pub(super) fn check_comparable(a: &RunDir, b: &RunDir) -> anyhow::Result<()> {
                 .to_owned()
         };
         bail!(
-            "{why}: {} episode ids only in A, {} only in B: A {}, B {}",
+            "{why}: episodes only in A: {}, only in B: {}: A {}, B {}",
             some_ids(&only_a),
             some_ids(&only_b),
             a.dir.display(),
@@ -502,7 +502,8 @@ mod tests {
         // (−0.5 + 0.4 − 0.3) / 3.
         assert!((r.diff.spl - (-0.4 / 3.0)).abs() < 1e-12, "{}", r.diff.spl);
         let [lo, hi] = r.diff.spl_ci95.unwrap();
-        assert!(lo <= r.diff.spl && r.diff.spl <= hi && lo >= -0.5 && hi <= 0.4);
+        assert!(lo <= r.diff.spl && r.diff.spl <= hi, "{lo} {hi}");
+        assert!(lo >= -0.5 - 1e-12 && hi <= 0.4 + 1e-12, "{lo} {hi}");
         assert_eq!(c.per_category.len(), 2);
         assert_eq!(c.per_category[1].row.diff.sr, 0.0);
         assert!(table(&c).contains("ΔSR [95% CI]"), "{}", table(&c));
@@ -542,7 +543,7 @@ mod tests {
 
         let b = run_of(vec![line("e0", 0, "bed", true, 0.5), line("x1", 1, "bed", true, 0.5)]);
         let err = check_comparable(&a, &b).unwrap_err().to_string();
-        assert!(err.contains("0 episode ids only in A, 1 (\"x1\") only in B"), "{err}");
+        assert!(err.contains("episodes only in A: 0, only in B: 1 (\"x1\")"), "{err}");
         let mut b = run_of(vec![line("e0", 0, "bed", true, 0.5)]);
         b.config["episodes"]["set"]["hash"] = "other".into();
         let err = check_comparable(&a, &b).unwrap_err().to_string();

@@ -1,7 +1,7 @@
 //! Progress on stderr (episodes done, SR so far, ETA) and the Ctrl-C flag.
 
 use std::io::{IsTerminal, Write};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, Once, PoisonError};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -75,19 +75,33 @@ impl Progress {
     }
 }
 
-/// A flag set by Ctrl-C; a second Ctrl-C exits at once.
+/// The flag of the run in progress, which Ctrl-C sets. One process may run several evaluations
+/// one after another (`eval ablations`, the Python wheel) but install the handler only once.
+static CURRENT_FLAG: Mutex<Option<Arc<AtomicBool>>> = Mutex::new(None);
+
+/// Installs the Ctrl-C handler, once per process.
+static HANDLER: Once = Once::new();
+
+/// A fresh flag for a run, set by Ctrl-C (while it is the latest run's); a second Ctrl-C exits
+/// at once.
 pub(super) fn interrupt_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
-    let handler_flag = Arc::clone(&flag);
-    let installed = ctrlc::set_handler(move || {
-        if handler_flag.swap(true, Ordering::SeqCst) {
-            eprintln!("\ninterrupted twice: exiting without waiting for the episodes in flight");
-            std::process::exit(130);
+    *CURRENT_FLAG.lock().unwrap_or_else(PoisonError::into_inner) = Some(Arc::clone(&flag));
+    HANDLER.call_once(|| {
+        let installed = ctrlc::set_handler(|| {
+            let current = CURRENT_FLAG.lock().unwrap_or_else(PoisonError::into_inner).clone();
+            let Some(flag) = current else { return };
+            if flag.swap(true, Ordering::SeqCst) {
+                eprintln!("\ninterrupted twice: exiting without waiting for the episodes in flight");
+                std::process::exit(130);
+            }
+            eprintln!("\ninterrupted: finishing the episodes in flight (Ctrl-C again to quit now)");
+        });
+        if let Err(e) = installed {
+            tracing::warn!(
+                "cannot handle Ctrl-C ({e}); an interrupt will lose the episodes in flight"
+            );
         }
-        eprintln!("\ninterrupted: finishing the episodes in flight (Ctrl-C again to quit now)");
     });
-    if let Err(e) = installed {
-        tracing::warn!("cannot handle Ctrl-C ({e}); an interrupt will lose the episodes in flight");
-    }
     flag
 }

@@ -844,13 +844,13 @@ mod tests {
         assert!((lo - 0.490_162_471_536_641_8).abs() < 1e-12 && (hi - 0.943_317_848_545_624_7).abs() < 1e-12);
         assert!(s.spl_ci95.is_some() && s.soft_spl_ci95.is_some());
         assert_eq!(s.per_category.len(), 2);
-        // bed: episodes 0, 2, 4, 6, 8 all succeed; chair: 1, 3, 5 of 1, 3, 5, 7, 9.
-        assert_eq!(s.per_category[0].row.sr_ci95, stats::wilson(5, 5));
-        assert_eq!(s.per_category[1].row.sr_ci95, stats::wilson(3, 5));
+        // bed: episodes 0, 2, 4, 6 of 0, 2, 4, 6, 8 succeed; chair: 1, 3, 5, 7 of 1, 3, 5, 7, 9.
+        assert_eq!(s.per_category[0].row.sr_ci95, stats::wilson(4, 5));
+        assert_eq!(s.per_category[1].row.sr_ci95, stats::wilson(4, 5));
         let text = table(&s);
         assert!(text.contains("SR 0.800 [0.490, 0.943]"), "{text}");
         let json = serde_json::to_value(&s).unwrap();
-        assert_eq!(json["per_category"][0]["sr_ci95"][1], 1.0);
+        assert_eq!(json["per_category"][0]["sr_ci95"][1], stats::wilson(4, 5).unwrap()[1]);
         // No scored episodes: no intervals (`null`), and the table shows the value alone.
         let empty = summarize(&[], 3);
         assert_eq!((empty.sr_ci95, empty.spl_ci95, empty.soft_spl_ci95), (None, None, None));

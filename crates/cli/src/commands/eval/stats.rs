@@ -130,9 +130,11 @@ pub(super) fn bootstrap_means(columns: &[&[f64]], seed: u64) -> Vec<Option<Inter
 /// either way with probability ½, `min(1, 2·Σ_{k≤min(b,c)} C(b+c, k) / 2^(b+c))`. `1` when there
 /// are no discordant pairs.
 ///
-/// The terms are summed from the largest, `C(n, min(b,c))/2^n`, downwards as ratios to it, and
-/// that largest term is taken in log space, so that nothing overflows or underflows before the
-/// result does (any `b + c` that fits in memory; p-values below ~1e-308 are 0).
+/// Up to [`MCNEMAR_EXACT_MAX_PAIRS`] discordant pairs the sum is taken in exact integers (one
+/// rounding, at the end). Beyond, the terms are summed from the largest, `C(n, min(b,c))/2^n`,
+/// downwards as ratios to it, and that largest term is taken in log space, so that nothing
+/// overflows or underflows before the result does (relative error ~1e-10 at a million pairs;
+/// p-values below ~1e-308 are 0).
 pub(super) fn mcnemar_exact(b: u64, c: u64) -> f64 {
     if b == c {
         // The lower tail then holds at least half the mass.
@@ -140,6 +142,18 @@ pub(super) fn mcnemar_exact(b: u64, c: u64) -> f64 {
     }
     let n = b.saturating_add(c);
     let k = b.min(c);
+    if n <= MCNEMAR_EXACT_MAX_PAIRS {
+        // C(n, i) for i ≤ k < n/2, their sum below 2^n ≤ 2^120 and C(n,i)·(n−i) below 2^127.
+        let (mut term, mut sum) = (1u128, 1u128);
+        for i in 0..k {
+            term = term * u128::from(n - i) / u128::from(i + 1);
+            sum += term;
+        }
+        // 2·sum/2^n: a power-of-two division, exact after the one rounding of `sum`.
+        #[allow(clippy::cast_possible_truncation, reason = "n − 1 ≤ 119")]
+        let scale = f64::from(2u32).powi((n - 1) as i32);
+        return (sum as f64 / scale).min(1.0);
+    }
     let nf = n as f64;
     // ln C(n, k) − n·ln 2.
     let mut ln_top = -nf * std::f64::consts::LN_2;
@@ -159,6 +173,9 @@ pub(super) fn mcnemar_exact(b: u64, c: u64) -> f64 {
     }
     (std::f64::consts::LN_2 + ln_top + sum.ln()).exp().min(1.0)
 }
+
+/// The most discordant pairs [`mcnemar_exact`] sums in exact integers.
+pub(super) const MCNEMAR_EXACT_MAX_PAIRS: u64 = 120;
 
 #[cfg(test)]
 mod tests {
@@ -193,12 +210,14 @@ mod tests {
         assert_eq!(mcnemar_exact(1, 5), 0.21875);
         assert_eq!(mcnemar_exact(5, 1), 0.21875);
         assert_eq!(mcnemar_exact(0, 10), 0.001_953_125);
-        assert!(close(mcnemar_exact(2, 9), 0.065_429_687_5, 1e-12));
+        assert_eq!(mcnemar_exact(2, 9), 0.065_429_687_5);
         assert_eq!(mcnemar_exact(0, 0), 1.0);
         assert_eq!(mcnemar_exact(3, 3), 1.0);
         assert_eq!(mcnemar_exact(0, 1), 1.0);
         // Exact rational values from Python's `fractions`.
-        assert!(close(mcnemar_exact(40, 60), 0.056_887_933_640_980_79, 1e-11));
+        assert_eq!(mcnemar_exact(40, 60), 0.056_887_933_640_980_79);
+        // Just past the exact range: the log-space sum agrees with Python's exact value.
+        assert!(close(mcnemar_exact(50, 71), 0.068_593_638_120_614_38, 1e-12));
         assert!(close(mcnemar_exact(500, 560), 0.069_909_559_460_269_33, 1e-10));
         assert!(close(mcnemar_exact(4500, 5500), 1.551_064_056_824_604_2e-23, 1e-9));
         // A million discordant pairs: no overflow, no NaN.
@@ -272,6 +291,18 @@ mod tests {
         }
 
         #[test]
+        fn mcnemar_is_a_probability_symmetric_in_its_counts(b in 0u64..3000, c in 0u64..3000) {
+            let p = mcnemar_exact(b, c);
+            proptest::prop_assert!((0.0..=1.0).contains(&p), "{b} {c}: {p}");
+            proptest::prop_assert_eq!(p, mcnemar_exact(c, b));
+        }
+    }
+
+    proptest::proptest! {
+        // Each case is 10,000 resamples: a few dozen cases keep the debug build fast.
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
+
+        #[test]
         fn bootstrap_intervals_contain_the_mean_within_the_range(
             values in proptest::collection::vec(0.0f64..=1.0, 1..40),
         ) {
@@ -285,11 +316,5 @@ mod tests {
             proptest::prop_assert!(0.0 <= lo && hi <= 1.0);
         }
 
-        #[test]
-        fn mcnemar_is_a_probability_symmetric_in_its_counts(b in 0u64..3000, c in 0u64..3000) {
-            let p = mcnemar_exact(b, c);
-            proptest::prop_assert!((0.0..=1.0).contains(&p), "{b} {c}: {p}");
-            proptest::prop_assert_eq!(p, mcnemar_exact(c, b));
-        }
     }
 }
