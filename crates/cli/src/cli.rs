@@ -374,7 +374,7 @@ pub(crate) enum EvalAction {
     /// each run (resumably) into its own directory under --out, then their SR, SPL and SoftSPL
     /// with intervals and paired differences against the full agent, printed and written to
     /// `ablations.json`. Takes the options of `rememnav eval` but the module switches.
-    Ablations(EvalAblationsArgs),
+    Ablations(Box<EvalAblationsArgs>),
 }
 
 /// `rememnav eval compare`.

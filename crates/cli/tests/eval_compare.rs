@@ -39,7 +39,11 @@ fn refused(o: &Output) -> String {
 
 fn compare(a: &Path, b: &Path, json: bool) -> Output {
     let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
-    if json { rememnav(&["eval", "compare", a, b, "--json"]) } else { rememnav(&["eval", "compare", a, b]) }
+    if json {
+        rememnav(&["eval", "compare", a, b, "--json"])
+    } else {
+        rememnav(&["eval", "compare", a, b])
+    }
 }
 
 #[test]
@@ -76,8 +80,11 @@ fn identical_runs_differ_by_exactly_zero_and_a_module_switch_may_differ() {
     let row = &c["overall"];
     let [sa, sb] = [row["a"]["sr"].as_f64().unwrap(), row["b"]["sr"].as_f64().unwrap()];
     assert!((row["diff"]["sr"].as_f64().unwrap() - (sb - sa)).abs() < 1e-12, "{c}");
-    let (only_a, only_b) = (row["only_a_success"].as_u64().unwrap(), row["only_b_success"].as_u64().unwrap());
-    assert!((row["diff"]["sr"].as_f64().unwrap() * 4.0 - (only_b as f64 - only_a as f64)).abs() < 1e-12);
+    let (only_a, only_b) =
+        (row["only_a_success"].as_u64().unwrap(), row["only_b_success"].as_u64().unwrap());
+    assert!(
+        (row["diff"]["sr"].as_f64().unwrap() * 4.0 - (only_b as f64 - only_a as f64)).abs() < 1e-12
+    );
     let p = row["mcnemar_p"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&p));
     // The same comparison twice: the same bytes (seeded bootstrap).
@@ -121,10 +128,7 @@ fn ablations_write_four_runs_and_a_report_and_resume_without_rerunning() {
     let report = ok(&rememnav(&args));
     let names = ["full", "no-semantic-grounding", "no-memory-correction", "no-target-verification"];
     let variants = report["variants"].as_array().unwrap();
-    assert_eq!(
-        variants.iter().map(|v| v["variant"].as_str().unwrap()).collect::<Vec<_>>(),
-        names
-    );
+    assert_eq!(variants.iter().map(|v| v["variant"].as_str().unwrap()).collect::<Vec<_>>(), names);
     assert_eq!(variants[0]["label"], "Full ReMemNav");
     assert!(variants[0]["vs_full"].is_null());
     for v in &variants[1..] {
@@ -132,7 +136,8 @@ fn ablations_write_four_runs_and_a_report_and_resume_without_rerunning() {
         assert!(v["sr_ci95"].is_array() && v["vs_full"]["diff"]["spl_ci95"].is_array(), "{v}");
     }
     let file: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("ablations.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("ablations.json")).unwrap())
+            .unwrap();
     assert_eq!(file, report);
     let modules = |name: &str| {
         let text = std::fs::read_to_string(out.join(name).join("config.json")).unwrap();

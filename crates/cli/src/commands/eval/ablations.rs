@@ -9,7 +9,9 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
-use super::compare::{Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, p_value};
+use super::compare::{
+    Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, p_value,
+};
 use super::results::{Durability, Row, StopReason, with_ci};
 use super::settings::{EvalSettings, protocol_stamp};
 use super::{print_stdout, write_json};
@@ -114,10 +116,10 @@ fn check_options(args: &EvalRunArgs, quiet: bool) -> anyhow::Result<()> {
     // file sets.
     let full = EvalArgs { action: None, run: args.clone() };
     let settings = EvalSettings::resolve(&full, quiet)?;
-    let config = args
-        .config
-        .as_ref()
-        .map_or_else(|| "the config file".to_owned(), |p| format!("the config file {}", p.display()));
+    let config = args.config.as_ref().map_or_else(
+        || "the config file".to_owned(),
+        |p| format!("the config file {}", p.display()),
+    );
     let modules = &settings.agent.modules;
     if !modules.semantic_grounding {
         if settings.backends.tagger == TaggerChoice::None {
@@ -242,10 +244,8 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
         super::run_and_print(&variant, quiet, false)
             .with_context(|| format!("the variant {} ({})", v.name, v.label))?;
     }
-    let runs: Vec<RunDir> = VARIANTS
-        .iter()
-        .map(|v| RunDir::read(&dir.join(v.name)))
-        .collect::<anyhow::Result<_>>()?;
+    let runs: Vec<RunDir> =
+        VARIANTS.iter().map(|v| RunDir::read(&dir.join(v.name))).collect::<anyhow::Result<_>>()?;
     let report = report(&dir, &runs)?;
     write_json(&dir.join(ABLATIONS_FILE), &report, Durability::Flushed)?;
     if base.json {

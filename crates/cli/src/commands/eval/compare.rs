@@ -233,8 +233,16 @@ impl PairedRow {
         let only_b = pairs.iter().filter(|(a, b)| !a.success && b.success).count();
         Self {
             episodes: pairs.len(),
-            a: Rates { sr: stats::mean(&sr_a), spl: stats::mean(&spl_a), soft_spl: stats::mean(&soft_a) },
-            b: Rates { sr: stats::mean(&sr_b), spl: stats::mean(&spl_b), soft_spl: stats::mean(&soft_b) },
+            a: Rates {
+                sr: stats::mean(&sr_a),
+                spl: stats::mean(&spl_a),
+                soft_spl: stats::mean(&soft_a),
+            },
+            b: Rates {
+                sr: stats::mean(&sr_b),
+                spl: stats::mean(&spl_b),
+                soft_spl: stats::mean(&soft_b),
+            },
             diff: Differences {
                 sr: stats::mean(&sr_d),
                 sr_ci95: ci[0],
@@ -306,11 +314,8 @@ fn scored(l: &EpisodeLine) -> bool {
 }
 
 fn side(run: &RunDir) -> Side {
-    let errored = run
-        .lines
-        .values()
-        .filter(|l| l.stop_reason != StopReason::Budget && !scored(l))
-        .count();
+    let errored =
+        run.lines.values().filter(|l| l.stop_reason != StopReason::Budget && !scored(l)).count();
     Side {
         dir: run.dir.display().to_string(),
         protocol: protocol_stamp(&run.config),
@@ -331,7 +336,9 @@ pub(super) fn compare(a: &RunDir, b: &RunDir) -> Comparison {
         }
     }
     // Episode order (A's), so that the bootstrap sees the same sequence whatever the ids.
-    pairs.sort_by(|(x, _), (y, _)| x.index.cmp(&y.index).then_with(|| x.episode_id.cmp(&y.episode_id)));
+    pairs.sort_by(|(x, _), (y, _)| {
+        x.index.cmp(&y.index).then_with(|| x.episode_id.cmp(&y.episode_id))
+    });
     let mut by_category: BTreeMap<&str, Vec<(&EpisodeLine, &EpisodeLine)>> = BTreeMap::new();
     for &(la, lb) in &pairs {
         by_category.entry(la.object_category.as_str()).or_default().push((la, lb));

@@ -1,8 +1,8 @@
 //! Progress on stderr (episodes done, SR so far, ETA) and the Ctrl-C flag.
 
 use std::io::{IsTerminal, Write};
-use std::sync::{Arc, Mutex, Once, PoisonError};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, Once, PoisonError};
 use std::time::{Duration, Instant};
 
 /// Plain (non-TTY) progress lines at most this often.
@@ -92,7 +92,9 @@ pub(super) fn interrupt_flag() -> Arc<AtomicBool> {
             let current = CURRENT_FLAG.lock().unwrap_or_else(PoisonError::into_inner).clone();
             let Some(flag) = current else { return };
             if flag.swap(true, Ordering::SeqCst) {
-                eprintln!("\ninterrupted twice: exiting without waiting for the episodes in flight");
+                eprintln!(
+                    "\ninterrupted twice: exiting without waiting for the episodes in flight"
+                );
                 std::process::exit(130);
             }
             eprintln!("\ninterrupted: finishing the episodes in flight (Ctrl-C again to quit now)");

@@ -537,7 +537,10 @@ pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
     }
     let per_category = by_category
         .into_iter()
-        .map(|(category, group)| CategoryRow { category: category.to_owned(), row: Row::of(&group) })
+        .map(|(category, group)| CategoryRow {
+            category: category.to_owned(),
+            row: Row::of(&group),
+        })
         .collect();
     let mut failure_modes: BTreeMap<String, usize> =
         StopReason::ALL.iter().map(|r| (r.as_str().to_owned(), 0)).collect();
@@ -831,9 +834,8 @@ mod tests {
 
     #[test]
     fn the_summary_and_each_category_carry_intervals_and_the_table_shows_them() {
-        let mut lines: Vec<EpisodeLine> = (0..10)
-            .map(|i| serde_json::from_str(&line(&format!("e{i}"))).unwrap())
-            .collect();
+        let mut lines: Vec<EpisodeLine> =
+            (0..10).map(|i| serde_json::from_str(&line(&format!("e{i}"))).unwrap()).collect();
         for (i, l) in lines.iter_mut().enumerate() {
             l.index = i;
             l.success = i < 8;
@@ -841,7 +843,10 @@ mod tests {
         }
         let s = summarize(&lines, 10);
         let [lo, hi] = s.sr_ci95.unwrap();
-        assert!((lo - 0.490_162_471_536_641_8).abs() < 1e-12 && (hi - 0.943_317_848_545_624_7).abs() < 1e-12);
+        assert!(
+            (lo - 0.490_162_471_536_641_8).abs() < 1e-12
+                && (hi - 0.943_317_848_545_624_7).abs() < 1e-12
+        );
         assert!(s.spl_ci95.is_some() && s.soft_spl_ci95.is_some());
         assert_eq!(s.per_category.len(), 2);
         // bed: episodes 0, 2, 4, 6 of 0, 2, 4, 6, 8 succeed; chair: 1, 3, 5, 7 of 1, 3, 5, 7, 9.
