@@ -4,13 +4,13 @@
 //! intervals and its paired differences against the full agent are printed and written to
 //! `DIR/ablations.json`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
 use super::compare::{
-    Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, p_value,
+    Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, lock_runs, p_value,
 };
 use super::results::{Durability, Row, StopReason, with_ci};
 use super::settings::{EvalSettings, protocol_stamp};
@@ -244,6 +244,11 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
         super::run_and_print(&variant, quiet, false)
             .with_context(|| format!("the variant {} ({})", v.name, v.label))?;
     }
+    // Read under the runs' locks, as `eval compare` reads, so that a variant another process
+    // has started since is refused rather than read half-written.
+    let dirs: Vec<PathBuf> = VARIANTS.iter().map(|v| dir.join(v.name)).collect();
+    let _locks =
+        lock_runs(&dirs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), "eval ablations")?;
     let runs: Vec<RunDir> =
         VARIANTS.iter().map(|v| RunDir::read(&dir.join(v.name))).collect::<anyhow::Result<_>>()?;
     let report = report(&dir, &runs)?;

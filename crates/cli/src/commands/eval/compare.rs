@@ -429,8 +429,8 @@ fn table(c: &Comparison) -> String {
 }
 
 /// Locks each run directory once (one given twice is locked once), so that a run still being
-/// evaluated, whose lines are not final, is refused.
-pub(super) fn lock_runs(dirs: &[&Path]) -> anyhow::Result<Vec<RunLock>> {
+/// evaluated, whose lines are not final, is refused; `what` names the command in messages.
+pub(super) fn lock_runs(dirs: &[&Path], what: &str) -> anyhow::Result<Vec<RunLock>> {
     let mut locked = BTreeSet::new();
     let mut locks = Vec::new();
     for dir in dirs {
@@ -440,7 +440,7 @@ pub(super) fn lock_runs(dirs: &[&Path]) -> anyhow::Result<Vec<RunLock>> {
         let canonical =
             std::fs::canonicalize(dir).with_context(|| format!("reading {}", dir.display()))?;
         if locked.insert(canonical) {
-            locks.push(RunLock::acquire(dir, "eval compare")?);
+            locks.push(RunLock::acquire(dir, what)?);
         }
     }
     Ok(locks)
@@ -448,7 +448,7 @@ pub(super) fn lock_runs(dirs: &[&Path]) -> anyhow::Result<Vec<RunLock>> {
 
 /// `rememnav eval compare`.
 pub(super) fn run(args: &EvalCompareArgs) -> anyhow::Result<()> {
-    let _locks = lock_runs(&[&args.a, &args.b])?;
+    let _locks = lock_runs(&[&args.a, &args.b], "eval compare")?;
     let a = RunDir::read(&args.a)?;
     let b = RunDir::read(&args.b)?;
     check_comparable(&a, &b)?;

@@ -39,18 +39,31 @@ impl SplitMix64 {
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         z ^ (z >> 31)
     }
+}
 
-    /// A uniform integer in `0..n` (`0` when `n == 0`), without modulo bias (Lemire's
-    /// multiply-shift with rejection).
-    pub(super) fn below(&mut self, n: u64) -> u64 {
-        if n == 0 {
+/// Uniform draws from `0..n` without modulo bias (Lemire's multiply-shift with rejection), the
+/// rejection threshold computed once.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Below {
+    n: u64,
+    threshold: u64,
+}
+
+impl Below {
+    /// Draws from `0..n` (always `0` when `n == 0`).
+    pub(super) fn new(n: u64) -> Self {
+        Self { n, threshold: if n == 0 { 0 } else { n.wrapping_neg() % n } }
+    }
+
+    /// One draw.
+    pub(super) fn sample(self, rng: &mut SplitMix64) -> u64 {
+        if self.n == 0 {
             return 0;
         }
-        let threshold = n.wrapping_neg() % n;
         loop {
-            let m = u128::from(self.next_u64()) * u128::from(n);
+            let m = u128::from(rng.next_u64()) * u128::from(self.n);
             #[allow(clippy::cast_possible_truncation, reason = "the low 64 bits, on purpose")]
-            if (m as u64) >= threshold {
+            if (m as u64) >= self.threshold {
                 #[allow(clippy::cast_possible_truncation, reason = "the high 64 bits fit")]
                 return (m >> 64) as u64;
             }
@@ -96,16 +109,23 @@ pub(super) fn bootstrap_means(columns: &[&[f64]], seed: u64) -> Vec<Option<Inter
         return vec![None; columns.len()];
     }
     let mut rng = SplitMix64::new(seed);
+    let width = columns.len();
+    // Row-major: one episode's values side by side, so that a draw reads one cache line.
+    let mut rows = Vec::with_capacity(n * width);
+    for j in 0..n {
+        rows.extend(columns.iter().map(|c| c[j]));
+    }
     let mut means: Vec<Vec<f64>> =
         columns.iter().map(|_| Vec::with_capacity(BOOTSTRAP_RESAMPLES)).collect();
-    let mut sums = vec![0.0; columns.len()];
+    let mut sums = vec![0.0; width];
+    let draw = Below::new(n as u64);
     for _ in 0..BOOTSTRAP_RESAMPLES {
         sums.fill(0.0);
         for _ in 0..n {
-            #[allow(clippy::cast_possible_truncation, reason = "below(n) is less than n")]
-            let j = rng.below(n as u64) as usize;
-            for (sum, column) in sums.iter_mut().zip(columns) {
-                *sum += column[j];
+            #[allow(clippy::cast_possible_truncation, reason = "a draw is less than n")]
+            let j = draw.sample(&mut rng) as usize;
+            for (sum, x) in sums.iter_mut().zip(&rows[j * width..(j + 1) * width]) {
+                *sum += x;
             }
         }
         for (m, sum) in means.iter_mut().zip(&sums) {
@@ -258,6 +278,20 @@ mod tests {
         assert_eq!(both[0], a[0]);
         let [lo2, hi2] = both[1].unwrap();
         assert!((lo2 - lo * 0.5).abs() < 1e-12 && (hi2 - hi * 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn draws_below_n_stay_below_it_and_cover_it() {
+        let mut r = SplitMix64::new(7);
+        let below = Below::new(5);
+        let mut seen = [false; 5];
+        for _ in 0..1000 {
+            let x = below.sample(&mut r);
+            seen[usize::try_from(x).unwrap()] = true;
+        }
+        assert!(seen.iter().all(|&s| s));
+        assert_eq!(Below::new(0).sample(&mut r), 0);
+        assert_eq!(Below::new(1).sample(&mut r), 0);
     }
 
     #[test]
