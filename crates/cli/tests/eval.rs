@@ -545,3 +545,33 @@ fn a_second_eval_on_a_run_directory_is_refused_naming_the_first_and_a_dead_ones_
         "the finished run emptied the lock file"
     );
 }
+
+#[test]
+fn the_agent_table_of_the_config_file_reaches_every_switch_and_the_flags_switch_modules_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("eval.toml");
+    std::fs::write(
+        &file,
+        "[agent]\ncorrection_context = true\n[agent.sampling]\nclip_to_obstacles = true\n\
+         [agent.goal_buffer]\nclear_when_abandoned = false\nrestart_distance_m = 0.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    ok(&eval(&out, &["--limit", "1", "--no-memory", "--config", file.to_str().unwrap()]));
+    let agent = &read_json(&out.join("config.json"))["agent"];
+    assert_eq!(agent["correction_context"], true);
+    assert_eq!(agent["sampling"]["clip_to_obstacles"], true);
+    assert_eq!(agent["goal_buffer"]["clear_when_abandoned"], false);
+    assert_eq!(agent["modules"]["memory_correction"], false);
+    assert_eq!(agent["modules"]["target_verification"], true);
+    // The paper's defaults without the table; an unknown agent key is refused naming it.
+    let plain = dir.path().join("plain");
+    ok(&eval(&plain, &["--limit", "1"]));
+    let agent = &read_json(&plain.join("config.json"))["agent"];
+    assert_eq!(agent["correction_context"], false);
+    assert_eq!(agent["sampling"]["clip_to_obstacles"], false);
+    std::fs::write(&file, "[agent.sampling]\nclip_to_obstacle = true\n").unwrap();
+    let o = eval(&dir.path().join("bad"), &["--limit", "1", "--config", file.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("clip_to_obstacle"));
+}

@@ -28,9 +28,11 @@ pub(super) const AUTO_OUTPUT_MAX_EPISODES: usize = 100;
 /// to keep a server busy while the CPU renders.
 pub(super) const HTTP_DEFAULT_CONCURRENCY: usize = 32;
 
-/// The `--config` file: the flags' names as keys (`max-steps = 20`, `no-memory = true`), and the
+/// The `--config` file: the flags' names as keys (`max-steps = 20`, `no-memory = true`), the
 /// tables `[openai]` and `[ram]` with every field of the backends' configurations
-/// (`OpenAiConfig`, `RamConfig`; the flags override them).
+/// (`OpenAiConfig`, `RamConfig`; the flags override them), and `[agent]` with every field of
+/// `AgentConfig` (`[agent.sampling] clip_to_obstacles = true`, `[agent.goal_buffer] …`; the
+/// module flags switch modules off on top of it).
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub(crate) struct FileConfig {
@@ -49,6 +51,7 @@ pub(crate) struct FileConfig {
     ram_url: Option<String>,
     openai: Option<OpenAiConfig>,
     ram: Option<RamConfig>,
+    agent: Option<AgentConfig>,
     oracle_noise: Option<NoiseChoice>,
     no_grounding: Option<bool>,
     no_memory: Option<bool>,
@@ -480,6 +483,7 @@ impl FileConfig {
             ("no-grounding", self.no_grounding.is_some()),
             ("no-memory", self.no_memory.is_some()),
             ("no-verification", self.no_verification.is_some()),
+            ("agent", self.agent.is_some()),
             ("memory-capacity", self.memory_capacity.is_some()),
             ("tau-theta-deg", self.tau_theta_deg.is_some()),
             ("max-steps", self.max_steps.is_some()),
@@ -583,11 +587,14 @@ impl EvalSettings {
 
         let seed = pick(args.seed, file.seed).unwrap_or(0);
 
-        let mut agent = AgentConfig::default();
-        agent.modules.semantic_grounding =
+        // The `[agent]` table (every `AgentConfig` field, the paper's defaults for the others);
+        // the flags switch modules off on top of it.
+        let mut agent = file.agent.unwrap_or_default();
+        agent.modules.semantic_grounding &=
             !switch(args.no_grounding, file.no_grounding) && tagger != TaggerChoice::None;
-        agent.modules.memory_correction = !switch(args.no_memory, file.no_memory);
-        agent.modules.target_verification = !switch(args.no_verification, file.no_verification);
+        agent.modules.memory_correction &= !switch(args.no_memory, file.no_memory);
+        agent.modules.target_verification &=
+            !switch(args.no_verification, file.no_verification);
         if let Some(k) = pick(args.memory_capacity, file.memory_capacity) {
             if k == 0 || k > 10_000 {
                 bail!("--memory-capacity expects 1 to 10000 nodes, got {k}");
