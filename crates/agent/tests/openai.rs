@@ -701,6 +701,17 @@ fn prompt_snapshots() {
         "select_approach",
         &show(&prompts::select_action("chair", ViewLabel::Deg30, 3, ActionMode::Approach)),
     );
+    // Verification is one module: only the verify prompt asks to rule out look-alikes; the
+    // approach prompt keeps only WMNav's approach rule (answer 0 when no arrow ends near it).
+    let approach = prompts::select_action("chair", ViewLabel::Deg30, 3, ActionMode::Approach);
+    assert!(!approach.user.contains("Look-alikes") && !approach.user.contains("not sure"));
+    assert!(approach.user.contains("If no arrow ends near the chair, answer 0."));
+    assert!(prompts::verify("chair", ViewLabel::Deg30).user.contains("Look-alikes do not count"));
+    // The panorama's labels are white on black (geometry::draw::tile_panorama), as it says.
+    let navigate = prompts::navigate("bed", None);
+    assert!(
+        navigate.user.contains("written in white on a black box") && !navigate.user.contains("red")
+    );
     snapshot("reask", &prompts::reask("\"direction\" 45 is not one of 30, 90, 150, 210, 270, 330"));
     assert_eq!(prompts::target_name("tv_monitor"), "tv screen");
     assert_eq!(prompts::target_name("chest_of_drawers"), "chest of drawers");

@@ -593,8 +593,7 @@ impl EvalSettings {
         agent.modules.semantic_grounding &=
             !switch(args.no_grounding, file.no_grounding) && tagger != TaggerChoice::None;
         agent.modules.memory_correction &= !switch(args.no_memory, file.no_memory);
-        agent.modules.target_verification &=
-            !switch(args.no_verification, file.no_verification);
+        agent.modules.target_verification &= !switch(args.no_verification, file.no_verification);
         if let Some(k) = pick(args.memory_capacity, file.memory_capacity) {
             if k == 0 || k > 10_000 {
                 bail!("--memory-capacity expects 1 to 10000 nodes, got {k}");
