@@ -31,12 +31,14 @@ pub(crate) enum Purpose {
     Direction = 3,
     /// The correction keeps the initial direction.
     Keep = 4,
-    /// Verification.
-    Verify = 5,
     /// Arrow-selection bearing noise (two uniforms per index for Box–Muller).
     Select = 6,
     /// The tagger drops a category.
     TagMiss = 7,
+    /// The tagger reports a target category for its look-alike.
+    TagConfusion = 8,
+    /// Whether a coupled draw reuses the shared perception uniform.
+    Reuse = 9,
 }
 
 /// The draws of one query.
@@ -58,6 +60,36 @@ impl Draws {
         let key =
             mix(mix(mix(mix(seed) ^ context.episode_seed) ^ u64::from(context.step)) ^ kind_code);
         Self { key }
+    }
+
+    /// The perception draws of one observation at one step, shared by every query that looks
+    /// at it (navigate, correct, verify, `select_action`): a latent "how hard is this to see"
+    /// uniform per (view, category) that makes their errors correlated.
+    pub(crate) fn perception(seed: u64, context: QueryContext) -> Self {
+        const PERCEPTION: u64 = 6;
+        let key =
+            mix(mix(mix(mix(seed) ^ context.episode_seed) ^ u64::from(context.step)) ^ PERCEPTION);
+        Self { key }
+    }
+
+    /// A uniform for `(purpose, index)` that is `shared`'s with probability `rho` and `self`'s
+    /// otherwise (the choice is itself a draw of `shared`, independent of both uniforms).
+    ///
+    /// With `U_s` the shared and `U` this uniform, for rates `a` and `b`:
+    /// `P(U < b | U_s < a) = ρ·min(a, b)/a + (1 − ρ)·b` and
+    /// `P(U < b | U_s ≥ a) = ρ·max(0, b − a)/(1 − a) + (1 − ρ)·b`; `U` stays uniform.
+    pub(crate) fn coupled_uniform(
+        &self,
+        shared: &Draws,
+        rho: Real,
+        purpose: Purpose,
+        index: u64,
+    ) -> Real {
+        if shared.bernoulli(rho, Purpose::Reuse, mix(purpose as u64) ^ index) {
+            shared.uniform(purpose, index)
+        } else {
+            self.uniform(purpose, index)
+        }
     }
 
     /// Uniform in `[0, 1)` for `(purpose, index)`.
@@ -130,6 +162,7 @@ mod tests {
             Draws::new(1, ctx(3, 3), QueryKind::Navigate),
             Draws::new(1, ctx(2, 4), QueryKind::Navigate),
             Draws::new(1, ctx(2, 3), QueryKind::Correct),
+            Draws::perception(1, ctx(2, 3)),
         ];
         let x = a.uniform(Purpose::Direction, 5);
         for o in others {
@@ -151,6 +184,40 @@ mod tests {
         let mean = z.iter().sum::<Real>() / n as Real;
         let var = z.iter().map(|x| (x - mean).powi(2)).sum::<Real>() / n as Real;
         assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+    }
+
+    #[test]
+    fn coupled_uniforms_have_the_documented_conditional_rates() {
+        // a = 0.4, b = 0.2, ρ = 0.6: P(U < b | U_s < a) = 0.6·0.5 + 0.4·0.2 = 0.38 and
+        // P(U < b | U_s ≥ a) = 0 + 0.4·0.2 = 0.08; the marginal stays b = 0.2.
+        let (a, b, rho) = (0.4, 0.2, 0.6);
+        let (mut both, mut first, mut second_only, mut second) = (0usize, 0usize, 0usize, 0usize);
+        let n = 20_000u32;
+        for step in 0..n {
+            let shared = Draws::perception(3, ctx(1, step));
+            let own = Draws::new(3, ctx(1, step), QueryKind::Verify);
+            let u_s = shared.uniform(Purpose::Lookalike, 7);
+            let u = own.coupled_uniform(&shared, rho, Purpose::Lookalike, 7);
+            first += usize::from(u_s < a);
+            second += usize::from(u < b);
+            both += usize::from(u_s < a && u < b);
+            second_only += usize::from(u_s >= a && u < b);
+        }
+        let given = both as Real / first as Real;
+        let given_not = second_only as Real / (n as usize - first) as Real;
+        let marginal = second as Real / Real::from(n);
+        assert!((given - 0.38).abs() < 0.025, "{given}");
+        assert!((given_not - 0.08).abs() < 0.015, "{given_not}");
+        assert!((marginal - 0.2).abs() < 0.015, "{marginal}");
+        // ρ = 1 reuses the shared uniform, ρ = 0 never does.
+        let shared = Draws::perception(3, ctx(1, 0));
+        let own = Draws::new(3, ctx(1, 0), QueryKind::Verify);
+        let u_s = shared.uniform(Purpose::TargetMiss, 2);
+        assert_eq!(own.coupled_uniform(&shared, 1.0, Purpose::TargetMiss, 2), u_s);
+        assert_eq!(
+            own.coupled_uniform(&shared, 0.0, Purpose::TargetMiss, 2),
+            own.uniform(Purpose::TargetMiss, 2)
+        );
     }
 
     #[test]

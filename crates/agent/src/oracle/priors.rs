@@ -142,6 +142,30 @@ pub(crate) fn lookalikes(target: &str) -> &'static [(&'static str, Real)] {
     table(LOOKALIKES, target)
 }
 
+/// The targets `category` may be taken for, with its similarity weight to each (sofa → bed 1,
+/// chair 0.6), in table order.
+pub(crate) fn mistaken_for(category: &str) -> impl Iterator<Item = (&'static str, Real)> + '_ {
+    LOOKALIKES.iter().filter_map(move |(target, alikes)| {
+        alikes.iter().find(|(c, _)| *c == category).map(|(_, w)| (*target, *w))
+    })
+}
+
+/// Whether `text` names `category` as whole words, by its words or its RAM tag
+/// ("Angle 90: bed, nightstand" names bed, "(bedroom)" does not; "couch" names sofa).
+pub(crate) fn mentions(text: &str, category: &str) -> bool {
+    let tokens = |t: &str| -> Vec<String> {
+        t.split(|c: char| !c.is_alphanumeric())
+            .filter(|w| !w.is_empty())
+            .map(str::to_lowercase)
+            .collect()
+    };
+    let haystack = tokens(text);
+    [words(category), ram_tag(category)].iter().any(|name| {
+        let needle = tokens(name);
+        !needle.is_empty() && haystack.windows(needle.len()).any(|w| w == needle.as_slice())
+    })
+}
+
 /// Similarity of `category` to `target` (0 when it is no look-alike).
 #[cfg(test)]
 pub(crate) fn lookalike_weight(target: &str, category: &str) -> Real {
@@ -234,6 +258,17 @@ mod tests {
         assert!(cooccurrence_weight("bed", "nightstand") > cooccurrence_weight("bed", "rug"));
         assert_eq!(cooccurrence_weight("unknown", "door"), DOOR_WEIGHT);
         assert_eq!(cooccurrence_weight("bed", "stove"), 0.0);
+    }
+
+    #[test]
+    fn mentions_match_whole_words_and_ram_names() {
+        assert!(mentions("Angle 90: bed, nightstand (bedroom); open floor to 2.0 m.", "bed"));
+        assert!(!mentions("Angle 90: nightstand (bedroom); open floor to 2.0 m.", "bed"));
+        assert!(mentions("Angle 30: tv monitor, sofa (living room)", "tv_monitor"));
+        assert!(mentions("a couch by the window", "sofa"));
+        assert!(!mentions("Angle 30: monitor", "tv_monitor"));
+        assert_eq!(mistaken_for("sofa").collect::<Vec<_>>(), [("chair", 0.6), ("bed", 1.0)]);
+        assert_eq!(mistaken_for("nightstand").count(), 0);
     }
 
     #[test]

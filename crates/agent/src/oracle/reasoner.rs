@@ -1,13 +1,13 @@
 //! [`OracleReasoner`]: the four VLM queries answered from the privileged semantic channel.
 
 use rememnav_geometry::{
-    Camera, Observation, Pixel, Point3, Real, Vec3, ViewLabel, endpoint_in_world, wrap_angle,
+    AgentPose, Camera, Observation, Pixel, Point3, Real, Vec3, ViewLabel, endpoint_in_world, wrap_angle,
 };
 
 use super::config::OracleConfig;
-use super::noise::{Draws, Purpose};
+use super::noise::{Draws, Purpose, mix, name_salt};
 use super::priors::{
-    category_for_name, cooccurrence_weight, infer_room, lookalikes, room_affinity, words,
+    category_for_name, cooccurrence_weight, infer_room, lookalikes, mentions, room_affinity, words,
 };
 use super::scene::{ViewScene, describe_panorama, panorama, semantic_image, view_semantics};
 use crate::backend::{
@@ -28,7 +28,13 @@ const LENGTH_WEIGHT: Real = 0.5;
 const UNEXPLORED_BONUS: Real = 0.25;
 
 /// Answers the paper's four queries from [`rememnav_geometry::PrivilegedObservation`] with the
-/// seeded noise model of [`OracleConfig::noise`](super::OracleNoise).
+/// seeded noise model of [`OracleConfig::noise`](super::OracleNoise). `docs/oracle.md` says
+/// exactly what each query reads.
+///
+/// Perception is shared: at one step, "the target in view *i* is overlooked" and "look-alike
+/// *j* in view *i* passes for the target" are decided by latent uniforms that navigate,
+/// correct and the arrow choice read alike and that verify reuses with the configured
+/// correlations; decisions (direction sampling, keeping, bearing noise) draw their own.
 ///
 /// * **navigate**: the view where the target covers the most pixels, unless overlooked
 ///   (`target_miss_rate` per view); else, with `lookalike_rate` × similarity, a view that shows
@@ -37,18 +43,25 @@ const UNEXPLORED_BONUS: Real = 0.25;
 ///   (related categories and doors, capped at 2) + 0.5 × the target's affinity to the room the
 ///   view suggests + its free space (floor fraction and farthest floor point, in `[0, 1]`).
 ///   With tags (semantic grounding on), a view whose tags include the target's tag has its miss
-///   rate multiplied by `grounded_miss_factor`, and a view whose tags include a look-alike's tag
-///   but not the target's has its look-alike rate multiplied by `grounded_lookalike_factor`.
-/// * **correct**: keeps the initial direction with `correction_keep_rate`, or when the target
-///   is seen there (not overlooked); otherwise chooses as navigate among the other views
-///   (and not its neighbours with [`OracleConfig::correction_avoids_neighbours`]).
-/// * **verify**: a visible target is accepted unless `verify_miss_rate`; a view with only a
-///   look-alike is accepted with `verify_lookalike_rate` × similarity; anything else is
-///   rejected.
-/// * **`select_action`**: approaching, the arrow whose bearing is closest to the bearing of the
-///   target's pixels (or, when the view shows none, of the most similar look-alike) plus
-///   Gaussian noise; exploring, the arrow that best combines alignment with the view's centre,
-///   length and unexplored space, each bearing perturbed by Gaussian noise.
+///   rate multiplied by `grounded_miss_factor` and its look-alike rate by
+///   `misled_lookalike_factor` (the tag may be wrong); a view whose tags include a
+///   look-alike's tag but not the target's has its look-alike rate multiplied by
+///   `grounded_lookalike_factor`.
+/// * **correct**: keeps the initial direction with `correction_keep_rate`
+///   (`correction_recall_keep_rate` when `d_i*` mentions the target), or when the target is
+///   seen there (not overlooked); otherwise chooses as navigate among the views that do not
+///   point at the retrieved node `p_i*` (heading within
+///   [`OracleConfig::explored_half_angle_rad`] of its bearing) and are not the initial
+///   direction (nor its neighbours with [`OracleConfig::correction_avoids_neighbours`]).
+/// * **verify**: a visible target is accepted unless `verify_miss_rate`; a view with only
+///   look-alikes is accepted when one of them passes with `verify_lookalike_rate` ×
+///   similarity; anything else is rejected.
+/// * **`select_action`**: approaching, the arrow ending within reach of what the oracle takes
+///   for the target (its pixels when visible, else the most visible look-alike) whose bearing
+///   is closest to that object's plus Gaussian noise, 0 when none ends within reach; exploring,
+///   the arrow that best combines alignment with the view's centre line (with the target's
+///   bearing instead when the target is visible and not overlooked), length and unexplored
+///   space, each bearing perturbed by Gaussian noise.
 ///
 /// Every draw is a pure function of the seed, the [`crate::QueryContext`], the query and a
 /// salt. Without a privileged channel every query fails with [`BackendError::Unsupported`].
@@ -83,11 +96,35 @@ impl OracleReasoner {
         Draws::new(self.config.seed, context, kind)
     }
 
+    /// The perception draws shared by every query at `context`.
+    fn perception(&self, context: crate::QueryContext) -> Draws {
+        Draws::perception(self.config.seed, context)
+    }
+
     /// The target miss rate of a view given its tags.
     fn miss_rate(&self, target: &str, tags: Option<&[String]>) -> Real {
         let n = &self.config.noise;
         let grounded = tags.is_some_and(|t| t.iter().any(|c| c == target));
         n.target_miss_rate * if grounded { n.grounded_miss_factor } else { 1.0 }
+    }
+
+    /// The rate at which `alike` (similarity `weight`) passes for `target` in navigate, given
+    /// the view's tags: a tag naming the target (right or wrong) makes a look-alike more
+    /// convincing, a tag naming only the look-alike less.
+    fn lookalike_rate(
+        &self,
+        target: &str,
+        alike: &str,
+        weight: Real,
+        tags: Option<&[String]>,
+    ) -> Real {
+        let n = &self.config.noise;
+        let factor = match tags {
+            Some(t) if t.iter().any(|c| c == target) => n.misled_lookalike_factor,
+            Some(t) if t.iter().any(|c| c == alike) => n.grounded_lookalike_factor,
+            _ => 1.0,
+        };
+        (n.lookalike_rate * weight * factor).min(1.0)
     }
 
     /// Direction score of a view for `target`: (total, prior, room, free space).
@@ -105,12 +142,14 @@ impl OracleReasoner {
         (prior + ROOM_WEIGHT * affinity + free, prior, room, free)
     }
 
-    /// The navigate decision restricted to the `allowed` views (at least one must be).
+    /// The navigate decision restricted to the `allowed` views (at least one must be):
+    /// perception from `perception`, the direction sample from `draws`.
     fn choose(
         &self,
         scenes: &[ViewScene],
         target: &str,
         tags: Option<&[ViewTags]>,
+        perception: &Draws,
         draws: &Draws,
         allowed: [bool; 6],
     ) -> Choice {
@@ -127,7 +166,7 @@ impl OracleReasoner {
                 continue;
             }
             let miss = self.miss_rate(target, tag_categories[i].as_deref());
-            if draws.bernoulli(miss, Purpose::TargetMiss, i as u64) {
+            if overlooked(perception, i, miss) {
                 continue;
             }
             if best_target.is_none_or(|(_, b)| fraction > b) {
@@ -152,17 +191,13 @@ impl OracleReasoner {
         let mut best_alike: Option<(usize, &str, Real)> = None;
         for (i, scene) in allowed_scenes() {
             let view_tags = tag_categories[i].as_deref();
-            for (j, (alike, weight)) in lookalikes(target).iter().enumerate() {
+            for &(alike, weight) in lookalikes(target) {
                 let fraction = scene.fraction(alike);
                 if fraction < n.min_target_fraction {
                     continue;
                 }
-                let only_alike = view_tags.is_some_and(|t| {
-                    t.iter().any(|c| c == alike) && !t.iter().any(|c| c == target)
-                });
-                let factor = if only_alike { n.grounded_lookalike_factor } else { 1.0 };
-                let index = (i as u64) << 8 | j as u64;
-                if draws.bernoulli(n.lookalike_rate * weight * factor, Purpose::Lookalike, index)
+                let rate = self.lookalike_rate(target, alike, weight, view_tags);
+                if perception.uniform(Purpose::Lookalike, lookalike_index(i, alike)) < rate
                     && best_alike.is_none_or(|(_, _, b)| fraction * weight > b)
                 {
                     best_alike = Some((i, alike, fraction * weight));
@@ -213,7 +248,8 @@ impl OracleReasoner {
         let scenes =
             panorama(request.observation, self.config.floor_tolerance_m, QueryKind::Navigate)?;
         let draws = self.draws(request.context, QueryKind::Navigate);
-        let choice = self.choose(&scenes, &target, request.tags, &draws, [true; 6]);
+        let perception = self.perception(request.context);
+        let choice = self.choose(&scenes, &target, request.tags, &perception, &draws, [true; 6]);
         Ok(NavigateAnswer {
             direction: choice.view,
             target_visible: choice.target_visible,
@@ -226,26 +262,39 @@ impl OracleReasoner {
 
     fn correct_now(&self, request: &CorrectRequest<'_>) -> BackendResult<CorrectAnswer> {
         let navigate = &request.navigate;
+        let n = &self.config.noise;
         let target = category_for_name(navigate.target);
         let initial = request.initial_direction;
         let scenes =
             panorama(navigate.observation, self.config.floor_tolerance_m, QueryKind::Correct)?;
         let draws = self.draws(navigate.context, QueryKind::Correct);
+        let perception = self.perception(navigate.context);
         let keep = |rationale: String| {
             Ok(CorrectAnswer { direction: initial, rationale, raw: None, usage: None })
         };
-        if draws.bernoulli(self.config.noise.correction_keep_rate, Purpose::Keep, 0) {
-            return keep(format!(
-                "keeping angle {} although the agent has been there before",
-                initial.degrees(),
-            ));
+        // d_i*: a node whose description names the target is where the agent saw it before.
+        let recalled = mentions(request.historical_description, &target);
+        let keep_rate = if recalled { n.correction_recall_keep_rate } else { n.correction_keep_rate };
+        if draws.bernoulli(keep_rate, Purpose::Keep, 0) {
+            return keep(if recalled {
+                format!(
+                    "keeping angle {}: the {} was seen near the place visited there before",
+                    initial.degrees(),
+                    words(&target)
+                )
+            } else {
+                format!(
+                    "keeping angle {} although the agent has been there before",
+                    initial.degrees(),
+                )
+            });
         }
         let i = initial.index();
         let fraction = scenes[i].fraction(&target);
-        if fraction >= self.config.noise.min_target_fraction {
+        if fraction >= n.min_target_fraction {
             let tags = tagged_categories(navigate.tags, initial);
             let miss = self.miss_rate(&target, tags.as_deref());
-            if !draws.bernoulli(miss, Purpose::TargetMiss, i as u64) {
+            if !overlooked(&perception, i, miss) {
                 return keep(format!(
                     "keeping angle {}: the {} is visible there",
                     initial.degrees(),
@@ -253,18 +302,35 @@ impl OracleReasoner {
                 ));
             }
         }
-        let mut allowed = [true; 6];
+        // p_i*: the views heading at the retrieved node lead into explored space.
+        let observation = navigate.observation;
+        let explored = explored_views(
+            &observation.pose,
+            request.historical_position,
+            self.config.explored_half_angle_rad,
+        );
+        let mut allowed = explored.map(|e| !e);
         allowed[i] = false;
         if self.config.correction_avoids_neighbours {
             allowed[(i + 1) % 6] = false;
             allowed[(i + 5) % 6] = false;
         }
-        let choice = self.choose(&scenes, &target, navigate.tags, &draws, allowed);
+        if !allowed.iter().any(|a| *a) {
+            allowed = [true; 6];
+            allowed[i] = false;
+        }
+        let choice = self.choose(&scenes, &target, navigate.tags, &perception, &draws, allowed);
+        let avoided: Vec<String> = ViewLabel::ALL
+            .iter()
+            .filter(|v| !allowed[v.index()])
+            .map(|v| v.degrees().to_string())
+            .collect();
         Ok(CorrectAnswer {
             direction: choice.view,
             rationale: format!(
-                "angle {} leads back to where the agent has been; {}",
+                "angle {} leads back to where the agent has been (avoiding angles {}); {}",
                 initial.degrees(),
+                avoided.join(", "),
                 choice.rationale
             ),
             raw: None,
@@ -277,10 +343,18 @@ impl OracleReasoner {
         let target = category_for_name(request.target);
         let scene = view_semantics(request.observation, request.view, QueryKind::Verify)?;
         let draws = self.draws(request.context, QueryKind::Verify);
+        let perception = self.perception(request.context);
+        let i = request.view.index();
         let (target_words, degrees) = (words(&target), request.view.degrees());
         let fraction = scene.fraction(&target);
         if fraction >= n.min_target_fraction {
-            let verified = !draws.bernoulli(n.verify_miss_rate, Purpose::Verify, 0);
+            let u = draws.coupled_uniform(
+                &perception,
+                n.miss_correlation,
+                Purpose::TargetMiss,
+                i as u64,
+            );
+            let verified = u >= n.verify_miss_rate;
             let rationale = if verified {
                 format!("a {target_words} is in view {degrees} ({:.1}% of it)", 100.0 * fraction)
             } else {
@@ -288,52 +362,60 @@ impl OracleReasoner {
             };
             return Ok(VerifyAnswer { verified, rationale, raw: None, usage: None });
         }
-        let answer = match closest_lookalike(&scene, &target, n.min_target_fraction) {
-            Some((alike, weight)) => {
-                let verified =
-                    draws.bernoulli(n.verify_lookalike_rate * weight, Purpose::Verify, 1);
-                let rationale = if verified {
-                    format!(
-                        "a {target_words} is in view {degrees} (oracle: a {} taken for it)",
-                        words(alike)
-                    )
-                } else {
-                    format!("view {degrees} shows a {}, not a {target_words}", words(alike))
-                };
-                VerifyAnswer { verified, rationale, raw: None, usage: None }
+        // Each visible look-alike passes or not on its own coupled uniform; the most similar
+        // one that passes (else the most similar one) is named.
+        let visible =
+            lookalikes(&target).iter().filter(|(c, _)| scene.fraction(c) >= n.min_target_fraction);
+        let fooled = visible.clone().filter(|&&(alike, weight)| {
+            draws.coupled_uniform(
+                &perception,
+                n.lookalike_correlation,
+                Purpose::Lookalike,
+                lookalike_index(i, alike),
+            ) < n.verify_lookalike_rate * weight
+        });
+        let answer = if let Some(&(alike, _)) = most_similar(fooled) {
+            VerifyAnswer {
+                verified: true,
+                rationale: format!(
+                    "a {target_words} is in view {degrees} (oracle: a {} taken for it)",
+                    words(alike)
+                ),
+                raw: None,
+                usage: None,
             }
-            None => VerifyAnswer {
+        } else if let Some(&(alike, _)) = most_similar(visible) {
+            VerifyAnswer {
+                verified: false,
+                rationale: format!("view {degrees} shows a {}, not a {target_words}", words(alike)),
+                raw: None,
+                usage: None,
+            }
+        } else {
+            VerifyAnswer {
                 verified: false,
                 rationale: format!("no {target_words} in view {degrees}"),
                 raw: None,
                 usage: None,
-            },
+            }
         };
         Ok(answer)
     }
 
-    /// What the oracle takes for the target in `view` (the target's pixels, else the most
-    /// similar look-alike's): its bearing (radians, counter-clockwise from the heading), its
-    /// category and the world points of its pixels that have depth (about
-    /// [`MAX_OBJECT_POINTS`], evenly subsampled; the bearing is the mean of those points).
+    /// Where `category` is in `view` (whose category counts are `scene`): its bearing
+    /// (radians, counter-clockwise from the heading) and the world points of its pixels that
+    /// have depth (about [`MAX_OBJECT_POINTS`], evenly subsampled; the bearing is the mean of
+    /// those points). `None` when no pixel of `view` shows `category`.
     fn object_in_view(
         observation: &Observation,
         view: ViewLabel,
-        target: &str,
-        lookalikes: bool,
+        scene: &ViewScene,
+        category: &str,
     ) -> BackendResult<Option<SeenObject>> {
-        let (channel, image) = semantic_image(observation, view, QueryKind::SelectAction)?;
-        let scene = view_semantics(observation, view, QueryKind::SelectAction)?;
-        let category = if scene.fraction(target) > 0.0 {
-            target.to_owned()
-        } else if !lookalikes {
+        if scene.fraction(category) <= 0.0 {
             return Ok(None);
-        } else {
-            match closest_lookalike(&scene, target, Real::MIN_POSITIVE) {
-                Some((c, _)) => c.to_owned(),
-                None => return Ok(None),
-            }
-        };
+        }
+        let (channel, image) = semantic_image(observation, view, QueryKind::SelectAction)?;
         let camera =
             Camera::for_view(observation.intrinsics, &observation.pose, &observation.mount, view);
         let depth = &observation.view(view).depth;
@@ -348,7 +430,7 @@ impl OracleReasoner {
         let mut last = (0u32, false);
         for (i, &id) in image.as_slice().iter().enumerate() {
             if id != last.0 {
-                last = (id, id != 0 && channel.category_of(id) == Some(category.as_str()));
+                last = (id, id != 0 && channel.category_of(id) == Some(category));
             }
             if !last.1 {
                 continue;
@@ -378,11 +460,11 @@ impl OracleReasoner {
             let rel = centre - observation.pose.position;
             wrap_angle(rel.y.atan2(rel.x) - observation.pose.yaw_rad)
         };
-        Ok(Some(SeenObject { bearing, category, points }))
+        Ok(Some(SeenObject { bearing, category: category.to_owned(), points }))
     }
 
     /// Explore mode: the long arrow best aligned with `toward` (the target's bearing when it is
-    /// in view, else the view's centre line θ = −α).
+    /// noticed in view, else the view's centre line θ = −α).
     fn explore_choice(
         &self,
         request: &SelectActionRequest<'_>,
@@ -413,6 +495,38 @@ impl OracleReasoner {
         )
     }
 
+    /// Approach mode: among the arrows that end within [`REACH_M`] of the object, the one
+    /// whose bearing is closest to the object's plus Gaussian noise; 0 when none does.
+    fn approach_choice(
+        &self,
+        request: &SelectActionRequest<'_>,
+        draws: &Draws,
+        object: &SeenObject,
+        target: &str,
+    ) -> (u32, String) {
+        let noisy =
+            object.bearing + self.config.noise.select_noise_rad * draws.normal(Purpose::Select, 0);
+        let seen = if object.category == target {
+            String::new()
+        } else {
+            format!(" (oracle: a {})", words(&object.category))
+        };
+        // Only arrows that end within reach of the object localise it ("close enough that a
+        // person standing there could touch it"); when none does, answer 0 and let the agent
+        // explore towards it.
+        let reach = |c: &Candidate| {
+            let end = endpoint_in_world(&request.observation.pose, &c.action);
+            object.points.iter().map(|p| (p - end).xy().norm()).fold(Real::INFINITY, Real::min)
+        };
+        let reaching: Vec<Candidate> =
+            request.candidates.iter().filter(|c| reach(c) <= REACH_M).copied().collect();
+        if reaching.is_empty() {
+            return (0, format!("no arrow ends next to the {}{seen}; none fits", words(target)));
+        }
+        let best = best_by(&reaching, |c| -wrap_angle(c.action.theta_rad - noisy).abs());
+        (best.number, format!("arrow {} ends next to the {}{seen}", best.number, words(target)))
+    }
+
     fn select_action_now(
         &self,
         request: &SelectActionRequest<'_>,
@@ -425,63 +539,45 @@ impl OracleReasoner {
                 usage: None,
             });
         }
+        let n = &self.config.noise;
         let draws = self.draws(request.context, QueryKind::SelectAction);
         let target = category_for_name(request.target);
+        let (observation, view) = (request.observation, request.view);
+        let scene = view_semantics(observation, view, QueryKind::SelectAction)?;
         let (number, rationale) = match request.mode {
             ActionMode::Explore => {
-                let seen = Self::object_in_view(request.observation, request.view, &target, false)?;
-                let (number, why) = self.explore_choice(request, &draws, seen.map(|o| o.bearing));
-                (number, why)
+                // The target's bearing steers only where navigate would notice the target:
+                // visible, and not overlooked on the shared draw (at the untagged miss rate:
+                // this query has no tags).
+                let perception = self.perception(request.context);
+                let noticed = scene.fraction(&target) >= n.min_target_fraction
+                    && !overlooked(&perception, view.index(), n.target_miss_rate);
+                let seen = if noticed {
+                    Self::object_in_view(observation, view, &scene, &target)?
+                } else {
+                    None
+                };
+                self.explore_choice(request, &draws, seen.map(|o| o.bearing))
             }
             ActionMode::Approach => {
-                match Self::object_in_view(request.observation, request.view, &target, true)? {
-                    Some(object) => {
-                        let noisy = object.bearing
-                            + self.config.noise.select_noise_rad * draws.normal(Purpose::Select, 0);
-                        let seen = if object.category == target {
-                            String::new()
-                        } else {
-                            format!(" (oracle: a {})", words(&object.category))
-                        };
-                        // Only arrows that end within reach of the object localise it (WMNav's
-                        // GoalVLM: "close enough that a person standing there could touch it");
-                        // when none does, answer 0 and let the agent explore towards it.
-                        let reach = |c: &Candidate| {
-                            let end = endpoint_in_world(&request.observation.pose, &c.action);
-                            object
-                                .points
-                                .iter()
-                                .map(|p| (p - end).xy().norm())
-                                .fold(Real::INFINITY, Real::min)
-                        };
-                        let reaching: Vec<Candidate> = request
-                            .candidates
-                            .iter()
-                            .filter(|c| reach(c) <= REACH_M)
-                            .copied()
-                            .collect();
-                        if reaching.is_empty() {
-                            (
-                                0,
-                                format!(
-                                    "no arrow ends next to the {}{seen}; none fits",
-                                    words(&target)
-                                ),
-                            )
-                        } else {
-                            let best = best_by(&reaching, |c| {
-                                -wrap_angle(c.action.theta_rad - noisy).abs()
-                            });
-                            (
-                                best.number,
-                                format!(
-                                    "arrow {} ends next to the {}{seen}",
-                                    best.number,
-                                    words(&target)
-                                ),
-                            )
-                        }
-                    }
+                // What the agent takes for the target here: the target when visible, else the
+                // look-alike that passed for it, else any target pixel. No verification draw:
+                // that is the verification module's.
+                let category = if scene.fraction(&target) >= n.min_target_fraction {
+                    Some(target.as_str())
+                } else if let Some(alike) =
+                    most_visible_lookalike(&scene, &target, n.min_target_fraction)
+                {
+                    Some(alike)
+                } else {
+                    (scene.fraction(&target) > 0.0).then_some(target.as_str())
+                };
+                let object = match category {
+                    Some(c) => Self::object_in_view(observation, view, &scene, c)?,
+                    None => None,
+                };
+                match object {
+                    Some(object) => self.approach_choice(request, &draws, &object, &target),
                     None => (0, format!("no {} in view; none fits", words(&target))),
                 }
             }
@@ -500,23 +596,52 @@ fn tagged_categories(tags: Option<&[ViewTags]>, view: ViewLabel) -> Option<Vec<S
     })
 }
 
-/// The look-alike of `target` most similar to it among those covering at least `min_fraction`
-/// of the view, with its weight (the first listed on ties).
-fn closest_lookalike(
-    scene: &ViewScene,
-    target: &str,
-    min_fraction: Real,
-) -> Option<(&'static str, Real)> {
-    lookalikes(target).iter().filter(|(c, _)| scene.fraction(c) >= min_fraction).fold(
-        None,
-        |best, &(c, w)| match best {
-            Some((_, b)) if b >= w => best,
-            _ => Some((c, w)),
-        },
-    )
+/// Whether the target in view `view_index` is overlooked at `rate`, on the shared perception
+/// draw of that view.
+fn overlooked(perception: &Draws, view_index: usize, rate: Real) -> bool {
+    perception.uniform(Purpose::TargetMiss, view_index as u64) < rate
 }
 
-/// The candidate with the highest score (the lowest number on ties). `candidates` is non-empty.
+/// The salt of the perception draw of look-alike `alike` in view `view_index`.
+fn lookalike_index(view_index: usize, alike: &str) -> u64 {
+    mix(view_index as u64) ^ name_salt(alike)
+}
+
+/// The look-alike with the largest weight (the first listed on ties).
+fn most_similar<'t>(
+    alikes: impl Iterator<Item = &'t (&'static str, Real)>,
+) -> Option<&'t (&'static str, Real)> {
+    alikes.fold(None, |best, entry| match best {
+        Some((_, b)) if *b >= entry.1 => best,
+        _ => Some(entry),
+    })
+}
+
+/// The look-alike of `target` covering at least `min_fraction` of the view with the largest
+/// fraction × weight (what navigate claims when several pass; the first listed on ties).
+fn most_visible_lookalike(scene: &ViewScene, target: &str, min_fraction: Real) -> Option<&'static str> {
+    lookalikes(target)
+        .iter()
+        .map(|&(c, w)| (c, scene.fraction(c), w))
+        .filter(|(_, f, _)| *f >= min_fraction)
+        .fold(None, |best: Option<(&'static str, Real)>, (c, f, w)| match best {
+            Some((_, b)) if b >= f * w => best,
+            _ => Some((c, f * w)),
+        })
+        .map(|(c, _)| c)
+}
+
+/// Which views head within `half_angle_rad` of the planar bearing from the agent to
+/// `node_in_world` (none when the node is where the agent stands).
+fn explored_views(pose: &AgentPose, node_in_world: Point3, half_angle_rad: Real) -> [bool; 6] {
+    let rel = node_in_world - pose.position;
+    if rel.xy().norm() < 1e-6 {
+        return [false; 6];
+    }
+    let bearing = wrap_angle(rel.y.atan2(rel.x) - pose.yaw_rad);
+    ViewLabel::ALL.map(|v| wrap_angle(-v.alpha_rad() - bearing).abs() < half_angle_rad)
+}
+
 /// What the oracle sees of an object in one view.
 struct SeenObject {
     bearing: Real,
@@ -531,6 +656,7 @@ const MAX_OBJECT_POINTS: usize = 512;
 /// of the object's points (metres).
 const REACH_M: Real = 1.0;
 
+/// The candidate with the highest score (the lowest number on ties). `candidates` is non-empty.
 fn best_by(candidates: &[Candidate], score: impl Fn(&Candidate) -> Real) -> &Candidate {
     let mut best = &candidates[0];
     let mut best_score = score(best);

@@ -1,8 +1,10 @@
 //! [`OracleTagger`]: RAM-like per-view tags from the privileged semantic channel.
 
+use rememnav_geometry::Real;
+
 use super::config::OracleConfig;
 use super::noise::{Draws, Purpose, mix, name_salt};
-use super::priors::ram_tag;
+use super::priors::{mistaken_for, ram_tag};
 use super::scene::semantics;
 use crate::backend::{BackendInfo, BackendResult, BoxFuture, TagRequest, Tagger, ViewTags};
 use crate::error::{AgentError, QueryKind};
@@ -14,6 +16,12 @@ use crate::error::{AgentError, QueryKind};
 ///   and it carries no direction information. Doors and windows are tagged.
 /// * Each category is dropped with [`tag_miss_rate`](super::OracleNoise::tag_miss_rate), drawn
 ///   per (context, view, category name), so a category's fate does not depend on the others.
+/// * Tags can be wrong: a target category T that is not tagged in a view is added with
+///   [`tag_confusion_rate`](super::OracleNoise::tag_confusion_rate) × the largest similarity
+///   weight of T's look-alikes among the view's tags (before drops), drawn per (context, view,
+///   T): "bed" on a view with a sofa, "television" on one with a picture. The wrong tag comes
+///   right after the look-alike it was taken from. These draws are the tagger's own, not
+///   correlated with the reasoner's.
 /// * Names are RAM's where its vocabulary differs: sofa → "couch", `tv_monitor` →
 ///   "television", toilet → "toilet bowl", plant → "houseplant", `chest_of_drawers` →
 ///   "dresser", picture → "picture frame", shelving → "shelf", seating → "seat", clothes →
@@ -49,17 +57,44 @@ impl OracleTagger {
             .iter()
             .map(|scene| {
                 let view_salt = mix(scene.view.index() as u64);
-                let tags = scene
-                    .objects_at_least(noise.tag_min_fraction)
-                    .filter(|c| {
-                        !draws.bernoulli(
-                            noise.tag_miss_rate,
-                            Purpose::TagMiss,
-                            view_salt ^ name_salt(c),
-                        )
-                    })
-                    .map(ram_tag)
-                    .collect();
+                let present: Vec<&str> = scene.objects_at_least(noise.tag_min_fraction).collect();
+                // Each target category its look-alikes here may be taken for: (target, the
+                // largest weight, the look-alike with it, first in pixel order on ties).
+                let mut confusable: Vec<(&str, Real, &str)> = Vec::new();
+                for &category in &present {
+                    for (target, weight) in mistaken_for(category) {
+                        if present.contains(&target) {
+                            continue;
+                        }
+                        match confusable.iter_mut().find(|(t, _, _)| *t == target) {
+                            Some(entry) if entry.1 < weight => *entry = (target, weight, category),
+                            Some(_) => {}
+                            None => confusable.push((target, weight, category)),
+                        }
+                    }
+                }
+                let mut tags = Vec::new();
+                for &category in &present {
+                    let dropped = draws.bernoulli(
+                        noise.tag_miss_rate,
+                        Purpose::TagMiss,
+                        view_salt ^ name_salt(category),
+                    );
+                    if !dropped {
+                        tags.push(ram_tag(category));
+                    }
+                    for &(target, weight, _) in
+                        confusable.iter().filter(|(_, _, source)| *source == category)
+                    {
+                        if draws.bernoulli(
+                            noise.tag_confusion_rate * weight,
+                            Purpose::TagConfusion,
+                            view_salt ^ name_salt(target),
+                        ) {
+                            tags.push(ram_tag(target));
+                        }
+                    }
+                }
                 ViewTags { view: scene.view, tags, usage: None }
             })
             .collect())

@@ -572,3 +572,263 @@ fn oracles_are_send_and_sync() {
     check::<OracleReasoner>();
     check::<OracleTagger>();
 }
+
+/// Tags for one view only (the others empty).
+fn tags_on(view: ViewLabel, tags: &[&str]) -> Vec<ViewTags> {
+    ViewLabel::ALL
+        .map(|v| ViewTags {
+            view: v,
+            tags: if v == view { tags.iter().map(|t| (*t).to_owned()).collect() } else { vec![] },
+            usage: None,
+        })
+        .to_vec()
+}
+
+#[tokio::test]
+async fn verify_is_fooled_more_often_by_a_lookalike_that_fooled_navigate() {
+    // a = 0.4 (sofa for bed, weight 1, no tags), b = 0.2, ρ = 0.6:
+    // P(verify fooled | navigate fooled) = ρ·min(a, b)/a + (1 − ρ)·b = 0.3 + 0.08 = 0.38,
+    // P(verify fooled | navigate not fooled) = ρ·max(0, b − a)/(1 − a) + (1 − ρ)·b = 0.08.
+    let obs = scene_without_bed();
+    let r = reasoner(perfect_with(|n| {
+        n.lookalike_rate = 0.4;
+        n.verify_lookalike_rate = 0.2;
+        n.lookalike_correlation = 0.6;
+    }));
+    let n = 20_000u32;
+    let (mut fooled, mut both, mut verify_only) = (0usize, 0usize, 0usize);
+    for i in 0..n {
+        let c = ctx(u64::from(i), 4);
+        let claimed = navigate(&r, &obs, c, "bed", None).await.unwrap().target_visible;
+        let accepted = verify(&r, &obs, c, ViewLabel::Deg210, "bed").await;
+        fooled += usize::from(claimed);
+        both += usize::from(claimed && accepted);
+        verify_only += usize::from(!claimed && accepted);
+    }
+    assert_rate(fooled, n as usize, 0.4, "lookalike_rate");
+    assert_rate(both, fooled, 0.38, "P(verify fooled | navigate fooled)");
+    assert_rate(verify_only, n as usize - fooled, 0.08, "P(verify fooled | navigate not fooled)");
+}
+
+#[tokio::test]
+async fn verify_rejects_a_target_navigate_overlooked_more_often() {
+    // a = 0.3, b = 0.1, ρ = 0.5: P(reject | overlooked) = 0.5·(0.1/0.3) + 0.5·0.1 ≈ 0.2167,
+    // P(reject | noticed) = 0.5·0 + 0.5·0.1 = 0.05.
+    let obs = scene();
+    let r = reasoner(perfect_with(|n| {
+        n.target_miss_rate = 0.3;
+        n.verify_miss_rate = 0.1;
+        n.miss_correlation = 0.5;
+    }));
+    let n = 10_000u32;
+    let (mut overlooked, mut rejected_overlooked, mut rejected_noticed) = (0usize, 0usize, 0usize);
+    for i in 0..n {
+        let c = ctx(u64::from(i), 9);
+        let noticed = navigate(&r, &obs, c, "bed", None).await.unwrap().target_visible;
+        let rejected = !verify(&r, &obs, c, ViewLabel::Deg90, "bed").await;
+        overlooked += usize::from(!noticed);
+        rejected_overlooked += usize::from(!noticed && rejected);
+        rejected_noticed += usize::from(noticed && rejected);
+    }
+    assert_rate(overlooked, n as usize, 0.3, "target_miss_rate");
+    assert_rate(rejected_overlooked, overlooked, 0.1 / 0.6 + 0.05, "P(reject | overlooked)");
+    assert_rate(rejected_noticed, n as usize - overlooked, 0.05, "P(reject | noticed)");
+}
+
+#[tokio::test]
+async fn tagger_sometimes_names_the_target_for_its_lookalike() {
+    let mut config = OracleConfig::perfect(0);
+    config.noise.tag_confusion_rate = 1.0;
+    let t = OracleTagger::new(config).unwrap();
+    let tags = tag(&t, &scene(), ctx(0, 0)).await;
+    // A sofa passes for a bed (weight 1, so always at rate 1) and a chair (0.6). Wrong tags
+    // follow the category they come from.
+    assert_eq!(tags[3].tags.first().map(String::as_str), Some("couch"));
+    assert_eq!(tags[3].tags.last().map(String::as_str), Some("bed"));
+    // Rates: 0.3 × 1 for "bed", 0.3 × 0.6 for "chair" on the sofa view.
+    config.noise.tag_confusion_rate = 0.3;
+    let t = OracleTagger::new(config).unwrap();
+    let (mut bed, mut chair) = (0, 0);
+    let n = 4000;
+    for i in 0..n {
+        let tags = tag(&t, &scene(), ctx(i, 3)).await;
+        bed += usize::from(tags[3].tags.contains(&"bed".to_owned()));
+        chair += usize::from(tags[3].tags.contains(&"chair".to_owned()));
+    }
+    assert_rate(bed, n as usize, 0.3, "bed on the sofa view");
+    assert_rate(chair, n as usize, 0.18, "chair on the sofa view");
+}
+
+#[tokio::test]
+async fn semantic_grounding_can_mislead_as_well_as_help() {
+    // lookalike_rate 0.25 on the sofa view for a bed: 0.25 without tags, × 0.5 when the tags
+    // say "couch" only, × 2 when they (wrongly) say "bed" as well.
+    let obs = scene_without_bed();
+    let r = reasoner(perfect_with(|n| n.lookalike_rate = 0.25));
+    let right = tags_on(ViewLabel::Deg210, &["couch"]);
+    let wrong = tags_on(ViewLabel::Deg210, &["couch", "bed"]);
+    let n = 4000u32;
+    let (mut plain, mut helped, mut misled) = (0, 0, 0);
+    for i in 0..n {
+        let c = ctx(7, i);
+        plain += usize::from(navigate(&r, &obs, c, "bed", None).await.unwrap().target_visible);
+        helped +=
+            usize::from(navigate(&r, &obs, c, "bed", Some(&right)).await.unwrap().target_visible);
+        misled +=
+            usize::from(navigate(&r, &obs, c, "bed", Some(&wrong)).await.unwrap().target_visible);
+    }
+    assert_rate(plain, n as usize, 0.25, "no tags");
+    assert_rate(helped, n as usize, 0.125, "right tags");
+    assert_rate(misled, n as usize, 0.5, "wrong target tag");
+}
+
+fn correct_request<'a>(
+    navigate: NavigateRequest<'a>,
+    initial: ViewLabel,
+    description: &'a str,
+    node: Point3,
+) -> CorrectRequest<'a> {
+    CorrectRequest {
+        navigate,
+        initial_direction: initial,
+        historical_description: description,
+        historical_position: node,
+        context: None,
+    }
+}
+
+/// A world point `distance_m` from the origin at `bearing_deg` (counter-clockwise) from the
+/// test scenes' heading (yaw 0.3).
+fn at_bearing(bearing_deg: Real, distance_m: Real) -> Point3 {
+    let world = 0.3 + bearing_deg.to_radians();
+    Point3::new(distance_m * world.cos(), distance_m * world.sin(), 0.0)
+}
+
+#[tokio::test]
+async fn correction_avoids_the_views_that_head_at_the_retrieved_node() {
+    let obs = scene_without_bed();
+    let panorama = blank();
+    let nav = NavigateRequest {
+        context: ctx(0, 3),
+        observation: &obs,
+        panorama: &panorama,
+        tags: None,
+        target: "bed",
+    };
+    let r = reasoner(OracleNoise::none());
+    // The node 25° clockwise of view 90's heading (−90°): views 90 (25° off) and 150 (35° off)
+    // are within 40°, view 30 (85°) is not.
+    let request = correct_request(nav, ViewLabel::Deg90, "Angle 90: nightstand", at_bearing(-115.0, 3.0));
+    let answer = r.correct(&request).await.unwrap();
+    assert!(![ViewLabel::Deg90, ViewLabel::Deg150].contains(&answer.direction), "{answer:?}");
+    assert!(answer.rationale.contains("avoiding angles 90, 150)"), "{}", answer.rationale);
+    // A narrower range avoids only the initial direction.
+    let narrow = OracleReasoner::new(OracleConfig {
+        explored_half_angle_rad: 20f64.to_radians(),
+        ..OracleConfig::perfect(0)
+    })
+    .unwrap();
+    let answer = narrow.correct(&request).await.unwrap();
+    assert!(answer.rationale.contains("avoiding angles 90)"), "{}", answer.rationale);
+    // A node where the agent stands has no bearing: only the initial direction is avoided.
+    let here = correct_request(nav, ViewLabel::Deg90, "", Point3::origin());
+    let answer = r.correct(&here).await.unwrap();
+    assert!(answer.rationale.contains("avoiding angles 90)"), "{}", answer.rationale);
+}
+
+#[tokio::test]
+async fn correction_keeps_a_direction_whose_node_saw_the_target() {
+    let obs = scene_without_bed();
+    let panorama = blank();
+    let nav = NavigateRequest {
+        context: ctx(0, 3),
+        observation: &obs,
+        panorama: &panorama,
+        tags: None,
+        target: "bed",
+    };
+    let node = at_bearing(-90.0, 3.0);
+    let saw = "Angle 30: bed, nightstand (bedroom); open floor to 2.0 m.";
+    let unseen = "Angle 30: nightstand (bedroom); open floor to 2.0 m.";
+    let r = reasoner(OracleNoise::none());
+    let answer = r.correct(&correct_request(nav, ViewLabel::Deg90, saw, node)).await.unwrap();
+    assert_eq!(answer.direction, ViewLabel::Deg90, "{}", answer.rationale);
+    assert!(answer.rationale.contains("was seen"), "{}", answer.rationale);
+    let answer = r.correct(&correct_request(nav, ViewLabel::Deg90, unseen, node)).await.unwrap();
+    assert_ne!(answer.direction, ViewLabel::Deg90);
+    // Rates: 0.6 when d_i* names the bed, 0.2 otherwise.
+    let r = reasoner(perfect_with(|n| {
+        n.correction_keep_rate = 0.2;
+        n.correction_recall_keep_rate = 0.6;
+    }));
+    let n = 3000u32;
+    let (mut kept_saw, mut kept_unseen) = (0, 0);
+    for i in 0..n {
+        let nav = NavigateRequest { context: ctx(1, i), ..nav };
+        let keep = |d| correct_request(nav, ViewLabel::Deg90, d, node);
+        kept_saw += usize::from(r.correct(&keep(saw)).await.unwrap().direction == ViewLabel::Deg90);
+        kept_unseen +=
+            usize::from(r.correct(&keep(unseen)).await.unwrap().direction == ViewLabel::Deg90);
+    }
+    assert_rate(kept_saw, n as usize, 0.6, "correction_recall_keep_rate");
+    assert_rate(kept_unseen, n as usize, 0.2, "correction_keep_rate");
+}
+
+#[tokio::test]
+async fn explore_steers_at_the_target_only_where_navigate_notices_it() {
+    let obs = scene();
+    let candidates = [
+        candidate(1, -50.0, 1.7, false),
+        candidate(2, -88.0, 1.6, false),
+        candidate(3, -95.0, 1.6, true),
+        candidate(4, -130.0, 0.8, false),
+    ];
+    let (obs, candidates) = (&obs, &candidates);
+    let explore = |r: OracleReasoner, c: QueryContext| async move {
+        select(&r, obs, c, ViewLabel::Deg90, candidates, "bed", ActionMode::Explore).await.unwrap()
+    };
+    // The bed covers 64 / 768 ≈ 8.3 % of view 90: below a 10 % threshold it does not steer.
+    let r = reasoner(perfect_with(|n| n.min_target_fraction = 0.1));
+    assert_eq!(explore(r, ctx(0, 0)).await, 2);
+    // Overlooked on the shared draw: the centre line, exactly when navigate overlooks it too.
+    let r = reasoner(perfect_with(|n| n.target_miss_rate = 0.5));
+    let mut overlooked = 0;
+    for i in 0..200 {
+        let c = ctx(i, 5);
+        let noticed = navigate(&r, obs, c, "bed", None).await.unwrap().target_visible;
+        let number = explore(r.clone(), c).await;
+        assert_eq!(number, if noticed { 4 } else { 2 }, "context {i}");
+        overlooked += usize::from(!noticed);
+    }
+    assert!((60..140).contains(&overlooked), "{overlooked}");
+}
+
+#[tokio::test]
+async fn approach_does_not_verify_again() {
+    // Verification rates do not reach the arrow choice: the bed is approached, and the sofa
+    // taken for a bed is approached, whatever verify would say.
+    let obs = scene();
+    let r = reasoner(perfect_with(|n| {
+        n.verify_miss_rate = 1.0;
+        n.verify_lookalike_rate = 0.0;
+    }));
+    let candidates = [
+        candidate(1, -60.0, 2.0, false),
+        candidate(2, -90.0, 2.0, false),
+        candidate(3, -112.0, 2.0, false),
+    ];
+    let number =
+        select(&r, &obs, ctx(0, 0), ViewLabel::Deg90, &candidates, "bed", ActionMode::Approach)
+            .await;
+    assert_eq!(number.unwrap(), 3);
+    let candidates = [candidate(1, 175.0, 2.0, false), candidate(2, 150.0, 2.0, false)];
+    let number =
+        select(&r, &obs, ctx(0, 0), ViewLabel::Deg210, &candidates, "bed", ActionMode::Approach)
+            .await;
+    assert_eq!(number.unwrap(), 2);
+    // Nothing bed-like in view 30: 0.
+    let number =
+        select(&r, &obs, ctx(0, 0), ViewLabel::Deg30, &candidates, "bed", ActionMode::Approach)
+            .await;
+    assert_eq!(number.unwrap(), 0);
+}
