@@ -17,7 +17,7 @@ use crate::errors::{SetupError, agent_error};
 use crate::pyjson::{merged, to_json, to_py};
 use crate::runtime::runtime;
 
-/// The oracle configuration of `seed`, `noise` ("default" or "none") and `settings`.
+/// The oracle configuration of `seed`, `noise` ("default", "none" or "hard") and `settings`.
 fn oracle_config(
     seed: u64,
     noise: &str,
@@ -26,9 +26,10 @@ fn oracle_config(
     let noise = match noise {
         "default" => OracleNoise::default(),
         "none" => OracleNoise::none(),
+        "hard" => OracleNoise::hard(),
         other => {
             return Err(PyValueError::new_err(format!(
-                "noise must be \"default\" or \"none\", got {other:?}"
+                "noise must be \"default\", \"none\" or \"hard\", got {other:?}"
             )));
         }
     };
@@ -106,7 +107,8 @@ macro_rules! backend_class {
 
 backend_class! {
     /// The reasoner that answers from the simulator's semantic channel with a seeded look-alike
-    /// noise model (`noise="none"`: a perfect oracle). Needs observations with the privileged
+    /// noise model (`noise="none"`: a perfect oracle, `"hard"`: a harsher model; see
+    /// `docs/oracle.md`). Needs observations with the privileged
     /// channel (`Simulator(..., privileged=True)`). Its numbers are not VLM results.
     PyOracleReasoner("OracleReasoner") holds reasoner: OracleReasoner;
     #[pyo3(signature = (seed = 0, noise = "default", **settings))]

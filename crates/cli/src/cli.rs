@@ -179,6 +179,9 @@ pub(crate) enum NoiseChoice {
     Default,
     /// A perfect oracle.
     None,
+    /// A harsher model: more misses, look-alike claims and wrong tags, more strongly
+    /// correlated errors, a hotter direction softmax.
+    Hard,
 }
 
 /// The reasoner and tagger backends and their servers (shared by `eval` and `serve`).

@@ -250,7 +250,11 @@ impl OracleConfig {
         rate("noise.grounded_miss_factor", n.grounded_miss_factor)?;
         rate("noise.grounded_lookalike_factor", n.grounded_lookalike_factor)?;
         if !(n.misled_lookalike_factor.is_finite() && n.misled_lookalike_factor >= 1.0) {
-            return bad("noise.misled_lookalike_factor", "a finite number ≥ 1", n.misled_lookalike_factor);
+            return bad(
+                "noise.misled_lookalike_factor",
+                "a finite number ≥ 1",
+                n.misled_lookalike_factor,
+            );
         }
         rate("noise.verify_miss_rate", n.verify_miss_rate)?;
         rate("noise.verify_lookalike_rate", n.verify_lookalike_rate)?;
@@ -293,6 +297,8 @@ mod tests {
         assert_eq!(back, c);
     }
 
+    type Edit = fn(&mut OracleNoise);
+
     #[test]
     fn validation_names_the_field() {
         let mut c = OracleConfig::default();
@@ -306,7 +312,7 @@ mod tests {
         assert!(c.validate().unwrap_err().to_string().contains("floor_tolerance_m"));
         let c = OracleConfig { explored_half_angle_rad: 0.0, ..OracleConfig::default() };
         assert!(c.validate().unwrap_err().to_string().contains("explored_half_angle_rad"));
-        let fields: [(&str, fn(&mut OracleNoise)); 6] = [
+        let fields: [(&str, Edit); 6] = [
             ("noise.tag_confusion_rate", |n| n.tag_confusion_rate = -0.1),
             ("noise.misled_lookalike_factor", |n| n.misled_lookalike_factor = 0.5),
             ("noise.lookalike_correlation", |n| n.lookalike_correlation = 1.1),
@@ -341,6 +347,8 @@ mod tests {
         for (i, (default, hard)) in pairs.into_iter().enumerate() {
             assert!(hard > default, "pair {i}: {hard} vs {default}");
         }
-        assert!(h.verify_lookalike_rate < h.lookalike_rate && h.verify_miss_rate < h.target_miss_rate);
+        assert!(
+            h.verify_lookalike_rate < h.lookalike_rate && h.verify_miss_rate < h.target_miss_rate
+        );
     }
 }

@@ -1,7 +1,8 @@
 //! [`OracleReasoner`]: the four VLM queries answered from the privileged semantic channel.
 
 use rememnav_geometry::{
-    AgentPose, Camera, Observation, Pixel, Point3, Real, Vec3, ViewLabel, endpoint_in_world, wrap_angle,
+    AgentPose, Camera, Observation, Pixel, Point3, Real, Vec3, ViewLabel, endpoint_in_world,
+    wrap_angle,
 };
 
 use super::config::OracleConfig;
@@ -274,7 +275,8 @@ impl OracleReasoner {
         };
         // d_i*: a node whose description names the target is where the agent saw it before.
         let recalled = mentions(request.historical_description, &target);
-        let keep_rate = if recalled { n.correction_recall_keep_rate } else { n.correction_keep_rate };
+        let keep_rate =
+            if recalled { n.correction_recall_keep_rate } else { n.correction_keep_rate };
         if draws.bernoulli(keep_rate, Purpose::Keep, 0) {
             return keep(if recalled {
                 format!(
@@ -619,7 +621,11 @@ fn most_similar<'t>(
 
 /// The look-alike of `target` covering at least `min_fraction` of the view with the largest
 /// fraction × weight (what navigate claims when several pass; the first listed on ties).
-fn most_visible_lookalike(scene: &ViewScene, target: &str, min_fraction: Real) -> Option<&'static str> {
+fn most_visible_lookalike(
+    scene: &ViewScene,
+    target: &str,
+    min_fraction: Real,
+) -> Option<&'static str> {
     lookalikes(target)
         .iter()
         .map(|&(c, w)| (c, scene.fraction(c), w))

@@ -718,7 +718,8 @@ async fn correction_avoids_the_views_that_head_at_the_retrieved_node() {
     let r = reasoner(OracleNoise::none());
     // The node 25° clockwise of view 90's heading (−90°): views 90 (25° off) and 150 (35° off)
     // are within 40°, view 30 (85°) is not.
-    let request = correct_request(nav, ViewLabel::Deg90, "Angle 90: nightstand", at_bearing(-115.0, 3.0));
+    let request =
+        correct_request(nav, ViewLabel::Deg90, "Angle 90: nightstand", at_bearing(-115.0, 3.0));
     let answer = r.correct(&request).await.unwrap();
     assert!(![ViewLabel::Deg90, ViewLabel::Deg150].contains(&answer.direction), "{answer:?}");
     assert!(answer.rationale.contains("avoiding angles 90, 150)"), "{}", answer.rationale);

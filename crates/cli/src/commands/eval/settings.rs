@@ -394,6 +394,7 @@ fn oracle_config(noise: NoiseChoice, seed: u64) -> anyhow::Result<OracleConfig> 
         noise: match noise {
             NoiseChoice::Default => OracleNoise::default(),
             NoiseChoice::None => OracleNoise::none(),
+            NoiseChoice::Hard => OracleNoise::hard(),
         },
         ..OracleConfig::with_seed(seed)
     };
