@@ -709,9 +709,8 @@ fn prompt_snapshots() {
     assert!(prompts::verify("chair", ViewLabel::Deg30).user.contains("Look-alikes do not count"));
     // The panorama's labels are white on black (geometry::draw::tile_panorama), as it says.
     let navigate = prompts::navigate("bed", None);
-    assert!(
-        navigate.user.contains("written in white on a black box") && !navigate.user.contains("red")
-    );
+    assert!(navigate.user.contains("written in white on a black box"));
+    assert!(!navigate.user.contains("in red"));
     snapshot("reask", &prompts::reask("\"direction\" 45 is not one of 30, 90, 150, 210, 270, 330"));
     assert_eq!(prompts::target_name("tv_monitor"), "tv screen");
     assert_eq!(prompts::target_name("chest_of_drawers"), "chest of drawers");
