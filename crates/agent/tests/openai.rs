@@ -745,7 +745,7 @@ async fn an_episode_runs_end_to_end_with_both_http_backends() {
     assert!(json.contains("\"usage\":{\"requests\":1"), "{json}");
     assert!(!json.contains(KEY));
     let text = vlm.seen()[0].body["messages"][1]["content"][1]["text"].as_str().unwrap().to_owned();
-    assert!(text.contains("Angle 30: sofa, tv screen, lamp"), "{text}");
+    assert!(text.contains("Angle 30: couch, television, lamp"), "{text}");
 }
 
 #[tokio::test]
