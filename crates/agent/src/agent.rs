@@ -4,15 +4,18 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use rememnav_geometry::{Action, LazyRgbImage, Observation, ViewLabel, draw};
+use rememnav_geometry::{Action, LazyRgbImage, Observation, Point3, ViewLabel, draw};
 use rememnav_memory::{EpisodicMemory, GoalBuffer, Trigger};
 
 use crate::backend::{
-    ActionMode, CorrectRequest, CorrectionContext, NavigateRequest, QueryContext, Reasoner, Tagger,
+    ActionMode, CorrectRequest, CorrectionContext, NavigateAnswer, NavigateRequest, QueryContext,
+    Reasoner, Tagger,
 };
 use crate::config::AgentConfig;
 use crate::error::AgentError;
-use crate::record::{GoalBufferRecord, ModuleTimings, StepImages, StepRecord, secs};
+use crate::record::{
+    Fallback, GoalBufferRecord, ModuleTimings, RetrievedNode, StepImages, StepRecord, secs,
+};
 use crate::sampling::ExploredMap;
 use crate::stages::{self, ViewSampler};
 
@@ -166,24 +169,10 @@ impl Agent {
         Ok(())
     }
 
-    /// One decision step on `obs`: returns the record, whose `action` the caller executes.
-    ///
-    /// # Errors
-    /// [`AgentError::Observation`] for an observation that does not match its intrinsics or
-    /// before [`Agent::reset`]; [`AgentError::Backend`] when a backend fails with anything but
-    /// an unusable answer (those fall back, see [`Fallback`]).
-    pub async fn step(&mut self, obs: &Observation) -> Result<StepRecord, AgentError> {
-        let started = Instant::now();
-        self.check_observation(obs)?;
-        let t = obs.step;
-        let position = obs.pose.position;
-        let context = QueryContext { episode_seed: self.episode_seed, step: t };
-        let mut timings = ModuleTimings::default();
-        let mut fallbacks = Vec::new();
-        let mut sampler = ViewSampler::new(obs, self.config.sampling);
-        let goal_distance = self.goals.planar_distance(&position);
-        let mut record = StepRecord {
-            step: t,
+    /// The record of a step before anything is decided: the goal buffer as the step finds it.
+    fn new_record(&self, obs: &Observation) -> StepRecord {
+        StepRecord {
+            step: obs.step,
             pose: obs.pose,
             target: self.target.clone(),
             stop_check: false,
@@ -205,14 +194,58 @@ impl Agent {
             goal_buffer: GoalBufferRecord {
                 estimates: self.goals.estimates().to_vec(),
                 mean: self.goals.mean(),
-                planar_distance_m: goal_distance,
+                planar_distance_m: self.goals.planar_distance(&obs.pose.position),
                 discarded: None,
             },
             memory_len: self.memory.len(),
             fallbacks: Vec::new(),
-            timings,
+            timings: ModuleTimings::default(),
             images: StepImages::default(),
+        }
+    }
+
+    /// The correction query (Eq. 7) for the retrieved `node`, with the extra context only when
+    /// [`AgentConfig::correction_context`] is on.
+    async fn correct(
+        &self,
+        navigate: &NavigateRequest<'_>,
+        initial: &NavigateAnswer,
+        node: &RetrievedNode,
+        position: Point3,
+        step: u32,
+    ) -> Result<stages::Correction, AgentError> {
+        // After a rejected claim the initial rationale says the target is visible: it is never
+        // quoted.
+        let rationale = (!initial.target_visible).then_some(initial.rationale.as_str());
+        let request = CorrectRequest {
+            navigate: *navigate,
+            initial_direction: initial.direction,
+            historical_description: &node.description,
+            historical_position: node.position,
+            context: self.config.correction_context.then(|| CorrectionContext {
+                initial_rationale: rationale,
+                steps_ago: step.saturating_sub(node.hit.step),
+                distance_m: (node.position - position).xy().norm(),
+            }),
         };
+        stages::correct(self.reasoner.as_ref(), &request).await
+    }
+
+    /// One decision step on `obs`: returns the record, whose `action` the caller executes.
+    ///
+    /// # Errors
+    /// [`AgentError::Observation`] for an observation that does not match its intrinsics or
+    /// before [`Agent::reset`]; [`AgentError::Backend`] when a backend fails with anything but
+    /// an unusable answer (those fall back, see [`Fallback`]).
+    pub async fn step(&mut self, obs: &Observation) -> Result<StepRecord, AgentError> {
+        let started = Instant::now();
+        self.check_observation(obs)?;
+        let t = obs.step;
+        let position = obs.pose.position;
+        let context = QueryContext { episode_seed: self.episode_seed, step: t };
+        let (mut timings, mut fallbacks) = (ModuleTimings::default(), Vec::new());
+        let mut sampler = ViewSampler::new(obs, self.config.sampling);
+        let mut record = self.new_record(obs);
 
         // 2. Stop check on the goal buffer (Eq. 15).
         if self.goals.should_stop(&position, self.config.stop_distance_m) {
@@ -232,17 +265,9 @@ impl Agent {
             fallbacks.extend(grounding.fallback);
         }
 
-        // 4. Initial decision over the panorama (Eq. 1).
-        // Tiled when first read (by a backend that looks at images, or a recorder): the oracle
-        // never does, so a run without recordings never tiles. `panorama_s` times the set-up
-        // here; a backend's own tiling falls in its query's time.
+        // 4. Initial decision over the panorama (Eq. 1); `panorama_s` times the lazy set-up.
         let begin = Instant::now();
-        let panorama = {
-            let first = &obs.views[0].rgb;
-            let (w, h) = draw::panorama_size(first.width(), first.height(), draw::PANORAMA_GAP_PX)?;
-            let views = obs.views.each_ref().map(|v| v.rgb.clone());
-            LazyRgbImage::deferred(w, h, move || tiled_panorama(&views))
-        };
+        let panorama = lazy_panorama(obs)?;
         timings.panorama_s = secs(begin.elapsed());
         let navigate_request = NavigateRequest {
             context,
@@ -282,21 +307,8 @@ impl Agent {
             let retrieved = recall.record.retrieved.clone();
             record.trigger = Some(recall.record);
             if let Some(node) = retrieved {
-                // After a rejected claim the initial rationale says the target is visible: it
-                // is never quoted.
-                let rationale = (!initial.target_visible).then_some(initial.rationale.as_str());
-                let request = CorrectRequest {
-                    navigate: navigate_request,
-                    initial_direction: a_dir,
-                    historical_description: &node.description,
-                    historical_position: node.position,
-                    context: self.config.correction_context.then(|| CorrectionContext {
-                        initial_rationale: rationale,
-                        steps_ago: t.saturating_sub(node.hit.step),
-                        distance_m: (node.position - position).xy().norm(),
-                    }),
-                };
-                let correction = stages::correct(self.reasoner.as_ref(), &request).await?;
+                let correction =
+                    self.correct(&navigate_request, &initial, &node, position, t).await?;
                 timings.correction_s = correction.seconds;
                 record.correction = Some(correction.record);
                 fallbacks.extend(correction.fallback);
@@ -322,35 +334,52 @@ impl Agent {
         )
         .await?;
         timings.sampling_s = sampler.seconds() + proposing_s + selection.sampling_seconds;
-        timings.drawing_s = selection.drawing_seconds;
-        timings.selection_s = selection.selection_seconds;
-        fallbacks.extend(selection.fallbacks);
-        record.final_direction = Some(selection.view);
-        record.mode = Some(selection.mode);
-        record.candidates = selection.candidates;
-        record.selection = selection.record;
-        record.approach = selection.approach;
-        record.images.annotated = selection.annotated;
+        let (goal_arrow, action) = (selection.goal_arrow, selection.action);
+        fallbacks.extend(record_selection(&mut record, &mut timings, selection));
 
         // 9. Goal estimate from a chosen approach arrow (Eq. 13–14).
-        let update = stages::estimate(
-            &mut self.goals,
-            &self.config.goal_buffer,
-            &obs.pose,
-            selection.goal_arrow.as_ref(),
-        )?;
+        let policy = &self.config.goal_buffer;
+        let update = stages::estimate(&mut self.goals, policy, &obs.pose, goal_arrow.as_ref())?;
         record.goal_estimate = update.estimate;
         record.goal_buffer.estimates = self.goals.estimates().to_vec();
         record.goal_buffer.mean = self.goals.mean();
         record.goal_buffer.discarded = update.discarded.or(abandoned);
         record.memory_len = self.memory.len();
-        record.action = Action::Move(selection.action);
+        record.action = Action::Move(action);
         record.fallbacks = fallbacks;
         record.images.panorama = Some(panorama);
         timings.decision_s = secs(started.elapsed());
         record.timings = timings;
         Ok(record)
     }
+}
+
+/// The step's panorama, tiled when first read (by a backend that looks at images, or a
+/// recorder): the oracle never does, so a run without recordings never tiles. A backend's own
+/// tiling falls in its query's time.
+fn lazy_panorama(obs: &Observation) -> Result<LazyRgbImage, AgentError> {
+    let first = &obs.views[0].rgb;
+    let (w, h) = draw::panorama_size(first.width(), first.height(), draw::PANORAMA_GAP_PX)?;
+    let views = obs.views.each_ref().map(|v| v.rgb.clone());
+    Ok(LazyRgbImage::deferred(w, h, move || tiled_panorama(&views)))
+}
+
+/// Moves what the selection stage shows (view, mode, arrows, queries, image) into `record` and
+/// its timings into `timings`; returns its fallbacks.
+fn record_selection(
+    record: &mut StepRecord,
+    timings: &mut ModuleTimings,
+    selection: stages::Selection,
+) -> Vec<Fallback> {
+    timings.drawing_s = selection.drawing_seconds;
+    timings.selection_s = selection.selection_seconds;
+    record.final_direction = Some(selection.view);
+    record.mode = Some(selection.mode);
+    record.candidates = selection.candidates;
+    record.selection = selection.record;
+    record.approach = selection.approach;
+    record.images.annotated = selection.annotated;
+    selection.fallbacks
 }
 
 /// The labelled 2×3 panorama of six views (the recipe of the step's lazy panorama).

@@ -246,7 +246,7 @@ pub async fn ground(
 /// The initial decision's result (Eq. 1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Navigation {
-    /// ⟨a_dir, f_goal, e, d⟩, or the documented default when the answer was unusable.
+    /// `⟨a_dir, f_goal, e, d⟩`, or the documented default when the answer was unusable.
     pub answer: NavigateAnswer,
     /// The query as asked and answered.
     pub record: QueryRecord<NavigateAnswer>,
@@ -256,7 +256,7 @@ pub struct Navigation {
     pub seconds: f64,
 }
 
-/// The initial decision (Eq. 1): 𝓡ₜ = VLM(V_pan, 𝒮ₜ, c, q_nav). An unusable answer becomes
+/// The initial decision (Eq. 1): `𝓡ₜ = VLM(V_pan, 𝒮ₜ, c, q_nav)`. An unusable answer becomes
 /// the view with the longest free ray, target not visible (recorded as a fallback).
 ///
 /// # Errors
@@ -302,7 +302,7 @@ pub struct Verification {
     pub seconds: f64,
 }
 
-/// Target verification (Eq. 8): vₜ = VLM(V^j(a_dir), c, q_ver) on the single claimed view. An
+/// Target verification (Eq. 8): `vₜ = VLM(V^j(a_dir), c, q_ver)` on the single claimed view. An
 /// unusable answer rejects the claim ([`Fallback::TargetNotVerifiable`]).
 ///
 /// # Errors
@@ -334,7 +334,7 @@ pub async fn verify(
 /// The trigger stage's result (Eq. 4–6).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recall {
-    /// 𝓘_hit and the retrieved node `i*`.
+    /// `𝓘_hit` and the retrieved node `i*`.
     pub record: TriggerRecord,
     /// Seconds for the mask, the projection and the retrieval.
     pub seconds: f64,
@@ -372,7 +372,7 @@ pub fn recall(
 /// The correction stage's result (Eq. 7).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Correction {
-    /// ã_dir (the initial direction when the answer was unusable).
+    /// `ã_dir` (the initial direction when the answer was unusable).
     pub direction: ViewLabel,
     /// The query as asked and answered.
     pub record: QueryRecord<CorrectAnswer>,
@@ -382,7 +382,7 @@ pub struct Correction {
     pub seconds: f64,
 }
 
-/// History-conditioned revision (Eq. 7): ã_dir = VLM_dir(V_pan, 𝒮ₜ, c, d_i*, q_corr). An
+/// History-conditioned revision (Eq. 7): `ã_dir = VLM_dir(V_pan, 𝒮ₜ, c, d_i*, q_corr)`. An
 /// unusable answer keeps the initial direction.
 ///
 /// # Errors
@@ -410,7 +410,7 @@ pub async fn correct(
     })
 }
 
-/// Memory update (Eq. 3): 𝓜ₜ = Tail_K(𝓜ₜ₋₁ ⊕ (pₜ, dₜ)).
+/// Memory update (Eq. 3): `𝓜ₜ = Tail_K(𝓜ₜ₋₁ ⊕ (pₜ, dₜ))`.
 ///
 /// # Errors
 /// [`AgentError`] from the memory for a non-finite position.
@@ -681,26 +681,15 @@ pub async fn select(
                 }
             }
             None => {
-                let fallback = default_candidate(&candidates, sample.view);
-                let number = fallback.map_or(0, |c| c.number);
-                let reason = match &answer {
-                    Some(a) => {
-                        let reason =
-                            format!("number {} is not among 1..={}", a.number, candidates.len());
-                        record.unusable = Some(reason.clone());
-                        reason
-                    }
-                    None => "unusable answer".into(),
-                };
-                let estimate = if mode == ActionMode::Approach { "; no goal estimate" } else { "" };
-                out.fallbacks.push(Fallback::UnusableAnswer {
-                    query: QueryKind::SelectAction,
-                    applied: format!(
-                        "{reason}: arrow {number}, closest to the view's centre{estimate}"
-                    ),
-                });
-                out.action =
-                    fallback.map_or(PolarAction { r_m: 0.0, theta_rad: 0.0 }, |c| c.action);
+                let (action, fallback) = unusable_selection(
+                    answer.as_ref(),
+                    &mut record,
+                    &candidates,
+                    sample.view,
+                    mode,
+                );
+                out.action = action;
+                out.fallbacks.push(fallback);
             }
         }
         out.record = Some(record);
@@ -711,6 +700,33 @@ pub async fn select(
     out.view = sample.view;
     out.candidates = candidates;
     Ok(out)
+}
+
+/// The move and the fallback record of an unusable select-action answer (or one naming no
+/// arrow): [`default_candidate`]; approaching, no goal estimate.
+fn unusable_selection(
+    answer: Option<&SelectActionAnswer>,
+    record: &mut QueryRecord<SelectActionAnswer>,
+    candidates: &[Candidate],
+    view: ViewLabel,
+    mode: ActionMode,
+) -> (PolarAction, Fallback) {
+    let fallback = default_candidate(candidates, view);
+    let number = fallback.map_or(0, |c| c.number);
+    let reason = match answer {
+        Some(a) => {
+            let reason = format!("number {} is not among 1..={}", a.number, candidates.len());
+            record.unusable = Some(reason.clone());
+            reason
+        }
+        None => "unusable answer".into(),
+    };
+    let estimate = if mode == ActionMode::Approach { "; no goal estimate" } else { "" };
+    let applied = format!("{reason}: arrow {number}, closest to the view's centre{estimate}");
+    (
+        fallback.map_or(PolarAction { r_m: 0.0, theta_rad: 0.0 }, |c| c.action),
+        Fallback::UnusableAnswer { query: QueryKind::SelectAction, applied },
+    )
 }
 
 /// Why the goal buffer was emptied (see [`GoalBufferPolicy`]).

@@ -54,7 +54,7 @@ async fn six_views_are_tagged_concurrently_with_the_contracts_request() {
     assert_eq!(tags.len(), 6);
     for (t, view) in tags.iter().zip(ViewLabel::ALL) {
         assert_eq!(t.view, view);
-        assert_eq!(t.tags, ["sofa", "lamp"]);
+        assert_eq!(t.tags, ["couch", "lamp", "sofa"], "as RAM returned them");
         let usage = t.usage.unwrap();
         assert_eq!((usage.requests, usage.images, usage.image_pixels), (1, 1, 160 * 120));
     }

@@ -28,9 +28,12 @@ struct Script {
     correct: Mutex<VecDeque<BackendResult<CorrectAnswer>>>,
     select: Mutex<VecDeque<BackendResult<SelectActionAnswer>>>,
     calls: Mutex<Vec<String>>,
-    /// Each correction request's extra context: (initial rationale, steps ago).
-    correct_contexts: Mutex<Vec<Option<(Option<String>, u32)>>>,
+    /// Each correction request's extra context.
+    correct_contexts: Mutex<Vec<Option<SeenContext>>>,
 }
+
+/// A correction context as seen: (initial rationale, steps ago).
+type SeenContext = (Option<String>, u32);
 
 fn nav(direction: ViewLabel, target_visible: bool, description: &str) -> NavigateAnswer {
     NavigateAnswer {
@@ -517,7 +520,7 @@ fn an_unusable_or_out_of_range_approach_answer_moves_but_estimates_no_goal() {
 
 /// Step 0 approaches a verified claim in view 90 (one estimate); step 1, 4 m away, the claim is
 /// gone (navigate sees no target, or verification rejects it); step 2 stands 0.3 m from the old
-/// estimate, inside d_stop of the buffer's mean had it been kept.
+/// estimate, inside `d_stop` of the buffer's mean had it been kept.
 fn abandoned_claim_episode(config: AgentConfig, rejected: bool) -> (Vec<StepRecord>, Point3) {
     let script = Arc::new(Script::default());
     claim(&script, ViewLabel::Deg90, true);
