@@ -179,6 +179,8 @@ class AgentConfig:
         memory_correction: Optional[bool] = None,
         target_verification: Optional[bool] = None,
         sampling: Optional[Dict[str, Any]] = None,
+        correction_context: Optional[bool] = None,
+        goal_buffer: Optional[Dict[str, Any]] = None,
     ) -> None: ...
     @property
     def memory_capacity(self) -> int: ...

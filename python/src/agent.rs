@@ -83,8 +83,10 @@ fn action_to_py(py: Python<'_>, action: &Action) -> PyResult<Py<PyAny>> {
 }
 
 /// Every knob of the decision loop, with the paper's defaults: memory capacity K = 10,
-/// τθ = 40°, `d_stop` = 0.8 m, 40 steps, all three modules on. `sampling` overrides fields of the
-/// action sampler (`to_dict()["sampling"]` lists them). Invalid values raise `ValueError`.
+/// τθ = 40°, `d_stop` = 0.8 m, 40 steps, all three modules on, the correction query as Eq. 7
+/// (`correction_context = False`). `sampling` and `goal_buffer` override fields of the action
+/// sampler and of the goal-buffer policy (`to_dict()` lists them; `docs/paper-fidelity.md`).
+/// Invalid values raise `ValueError`.
 #[pyclass(module = "rememnav._native", name = "AgentConfig", frozen, eq, from_py_object)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PyAgentConfig {
@@ -94,7 +96,7 @@ pub(crate) struct PyAgentConfig {
 #[pymethods]
 impl PyAgentConfig {
     #[new]
-    #[pyo3(signature = (*, memory_capacity = None, tau_theta_deg = None, stop_distance_m = None, max_steps = None, semantic_grounding = None, memory_correction = None, target_verification = None, sampling = None))]
+    #[pyo3(signature = (*, memory_capacity = None, tau_theta_deg = None, stop_distance_m = None, max_steps = None, semantic_grounding = None, memory_correction = None, target_verification = None, sampling = None, correction_context = None, goal_buffer = None))]
     #[allow(clippy::too_many_arguments, reason = "keyword arguments of the Python constructor")]
     fn new(
         memory_capacity: Option<usize>,
@@ -105,9 +107,12 @@ impl PyAgentConfig {
         memory_correction: Option<bool>,
         target_verification: Option<bool>,
         sampling: Option<&Bound<'_, PyDict>>,
+        correction_context: Option<bool>,
+        goal_buffer: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let d = AgentConfig::default();
         let sampling = sampling.map(|s| to_json(s.as_any(), "sampling")).transpose()?;
+        let goal_buffer = goal_buffer.map(|g| to_json(g.as_any(), "goal_buffer")).transpose()?;
         let config = AgentConfig {
             memory_capacity: memory_capacity.unwrap_or(d.memory_capacity),
             tau_theta_rad: tau_theta_deg.map_or(d.tau_theta_rad, f64::to_radians),
@@ -119,6 +124,8 @@ impl PyAgentConfig {
                 target_verification: target_verification.unwrap_or(d.modules.target_verification),
             },
             sampling: merged(&d.sampling, sampling, "sampling")?,
+            correction_context: correction_context.unwrap_or(d.correction_context),
+            goal_buffer: merged(&d.goal_buffer, goal_buffer, "goal_buffer")?,
         };
         config.validate().map_err(|e| agent_error(&e))?;
         Ok(Self { config })

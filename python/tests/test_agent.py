@@ -111,6 +111,17 @@ def test_config_and_ablations(scene, episodes):
     _, agent, actions, records = run_episode(scene, episodes[1], config=config)
     assert len(agent.memory) <= 3
     assert all(r["trigger"] is None and r["correction"] is None for r in records)
+    # The paper's defaults, and the interpretations' switches (docs/paper-fidelity.md).
+    defaults = rememnav.AgentConfig().to_dict()
+    assert defaults["correction_context"] is False
+    assert defaults["sampling"]["clip_to_obstacles"] is False
+    assert defaults["goal_buffer"] == {"clear_when_abandoned": True, "restart_distance_m": 2.0}
+    literal = rememnav.AgentConfig(correction_context=True,
+                                   goal_buffer={"clear_when_abandoned": False, "restart_distance_m": 0.0})
+    assert literal.to_dict()["correction_context"] is True
+    assert literal.to_dict()["goal_buffer"]["clear_when_abandoned"] is False
+    with pytest.raises(ValueError, match="goal_buffer"):
+        rememnav.AgentConfig(goal_buffer={"restart_distance": 1.0})
     # No tagger: grounding is off, as `rememnav eval --tagger none`.
     no_tags = rememnav.Agent("chair", tagger=None)
     assert not no_tags.config.semantic_grounding

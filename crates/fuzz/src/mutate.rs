@@ -79,11 +79,8 @@ impl Mutator {
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.state = self.state.wrapping_add(rememnav_geometry::SPLITMIX64_GAMMA);
+        rememnav_geometry::mix64(self.state)
     }
 
     /// A draw in `0..n` (`0` when `n` is 0).

@@ -6,17 +6,10 @@
 //! arithmetic. Floats are drawn from the top 53 bits, and nothing here calls a transcendental
 //! function, so the stream is identical on every IEEE-754 platform.
 
+use rememnav_geometry::SPLITMIX64_GAMMA as GAMMA;
 /// The golden-ratio increment of `SplitMix64`.
-const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+pub(crate) use rememnav_geometry::mix64;
 
-/// Mixes a 64-bit value into a well-distributed one (the `SplitMix64` finaliser).
-pub(crate) const fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// `SplitMix64`: a 64-bit state advanced by a constant and mixed on output.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Rng {
     state: u64,

@@ -6,18 +6,14 @@ use rememnav_geometry::Real;
 use crate::backend::QueryContext;
 use crate::error::QueryKind;
 
-/// `SplitMix64`'s finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mixer.
+/// `SplitMix64`'s finaliser of `x` plus the generator's increment: a bijective 64-bit mixer.
 pub(crate) fn mix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    rememnav_geometry::mix64(x.wrapping_add(rememnav_geometry::SPLITMIX64_GAMMA))
 }
 
 /// FNV-1a of a string, to salt draws by a category name.
 pub(crate) fn name_salt(name: &str) -> u64 {
-    name.bytes()
-        .fold(0xCBF2_9CE4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01B3))
+    rememnav_geometry::fnv1a(name.as_bytes())
 }
 
 /// What a draw is for; the code is part of the salt.

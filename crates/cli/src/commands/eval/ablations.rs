@@ -10,8 +10,9 @@ use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
 use super::compare::{
-    Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, lock_runs, p_value,
+    Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, p_value,
 };
+use super::lock::lock_run_dirs;
 use super::results::{Durability, Row, StopReason, with_ci};
 use super::settings::{EvalSettings, protocol_stamp};
 use super::{print_stdout, write_json};
@@ -247,8 +248,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
     // Read under the runs' locks, as `eval compare` reads, so that a variant another process
     // has started since is refused rather than read half-written.
     let dirs: Vec<PathBuf> = VARIANTS.iter().map(|v| dir.join(v.name)).collect();
-    let _locks =
-        lock_runs(&dirs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), "eval ablations")?;
+    let _locks = lock_run_dirs(&dirs, "eval ablations")?;
     let runs: Vec<RunDir> =
         VARIANTS.iter().map(|v| RunDir::read(&dir.join(v.name))).collect::<anyhow::Result<_>>()?;
     let report = report(&dir, &runs)?;

@@ -11,7 +11,7 @@
 //! of the pairing and counted (`excluded`), never silently: a paired difference needs a result on
 //! both sides. The statistics are in [`super::stats`] and `docs/evaluation.md`.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
@@ -19,7 +19,7 @@ use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::lock::RunLock;
+use super::lock::lock_run_dirs;
 use super::results::{EpisodeLine, StopReason, read_lines};
 use super::settings::{differing_keys, protocol_stamp};
 use super::stats::{self, Interval};
@@ -428,27 +428,9 @@ fn table(c: &Comparison) -> String {
     out
 }
 
-/// Locks each run directory once (one given twice is locked once), so that a run still being
-/// evaluated, whose lines are not final, is refused; `what` names the command in messages.
-pub(super) fn lock_runs(dirs: &[&Path], what: &str) -> anyhow::Result<Vec<RunLock>> {
-    let mut locked = BTreeSet::new();
-    let mut locks = Vec::new();
-    for dir in dirs {
-        if !dir.join(CONFIG_FILE).is_file() {
-            bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
-        }
-        let canonical =
-            std::fs::canonicalize(dir).with_context(|| format!("reading {}", dir.display()))?;
-        if locked.insert(canonical) {
-            locks.push(RunLock::acquire(dir, what)?);
-        }
-    }
-    Ok(locks)
-}
-
 /// `rememnav eval compare`.
 pub(super) fn run(args: &EvalCompareArgs) -> anyhow::Result<()> {
-    let _locks = lock_runs(&[&args.a, &args.b], "eval compare")?;
+    let _locks = lock_run_dirs(&[&args.a, &args.b], "eval compare")?;
     let a = RunDir::read(&args.a)?;
     let b = RunDir::read(&args.b)?;
     check_comparable(&a, &b)?;

@@ -6,9 +6,10 @@
 //! the next run takes it over. A holder that ends normally empties the file; the file itself
 //! stays (removing it would race with a run that has just opened it).
 
+use std::collections::BTreeSet;
 use std::fs::{File, TryLockError};
 use std::io::{Read as _, Seek as _, Write as _};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
 
@@ -86,6 +87,33 @@ impl Drop for RunLock {
         // Best effort: a pid left behind only makes the next run say it takes the lock over.
         let _ = self.file.set_len(0);
     }
+}
+
+/// Locks each run directory of `dirs` once (one given twice is locked once), so that a run still
+/// being evaluated, whose lines are not final, is refused; `what` names the command in messages.
+/// Returns the locks and the directories' canonical paths.
+///
+/// # Errors
+/// A directory without `config.json`, one that cannot be resolved, or one locked by a live
+/// process.
+pub(super) fn lock_run_dirs<P: AsRef<Path>>(
+    dirs: &[P],
+    what: &str,
+) -> anyhow::Result<(Vec<RunLock>, BTreeSet<PathBuf>)> {
+    let mut locks = Vec::with_capacity(dirs.len() + 1);
+    let mut locked = BTreeSet::new();
+    for dir in dirs {
+        let dir = dir.as_ref();
+        if !dir.join(super::CONFIG_FILE).is_file() {
+            bail!("{} is not a run directory: it has no {}", dir.display(), super::CONFIG_FILE);
+        }
+        let canonical =
+            std::fs::canonicalize(dir).with_context(|| format!("reading {}", dir.display()))?;
+        if locked.insert(canonical) {
+            locks.push(RunLock::acquire(dir, what)?);
+        }
+    }
+    Ok((locks, locked))
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use serde_json::Value;
 
-use super::lock::{LOCK_FILE, RunLock};
+use super::lock::{LOCK_FILE, RunLock, lock_run_dirs};
 use super::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize, table};
 use super::settings::{Shard, differing_keys};
 use super::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, print_stdout, write_json};
@@ -66,25 +66,6 @@ fn comparable(config: &Value) -> Value {
     c
 }
 
-/// Locks each shard directory once (one given twice is reported later, as such), so that a shard
-/// still being evaluated, whose lines are not final, is refused; returns the locks and the
-/// directories' canonical paths.
-fn lock_shards(dirs: &[PathBuf]) -> anyhow::Result<(Vec<RunLock>, BTreeSet<PathBuf>)> {
-    let mut locks = Vec::with_capacity(dirs.len() + 1);
-    let mut locked = BTreeSet::new();
-    for dir in dirs {
-        if !dir.join(CONFIG_FILE).is_file() {
-            bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
-        }
-        let canonical =
-            std::fs::canonicalize(dir).with_context(|| format!("reading {}", dir.display()))?;
-        if locked.insert(canonical) {
-            locks.push(RunLock::acquire(dir, "eval merge")?);
-        }
-    }
-    Ok((locks, locked))
-}
-
 /// Creates and locks the merged run directory `out`, which must be empty and none of the shards
 /// (`shards`: their canonical paths). Locked before the emptiness check, so that two merges into
 /// one directory cannot both find it empty.
@@ -103,7 +84,7 @@ fn lock_empty_out(out: &Path, shards: &BTreeSet<PathBuf>) -> anyhow::Result<RunL
 }
 
 pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
-    let (mut locks, locked) = lock_shards(&args.dirs)?;
+    let (mut locks, locked) = lock_run_dirs(&args.dirs, "eval merge")?;
     let shards: Vec<ShardDir> =
         args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
     let first = &shards[0];

@@ -18,28 +18,7 @@ pub(super) const BOOTSTRAP_SEED: u64 = u64::from_be_bytes(*b"rememnav");
 /// A 95% interval `[low, high]`, serialized as a two-element array.
 pub(super) type Interval = [f64; 2];
 
-/// `SplitMix64` (Steele, Lea & Flood 2014): integer arithmetic only, so that the stream is the
-/// same on every platform and with every dependency version.
-#[derive(Debug, Clone)]
-pub(super) struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    /// A generator seeded with `seed`.
-    pub(super) const fn new(seed: u64) -> Self {
-        Self { state: seed }
-    }
-
-    /// The next 64 random bits.
-    pub(super) fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-}
+pub(super) use rememnav_geometry::SplitMix64;
 
 /// Uniform draws from `0..n` without modulo bias (Lemire's multiply-shift with rejection), the
 /// rejection threshold computed once.
@@ -292,15 +271,6 @@ mod tests {
         assert!(seen.iter().all(|&s| s));
         assert_eq!(Below::new(0).sample(&mut r), 0);
         assert_eq!(Below::new(1).sample(&mut r), 0);
-    }
-
-    #[test]
-    fn splitmix_reference_values() {
-        // The published SplitMix64 sequence for seed 1234567.
-        let mut r = SplitMix64::new(1_234_567);
-        assert_eq!(r.next_u64(), 6_457_827_717_110_365_317);
-        assert_eq!(r.next_u64(), 3_203_168_211_198_807_973);
-        assert_eq!(r.next_u64(), 9_817_491_932_198_370_423);
     }
 
     #[test]
