@@ -274,7 +274,20 @@ mod tests {
         assert!((c.sampling.spacing_rad - 0.219_444).abs() < 1e-6);
         assert!(c.modules.semantic_grounding && c.modules.memory_correction);
         assert!(c.modules.target_verification);
+        // Neither the paper nor VLMnav/WMNav clips rays at low obstacles; Eq. 7 has no extra
+        // context; the goal-buffer rules are our documented interpretation.
+        assert!(!c.sampling.clip_to_obstacles && !c.correction_context);
+        assert_eq!(
+            c.goal_buffer,
+            GoalBufferPolicy { clear_when_abandoned: true, restart_distance_m: 2.0 }
+        );
         c.validate().unwrap();
+        let bad = AgentConfig {
+            goal_buffer: GoalBufferPolicy { restart_distance_m: -1.0, ..c.goal_buffer },
+            ..c
+        };
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.contains("goal_buffer.restart_distance_m"), "{err}");
     }
 
     #[test]
