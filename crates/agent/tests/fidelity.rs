@@ -4,7 +4,8 @@
 //! The room: the agent at (1, 2.5) faces +X through view 30; a sofa (seat 0.42 m, back 0.85 m)
 //! stands across its way from x = 2.3 to 3.1, y = 1.2 to 3.8; a TV hangs at x = 5.5 above the
 //! sofa's back, y = 2.2 to 2.8, z = 0.9 to 1.5. Every ray of view 30 that passes the sofa ends
-//! at a side wall, so no arrow ends within reach of the TV. `REMEMNAV_FIDELITY_PNG=<dir>` writes
+//! at a side wall, so no arrow ends within reach of the TV. Success is measured against the TV's
+//! view points as the episode generator computes them. `REMEMNAV_FIDELITY_PNG=<dir>` writes
 //! the panorama and the annotated views of the first step there, to look at them as the VLM
 //! would.
 
@@ -21,8 +22,8 @@ use rememnav_agent::{
 use rememnav_geometry::{Action, CameraIntrinsics, Point3, endpoint_in_world, habitat};
 use rememnav_sim::episodes::EpisodeInfo;
 use rememnav_sim::{
-    Aabb, Category, Episode, GoalObject, Material, RoomType, SceneBuilder, SceneMeta, SceneRuntime,
-    SimConfig, SimEnvironment, Texture,
+    Aabb, Category, Episode, GoalObject, Material, NavGrid, NavGridConfig, RoomType, SceneBuilder,
+    SceneMeta, SceneRuntime, SimConfig, SimEnvironment, Texture, ViewPointConfig, view_points,
 };
 
 const TV: Point3 = Point3::new(5.52, 2.5, 1.2);
@@ -79,7 +80,17 @@ fn sim_config() -> SimConfig {
 }
 
 fn environment() -> SimEnvironment {
-    let runtime = Arc::new(SceneRuntime::new(Arc::new(scene()), &sim_config()).unwrap());
+    let scene = scene();
+    // The TV's view points as the episode generator computes them (navigable, within 1 m of
+    // its footprint, with a line of sight).
+    let grid = NavGrid::from_scene(&scene, &NavGridConfig::default()).unwrap();
+    let tv = scene.objects().iter().find(|o| o.category == Category::TvMonitor).unwrap();
+    let view_points: Vec<[f64; 3]> = view_points(&scene, &grid, tv, &ViewPointConfig::default())
+        .iter()
+        .map(|&(x, y)| [x, y, 0.0])
+        .collect();
+    assert!(!view_points.is_empty());
+    let runtime = Arc::new(SceneRuntime::new(Arc::new(scene), &sim_config()).unwrap());
     // View 30's camera looks along ψ − 30°: ψ = 30° faces it along +X, at the sofa and the TV.
     let yaw = 30f64.to_radians();
     let episode = Episode {
@@ -100,7 +111,7 @@ fn environment() -> SimEnvironment {
         object_category: Category::TvMonitor,
         room_id: Some(0),
         position: [TV.x, TV.y, TV.z],
-        view_points: vec![[4.9, 2.5, 0.0], [4.9, 2.2, 0.0], [4.9, 2.8, 0.0], [4.6, 2.5, 0.0]],
+        view_points,
     }];
     SimEnvironment::new(runtime, sim_config(), episode, &goals).unwrap()
 }
@@ -243,11 +254,15 @@ fn a_target_behind_an_obstacle_is_not_estimated_at_the_obstacle() {
         }
     }
     let metrics = env.metrics().unwrap();
+    assert!(metrics.stop_called && metrics.success, "{metrics:?}");
     println!(
-        "approach rule: {} steps, stop called {}, success {}, final distance to the tv {:.2} m",
+        "approach rule: {} steps, stop called {}, success {}, final distance to the tv {:.2} m, \
+         geodesic to the nearest view point {:?}, at {}",
         records.len(),
         metrics.stop_called,
         metrics.success,
-        distance_to_tv(records.last().unwrap())
+        distance_to_tv(records.last().unwrap()),
+        metrics.distance_to_goal,
+        records.last().unwrap().pose.position,
     );
 }
