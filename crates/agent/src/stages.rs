@@ -132,18 +132,21 @@ impl<'a> ViewSampler<'a> {
     /// [`AgentError::Observation`] when the depth image does not match the camera.
     pub fn mask(&mut self, view: ViewLabel) -> Result<&ImageMask, AgentError> {
         let o = self.observation;
+        let tolerance = self.sampling.floor_tolerance_m;
         let slot = &mut self.masks[view.index()];
-        if slot.is_none() {
-            let mask = navigability_mask(
-                &o.view(view).depth,
-                &Camera::for_view(o.intrinsics, &o.pose, &o.mount, view),
-                o.pose.position.z,
-                self.sampling.floor_tolerance_m,
-            )
-            .map_err(at_step(o.step))?;
-            *slot = Some(mask);
+        match slot {
+            Some(mask) => Ok(mask),
+            None => {
+                let mask = navigability_mask(
+                    &o.view(view).depth,
+                    &Camera::for_view(o.intrinsics, &o.pose, &o.mount, view),
+                    o.pose.position.z,
+                    tolerance,
+                )
+                .map_err(at_step(o.step))?;
+                Ok(slot.insert(mask))
+            }
         }
-        Ok(slot.as_ref().unwrap_or_else(|| unreachable!("filled above")))
     }
 
     /// The free rays of `view` (timed in [`seconds`](Self::seconds)).
