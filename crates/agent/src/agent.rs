@@ -321,9 +321,9 @@ impl Agent {
 
         // 8. Action sampling in the final view (Eq. 11) and selection (Eq. 12).
         let mode = if verified { ActionMode::Approach } else { ActionMode::Explore };
-        let proposed = stages::sample(&mut sampler, &mut self.explored, final_direction, mode)?;
+        let mut proposed = stages::sample(&mut sampler, &mut self.explored, final_direction, mode)?;
         let proposing_s = proposed.seconds;
-        fallbacks.extend(proposed.fallbacks.iter().cloned());
+        fallbacks.append(&mut proposed.fallbacks);
         let selection = stages::select(
             self.reasoner.as_ref(),
             context,

@@ -279,7 +279,7 @@ mod tests {
         let start = std::time::Instant::now();
         let r = bootstrap_means(&[&v, &v], BOOTSTRAP_SEED);
         assert!(r.iter().all(Option::is_some));
-        // The debug build is ~20× slower than release; this bounds it loosely.
+        // Timed only where it is optimised: a debug build says nothing about users' runs.
         if !cfg!(debug_assertions) {
             assert!(start.elapsed().as_secs_f64() < 0.5, "{:?}", start.elapsed());
         }
