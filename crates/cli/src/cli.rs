@@ -3,7 +3,11 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, CommandFactory as _, FromArgMatches as _, Parser, Subcommand, ValueEnum};
+
+pub(crate) use crate::eval::choices::{
+    NoiseChoice, ReasonerChoice, ReplayMissingChoice, StructuredOutputChoice, TaggerChoice,
+};
 
 /// rememnav: ReMemNav object navigation in deterministic voxel houses.
 #[derive(Debug, Parser)]
@@ -17,6 +21,29 @@ pub(crate) struct Cli {
     pub verbose: u8,
     #[command(subcommand)]
     pub command: Command,
+}
+
+impl Cli {
+    /// The command line with the help of the evaluation's options taken from their table
+    /// (`crate::eval::OPTIONS`: help and default written once, shared with the Python wheel).
+    pub(crate) fn command_with_option_help() -> clap::Command {
+        let with_help = |mut run: clap::Command| {
+            for spec in crate::eval::OPTIONS {
+                let id = spec.key.replace('-', "_");
+                run = run.mut_arg(id, |a| a.help(spec.help_with_default()));
+            }
+            run
+        };
+        Self::command()
+            .mut_subcommand("eval", |eval| with_help(eval).mut_subcommand("ablations", with_help))
+    }
+
+    /// Parses the process's arguments (see [`Cli::command_with_option_help`]); exits with
+    /// clap's message on an error, as `Parser::parse` does.
+    pub(crate) fn parse_with_option_help() -> Self {
+        let matches = Self::command_with_option_help().get_matches();
+        Self::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -122,68 +149,6 @@ pub(crate) struct ServeArgs {
     pub print_openapi: bool,
 }
 
-/// The reasoner behind the four queries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum ReasonerChoice {
-    /// Answers from the simulator's privileged semantic channel with a seeded noise model.
-    Oracle,
-    /// A VLM behind an OpenAI-compatible chat-completions server (vLLM, SGLang, Ollama,
-    /// Gemini, OpenAI): `--vlm-url`, `--vlm-model`, `--api-key-env`.
-    #[value(name = "openai")]
-    #[serde(rename = "openai")]
-    OpenAi,
-}
-
-/// The per-view tagger used for semantic grounding.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum TaggerChoice {
-    /// RAM-like tags from the privileged semantic channel.
-    Oracle,
-    /// A Recognize Anything service (`POST {--ram-url}/tag`, see docs/backends.md).
-    Ram,
-    /// No tagger (switches semantic grounding off).
-    None,
-}
-
-/// How the VLM's answer format is enforced (servers differ, see docs/backends.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub(crate) enum StructuredOutputChoice {
-    /// A strict JSON schema per query (vLLM, SGLang, Ollama, OpenAI).
-    #[value(name = "json_schema")]
-    JsonSchema,
-    /// JSON mode (the prompt names the fields).
-    #[value(name = "json_object")]
-    JsonObject,
-    /// No `response_format`; the prompt asks for JSON and parsing is tolerant.
-    None,
-}
-
-/// What replay does with a query that is not in the recording.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum ReplayMissingChoice {
-    /// The episode ends with an error naming what differs.
-    Fail,
-    /// Ask the live backend (`--reasoner`, `--tagger`).
-    Live,
-}
-
-/// The oracle's noise model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum NoiseChoice {
-    /// The documented "look-alike" noise model.
-    Default,
-    /// A perfect oracle.
-    None,
-    /// A harsher model: more misses, look-alike claims and wrong tags, more strongly
-    /// correlated errors, a hotter direction softmax.
-    Hard,
-}
-
 /// The reasoner and tagger backends and their servers (shared by `eval` and `serve`).
 #[derive(Debug, Clone, Args)]
 #[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
@@ -248,21 +213,19 @@ pub(crate) struct EvalRunArgs {
     /// TOML file with the same keys as these flags (`max-steps = 20`); flags override it.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Episode file (`.json` / `.json.gz`) or `builtin` (20 built-in houses × 50 episodes)
-    /// [default: builtin].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "FILE|builtin")]
     pub episodes: Option<String>,
-    /// Directory holding the `<scene_id>.rvox` scenes of an episode file (`builtin-NN` ids are
-    /// the built-in houses) [default: the episode file's directory].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "DIR")]
     pub scene_dir: Option<PathBuf>,
-    /// Only the first N episodes (after the category and scene filters).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "N")]
     pub limit: Option<usize>,
-    /// Only these target categories (comma-separated, e.g. `chair,bed`).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_delimiter = ',', value_name = "A,B")]
     pub categories: Option<Vec<String>>,
-    /// Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_delimiter = ',', value_name = "A,B")]
     pub scenes: Option<Vec<String>>,
     #[command(flatten)]
@@ -276,26 +239,25 @@ pub(crate) struct EvalRunArgs {
     /// Ablation: no target verification (a claim starts the approach).
     #[arg(long)]
     pub no_verification: bool,
-    /// Memory capacity K [default: 10].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "K")]
     pub memory_capacity: Option<usize>,
-    /// Trigger threshold τθ in degrees [default: 40].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "DEG")]
     pub tau_theta_deg: Option<f64>,
-    /// Decision steps per episode (and the simulator's step limit) [default: 40].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "N")]
     pub max_steps: Option<u32>,
-    /// Success distance in metres [default: 1.0].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "M")]
     pub success_distance: Option<f64>,
-    /// Episodes in flight, one worker thread each [default: available cores with the oracle; 32
-    /// with `--reasoner openai`, at most the HTTP concurrency limit].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "N")]
     pub concurrency: Option<usize>,
-    /// Run seed: the oracle's seed and, with each episode id, each episode's seed [default: 0].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
-    /// Run directory; an existing one is resumed [default: runs/eval-YYYYMMDDTHHMMSSZ].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// No MCAP recordings (default: on for runs of up to 100 episodes).
@@ -310,26 +272,19 @@ pub(crate) struct EvalRunArgs {
     /// Maps even for runs of more than 100 episodes.
     #[arg(long)]
     pub maps: bool,
-    /// Image size of each view, `WIDTHxHEIGHT` [default: 640x480].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "WxH")]
     pub resolution: Option<String>,
-    /// Only shard I of N (1-based): the episodes at positions I−1, I−1+N, … of the selection.
-    /// `rememnav eval merge` combines the shards' run directories into the unsharded result.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Send at most N model-server requests in this invocation (VLM and tagging, retries and
-    /// re-asks included): a hard cap checked before every request. Episodes cut short by it are
-    /// not scored (their lines say `"stop_reason": "budget"`) and run again when the run
-    /// resumes with the same --out.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "N")]
     pub max_requests: Option<u64>,
-    /// Send no model request once this invocation's estimated cost reaches X US dollars (needs
-    /// a price for the model, see --prices); only requests already in flight can add to it.
-    /// Cut episodes are not scored and run again when the run resumes with the same --out.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "X")]
     pub max_usd: Option<f64>,
-    /// Price table (TOML: `date`, `[models."name"] input = …, output = …` in USD per million
-    /// tokens) instead of the built-in one [default: built-in, dated].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "FILE")]
     pub prices: Option<PathBuf>,
     /// Print the expected requests, tokens and cost of this run, from the per-step averages of

@@ -1,23 +1,42 @@
-//! The `rememnav` command line as a library: argument parsing, the subcommands and [`main`].
-//! The `rememnav` binary is a thin `main` over it (and chooses the global allocator); the
-//! Python wheel and the agent service reuse the evaluation from here.
+//! The `rememnav` library: the evaluation ([`EvalOptions`] → [`Evaluation`] → [`EvalReport`],
+//! see [`eval`]) and, with the default `cli` feature, the command line (argument parsing, the
+//! subcommands, the agent service and [`main`]). The `rememnav` binary is a thin `main` over it
+//! (and chooses the global allocator); the Python wheel uses the evaluation without the `cli`
+//! feature, so it links neither clap, axum, the tracing subscriber nor mimalloc.
+//!
+//! # Features
+//!
+//! * `cli` (default): [`main`], the `rememnav` command line and `rememnav serve`.
 
+#[cfg(feature = "cli")]
 mod cli;
+#[cfg(feature = "cli")]
 mod commands;
+// Without the command line, its helpers here (the `--config` file, `eval compare`/`merge`, the
+// summary table) are unused.
+#[cfg_attr(not(feature = "cli"), allow(dead_code))]
+pub mod eval;
 #[doc(hidden)]
 pub mod fuzzing;
+// Maps are PNGs; the rest of its writers serve the command line.
+#[cfg_attr(not(feature = "cli"), allow(dead_code))]
 mod output;
 mod paths;
+#[cfg_attr(not(feature = "cli"), allow(dead_code))]
+mod sources;
 
+pub use eval::{
+    CancelToken, EvalEvent, EvalOptions, EvalReport, Evaluation, RunManifest, StopCause,
+};
+
+#[cfg(feature = "cli")]
 use std::process::ExitCode;
-
-use anyhow::Context;
-use clap::Parser;
 
 /// Parses the process's arguments, sets up logging to stderr and runs the command; the error,
 /// if any, is printed as `error: …` and gives a failing exit code.
+#[cfg(feature = "cli")]
 pub fn main() -> ExitCode {
-    let args = cli::Cli::parse();
+    let args = cli::Cli::parse_with_option_help();
     let level = match (args.quiet, args.verbose) {
         (true, _) => tracing::Level::ERROR,
         (false, 0) => tracing::Level::INFO,
@@ -41,30 +60,4 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-/// Runs `rememnav eval` with `args`, the words after `eval` (`["--limit", "5", "--out", DIR]`),
-/// exactly as the command line does (run directory, resumption, `summary.json`) but with no
-/// table on stdout (progress still goes to stderr unless `--quiet`), and returns the
-/// `summary.json` it wrote.
-/// This is the library entry point of the Python wheel's `evaluate`.
-///
-/// # Errors
-/// When the words do not parse as `rememnav eval` options, when `--out` is missing (the summary
-/// is read back from the run directory), and whenever `rememnav eval` would fail.
-pub fn evaluate(args: &[String]) -> anyhow::Result<serde_json::Value> {
-    let words = ["rememnav", "eval"].into_iter().map(str::to_owned).chain(args.iter().cloned());
-    let cli = cli::Cli::try_parse_from(words)
-        .map_err(|e| anyhow::anyhow!("{}", e.to_string().trim_end()))?;
-    let cli::Command::Eval(eval) = cli.command else {
-        anyhow::bail!("not an eval command: {args:?}");
-    };
-    let Some(out) = eval.out.clone() else {
-        anyhow::bail!("evaluate needs --out DIR (the summary is read from DIR/summary.json)");
-    };
-    commands::evaluate_silently(&eval, cli.quiet)?;
-    let path = out.join("summary.json");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
 }

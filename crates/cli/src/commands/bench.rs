@@ -8,7 +8,7 @@ use anyhow::Context;
 
 use rememnav_sim::render_bench::{RenderBenchOptions, free_floor_poses, run_render_benchmark};
 
-use super::sources::SceneSource;
+use crate::sources::SceneSource;
 use rememnav_geometry::PolarAction;
 use rememnav_sim::{
     BodyConfig, ColliderKind, DistanceField, HouseConfig, MotionModel, NavGrid, NavGridConfig,

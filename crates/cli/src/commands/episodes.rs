@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use anyhow::Context;
 use rememnav_sim::{EpisodeConfig, EpisodeSet, SceneEpisodes, generate_episodes};
 
-use super::sources::{SceneSource, scene_sources};
 use crate::cli::EpisodesGenerateArgs;
+use crate::sources::{SceneSource, scene_sources};
 
 /// Generates the episodes of each scene on all cores, keeping the scenes' order.
 pub(crate) fn generate_for(

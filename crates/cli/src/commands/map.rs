@@ -5,9 +5,9 @@ use rememnav_geometry::{AgentPose, Point3};
 use rememnav_sim::map::{MapLayers, draw_map};
 use rememnav_sim::{EpisodeSet, NavGrid, NavGridConfig};
 
-use super::sources::SceneSource;
 use crate::cli::MapArgs;
 use crate::output;
+use crate::sources::SceneSource;
 
 pub(crate) fn run(args: &MapArgs) -> anyhow::Result<()> {
     if !(args.scale.is_finite() && args.scale > 0.0 && args.scale <= 200.0) {

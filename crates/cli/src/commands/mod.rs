@@ -8,21 +8,8 @@ mod map;
 mod render;
 mod scenes;
 mod serve;
-mod sources;
 
 use crate::cli::{BenchCommand, Command, EpisodesCommand, ScenesCommand};
-
-/// The evaluation's file readers, for `crate::fuzzing::eval`.
-pub(crate) use eval::fuzzing as eval_fuzzing;
-
-/// `rememnav eval` for a library caller: the run directory is written, nothing is printed on
-/// stdout, progress goes to stderr unless `quiet`.
-///
-/// # Errors
-/// The evaluation's error.
-pub(crate) fn evaluate_silently(args: &crate::cli::EvalArgs, quiet: bool) -> anyhow::Result<()> {
-    eval::run_silently(args, quiet)
-}
 
 /// Runs a parsed command.
 pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
@@ -45,3 +32,6 @@ pub(crate) fn run(command: Command, quiet: bool) -> anyhow::Result<()> {
 
 /// The service's parsers, for `crate::fuzzing::serve`.
 pub(crate) use serve::fuzzing as serve_fuzzing;
+
+/// `rememnav eval`'s flags over its config file, for `crate::fuzzing::eval`.
+pub(crate) use eval::args::options_with as eval_options_with;

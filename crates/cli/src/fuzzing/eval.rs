@@ -2,7 +2,7 @@
 
 use std::io::Cursor;
 
-use crate::commands::eval_fuzzing as inner;
+use crate::eval::fuzzing as inner;
 
 /// `episodes.jsonl` as a resume reads it.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -37,6 +37,7 @@ pub fn reserialize_line(line: &str) -> Result<String, String> {
 ///
 /// # Errors
 /// The loader's error chain.
+#[cfg(feature = "cli")]
 pub fn load_config(text: &[u8]) -> Result<(), String> {
     inner::load_config(text)
 }

@@ -3,6 +3,7 @@
 //! API.
 
 pub mod eval;
+#[cfg(feature = "cli")]
 pub mod serve;
 
 /// The file name an episode or scene id becomes under a run directory.

@@ -12,11 +12,11 @@ use serde::{Deserialize, Serialize};
 use super::compare::{
     Bootstrap, PairedRow, RunDir, check_comparable, compare, diff_with_ci, p_value,
 };
-use super::lock::lock_run_dirs;
-use super::results::{Durability, Row, StopReason, with_ci};
-use super::settings::{EvalSettings, protocol_stamp};
-use super::{print_stdout, write_json};
-use crate::cli::{EvalAblationsArgs, EvalArgs, EvalRunArgs, TaggerChoice};
+use super::print_stdout;
+use crate::cli::{EvalAblationsArgs, EvalRunArgs};
+use crate::eval::lock::lock_run_dirs;
+use crate::eval::results::{Durability, Row, StopReason, with_ci};
+use crate::eval::{TaggerChoice, write_json};
 
 /// The report's file in `DIR`.
 pub(super) const ABLATIONS_FILE: &str = "ablations.json";
@@ -83,7 +83,7 @@ pub(super) struct AblationsReport {
 
 /// The run options of variant `v`: the base options with its module switched off and its own
 /// run directory under `dir`.
-fn variant_args(base: &EvalRunArgs, dir: &Path, v: &Variant) -> EvalArgs {
+fn variant_args(base: &EvalRunArgs, dir: &Path, v: &Variant) -> EvalRunArgs {
     let mut run = base.clone();
     run.out = Some(dir.join(v.name));
     run.json = false;
@@ -93,11 +93,11 @@ fn variant_args(base: &EvalRunArgs, dir: &Path, v: &Variant) -> EvalArgs {
         Some(Module::MemoryCorrection) => run.no_memory = true,
         Some(Module::TargetVerification) => run.no_verification = true,
     }
-    EvalArgs { action: None, run }
+    run
 }
 
 /// Refuses options that contradict the variants or that one set of variants cannot share.
-fn check_options(args: &EvalRunArgs, quiet: bool) -> anyhow::Result<()> {
+fn check_options(args: &EvalRunArgs) -> anyhow::Result<()> {
     for (flag, on) in [
         ("--no-grounding", args.no_grounding),
         ("--no-memory", args.no_memory),
@@ -115,8 +115,7 @@ fn check_options(args: &EvalRunArgs, quiet: bool) -> anyhow::Result<()> {
     }
     // The full variant's settings, checked as `rememnav eval` checks them, show what the config
     // file sets.
-    let full = EvalArgs { action: None, run: args.clone() };
-    let settings = EvalSettings::resolve(&full, quiet)?;
+    let settings = super::run_options(args)?.settings()?;
     let config = args.config.as_ref().map_or_else(
         || "the config file".to_owned(),
         |p| format!("the config file {}", p.display()),
@@ -169,7 +168,7 @@ fn report(dir: &Path, runs: &[RunDir]) -> anyhow::Result<AblationsReport> {
         });
     }
     Ok(AblationsReport {
-        protocol: protocol_stamp(&full.config),
+        protocol: full.manifest.to_string(),
         bootstrap: Bootstrap::used(),
         variants,
     })
@@ -231,7 +230,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
     let Some(dir) = base.out.clone() else {
         bail!("eval ablations needs --out DIR, the directory of the variants' run directories");
     };
-    check_options(base, quiet)?;
+    check_options(base)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for (i, v) in VARIANTS.iter().enumerate() {
         let variant = variant_args(base, &dir, v);
@@ -242,7 +241,8 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
             v.label,
             dir.join(v.name).display()
         );
-        super::run_and_print(&variant, quiet, false)
+        super::run_options(&variant)
+            .and_then(|options| super::evaluate(options, quiet)?.ensure_complete())
             .with_context(|| format!("the variant {} ({})", v.name, v.label))?;
     }
     // Read under the runs' locks, as `eval compare` reads, so that a variant another process

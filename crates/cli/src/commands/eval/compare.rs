@@ -12,22 +12,18 @@
 //! both sides. The statistics are in [`super::stats`] and `docs/evaluation.md`.
 
 use std::collections::BTreeMap;
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
-use super::lock::lock_run_dirs;
-use super::results::{EpisodeLine, StopReason, read_lines};
-use super::settings::{differing_keys, protocol_stamp};
-use super::stats::{self, Interval};
-use super::{CONFIG_FILE, EPISODES_FILE, print_stdout};
+use super::print_stdout;
 use crate::cli::EvalCompareArgs;
-
-/// The largest `config.json` read (bytes): far above any real one.
-const MAX_CONFIG_BYTES: u64 = 16 << 20;
+use crate::eval::lock::lock_run_dirs;
+use crate::eval::manifest::{RunManifest, Scope};
+use crate::eval::results::{EpisodeLine, StopReason, read_lines};
+use crate::eval::stats::{self, Interval};
+use crate::eval::{CONFIG_FILE, EPISODES_FILE};
 
 /// Episode ids shown in a refusal naming differing episode sets.
 const SHOWN_IDS: usize = 5;
@@ -37,22 +33,9 @@ pub(super) struct RunDir {
     /// The directory as given.
     pub dir: PathBuf,
     /// `config.json`.
-    pub config: Value,
+    pub manifest: RunManifest,
     /// The latest line of each episode (as a resume counts them), by id.
     pub lines: BTreeMap<String, EpisodeLine>,
-}
-
-/// Reads `path` as UTF-8 text of at most `max` bytes.
-fn read_bounded(path: &Path, max: u64) -> anyhow::Result<String> {
-    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut text = String::new();
-    file.take(max + 1)
-        .read_to_string(&mut text)
-        .with_context(|| format!("reading {} (it must be UTF-8 text)", path.display()))?;
-    if text.len() as u64 > max {
-        bail!("{} is larger than {max} bytes: {}", CONFIG_FILE, path.display());
-    }
-    Ok(text)
 }
 
 impl RunDir {
@@ -65,43 +48,17 @@ impl RunDir {
         if !path.is_file() {
             bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
         }
-        let config: Value = serde_json::from_str(&read_bounded(&path, MAX_CONFIG_BYTES)?)
-            .with_context(|| format!("{} is not JSON", path.display()))?;
-        if !config.is_object() {
-            bail!("{} is not a JSON object", path.display());
-        }
+        let manifest = RunManifest::read(&path)?;
         let mut lines = BTreeMap::new();
         for line in read_lines(&dir.join(EPISODES_FILE))? {
             lines.insert(line.episode_id.clone(), line);
         }
-        Ok(Self { dir: dir.to_path_buf(), config, lines })
-    }
-
-    /// What must match between runs to be compared: the protocol, the simulator settings but
-    /// the privileged channel (which the backends choose), and the episode set's hash and
-    /// count.
-    fn comparable(&self) -> Value {
-        let get = |p: &str| self.config.pointer(p).cloned().unwrap_or(Value::Null);
-        let mut sim = get("/sim");
-        if let Some(o) = sim.as_object_mut() {
-            o.remove("privileged");
-        }
-        serde_json::json!({
-            "protocol": get("/protocol"),
-            "sim": sim,
-            "episodes": { "set": { "hash": get("/episodes/set/hash"), "count": get("/episodes/set/count") } },
-        })
+        Ok(Self { dir: dir.to_path_buf(), manifest, lines })
     }
 
     fn seed(&self) -> Option<u64> {
-        self.config.get("seed").and_then(Value::as_u64)
+        Some(self.manifest.seed)
     }
-}
-
-/// A dotted key's value in `v`, for a message.
-fn value_at(v: &Value, dotted: &str) -> String {
-    let pointer: String = dotted.split('.').flat_map(|k| ["/", k]).collect();
-    v.pointer(&pointer).map_or_else(|| "nothing".to_owned(), ToString::to_string)
 }
 
 /// `n (a, b, c, …)`; `0` for none.
@@ -120,12 +77,12 @@ fn some_ids(ids: &[&String]) -> String {
 /// Naming what differs: the protocol keys and their values, or how many episode ids are only in
 /// A and only in B (with a few of them), or an episode whose scene or category differs.
 pub(super) fn check_comparable(a: &RunDir, b: &RunDir) -> anyhow::Result<()> {
-    let (ca, cb) = (a.comparable(), b.comparable());
-    let differing = differing_keys(&ca, &cb);
+    let (ca, cb) = (&a.manifest, &b.manifest);
+    let differing = ca.differences(cb, Scope::Pairing);
     let protocol: Vec<String> = differing
         .iter()
         .filter(|k| !k.starts_with("episodes."))
-        .map(|k| format!("{k}: {} in A, {} in B", value_at(&ca, k), value_at(&cb, k)))
+        .map(|k| format!("{k}: {} in A, {} in B", ca.value_at(k), cb.value_at(k)))
         .collect();
     if !protocol.is_empty() {
         bail!(
@@ -143,10 +100,10 @@ pub(super) fn check_comparable(a: &RunDir, b: &RunDir) -> anyhow::Result<()> {
         let why = if set_differs {
             format!(
                 "the episode sets differ (set hash {} with {} episodes in A, {} with {} in B)",
-                value_at(&ca, "episodes.set.hash"),
-                value_at(&ca, "episodes.set.count"),
-                value_at(&cb, "episodes.set.hash"),
-                value_at(&cb, "episodes.set.count"),
+                ca.value_at("episodes.set.hash"),
+                ca.value_at("episodes.set.count"),
+                cb.value_at("episodes.set.hash"),
+                cb.value_at("episodes.set.count"),
             )
         } else {
             "the runs hold different episodes (is one of them unfinished? resume it first)"
@@ -318,7 +275,7 @@ fn side(run: &RunDir) -> Side {
         run.lines.values().filter(|l| l.stop_reason != StopReason::Budget && !scored(l)).count();
     Side {
         dir: run.dir.display().to_string(),
-        protocol: protocol_stamp(&run.config),
+        protocol: run.manifest.to_string(),
         seed: run.seed(),
         errored,
         budget_cut: run.lines.values().filter(|l| l.stop_reason == StopReason::Budget).count(),
@@ -461,12 +418,7 @@ mod tests {
     fn run_of(lines: Vec<EpisodeLine>) -> RunDir {
         RunDir {
             dir: PathBuf::from("r"),
-            config: serde_json::json!({
-                "protocol": { "success_distance_m": 1.0, "max_steps": 40 },
-                "sim": { "max_steps": 40, "privileged": true },
-                "episodes": { "set": { "name": "builtin", "hash": "h", "count": 3 } },
-                "seed": 0,
-            }),
+            manifest: crate::eval::manifest::tests::sample(),
             lines: lines.into_iter().map(|l| (l.episode_id.clone(), l)).collect(),
         }
     }
@@ -524,8 +476,8 @@ mod tests {
     fn different_protocols_and_episode_sets_are_refused_naming_the_difference() {
         let a = run_of(vec![line("e0", 0, "bed", true, 0.5)]);
         let mut b = run_of(vec![line("e0", 0, "bed", true, 0.5)]);
-        b.config["protocol"]["success_distance_m"] = 1.5.into();
-        b.config["sim"]["privileged"] = false.into();
+        b.manifest.protocol.success_distance_m = 1.5;
+        b.manifest.sim.privileged = false;
         let err = check_comparable(&a, &b).unwrap_err().to_string();
         assert!(err.contains("protocol.success_distance_m: 1.0 in A, 1.5 in B"), "{err}");
         assert!(!err.contains("privileged"), "{err}");
@@ -534,7 +486,7 @@ mod tests {
         let err = check_comparable(&a, &b).unwrap_err().to_string();
         assert!(err.contains("episodes only in A: 0, only in B: 1 (\"x1\")"), "{err}");
         let mut b = run_of(vec![line("e0", 0, "bed", true, 0.5)]);
-        b.config["episodes"]["set"]["hash"] = "other".into();
+        b.manifest.episodes.set.hash = "other".into();
         let err = check_comparable(&a, &b).unwrap_err().to_string();
         assert!(err.contains("the episode sets differ"), "{err}");
         let b = run_of(vec![line("e0", 0, "chair", true, 0.5)]);

@@ -12,58 +12,38 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use serde_json::Value;
 
-use super::lock::{LOCK_FILE, RunLock, lock_run_dirs};
-use super::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize, table};
-use super::settings::{Shard, differing_keys};
-use super::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, print_stdout, write_json};
+use super::print_stdout;
 use crate::cli::EvalMergeArgs;
+use crate::eval::lock::{LOCK_FILE, RunLock, lock_run_dirs};
+use crate::eval::manifest::{RunManifest, Scope};
+use crate::eval::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize, table};
+use crate::eval::settings::Shard;
+use crate::eval::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, write_json};
 
 /// A shard's run directory, read.
 struct ShardDir {
     shard: Shard,
     selected: usize,
-    config: Value,
+    manifest: RunManifest,
     lines: Vec<EpisodeLine>,
 }
 
 fn read_shard(dir: &Path) -> anyhow::Result<ShardDir> {
     let path = dir.join(CONFIG_FILE);
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!("reading {} (is {} a run directory?)", path.display(), dir.display())
-    })?;
-    let config: Value =
-        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
-    let shard_value = config.pointer("/episodes/shard").cloned().unwrap_or(Value::Null);
-    if shard_value.is_null() {
-        bail!("{} is not a shard: its run had no --shard ({})", dir.display(), path.display());
+    if !path.is_file() {
+        bail!("{} is not a run directory: it has no {CONFIG_FILE}", dir.display());
     }
-    let shard: Shard = serde_json::from_value(shard_value)
-        .with_context(|| format!("episodes.shard in {}", path.display()))?;
-    let selected = config
-        .pointer("/episodes/selected")
-        .and_then(Value::as_u64)
-        .with_context(|| format!("episodes.selected is missing in {}", path.display()))?;
+    let manifest = RunManifest::read(&path)?;
+    let Some(shard) = manifest.episodes.shard else {
+        bail!("{} is not a shard: its run had no --shard ({})", dir.display(), path.display());
+    };
+    let selected = manifest.episodes.selected;
     // The latest line of each episode counts, as when a run is resumed.
     let mut latest: BTreeMap<String, EpisodeLine> = BTreeMap::new();
     for line in read_lines(&dir.join(EPISODES_FILE))? {
         latest.insert(line.episode_id.clone(), line);
     }
-    Ok(ShardDir {
-        shard,
-        selected: usize::try_from(selected).unwrap_or(usize::MAX),
-        config,
-        lines: latest.into_values().collect(),
-    })
-}
-
-/// The configuration without what differs between shards.
-fn comparable(config: &Value) -> Value {
-    let mut c = config.clone();
-    if let Some(episodes) = c.get_mut("episodes").and_then(Value::as_object_mut) {
-        episodes.remove("shard");
-        episodes.remove("selected");
-    }
-    c
+    Ok(ShardDir { shard, selected, manifest, lines: latest.into_values().collect() })
 }
 
 /// Creates and locks the merged run directory `out`, which must be empty and none of the shards
@@ -89,7 +69,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
         args.dirs.iter().map(|d| read_shard(d)).collect::<anyhow::Result<_>>()?;
     let first = &shards[0];
     let count = first.shard.count;
-    let reference = comparable(&first.config);
+    let reference = first.manifest.clone();
     let mut seen: BTreeMap<usize, &Path> = BTreeMap::new();
     for (s, dir) in shards.iter().zip(&args.dirs) {
         if s.shard.count != count {
@@ -103,7 +83,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
                 count
             );
         }
-        let differing = differing_keys(&reference, &comparable(&s.config));
+        let differing = reference.differences(&s.manifest, Scope::Shards);
         if !differing.is_empty() {
             bail!(
                 "{} was run with another configuration than {} (differing keys: {})",
@@ -138,10 +118,8 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     let out = &args.out;
     locks.push(lock_empty_out(out, &locked)?);
     let mut config = reference;
-    if let Some(episodes) = config.get_mut("episodes").and_then(Value::as_object_mut) {
-        episodes.insert("shard".into(), Value::Null);
-        episodes.insert("selected".into(), selected.into());
-    }
+    config.episodes.shard = None;
+    config.episodes.selected = selected;
     write_json(&out.join(CONFIG_FILE), &config, Durability::Flushed)?;
     let mut text = String::new();
     for line in &lines {
@@ -150,7 +128,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     }
     rememnav_sim::format::write_atomically(&out.join(EPISODES_FILE), text.as_bytes())?;
     let mut summary = summarize(&lines, selected);
-    summary.protocol = Some(super::settings::protocol_stamp(&config));
+    summary.protocol = Some(config.to_string());
     for dir in &args.dirs {
         let shard_summary = std::fs::read_to_string(dir.join(SUMMARY_FILE))
             .ok()

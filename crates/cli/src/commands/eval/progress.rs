@@ -1,8 +1,9 @@
-//! Progress on stderr (episodes done, SR so far, ETA) and the Ctrl-C flag.
+//! Progress on stderr (episodes done, SR so far, ETA) from the evaluation's events, and Ctrl-C.
 
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, Once, PoisonError};
+use std::sync::{Mutex, Once, PoisonError};
+
+use crate::eval::CancelToken;
 use std::time::{Duration, Instant};
 
 /// Plain (non-TTY) progress lines at most this often.
@@ -75,23 +76,22 @@ impl Progress {
     }
 }
 
-/// The flag of the run in progress, which Ctrl-C sets. One process may run several evaluations
-/// one after another (`eval ablations`, the Python wheel) but install the handler only once.
-static CURRENT_FLAG: Mutex<Option<Arc<AtomicBool>>> = Mutex::new(None);
+/// The token of the run in progress, which Ctrl-C cancels. One process may run several
+/// evaluations one after another (`eval ablations`) but installs the handler only once.
+static CURRENT: Mutex<Option<CancelToken>> = Mutex::new(None);
 
 /// Installs the Ctrl-C handler, once per process.
 static HANDLER: Once = Once::new();
 
-/// A fresh flag for a run, set by Ctrl-C (while it is the latest run's); a second Ctrl-C exits
-/// at once.
-pub(super) fn interrupt_flag() -> Arc<AtomicBool> {
-    let flag = Arc::new(AtomicBool::new(false));
-    *CURRENT_FLAG.lock().unwrap_or_else(PoisonError::into_inner) = Some(Arc::clone(&flag));
+/// Makes Ctrl-C cancel `token` (the latest run's); a second Ctrl-C exits at once. The library
+/// installs no handler: this is the command line's.
+pub(super) fn cancel_on_ctrl_c(token: &CancelToken) {
+    *CURRENT.lock().unwrap_or_else(PoisonError::into_inner) = Some(token.clone());
     HANDLER.call_once(|| {
         let installed = ctrlc::set_handler(|| {
-            let current = CURRENT_FLAG.lock().unwrap_or_else(PoisonError::into_inner).clone();
-            let Some(flag) = current else { return };
-            if flag.swap(true, Ordering::SeqCst) {
+            let current = CURRENT.lock().unwrap_or_else(PoisonError::into_inner).clone();
+            let Some(token) = current else { return };
+            if token.cancel() {
                 eprintln!(
                     "\ninterrupted twice: exiting without waiting for the episodes in flight"
                 );
@@ -105,5 +105,4 @@ pub(super) fn interrupt_flag() -> Arc<AtomicBool> {
             );
         }
     });
-    flag
 }

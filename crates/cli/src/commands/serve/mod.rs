@@ -26,8 +26,10 @@ use rememnav_agent::AgentConfig;
 use rememnav_sim::SimConfig;
 use serde_json::json;
 
-use super::eval::{BackendSettings, load_backend_file, print_stdout};
+use super::eval::args::resolve_backends;
+use super::eval::print_stdout;
 use crate::cli::{ReasonerChoice, ServeArgs, TaggerChoice};
+use crate::eval::settings::{FileConfig, load_backend_file};
 
 /// The longest bearer token accepted, bytes (the comparison pads to this length).
 const MAX_TOKEN_BYTES: usize = routes::MAX_TOKEN_BYTES;
@@ -84,9 +86,9 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
     }
     let file = match &args.config {
         Some(path) => load_backend_file(path)?,
-        None => super::eval::FileConfig::default(),
+        None => FileConfig::default(),
     };
-    let backends = BackendSettings::resolve(&args.backends, &file, args.seed.or(file.seed()))?;
+    let backends = resolve_backends(&args.backends, &file, args.seed.or(file.seed()))?;
     check_limits(args)?;
     let token = match &args.token_env {
         Some(var) => match std::env::var(var) {

@@ -1,7 +1,6 @@
 //! What `crate::fuzzing::eval` exposes of the evaluation's readers.
 
 use super::results::{ParsedLines, parse_lines};
-use super::settings::{EvalSettings, parse_file};
 use crate::fuzzing::eval::ResultsRead;
 
 pub(crate) fn read_results(reader: impl std::io::BufRead) -> Result<ResultsRead, (usize, String)> {
@@ -24,13 +23,17 @@ pub(crate) fn reserialize_line(line: &str) -> Result<String, String> {
     serde_json::to_string(&parsed).map_err(|e| e.to_string())
 }
 
+#[cfg(feature = "cli")]
 pub(crate) fn load_config(text: &[u8]) -> Result<(), String> {
     use clap::Parser as _;
     let text = std::str::from_utf8(text).map_err(|e| format!("not UTF-8: {e}"))?;
-    let file = parse_file(text).map_err(|e| format!("{e:#}"))?.without_paths();
+    let file = super::settings::parse_file(text).map_err(|e| format!("{e:#}"))?.without_paths();
     let cli = crate::cli::Cli::try_parse_from(["rememnav", "eval"]).map_err(|e| e.to_string())?;
     let crate::cli::Command::Eval(args) = cli.command else {
         return Err("`rememnav eval` parsed as another command".into());
     };
-    EvalSettings::resolve_with(&args, file, true).map(|_| ()).map_err(|e| format!("{e:#}"))
+    crate::commands::eval_options_with(&args.run, file)
+        .and_then(|o| o.settings())
+        .map(|_| ())
+        .map_err(|e| format!("{e:#}"))
 }

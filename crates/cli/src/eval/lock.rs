@@ -14,14 +14,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, bail};
 
 /// The lock file in a run directory.
-pub(super) const LOCK_FILE: &str = "eval.lock";
+pub(crate) const LOCK_FILE: &str = "eval.lock";
 
 /// The most bytes of a lock file read for the holder's pid.
 const MAX_LOCK_FILE_BYTES: u64 = 64;
 
 /// The held lock of a run directory; released (and the file emptied) when dropped.
 #[derive(Debug)]
-pub(super) struct RunLock {
+pub(crate) struct RunLock {
     /// Holds the lock while open.
     file: File,
 }
@@ -41,7 +41,7 @@ impl RunLock {
     /// # Errors
     /// When another process holds it (naming that process's pid), or the lock file cannot be
     /// opened, locked or written.
-    pub(super) fn acquire(dir: &Path, what: &str) -> anyhow::Result<Self> {
+    pub(crate) fn acquire(dir: &Path, what: &str) -> anyhow::Result<Self> {
         let path = dir.join(LOCK_FILE);
         let mut file = std::fs::OpenOptions::new()
             .read(true)
@@ -96,7 +96,7 @@ impl Drop for RunLock {
 /// # Errors
 /// A directory without `config.json`, one that cannot be resolved, or one locked by a live
 /// process.
-pub(super) fn lock_run_dirs<P: AsRef<Path>>(
+pub(crate) fn lock_run_dirs<P: AsRef<Path>>(
     dirs: &[P],
     what: &str,
 ) -> anyhow::Result<(Vec<RunLock>, BTreeSet<PathBuf>)> {

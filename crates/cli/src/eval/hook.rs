@@ -14,14 +14,14 @@ use rememnav_geometry::Observation;
 use rememnav_sim::Episode;
 
 /// Sees every step of one episode.
-pub(super) struct EpisodeHook {
+pub(crate) struct EpisodeHook {
     recorder: Option<EpisodeRecorder>,
     episode_id: String,
 }
 
 impl EpisodeHook {
     /// A hook for `episode`; `recordings_dir` is `Some` when recordings are on.
-    pub(super) fn start(
+    pub(crate) fn start(
         recordings_dir: Option<&Path>,
         episode: &Episode,
         meta: impl FnOnce() -> RecordingMeta,
@@ -46,7 +46,7 @@ impl EpisodeHook {
 
     /// Called by `run_episode` after each environment step with the observation the decision
     /// was made on and its record.
-    pub(super) fn on_step(&mut self, observation: &Observation, record: &StepRecord) {
+    pub(crate) fn on_step(&mut self, observation: &Observation, record: &StepRecord) {
         if let Some(recorder) = &mut self.recorder
             && let Err(err) = recorder.record_step(observation, record)
         {
@@ -56,7 +56,7 @@ impl EpisodeHook {
     }
 
     /// Called once the episode has ended, with its result line as the recording's outcome.
-    pub(super) fn finish(self, outcome: serde_json::Value) -> anyhow::Result<()> {
+    pub(crate) fn finish(self, outcome: serde_json::Value) -> anyhow::Result<()> {
         if let Some(recorder) = self.recorder {
             recorder.finish(outcome)?;
         }

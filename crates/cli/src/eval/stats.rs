@@ -6,36 +6,36 @@
 //! intervals bit for bit on every machine. The formulas are in `docs/evaluation.md`.
 
 /// The two-sided 95% normal quantile, Φ⁻¹(0.975).
-pub(super) const Z95: f64 = 1.959_963_984_540_054;
+pub(crate) const Z95: f64 = 1.959_963_984_540_054;
 
 /// Resamples of every bootstrap.
-pub(super) const BOOTSTRAP_RESAMPLES: usize = 10_000;
+pub(crate) const BOOTSTRAP_RESAMPLES: usize = 10_000;
 
 /// The seed of every bootstrap: the bytes of `"rememnav"` read as a big-endian integer, so that a
 /// summary's intervals depend on its episodes only.
-pub(super) const BOOTSTRAP_SEED: u64 = u64::from_be_bytes(*b"rememnav");
+pub(crate) const BOOTSTRAP_SEED: u64 = u64::from_be_bytes(*b"rememnav");
 
 /// A 95% interval `[low, high]`, serialized as a two-element array.
-pub(super) type Interval = [f64; 2];
+pub type Interval = [f64; 2];
 
-pub(super) use rememnav_geometry::SplitMix64;
+pub(crate) use rememnav_geometry::SplitMix64;
 
 /// Uniform draws from `0..n` without modulo bias (Lemire's multiply-shift with rejection), the
 /// rejection threshold computed once.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Below {
+pub(crate) struct Below {
     n: u64,
     threshold: u64,
 }
 
 impl Below {
     /// Draws from `0..n` (always `0` when `n == 0`).
-    pub(super) fn new(n: u64) -> Self {
+    pub(crate) fn new(n: u64) -> Self {
         Self { n, threshold: if n == 0 { 0 } else { n.wrapping_neg() % n } }
     }
 
     /// One draw.
-    pub(super) fn sample(self, rng: &mut SplitMix64) -> u64 {
+    pub(crate) fn sample(self, rng: &mut SplitMix64) -> u64 {
         if self.n == 0 {
             return 0;
         }
@@ -52,7 +52,7 @@ impl Below {
 
 /// The Wilson score interval of `successes` out of `trials` at 95% (`None` for no trials).
 /// `successes` above `trials` count as `trials`.
-pub(super) fn wilson(successes: usize, trials: usize) -> Option<Interval> {
+pub(crate) fn wilson(successes: usize, trials: usize) -> Option<Interval> {
     if trials == 0 {
         return None;
     }
@@ -70,7 +70,7 @@ pub(super) fn wilson(successes: usize, trials: usize) -> Option<Interval> {
 }
 
 /// The mean of `values` (`0` for none), summed in order.
-pub(super) fn mean(values: &[f64]) -> f64 {
+pub(crate) fn mean(values: &[f64]) -> f64 {
     if values.is_empty() { 0.0 } else { values.iter().sum::<f64>() / values.len() as f64 }
 }
 
@@ -82,7 +82,7 @@ pub(super) fn mean(values: &[f64]) -> f64 {
 ///
 /// The interval is `[m(⌊0.025·B⌋), m(⌈0.975·B⌉−1)]` of the `B` sorted resample means (0-based),
 /// widened to contain the column's own mean where rounding puts that outside.
-pub(super) fn bootstrap_means(columns: &[&[f64]], seed: u64) -> Vec<Option<Interval>> {
+pub(crate) fn bootstrap_means(columns: &[&[f64]], seed: u64) -> Vec<Option<Interval>> {
     let n = columns.iter().map(|c| c.len()).min().unwrap_or(0);
     if n == 0 {
         return vec![None; columns.len()];
@@ -134,7 +134,7 @@ pub(super) fn bootstrap_means(columns: &[&[f64]], seed: u64) -> Vec<Option<Inter
 /// downwards as ratios to it, and that largest term is taken in log space, so that nothing
 /// overflows or underflows before the result does (relative error ~1e-10 at a million pairs;
 /// p-values below ~1e-308 are 0).
-pub(super) fn mcnemar_exact(b: u64, c: u64) -> f64 {
+pub(crate) fn mcnemar_exact(b: u64, c: u64) -> f64 {
     if b == c {
         // The lower tail then holds at least half the mass.
         return 1.0;
@@ -174,7 +174,7 @@ pub(super) fn mcnemar_exact(b: u64, c: u64) -> f64 {
 }
 
 /// The most discordant pairs [`mcnemar_exact`] sums in exact integers.
-pub(super) const MCNEMAR_EXACT_MAX_PAIRS: u64 = 120;
+pub(crate) const MCNEMAR_EXACT_MAX_PAIRS: u64 = 120;
 
 #[cfg(test)]
 mod tests {

@@ -8,11 +8,11 @@ use anyhow::Context as _;
 use rememnav_agent::http::{RequestGate, TokenPrice};
 use rememnav_agent::{ApiKey, HttpClient, OpenAiReasoner, RamTagger, Reasoner, Tagger};
 
+use super::choices::{ReasonerChoice, TaggerChoice};
 use super::settings::{BackendSettings, Backends, EvalSettings};
-use crate::cli::{ReasonerChoice, TaggerChoice};
 
 /// The gate of `settings`' budgets; `None` without one.
-pub(super) fn gate(settings: &EvalSettings) -> anyhow::Result<Option<Arc<RequestGate>>> {
+pub(crate) fn gate(settings: &EvalSettings) -> anyhow::Result<Option<Arc<RequestGate>>> {
     if settings.max_requests.is_none() && settings.max_usd.is_none() {
         return Ok(None);
     }
@@ -26,7 +26,7 @@ pub(super) fn gate(settings: &EvalSettings) -> anyhow::Result<Option<Arc<Request
 }
 
 /// The backends of `backends`, their HTTP clients behind `gate` when there is one.
-pub(super) fn build_backends(
+pub(crate) fn build_backends(
     backends: &BackendSettings,
     grounding: bool,
     gate: Option<&Arc<RequestGate>>,

@@ -15,7 +15,7 @@ use super::stats::{self, Interval};
 /// Why an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub(super) enum StopReason {
+pub enum StopReason {
     /// STOP within the success distance.
     Success,
     /// STOP elsewhere.
@@ -34,7 +34,7 @@ pub(super) enum StopReason {
 
 impl StopReason {
     /// The reasons of scored episodes (a budget's cut is not scored).
-    pub(super) const ALL: [StopReason; 5] = [
+    pub(crate) const ALL: [StopReason; 5] = [
         StopReason::Success,
         StopReason::FalsePositiveStop,
         StopReason::Timeout,
@@ -42,7 +42,7 @@ impl StopReason {
         StopReason::Error,
     ];
 
-    pub(super) fn as_str(self) -> &'static str {
+    pub(crate) fn as_str(self) -> &'static str {
         match self {
             StopReason::Success => "success",
             StopReason::FalsePositiveStop => "false_positive_stop",
@@ -57,7 +57,7 @@ impl StopReason {
 /// The category of an episode that could not run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub(super) enum ErrorKind {
+pub enum ErrorKind {
     /// A backend server failed after the retries its policy allows (timeouts, 5xx, 429,
     /// connection refused): an infrastructure failure, not a navigation result. Resuming the run
     /// runs the episode again.
@@ -78,12 +78,12 @@ pub(super) enum ErrorKind {
 
 impl ErrorKind {
     /// Whether a model server failed (transiently or not).
-    pub(super) fn is_backend(self) -> bool {
+    pub(crate) fn is_backend(self) -> bool {
         matches!(self, Self::BackendTransient | Self::Backend)
     }
 
     /// The kind of an agent error.
-    pub(super) fn of(error: &rememnav_agent::AgentError) -> Self {
+    pub(crate) fn of(error: &rememnav_agent::AgentError) -> Self {
         use rememnav_agent::{AgentError, BackendError};
         match error {
             AgentError::Backend(BackendError::Budget { .. }) => Self::Budget,
@@ -101,19 +101,28 @@ impl ErrorKind {
 
 /// One line of `episodes.jsonl`. The first keys are stable (scripts depend on them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(super) struct EpisodeLine {
+pub struct EpisodeLine {
+    /// The episode's id in the episode set.
     pub episode_id: String,
+    /// The scene it runs in.
     pub scene_id: String,
+    /// The target category.
     pub object_category: String,
+    /// Whether the agent called STOP within the success distance (geodesic) of a view point of a target.
     pub success: bool,
+    /// Success weighted by path length.
     pub spl: f64,
+    /// Soft SPL (progress towards the goal weighted by path length).
     pub soft_spl: f64,
     /// Final geodesic distance to goal (metres); `null` when unreachable.
     pub distance_to_goal: Option<f64>,
+    /// Length of the path the agent moved (metres).
     pub path_length: f64,
     /// Geodesic start distance from the episode file (metres).
     pub geodesic_distance: f64,
+    /// Decision steps taken.
     pub steps: u32,
+    /// Why the episode ended.
     pub stop_reason: StopReason,
     /// The error of an episode that could not run.
     pub error: Option<String>,
@@ -125,10 +134,13 @@ pub(super) struct EpisodeLine {
     pub error_kind: Option<ErrorKind>,
     /// Position in the run's episode order.
     pub index: usize,
+    /// The episode's seed (a function of the run seed and the episode id).
     pub episode_seed: u64,
+    /// Whether the agent called STOP.
     pub stop_called: bool,
     /// How the agent's loop ended (`null` on error).
     pub end: Option<EpisodeEnd>,
+    /// Moves that ended at an obstacle.
     pub collisions: u32,
     /// The simulator's start distance (metres), which SPL uses.
     pub start_distance: Option<f64>,
@@ -143,6 +155,7 @@ pub(super) struct EpisodeLine {
     pub reasoner_queries: u32,
     /// Tagger calls (one per step with tagging, six views each).
     pub tagger_calls: u32,
+    /// Goal estimates pushed to the goal buffer.
     pub goal_estimates: u32,
     /// Wall time of the episode (seconds).
     pub wall_s: f64,
@@ -154,7 +167,7 @@ pub(super) struct EpisodeLine {
 
 impl EpisodeLine {
     /// The line's metrics, as the simulator's aggregates take them.
-    pub(super) fn metrics(&self) -> EpisodeMetrics {
+    pub(crate) fn metrics(&self) -> EpisodeMetrics {
         EpisodeMetrics {
             success: self.success,
             spl: self.spl,
@@ -169,12 +182,12 @@ impl EpisodeLine {
 
 /// The longest line `episodes.jsonl` may hold (bytes): far above any episode's line (its
 /// per-step timings at the step limit), and a bound on what one hostile line can allocate.
-pub(super) const MAX_LINE_BYTES: usize = 64 << 20;
+pub(crate) const MAX_LINE_BYTES: usize = 64 << 20;
 
 /// A line of `episodes.jsonl` that is complete (newline-terminated and followed by more lines)
 /// but not an episode result.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub(super) struct BadLine {
+pub(crate) struct BadLine {
     /// 1-based.
     pub line: usize,
     /// What is wrong with it.
@@ -189,7 +202,7 @@ impl std::fmt::Display for BadLine {
 
 /// The episode results in the bytes of an `episodes.jsonl`.
 #[derive(Debug, Clone, PartialEq)]
-pub(super) struct ParsedLines {
+pub(crate) struct ParsedLines {
     /// The results, in file order.
     pub lines: Vec<EpisodeLine>,
     /// Bytes of the file up to and including the last kept line: what remains once a cut last
@@ -212,7 +225,7 @@ fn parse_line(bytes: &[u8]) -> Result<EpisodeLine, String> {
 ///
 /// # Errors
 /// [`BadLine`] for a bad line before the last one, or a line longer than [`MAX_LINE_BYTES`].
-pub(super) fn parse_lines(
+pub(crate) fn parse_lines(
     mut reader: impl std::io::BufRead,
 ) -> std::io::Result<Result<ParsedLines, BadLine>> {
     use std::io::{BufRead as _, Read as _};
@@ -282,7 +295,7 @@ fn parse_file(path: &Path, file: &std::fs::File) -> anyhow::Result<ParsedLines> 
 /// Reads the finished lines of `path` (none if it does not exist) without changing the file: a
 /// damaged last line is left out (see [`parse_lines`]). For directories another run may own
 /// (`--estimate-from`, the shards of a merge).
-pub(super) fn read_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
+pub(crate) fn read_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
     let Some(file) = open_lines(path, false)? else { return Ok(Vec::new()) };
     Ok(parse_file(path, &file)?.lines)
 }
@@ -291,7 +304,7 @@ pub(super) fn read_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
 /// damaged last line is cut off the file (truncated back to the last complete line), so that
 /// its episode runs again and new lines start on a line of their own. The caller holds the run
 /// directory's lock.
-pub(super) fn resume_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
+pub(crate) fn resume_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
     let Some(file) = open_lines(path, true)? else { return Ok(Vec::new()) };
     let parsed = parse_file(path, &file)?;
     if let Some(line) = parsed.dropped_line {
@@ -309,7 +322,7 @@ pub(super) fn resume_lines(path: &Path) -> anyhow::Result<Vec<EpisodeLine>> {
 
 /// How durable each appended line is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Durability {
+pub(crate) enum Durability {
     /// Handed to the operating system in one write (survives the process crashing).
     Flushed,
     /// On disk before the next line (`fsync`; survives a power loss or kernel crash).
@@ -319,7 +332,7 @@ pub(super) enum Durability {
 /// Appends lines to `episodes.jsonl`, each in one write. A failed append truncates the file
 /// back to its last complete line and refuses every later one, so that no line is ever glued to
 /// a partial one.
-pub(super) struct LineWriter {
+pub(crate) struct LineWriter {
     file: std::fs::File,
     durability: Durability,
     /// The file's length after the last complete line; `None` once an append failed.
@@ -327,7 +340,7 @@ pub(super) struct LineWriter {
 }
 
 impl LineWriter {
-    pub(super) fn open(path: &Path, durability: Durability) -> anyhow::Result<Self> {
+    pub(crate) fn open(path: &Path, durability: Durability) -> anyhow::Result<Self> {
         let file = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
@@ -337,7 +350,7 @@ impl LineWriter {
         Ok(Self { file, durability, len: Some(len) })
     }
 
-    pub(super) fn append(&mut self, line: &EpisodeLine) -> anyhow::Result<()> {
+    pub(crate) fn append(&mut self, line: &EpisodeLine) -> anyhow::Result<()> {
         let Some(len) = self.len else {
             bail!("episodes.jsonl is not appended to after a failed write");
         };
@@ -361,28 +374,33 @@ impl LineWriter {
 /// Success rate and friends over a group of episodes, with 95% intervals (`null` for an empty
 /// group; see [`super::stats`] and `docs/evaluation.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(super) struct Row {
+pub struct Row {
+    /// Episodes in the group.
     pub episodes: usize,
+    /// Success rate.
     pub sr: f64,
     /// Wilson score interval of `sr`.
     #[serde(default)]
     pub sr_ci95: Option<Interval>,
+    /// Mean SPL.
     pub spl: f64,
     /// Seeded percentile-bootstrap interval of `spl`.
     #[serde(default)]
     pub spl_ci95: Option<Interval>,
+    /// Mean Soft SPL.
     pub soft_spl: f64,
     /// Seeded percentile-bootstrap interval of `soft_spl`.
     #[serde(default)]
     pub soft_spl_ci95: Option<Interval>,
     /// Mean final distance to goal over the episodes where it is defined (metres).
     pub dtg: Option<f64>,
+    /// Episodes whose final distance to goal is undefined (no path).
     pub unreachable: usize,
 }
 
 impl Row {
     /// The row of `episodes` (scored episodes, in episode order).
-    pub(super) fn of(episodes: &[&EpisodeMetrics]) -> Self {
+    pub(crate) fn of(episodes: &[&EpisodeMetrics]) -> Self {
         let a = AggregateMetrics::of(episodes.iter().copied());
         let successes = episodes.iter().filter(|m| m.success).count();
         let spl: Vec<f64> = episodes.iter().map(|m| m.spl).collect();
@@ -404,33 +422,49 @@ impl Row {
 
 /// A per-category row of the summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(super) struct CategoryRow {
+pub struct CategoryRow {
+    /// The target category.
     pub category: String,
+    /// Its figures.
     #[serde(flatten)]
     pub row: Row,
 }
 
 /// Mean, median and 95th percentile of one module's time per decision step (milliseconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub(super) struct Latency {
+pub struct Latency {
+    /// Mean.
     pub mean: f64,
+    /// Median (nearest rank).
     pub p50: f64,
+    /// 95th percentile (nearest rank).
     pub p95: f64,
 }
 
 /// Counts summed over the episodes.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub(super) struct Totals {
+pub struct Totals {
+    /// Decision steps.
     pub steps: u64,
+    /// Steps whose navigate answer claimed the target visible.
     pub target_claims: u64,
+    /// Claims the verification rejected.
     pub claims_rejected: u64,
+    /// Steps whose memory trigger fired.
     pub trigger_hits: u64,
+    /// Correction queries asked.
     pub corrections: u64,
+    /// Corrections that changed the direction.
     pub corrections_changed: u64,
+    /// Documented fallbacks applied.
     pub fallbacks: u64,
+    /// Returns to a place visited earlier.
     pub revisits: u64,
+    /// Moves that ended at an obstacle.
     pub collisions: u64,
+    /// Queries asked of the reasoner.
     pub reasoner_queries: u64,
+    /// Tagger calls.
     pub tagger_calls: u64,
     /// HTTP requests to the VLM server (re-asks and retries included; 0 with the oracle).
     pub vlm_requests: u64,
@@ -444,9 +478,11 @@ pub(super) struct Totals {
     pub parse_fallbacks: u64,
     /// Tokens the servers reported (`usage`).
     pub prompt_tokens: u64,
+    /// Completion tokens the servers reported.
     pub completion_tokens: u64,
     /// Images sent and their pixels.
     pub images_sent: u64,
+    /// Pixels of the images sent.
     pub image_pixels: u64,
     /// Estimated cost (USD) of the episodes' VLM tokens; `null` when an episode's is unknown.
     pub cost_usd: Option<f64>,
@@ -454,7 +490,7 @@ pub(super) struct Totals {
 
 /// `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(super) struct Summary {
+pub struct Summary {
     /// The protocol stamp (episode set and hash, success rule, steps, camera, backends, build).
     #[serde(default)]
     pub protocol: Option<String>,
@@ -472,30 +508,37 @@ pub(super) struct Summary {
     /// every figure here, and run again on resume.
     #[serde(default)]
     pub budget_cut: usize,
+    /// Success rate over the scored episodes.
     pub sr: f64,
     /// Wilson score interval of `sr` (`null` without scored episodes).
     #[serde(default)]
     pub sr_ci95: Option<Interval>,
+    /// Mean SPL.
     pub spl: f64,
     /// Seeded percentile-bootstrap interval of `spl` (`null` without scored episodes).
     #[serde(default)]
     pub spl_ci95: Option<Interval>,
+    /// Mean Soft SPL.
     pub soft_spl: f64,
     /// Seeded percentile-bootstrap interval of `soft_spl` (`null` without scored episodes).
     #[serde(default)]
     pub soft_spl_ci95: Option<Interval>,
+    /// Mean final distance to goal where it is defined (metres).
     pub dtg: Option<f64>,
+    /// Episodes whose final distance to goal is undefined.
     pub unreachable: usize,
+    /// The figures per target category.
     pub per_category: Vec<CategoryRow>,
     /// Episodes per stop reason (every reason listed).
     pub failure_modes: BTreeMap<String, usize>,
+    /// Counts summed over the episodes.
     pub totals: Totals,
     /// Per module, per decision step (milliseconds). Wall-clock: differs between runs.
     pub latency_ms: BTreeMap<String, Latency>,
 }
 
 /// The order modules are printed in (the step's pipeline order).
-pub(super) const MODULES: [&str; 11] = [
+pub(crate) const MODULES: [&str; 11] = [
     "tagging",
     "panorama",
     "navigate",
@@ -519,13 +562,13 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// Sorts lines into episode order.
-pub(super) fn sort_lines(lines: &mut [EpisodeLine]) {
+pub(crate) fn sort_lines(lines: &mut [EpisodeLine]) {
     lines.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.episode_id.cmp(&b.episode_id)));
 }
 
 /// The summary of `lines` (in any order) out of `selected` episodes; lines of episodes a budget
 /// cut short are counted, not scored.
-pub(super) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
+pub(crate) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
     let (cut, mut lines): (Vec<&EpisodeLine>, Vec<&EpisodeLine>) =
         lines.iter().partition(|l| l.stop_reason == StopReason::Budget);
     lines.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.episode_id.cmp(&b.episode_id)));
@@ -618,7 +661,7 @@ fn dtg(d: Option<f64>) -> String {
 }
 
 /// `0.853 [0.830, 0.874]`; the value alone without an interval.
-pub(super) fn with_ci(value: f64, ci: Option<Interval>) -> String {
+pub(crate) fn with_ci(value: f64, ci: Option<Interval>) -> String {
     match ci {
         Some([low, high]) => format!("{value:.3} [{low:.3}, {high:.3}]"),
         None => format!("{value:.3}"),
@@ -626,7 +669,7 @@ pub(super) fn with_ci(value: f64, ci: Option<Interval>) -> String {
 }
 
 /// The printed table: totals, per-category rows, failure modes and latency.
-pub(super) fn table(s: &Summary) -> String {
+pub(crate) fn table(s: &Summary) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
     if let Some(stamp) = &s.protocol {
@@ -719,7 +762,7 @@ mod tests {
 
     /// A result line as the writer writes it (without its newline).
     fn line(id: &str) -> String {
-        let text = include_str!("../../../../fuzz/src/targets/eval_seeds/success.json");
+        let text = include_str!("../../../fuzz/src/targets/eval_seeds/success.json");
         let mut l: EpisodeLine = serde_json::from_str(text).unwrap();
         l.episode_id = id.to_owned();
         serde_json::to_string(&l).unwrap()

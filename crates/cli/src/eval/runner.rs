@@ -29,12 +29,12 @@ use super::source::{EvalEpisode, SceneTable};
 use rememnav_agent::recording::{RecordingMeta, RecordingOptions};
 
 /// An episode that timed out is `stuck` when its last this-many steps…
-pub(super) const STUCK_WINDOW_STEPS: usize = 5;
+pub(crate) const STUCK_WINDOW_STEPS: usize = 5;
 /// …moved less than this in all (planar metres).
-pub(super) const STUCK_DISTANCE_M: f64 = 0.1;
+pub(crate) const STUCK_DISTANCE_M: f64 = 0.1;
 
 /// What every worker shares.
-pub(super) struct Shared<'a> {
+pub(crate) struct Shared<'a> {
     pub agent: AgentConfig,
     pub sim: SimConfig,
     pub seed: u64,
@@ -55,14 +55,14 @@ pub(super) struct Shared<'a> {
 
 impl Shared<'_> {
     /// Whether a budget (`--max-requests`, `--max-usd`) is spent.
-    pub(super) fn budget_spent(&self) -> bool {
+    pub(crate) fn budget_spent(&self) -> bool {
         self.gate.as_ref().is_some_and(|g| g.exhausted())
     }
 }
 
 /// The seed of an episode: a function of the run seed and the episode id only, so that results
 /// do not depend on which worker ran it or when.
-pub(super) fn episode_seed(run_seed: u64, episode_id: &str) -> u64 {
+pub(crate) fn episode_seed(run_seed: u64, episode_id: &str) -> u64 {
     // FNV-1a over the id, then a splitmix64 finaliser over (run seed, hash).
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in episode_id.bytes() {
@@ -78,7 +78,7 @@ pub(super) fn episode_seed(run_seed: u64, episode_id: &str) -> u64 {
 
 /// Runs `todo` on `threads` workers, sending each finished line on `tx`. Workers stop taking
 /// episodes once `shared.stop` is set.
-pub(super) fn run_workers(
+pub(crate) fn run_workers(
     shared: &Shared<'_>,
     todo: &[&EvalEpisode],
     threads: usize,
@@ -414,17 +414,18 @@ mod tests {
 
     #[test]
     fn a_panicking_episode_becomes_an_internal_error_and_the_run_goes_on() {
-        use clap::Parser as _;
-        let words = ["rememnav", "eval", "--limit", "3", "--max-steps", "3"];
-        let cli = crate::cli::Cli::try_parse_from(words.into_iter().chain([
-            "--resolution",
-            "96x72",
-            "--no-record",
-            "--no-maps",
-        ]))
-        .unwrap();
-        let crate::cli::Command::Eval(args) = cli.command else { panic!("not eval") };
-        let settings = super::super::settings::EvalSettings::resolve(&args, true).unwrap();
+        let mut agent = rememnav_agent::AgentConfig::default();
+        agent.max_steps = 3;
+        let options = crate::eval::EvalOptions {
+            limit: Some(3),
+            agent,
+            width: 96,
+            height: 72,
+            record: Some(false),
+            maps: Some(false),
+            ..crate::eval::EvalOptions::default()
+        };
+        let settings = options.settings().unwrap();
         let (oracle, tagger) = settings.backends.build(true).unwrap();
         let selection = super::super::source::select(&settings).unwrap();
         let stop = AtomicBool::new(false);

@@ -14,7 +14,7 @@ use crate::output;
 const MAP_SCALE: f64 = 30.0;
 
 /// Draws and writes the map of one finished episode.
-pub(super) fn write_map(
+pub(crate) fn write_map(
     path: &Path,
     runtime: &SceneRuntime,
     goals: &[GoalObject],

@@ -20,11 +20,11 @@ use rememnav_agent::EpisodeStats;
 use serde::{Deserialize, Serialize};
 
 /// The highest price a table may give, USD per million tokens (list prices are below 100).
-pub(super) const MAX_PRICE_USD_PER_MTOK: f64 = 10_000.0;
+pub(crate) const MAX_PRICE_USD_PER_MTOK: f64 = 10_000.0;
 
 /// The highest cost of one episode that is taken as a figure, USD; above it the token counts
 /// behind it are not believed and the cost is unknown.
-pub(super) const MAX_EPISODE_COST_USD: f64 = 1e6;
+pub(crate) const MAX_EPISODE_COST_USD: f64 = 1e6;
 
 /// The built-in table. Prices are the providers' public list prices on `date`; check them
 /// before relying on a figure.
@@ -68,7 +68,7 @@ output = 0.40
 /// USD per million tokens of one model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct Price {
+pub struct Price {
     /// Prompt (input) tokens.
     pub input: f64,
     /// Completion (output) tokens.
@@ -77,7 +77,7 @@ pub(super) struct Price {
 
 impl Price {
     /// The cost of `prompt` and `completion` tokens, USD.
-    pub(super) fn cost(self, prompt: u64, completion: u64) -> f64 {
+    pub(crate) fn cost(self, prompt: u64, completion: u64) -> f64 {
         (prompt as f64 * self.input + completion as f64 * self.output) / 1e6
     }
 }
@@ -85,7 +85,7 @@ impl Price {
 /// A price table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct PriceTable {
+pub(crate) struct PriceTable {
     /// The day the prices were read.
     pub date: String,
     /// Where they come from.
@@ -97,12 +97,12 @@ pub(super) struct PriceTable {
 
 impl PriceTable {
     /// The built-in table.
-    pub(super) fn builtin() -> Self {
+    pub(crate) fn builtin() -> Self {
         toml::from_str(BUILTIN).expect("the built-in price table is valid TOML")
     }
 
     /// A table from a TOML file of the built-in table's shape.
-    pub(super) fn load(path: &Path) -> anyhow::Result<Self> {
+    pub(crate) fn load(path: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading the price table {}", path.display()))?;
         let table: Self = toml::from_str(&text)
@@ -126,7 +126,7 @@ impl PriceTable {
 
     /// The price of `model`: an exact name, else the longest table name that `model` starts
     /// with followed by `-` (dated snapshots such as `gpt-4.1-mini-2025-04-14`).
-    pub(super) fn price(&self, model: &str) -> Option<Price> {
+    pub(crate) fn price(&self, model: &str) -> Option<Price> {
         if let Some(p) = self.models.get(model) {
             return Some(*p);
         }
@@ -145,7 +145,7 @@ impl PriceTable {
 /// The cost of an episode's tokens: `Some(0)` when it made no VLM request, `None` (unknown)
 /// when it did and the model has no price, when a server reported an unusable token count,
 /// or when the figure is not a finite amount up to [`MAX_EPISODE_COST_USD`].
-pub(super) fn episode_cost(price: Option<Price>, stats: &EpisodeStats) -> Option<f64> {
+pub(crate) fn episode_cost(price: Option<Price>, stats: &EpisodeStats) -> Option<f64> {
     if stats.vlm_requests == 0 {
         return Some(0.0);
     }
@@ -158,7 +158,7 @@ pub(super) fn episode_cost(price: Option<Price>, stats: &EpisodeStats) -> Option
 
 /// The expected requests, tokens and cost of a run of `episodes` episodes with `settings`, from
 /// the per-step averages of the finished episodes `pilot` (of the run directory `from`).
-pub(super) fn estimate(
+pub(crate) fn estimate(
     pilot: &[super::results::EpisodeLine],
     from: &Path,
     settings: &super::settings::EvalSettings,

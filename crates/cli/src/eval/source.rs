@@ -12,11 +12,11 @@ use rememnav_sim::{
 };
 
 use super::settings::{EpisodeSource, EvalSettings, Subset};
-use crate::commands::sources::SceneSource;
+use crate::sources::SceneSource;
 
 /// One episode of the run, at its place in the run's order.
 #[derive(Debug, Clone)]
-pub(super) struct EvalEpisode {
+pub(crate) struct EvalEpisode {
     /// Position in the selection (the order of `episodes.jsonl` once sorted).
     pub index: usize,
     pub episode: Episode,
@@ -32,14 +32,14 @@ struct SceneEntry {
 }
 
 /// The scenes of a run, each loaded and built on first use and shared by every worker.
-pub(super) struct SceneTable {
+pub(crate) struct SceneTable {
     entries: BTreeMap<String, SceneEntry>,
     sim: SimConfig,
 }
 
 impl SceneTable {
     /// The runtime of `scene_id`, built once (concurrent callers wait for the first).
-    pub(super) fn runtime(&self, scene_id: &str) -> anyhow::Result<Arc<SceneRuntime>> {
+    pub(crate) fn runtime(&self, scene_id: &str) -> anyhow::Result<Arc<SceneRuntime>> {
         let entry =
             self.entries.get(scene_id).with_context(|| format!("unknown scene {scene_id:?}"))?;
         let built = entry.runtime.get_or_init(|| {
@@ -57,7 +57,7 @@ impl SceneTable {
 }
 
 /// The selected episodes and their scenes.
-pub(super) struct Selection {
+pub(crate) struct Selection {
     pub episodes: Vec<EvalEpisode>,
     pub scenes: SceneTable,
 }
@@ -72,7 +72,7 @@ fn full(subset: &Subset, n: usize) -> bool {
 }
 
 /// Loads and filters the episodes of `settings`.
-pub(super) fn select(settings: &EvalSettings) -> anyhow::Result<Selection> {
+pub(crate) fn select(settings: &EvalSettings) -> anyhow::Result<Selection> {
     match &settings.source {
         EpisodeSource::Builtin => select_builtin(settings),
         EpisodeSource::File { path, scene_dir } => select_file(settings, path, scene_dir),

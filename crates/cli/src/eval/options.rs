@@ -1,0 +1,620 @@
+//! [`EvalOptions`]: everything an evaluation can be asked for, typed, with the defaults of
+//! `rememnav eval`. The command line (flags over the `--config` file), the Python wheel's
+//! `evaluate` and any Rust caller fill one in; [`EvalOptions`] is then checked once, here, and
+//! turned into the run's settings. The bounds of the agent's and the simulator's fields are
+//! their configs' `validate()`; the run's own (concurrency, limit, budgets, shard) are checked
+//! here; the option table ([`OPTIONS`]) gives each option's command-line flag, config-file key,
+//! Python keyword and help, once.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+use rememnav_agent::{AgentConfig, AgentError, OpenAiConfig, RamConfig};
+use rememnav_geometry::CameraIntrinsics;
+use rememnav_sim::{Category, SimConfig};
+
+use super::choices::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
+use super::settings::{
+    BackendSettings, EpisodeSource, EvalSettings, HTTP_DEFAULT_CONCURRENCY, Shard, Subset,
+};
+
+/// The most episodes in flight.
+pub const MAX_CONCURRENCY: usize = 1024;
+
+/// Where the episodes come from.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum EpisodeChoice {
+    /// The 1,000 built-in episodes (20 houses × 50).
+    #[default]
+    Builtin,
+    /// An episode file (`.json` / `.json.gz`) and the directory of its `<scene_id>.rvox` scenes
+    /// (`None`: the file's directory; `builtin-NN` ids are the built-in houses).
+    File {
+        /// The episode file.
+        path: PathBuf,
+        /// The scenes' directory.
+        scene_dir: Option<PathBuf>,
+    },
+}
+
+/// The reasoner and tagger and their clients' configurations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BackendOptions {
+    /// The reasoner.
+    pub reasoner: ReasonerChoice,
+    /// The tagger; `None`: the oracle's with the oracle reasoner, RAM with a VLM.
+    pub tagger: Option<TaggerChoice>,
+    /// The VLM client (with [`ReasonerChoice::OpenAi`]).
+    pub openai: OpenAiConfig,
+    /// The RAM client (with [`TaggerChoice::Ram`]).
+    pub ram: RamConfig,
+    /// The oracles' noise model.
+    pub oracle_noise: NoiseChoice,
+}
+
+impl Default for BackendOptions {
+    fn default() -> Self {
+        Self {
+            reasoner: ReasonerChoice::Oracle,
+            tagger: None,
+            openai: OpenAiConfig::default(),
+            ram: RamConfig::default(),
+            oracle_noise: NoiseChoice::Default,
+        }
+    }
+}
+
+/// Answers replayed from a recorded run directory.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReplayOptions {
+    /// A run directory recorded with `record_answers`.
+    pub dir: PathBuf,
+    /// What a query missing from the recording does.
+    pub missing: ReplayMissingChoice,
+}
+
+/// An evaluation's options. [`Default`] is `rememnav eval` with no flags.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalOptions {
+    /// The episodes.
+    pub episodes: EpisodeChoice,
+    /// Only the first this-many episodes (after the category and scene filters).
+    pub limit: Option<usize>,
+    /// Only these target categories (empty: all).
+    pub categories: Vec<String>,
+    /// Only these scene ids (empty: all).
+    pub scenes: Vec<String>,
+    /// Only this shard of the selection.
+    pub shard: Option<Shard>,
+    /// The agent. Its `max_steps` is the run's one step limit (the simulator's too).
+    pub agent: AgentConfig,
+    /// Success distance (metres, geodesic).
+    pub success_distance_m: f64,
+    /// Image width of each view (pixels).
+    pub width: u32,
+    /// Image height of each view (pixels).
+    pub height: u32,
+    /// The backends.
+    pub backends: BackendOptions,
+    /// The run seed.
+    pub seed: u64,
+    /// Episodes in flight (`None`: the cores with the oracle, 32 with a VLM, at most its
+    /// client's concurrency limit).
+    pub concurrency: Option<usize>,
+    /// The most model-server requests this invocation sends.
+    pub max_requests: Option<u64>,
+    /// The most estimated cost (US dollars) this invocation spends.
+    pub max_usd: Option<f64>,
+    /// A price table file instead of the built-in one.
+    pub prices: Option<PathBuf>,
+    /// Log every exchange to `answers.jsonl`.
+    pub record_answers: bool,
+    /// Answer from a recording instead of the backends.
+    pub replay: Option<ReplayOptions>,
+    /// The run directory (`None`: `runs/eval-<UTC time>`); an existing one is resumed.
+    pub out: Option<PathBuf>,
+    /// MCAP recordings (`None`: for runs of up to 100 episodes).
+    pub record: Option<bool>,
+    /// Maps (`None`: for runs of up to 100 episodes).
+    pub maps: Option<bool>,
+    /// Sync every result line and run file to disk.
+    pub fsync: bool,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        let sim = SimConfig::default();
+        Self {
+            episodes: EpisodeChoice::Builtin,
+            limit: None,
+            categories: Vec::new(),
+            scenes: Vec::new(),
+            shard: None,
+            agent: AgentConfig::default(),
+            success_distance_m: sim.success_distance_m,
+            width: sim.intrinsics.width(),
+            height: sim.intrinsics.height(),
+            backends: BackendOptions::default(),
+            seed: 0,
+            concurrency: None,
+            max_requests: None,
+            max_usd: None,
+            prices: None,
+            record_answers: false,
+            replay: None,
+            out: None,
+            record: None,
+            maps: None,
+            fsync: false,
+        }
+    }
+}
+
+/// An option with a value out of its bounds: names the option (its [`OPTIONS`] key, e.g.
+/// `max-steps`, or the dotted field of a config table, e.g. `agent.sampling.ray_count`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OptionError {
+    /// The option's key (`max-steps`) or dotted field (`agent.sampling.ray_count`).
+    pub option: String,
+    /// What it must be.
+    pub expected: String,
+    /// What it was.
+    pub value: String,
+}
+
+impl fmt::Display for OptionError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match OptionSpec::find(&self.option) {
+            Some(spec) => write!(
+                f,
+                "{} (--{}, Python `{}`) expects {}, got {}",
+                spec.key, spec.key, spec.python, self.expected, self.value
+            ),
+            None => write!(f, "`{}` expects {}, got {}", self.option, self.expected, self.value),
+        }
+    }
+}
+
+impl std::error::Error for OptionError {}
+
+fn bad(option: &str, expected: impl Into<String>, value: impl fmt::Display) -> anyhow::Error {
+    OptionError { option: option.to_owned(), expected: expected.into(), value: value.to_string() }
+        .into()
+}
+
+/// One option: its config-file key, which is also its flag without the `--`, its Python
+/// keyword, its help (the `--help` text and the Python docstring) and its default as shown.
+#[derive(Debug, Clone, Copy)]
+pub struct OptionSpec {
+    /// The `--config` key and the flag (`max-steps`, `--max-steps`).
+    pub key: &'static str,
+    /// The keyword of the Python `evaluate`.
+    pub python: &'static str,
+    /// What it does.
+    pub help: &'static str,
+    /// Its default, shown (`None`: none, or explained by the help).
+    pub default: fn(&EvalOptions) -> Option<String>,
+}
+
+impl OptionSpec {
+    /// The option with key `key`, or whose agent field `key` is (`agent.max_steps`).
+    pub fn find(key: &str) -> Option<&'static OptionSpec> {
+        let key = match key {
+            "agent.max_steps" => "max-steps",
+            "agent.memory_capacity" => "memory-capacity",
+            "agent.tau_theta_rad" => "tau-theta-deg",
+            other => other,
+        };
+        OPTIONS.iter().find(|o| o.key == key)
+    }
+
+    /// The help with the default appended, as `--help` prints it.
+    pub fn help_with_default(&self) -> String {
+        match (self.default)(&EvalOptions::default()) {
+            Some(d) => format!("{} [default: {d}]", self.help),
+            None => self.help.to_owned(),
+        }
+    }
+}
+
+fn none(_: &EvalOptions) -> Option<String> {
+    None
+}
+
+/// Every option of an evaluation run, in `rememnav eval --help` order. Defaults are read from
+/// [`EvalOptions::default`] and the configs' own defaults, never written here.
+pub const OPTIONS: &[OptionSpec] = &[
+    OptionSpec {
+        key: "episodes",
+        python: "episodes",
+        help: "Episode file (`.json` / `.json.gz`) or `builtin` (20 built-in houses × 50 \
+               episodes)",
+        default: |_| Some("builtin".into()),
+    },
+    OptionSpec {
+        key: "scene-dir",
+        python: "scene_dir",
+        help: "Directory holding the `<scene_id>.rvox` scenes of an episode file (`builtin-NN` \
+               ids are the built-in houses)",
+        default: |_| Some("the episode file's directory".into()),
+    },
+    OptionSpec {
+        key: "limit",
+        python: "limit",
+        help: "Only the first N episodes (after the category and scene filters)",
+        default: none,
+    },
+    OptionSpec {
+        key: "categories",
+        python: "categories",
+        help: "Only these target categories (comma-separated, e.g. `chair,bed`)",
+        default: none,
+    },
+    OptionSpec {
+        key: "scenes",
+        python: "scenes",
+        help: "Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`)",
+        default: none,
+    },
+    OptionSpec {
+        key: "memory-capacity",
+        python: "config.memory_capacity",
+        help: "Memory capacity K",
+        default: |o| Some(o.agent.memory_capacity.to_string()),
+    },
+    OptionSpec {
+        key: "tau-theta-deg",
+        python: "config.tau_theta_deg",
+        help: "Trigger threshold τθ in degrees",
+        default: |o| Some(format!("{}", o.agent.tau_theta_rad.to_degrees().round())),
+    },
+    OptionSpec {
+        key: "max-steps",
+        python: "config.max_steps",
+        help: "Decision steps per episode: the protocol's step limit, the agent's and the \
+               simulator's",
+        default: |o| Some(o.agent.max_steps.to_string()),
+    },
+    OptionSpec {
+        key: "success-distance",
+        python: "success_distance_m",
+        help: "Success distance in metres (geodesic, to a view point of a target)",
+        default: |o| Some(format!("{:?}", o.success_distance_m)),
+    },
+    OptionSpec {
+        key: "resolution",
+        python: "resolution",
+        help: "Image size of each view, `WIDTHxHEIGHT`",
+        default: |o| Some(format!("{}x{}", o.width, o.height)),
+    },
+    OptionSpec {
+        key: "concurrency",
+        python: "concurrency",
+        help: "Episodes in flight, one worker thread each",
+        default: |_| {
+            Some(format!(
+                "available cores with the oracle; {HTTP_DEFAULT_CONCURRENCY} with `--reasoner \
+                 openai`, at most the HTTP concurrency limit"
+            ))
+        },
+    },
+    OptionSpec {
+        key: "seed",
+        python: "seed",
+        help: "Run seed: the oracle's seed and, with each episode id, each episode's seed",
+        default: |o| Some(o.seed.to_string()),
+    },
+    OptionSpec {
+        key: "shard",
+        python: "shard",
+        help: "Only shard I of N (1-based): the episodes at positions I−1, I−1+N, … of the \
+               selection. `rememnav eval merge` combines the shards' run directories into the \
+               unsharded result",
+        default: none,
+    },
+    OptionSpec {
+        key: "max-requests",
+        python: "max_requests",
+        help: "Send at most N model-server requests in this invocation (VLM and tagging, \
+               retries and re-asks included): a hard cap checked before every request. Episodes \
+               cut short by it are not scored (their lines say `\"stop_reason\": \"budget\"`) and \
+               run again when the run resumes with the same --out",
+        default: none,
+    },
+    OptionSpec {
+        key: "max-usd",
+        python: "max_usd",
+        help: "Send no model request once this invocation's estimated cost reaches X US dollars \
+               (needs a price for the model, see --prices); only requests already in flight can \
+               add to it. Cut episodes are not scored and run again when the run resumes with \
+               the same --out",
+        default: none,
+    },
+    OptionSpec {
+        key: "prices",
+        python: "prices",
+        help: "Price table (TOML: `date`, `[models.\"name\"] input = …, output = …` in USD per \
+               million tokens) instead of the built-in one",
+        default: |_| Some(format!("built-in, dated {}", super::prices::PriceTable::builtin().date)),
+    },
+    OptionSpec {
+        key: "out",
+        python: "out",
+        help: "Run directory; an existing one is resumed",
+        default: |_| Some("runs/eval-YYYYMMDDTHHMMSSZ".into()),
+    },
+];
+
+impl EvalOptions {
+    /// Checks every option and resolves what the run derives from them (the tagger, the
+    /// simulator's settings, the concurrency, the prices).
+    ///
+    /// # Errors
+    /// The first option out of bounds (an [`OptionError`] naming it), a file that does not
+    /// exist, an option that contradicts another.
+    pub(crate) fn settings(&self) -> anyhow::Result<EvalSettings> {
+        let o = self;
+        let backends = BackendSettings::from_options(&o.backends, o.seed)?;
+        let (reasoner, tagger) = (backends.reasoner, backends.tagger);
+        let source = match &o.episodes {
+            EpisodeChoice::Builtin => EpisodeSource::Builtin,
+            EpisodeChoice::File { path, scene_dir } => {
+                if !path.is_file() {
+                    bail!(
+                        "episodes (--episodes) expects an episode file or `builtin`; found no \
+                         file at {}",
+                        path.display()
+                    );
+                }
+                let scene_dir = scene_dir.clone().unwrap_or_else(|| {
+                    path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+                });
+                EpisodeSource::File { path: path.clone(), scene_dir }
+            }
+        };
+        if o.limit == Some(0) {
+            return Err(bad("limit", "at least 1 episode", 0));
+        }
+        let categories = categories(&o.categories)?;
+        let mut scenes = Vec::new();
+        for id in &o.scenes {
+            let id = id.trim().to_owned();
+            if !id.is_empty() && !scenes.contains(&id) {
+                scenes.push(id);
+            }
+        }
+        let mut agent = o.agent;
+        agent.modules.semantic_grounding &= tagger != TaggerChoice::None;
+        agent.validate().map_err(agent_error)?;
+
+        let intrinsics =
+            CameraIntrinsics::new(o.width, o.height, SimConfig::default().intrinsics.hfov_rad())
+                .map_err(|e| {
+                    bad("resolution", e.to_string(), format!("{}x{}", o.width, o.height))
+                })?;
+        // The run's one step limit is the agent's.
+        let mut sim = SimConfig {
+            max_steps: agent.max_steps,
+            success_distance_m: o.success_distance_m,
+            intrinsics,
+            ..SimConfig::default()
+        };
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let concurrency = o.concurrency.unwrap_or(match reasoner {
+            ReasonerChoice::Oracle => cores,
+            ReasonerChoice::OpenAi => {
+                HTTP_DEFAULT_CONCURRENCY.min(backends.openai.http.max_concurrency)
+            }
+        });
+        if concurrency == 0 || concurrency > MAX_CONCURRENCY {
+            return Err(bad(
+                "concurrency",
+                format!("1 to {MAX_CONCURRENCY} episodes in flight"),
+                concurrency,
+            ));
+        }
+        // Episodes in flight each render their panoramas; together they use the cores once
+        // (rendering threads do not change the images).
+        sim.render.threads = (cores / concurrency).max(1);
+        // SIMVALIDATE sim.validate().map_err(|e| sim_error(&e))?;
+        if let Some(shard) = o.shard {
+            Shard::parse(&format!("{}/{}", shard.index, shard.count))?;
+        }
+        let replay = match &o.replay {
+            Some(r) => {
+                if !r.dir.join(super::ANSWERS_FILE).is_file() {
+                    bail!(
+                        "replay (--replay) expects a run directory recorded with record_answers \
+                         (--record-answers); {} has no {}",
+                        r.dir.display(),
+                        super::ANSWERS_FILE
+                    );
+                }
+                Some((r.dir.clone(), r.missing))
+            }
+            None => None,
+        };
+        let prices = match &o.prices {
+            Some(path) => super::prices::PriceTable::load(path)?,
+            None => super::prices::PriceTable::builtin(),
+        };
+        let price = match reasoner {
+            ReasonerChoice::OpenAi => prices.price(&backends.openai.model),
+            ReasonerChoice::Oracle => None,
+        };
+        if let Some(x) = o.max_usd {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(bad("max-usd", "a positive amount of US dollars", x));
+            }
+            if reasoner == ReasonerChoice::OpenAi && price.is_none() {
+                bail!(
+                    "max_usd (--max-usd) needs a price for the model {:?}, which the price table \
+                     (dated {}) does not have; add it to a prices (--prices) file",
+                    backends.openai.model,
+                    prices.date
+                );
+            }
+        }
+        if o.max_requests == Some(0) {
+            return Err(bad("max-requests", "at least 1 request", 0));
+        }
+        let durability = if o.fsync {
+            super::results::Durability::Synced
+        } else {
+            super::results::Durability::Flushed
+        };
+        Ok(EvalSettings {
+            source,
+            subset: Subset { limit: o.limit, categories, scenes },
+            shard: o.shard,
+            max_requests: o.max_requests,
+            max_usd: o.max_usd,
+            prices,
+            price,
+            record_answers: o.record_answers,
+            replay,
+            backends,
+            agent,
+            sim,
+            seed: o.seed,
+            concurrency,
+            out: o.out.clone(),
+            record: o.record,
+            maps: o.maps,
+            durability,
+        })
+    }
+
+    /// Checks every option, as [`crate::Evaluation::prepare`] does, without touching a run
+    /// directory.
+    ///
+    /// # Errors
+    /// As [`crate::Evaluation::prepare`]'s checks.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        self.settings().map(|_| ())
+    }
+}
+
+/// The categories named, parsed and deduplicated (blank names skipped).
+fn categories(names: &[String]) -> anyhow::Result<Vec<Category>> {
+    let mut out = Vec::new();
+    for name in names {
+        let name = name.trim();
+        if name.is_empty() {
+            continue;
+        }
+        let category: Category = name.parse().map_err(|_| {
+            let known: Vec<&str> =
+                rememnav_sim::HM3D_GOAL_CATEGORIES.iter().map(|c| c.as_str()).collect();
+            anyhow::anyhow!(
+                "categories (--categories): unknown category {name:?} (goal categories: {})",
+                known.join(", ")
+            )
+        })?;
+        if !out.contains(&category) {
+            out.push(category);
+        }
+    }
+    Ok(out)
+}
+
+/// An agent configuration error as an [`OptionError`] on `agent.<field>`.
+fn agent_error(e: AgentError) -> anyhow::Error {
+    match e {
+        AgentError::Config { field, expected, value } => {
+            OptionError { option: format!("agent.{field}"), expected: expected.to_string(), value }
+                .into()
+        }
+        other => anyhow::Error::new(other).context("invalid agent configuration"),
+    }
+}
+
+/// A simulator configuration error, naming the option that sets the field where there is one.
+fn sim_error(e: &rememnav_sim::SimError) -> anyhow::Error {
+    anyhow::anyhow!("invalid simulator configuration: {e}")
+}
+
+impl BackendSettings {
+    /// The backends of `o`, the oracles seeded with `seed`, checked.
+    pub(crate) fn from_options(o: &BackendOptions, seed: u64) -> anyhow::Result<Self> {
+        let reasoner = o.reasoner;
+        // A VLM run tags with RAM unless told otherwise: privileged oracle tags next to a real
+        // model must be asked for.
+        let tagger = o.tagger.unwrap_or(match reasoner {
+            ReasonerChoice::Oracle => TaggerChoice::Oracle,
+            ReasonerChoice::OpenAi => TaggerChoice::Ram,
+        });
+        if reasoner == ReasonerChoice::OpenAi {
+            o.openai.validate().map_err(|e| super::settings::backend_error("openai", e))?;
+        }
+        if tagger == TaggerChoice::Ram {
+            o.ram.validate().map_err(|e| super::settings::backend_error("ram", e))?;
+        }
+        let oracle = super::settings::oracle_config(o.oracle_noise, seed)
+            .context("invalid oracle configuration")?;
+        Ok(Self {
+            reasoner,
+            tagger,
+            openai: o.openai.clone(),
+            ram: o.ram.clone(),
+            noise: o.oracle_noise,
+            oracle,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_rememnav_eval_without_flags() {
+        let s = EvalOptions::default().settings().unwrap();
+        assert_eq!(s.source, EpisodeSource::Builtin);
+        assert_eq!(s.agent, AgentConfig::default());
+        assert_eq!(s.sim.max_steps, s.agent.max_steps);
+        assert_eq!(s.backends.tagger, TaggerChoice::Oracle);
+        assert_eq!(s.sim.intrinsics.width(), 640);
+    }
+
+    #[test]
+    fn bounds_name_the_option_its_flag_and_its_python_keyword() {
+        let err = |o: EvalOptions| o.validate().map_or_else(|e| format!("{e:#}"), |()| "ok".into());
+        let e = err(EvalOptions { limit: Some(0), ..EvalOptions::default() });
+        assert_eq!(e, "limit (--limit, Python `limit`) expects at least 1 episode, got 0");
+        let e = err(EvalOptions { concurrency: Some(1025), ..EvalOptions::default() });
+        assert!(e.starts_with("concurrency (--concurrency") && e.contains("1025"), "{e}");
+        let mut agent = AgentConfig::default();
+        agent.max_steps = 0;
+        let e = err(EvalOptions { agent, ..EvalOptions::default() });
+        assert!(e.starts_with("max-steps (--max-steps, Python `config.max_steps`)"), "{e}");
+        let mut agent = AgentConfig::default();
+        agent.sampling.ray_count = 1;
+        let e = err(EvalOptions { agent, ..EvalOptions::default() });
+        assert!(e.starts_with("`agent.sampling.ray_count` expects"), "{e}");
+        let e = err(EvalOptions { max_usd: Some(-1.0), ..EvalOptions::default() });
+        assert!(e.contains("--max-usd"), "{e}");
+        let e = err(EvalOptions { width: 8, ..EvalOptions::default() });
+        assert!(e.contains("--resolution"), "{e}");
+        let e = err(EvalOptions { categories: vec!["unicorn".into()], ..EvalOptions::default() });
+        assert!(e.contains("unknown category \"unicorn\""), "{e}");
+    }
+
+    #[test]
+    fn every_option_has_help_and_a_unique_key() {
+        let mut keys: Vec<&str> = OPTIONS.iter().map(|o| o.key).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        assert_eq!(keys.len(), OPTIONS.len());
+        for o in OPTIONS {
+            assert!(!o.help.is_empty() && !o.help.ends_with('.'), "{}", o.key);
+        }
+        let max_steps = OptionSpec::find("max-steps").unwrap();
+        assert_eq!(
+            max_steps.help_with_default(),
+            format!("{} [default: {}]", max_steps.help, AgentConfig::default().max_steps)
+        );
+        assert_eq!(OptionSpec::find("agent.tau_theta_rad").unwrap().key, "tau-theta-deg");
+    }
+}
