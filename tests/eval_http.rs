@@ -8,7 +8,7 @@
 
 use std::net::TcpListener;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::atomic::Ordering;
 
 mod common;
@@ -20,7 +20,7 @@ use serde_json::{Value, json};
 const KEY: &str = "sk-rememnav-test-7d1e0c";
 
 fn eval(out: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    common::rememnav()
         .arg("eval")
         .args(["--resolution", "96x72", "--no-record", "--no-maps", "--quiet", "--json"])
         .args(["--out", out.to_str().unwrap()])
@@ -299,7 +299,7 @@ fn costs_come_from_the_dated_price_table_and_unknown_models_cost_unknown() {
 
     // An estimate for 10 episodes from this 2-episode pilot: 5× its requests and cost.
     let pilot = dir.path().join("priced");
-    let est = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let est = common::rememnav()
         .args(["eval", "--reasoner", "openai", "--vlm-url", &vlm, "--vlm-model", "gpt-4.1-mini"])
         .args(["--tagger", "none", "--limit", "10", "--max-steps", "2", "--estimate"])
         .args(["--estimate-from", pilot.to_str().unwrap()])
@@ -501,7 +501,7 @@ fn hostile(how: Hostile) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsi
 /// `rememnav eval` with `args`, and the most resident memory it held (kB, sampled from
 /// `/proc` while it runs; 0 where there is no `/proc`).
 fn eval_watched(out: &Path, args: &[&str]) -> (Output, u64) {
-    let child = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let child = common::rememnav()
         .arg("eval")
         .args(["--resolution", "96x72", "--no-record", "--no-maps", "--quiet", "--json"])
         .args(["--out", out.to_str().unwrap()])

@@ -530,7 +530,7 @@ fn a_token_is_required_on_every_route_when_set() {
     let (status, doc) = open.call("GET", "/openapi.json", None, None);
     assert_eq!((status, doc["openapi"].as_str().map(|v| &v[..2])), (200, Some("3.")));
     // An unset token variable is a start-up error, not an open service.
-    let out = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let out = common::rememnav()
         .args(["serve", "--addr", "127.0.0.1:0", "--token-env", "REMEMNAV_SERVE_TEST_UNSET"])
         .env_remove("REMEMNAV_SERVE_TEST_UNSET")
         .output()
@@ -639,10 +639,8 @@ fn a_backend_that_is_down_is_a_504_with_its_reason() {
     assert_eq!(err["error"]["query"].as_str(), Some("navigate"), "{err}");
     // An eval-only key in the service's config file is refused, naming it.
     std::fs::write(&config, "limit = 3\n").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_rememnav"))
-        .args(["serve", "--config", config.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let out =
+        common::rememnav().args(["serve", "--config", config.to_str().unwrap()]).output().unwrap();
     assert!(!out.status.success());
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("`limit` does not apply"),
@@ -942,7 +940,7 @@ fn an_image_bomb_is_refused_from_its_header_and_decoding_memory_is_budgeted() {
         (&["--max-connections", "0"][..], "--max-connections expects 1 to 65536"),
         (&["--shutdown-timeout-s", "100000"][..], "--shutdown-timeout-s expects 1 to 3600"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        let out = common::rememnav()
             .args(["serve", "--addr", "127.0.0.1:0"])
             .args(args)
             .output()

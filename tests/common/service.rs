@@ -22,7 +22,7 @@ pub(crate) struct Server {
 impl Server {
     /// Starts `rememnav serve` with `args` on a free port.
     pub(crate) fn start(args: &[&str], env: &[(&str, &str)]) -> Self {
-        let mut command = Command::new(env!("CARGO_BIN_EXE_rememnav"));
+        let mut command = super::rememnav();
         command.args(["-q", "serve", "--addr", "127.0.0.1:0"]).args(args);
         for (k, v) in env {
             command.env(k, v);
@@ -37,7 +37,7 @@ impl Server {
         command
             .arg("-c")
             .arg(format!("ulimit -n {max_fds} && exec \"$0\" \"$@\""))
-            .arg(env!("CARGO_BIN_EXE_rememnav"))
+            .arg(super::REMEMNAV)
             .args(["-q", "serve", "--addr", "127.0.0.1:0"])
             .args(args);
         Self::spawn(command)

@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::atomic::Ordering;
 
 mod common;
@@ -17,7 +17,7 @@ use common::stand_in::stand_in;
 use serde_json::Value;
 
 fn eval(out: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    common::rememnav()
         .arg("eval")
         .args(["--resolution", "96x72", "--no-record", "--no-maps", "--quiet", "--json"])
         .args(["--out", out.to_str().unwrap()])

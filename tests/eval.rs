@@ -16,7 +16,7 @@ const SMALL: [&str; 7] =
     ["--resolution", "96x72", "--max-steps", "8", "--no-record", "--quiet", "--json"];
 
 fn eval(out: &Path, extra: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    common::rememnav()
         .arg("eval")
         .args(SMALL)
         .args(["--out", out.to_str().unwrap()])
@@ -186,7 +186,7 @@ fn results_do_not_depend_on_concurrency_and_the_config_file_is_read() {
 fn recordings_are_valid_mcap_files_with_one_decision_per_step() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let output = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let output = common::rememnav()
         .args(["eval", "--resolution", "96x72", "--max-steps", "8", "--quiet", "--json"])
         .args(["--limit", "1", "--record", "--out", out.to_str().unwrap()])
         .output()
@@ -224,7 +224,7 @@ fn recordings_are_valid_mcap_files_with_one_decision_per_step() {
 fn ctrl_c_writes_the_finished_episodes_and_the_run_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let child = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let child = common::rememnav()
         .arg("eval")
         .args(SMALL)
         .args(["--limit", "40", "--concurrency", "1", "--out", out.to_str().unwrap()])
@@ -274,7 +274,7 @@ fn merged_shards_equal_the_unsharded_run() {
     let b = ok(&eval(&s2, &[&base[..], &["--shard", "2/2"]].concat()));
     assert_eq!((a["episodes"].as_u64(), b["episodes"].as_u64()), (Some(2), Some(2)));
     let merge = |out: &Path, dirs: &[&Path]| {
-        Command::new(env!("CARGO_BIN_EXE_rememnav"))
+        common::rememnav()
             .args(["eval", "merge", "--json", "--out", out.to_str().unwrap()])
             .args(dirs.iter().map(|d| d.to_str().unwrap()))
             .output()
@@ -316,7 +316,7 @@ fn merged_shards_equal_the_unsharded_run() {
 /// An episode file of the first `n` built-in episodes with the given ids.
 fn episode_file(dir: &Path, ids: &[&str]) -> std::path::PathBuf {
     let path = dir.join("episodes.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let o = common::rememnav()
         .args(["episodes", "generate", "--scenes", "builtin", "--per-scene", "1", "--out"])
         .arg(&path)
         .output()
@@ -357,7 +357,7 @@ fn path_like_episode_ids_write_nothing_outside_the_run_directory() {
     let ids = ["../escape", "a/b", "/abs", "..\\win"];
     let episodes = episode_file(dir.path(), &ids);
     let out = parent.join("run");
-    let o = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let o = common::rememnav()
         .arg("eval")
         .args([
             "--resolution",
@@ -497,7 +497,7 @@ fn a_second_eval_on_a_run_directory_is_refused_naming_the_first_and_a_dead_ones_
         "--concurrency",
         "1",
     ];
-    let mut first = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let mut first = common::rememnav()
         .arg("eval")
         .args(SMALL)
         .args(["--out", out.to_str().unwrap()])
@@ -518,7 +518,7 @@ fn a_second_eval_on_a_run_directory_is_refused_naming_the_first_and_a_dead_ones_
     assert!(!o.status.success() && err.contains(&format!("pid {pid}")), "{err}");
     assert!(err.contains("eval.lock"), "{err}");
     // `eval merge` neither reads a directory in use nor writes into one.
-    let o = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let o = common::rememnav()
         .args([
             "eval",
             "merge",

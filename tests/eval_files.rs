@@ -7,7 +7,9 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
 
 use rememnav_sim::{Category, EpisodeConfig, EpisodeSet, builtin, generate_episodes};
 use serde_json::Value;
@@ -16,7 +18,7 @@ const SMALL: [&str; 7] =
     ["--resolution", "96x72", "--max-steps", "8", "--no-record", "--quiet", "--json"];
 
 fn rememnav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rememnav")).args(args).env("NO_COLOR", "1").output().unwrap()
+    common::rememnav().args(args).env("NO_COLOR", "1").output().unwrap()
 }
 
 fn eval(out: &Path, episodes: &Path) -> Output {

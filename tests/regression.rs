@@ -6,14 +6,13 @@
 //! is meant, re-pin deliberately and say why in the commit:
 //!
 //! ```text
-//! REMEMNAV_REPIN=1 cargo test -p rememnav --test regression
+//! REMEMNAV_REPIN=1 cargo test -p rememnav-tests --test regression
 //! ```
 
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -54,11 +53,11 @@ struct Pinned {
 }
 
 fn pinned_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/regression.json")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/regression.json")
 }
 
 fn run(out: &Path, flags: &[&str]) -> Vec<Outcome> {
-    let output = Command::new(env!("CARGO_BIN_EXE_rememnav"))
+    let output = common::rememnav()
         .arg("eval")
         .args(PROTOCOL)
         .args(["--no-record", "--no-maps", "--quiet", "--json"])
@@ -114,7 +113,7 @@ fn thirty_builtin_episodes_keep_their_outcomes_for_the_full_agent_and_each_ablat
     }
     if std::env::var_os("REMEMNAV_REPIN").is_some() {
         let pinned = Pinned {
-            note: "Written by REMEMNAV_REPIN=1 cargo test -p rememnav --test regression; \
+            note: "Written by REMEMNAV_REPIN=1 cargo test -p rememnav-tests --test regression; \
                    re-pin only for a change that is meant to alter behaviour, and say why in \
                    the commit."
                 .into(),

@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
 
@@ -16,7 +16,7 @@ const SMALL: [&str; 8] =
     ["--resolution", "96x72", "--max-steps", "8", "--no-record", "--no-maps", "--quiet", "--json"];
 
 fn rememnav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rememnav")).args(args).env("NO_COLOR", "1").output().unwrap()
+    common::rememnav().args(args).env("NO_COLOR", "1").output().unwrap()
 }
 
 fn eval(out: &Path, extra: &[&str]) -> Output {

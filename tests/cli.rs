@@ -3,10 +3,12 @@
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
 
 fn rememnav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rememnav")).args(args).env("NO_COLOR", "1").output().unwrap()
+    common::rememnav().args(args).env("NO_COLOR", "1").output().unwrap()
 }
 
 fn stderr(o: &Output) -> String {
@@ -169,6 +171,22 @@ fn bad_input_gets_a_clear_error() {
     let o = rememnav(&["scenes", "generate", "--seed", "1", "--rooms", "11", "--out", "x.rvox"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("rooms"), "{}", stderr(&o));
+}
+
+/// The suites run the shipped program under the file name `rememnav-e2e` (tests/Cargo.toml);
+/// it still calls itself `rememnav`, as users see it.
+#[test]
+fn the_program_calls_itself_rememnav() {
+    let o = rememnav(&["--version"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let version = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(version, concat!("rememnav ", env!("CARGO_PKG_VERSION"), "\n"));
+    let o = rememnav(&["--help"]);
+    let help = String::from_utf8(o.stdout).unwrap();
+    assert!(help.contains("\nUsage: rememnav [OPTIONS] <COMMAND>\n"), "{help}");
+    let o = rememnav(&["no-such-command"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("\nUsage: rememnav [OPTIONS] <COMMAND>\n"), "{}", stderr(&o));
 }
 
 #[test]
