@@ -1,7 +1,7 @@
 """rememnav: the ReMemNav object-navigation agent and its deterministic voxel simulator.
 
 The classes come from the native module ``rememnav._native`` (Rust, pyo3); this package adds
-:func:`evaluate`'s keyword arguments and the Habitat helpers in :mod:`rememnav.habitat`.
+:func:`evaluate`'s keyword arguments (over the typed evaluation library) and the Habitat helpers in :mod:`rememnav.habitat`.
 
 Conventions (the same as the Rust crates): metres, seconds and radians; world frame right-handed
 with +Z up and the floor at z = 0; yaw counter-clockwise from +X; the six views
@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
+import sys
 import tempfile
-import threading
-from typing import Any, Dict, Optional, Sequence, Union
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
 from . import _native, habitat
 from ._native import (
@@ -27,6 +26,7 @@ from ._native import (
     BackendTransientError,
     Episode,
     EpisodeSet,
+    EvalReport,
     MoveAction,
     Observation,
     OpenAiReasoner,
@@ -60,6 +60,7 @@ __all__ = [
     "BackendTransientError",
     "Episode",
     "EpisodeSet",
+    "EvalReport",
     "MoveAction",
     "Observation",
     "OpenAiReasoner",
@@ -95,58 +96,86 @@ SetupError.kind = "setup"
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-def _flag(args: list, name: str, value: Any) -> None:
-    if value is not None:
-        args += [name, str(value)]
-
-
 def evaluate(
     episodes: Union[PathLike, EpisodeSet, None] = None,
     config: Optional[AgentConfig] = None,
     *,
-    concurrency: Optional[int] = None,
-    limit: Optional[int] = None,
-    categories: Optional[Sequence[str]] = None,
-    scenes: Optional[Sequence[str]] = None,
-    scene_dir: Optional[PathLike] = None,
-    seed: Optional[int] = None,
-    reasoner: Optional[str] = None,
-    tagger: Optional[str] = None,
+    reasoner: Union[str, OracleReasoner, OpenAiReasoner, None] = None,
+    tagger: Union[str, OracleTagger, RamTagger, None] = None,
     oracle_noise: Optional[str] = None,
     vlm_url: Optional[str] = None,
     vlm_model: Optional[str] = None,
     api_key_env: Optional[str] = None,
     ram_url: Optional[str] = None,
+    scene_dir: Optional[PathLike] = None,
+    concurrency: Optional[int] = None,
+    limit: Optional[int] = None,
+    categories: Optional[Sequence[str]] = None,
+    scenes: Optional[Sequence[str]] = None,
+    seed: Optional[int] = None,
     success_distance_m: Optional[float] = None,
+    resolution: Optional[Tuple[int, int]] = None,
+    shard: Optional[Tuple[int, int]] = None,
+    max_requests: Optional[int] = None,
+    max_usd: Optional[float] = None,
+    prices: Optional[PathLike] = None,
+    record_answers: bool = False,
+    replay: Optional[PathLike] = None,
+    replay_missing: Optional[str] = None,
     out: Optional[PathLike] = None,
     record: Optional[bool] = None,
     maps: Optional[bool] = None,
+    fsync: bool = False,
+    progress: Optional[Callable[[Dict[str, Any]], None]] = None,
     quiet: bool = True,
-    extra_args: Sequence[str] = (),
-) -> Dict[str, Any]:
-    """Runs ``rememnav eval`` and returns its summary (the run's ``summary.json``) as a dict.
+) -> EvalReport:
+    """Evaluates the agent on an episode set, as ``rememnav eval`` does, and returns an
+    :class:`EvalReport` (``.summary``: the ``summary.json`` dict; ``.episodes``: one dict per
+    episode, its ``episodes.jsonl`` line; ``.manifest``: ``config.json``; ``.table()``).
 
-    This is the command line's own evaluation, not a re-implementation: the same episodes and
-    options give the same summary as ``rememnav eval`` (its ``latency_ms`` aside, which is wall
-    clock). Each keyword is the ``rememnav eval`` option of the same name (``rememnav eval
-    --help``); ``extra_args`` passes any other option verbatim (``["--max-requests", "100"]``).
+    This calls the evaluation library under ``rememnav eval`` directly (no command line in
+    between): the same options give the same summary (its ``latency_ms`` aside, which is wall
+    clock). It can be called any number of times in one process.
 
-    * ``episodes``: None or ``"builtin"`` for the 1,000 built-in episodes, a path to an episode
-      file, or an :class:`EpisodeSet` (written to the run directory as ``episodes.json.gz``;
-      ``builtin-NN`` scenes are the built-in houses, others need ``scene_dir``).
-    * ``config``: the agent's settings; ``rememnav eval`` has options for K, τθ, the step limit
-      and the three ablation switches only, so a config with another ``stop_distance_m`` or
-      ``sampling`` raises ``ValueError``.
-    * ``reasoner``: ``"oracle"`` (default) or ``"openai"`` (with ``vlm_url``, ``vlm_model``,
-      ``api_key_env``); ``tagger``: ``"oracle"``, ``"ram"`` (with ``ram_url``) or ``"none"``.
+    * ``episodes``: None for the 1,000 built-in episodes, a path to an episode file, or an
+      :class:`EpisodeSet` (written to the run directory as ``episodes.json.gz``, where a resumed
+      run finds it again).
+    * ``config``: the agent's :class:`AgentConfig`, every field of it (its ``max_steps`` is the
+      run's step limit).
+    * ``reasoner``: ``"oracle"`` (default), ``"openai"``, or a backend object
+      (:class:`OpenAiReasoner`: its configuration; :class:`OracleReasoner`: its noise preset,
+      seeded by the run seed). ``vlm_url``, ``vlm_model``, ``api_key_env`` make an
+      ``OpenAiReasoner`` (the key is read from that environment variable, never passed).
+    * ``tagger``: ``"oracle"``, ``"ram"``, ``"none"`` or a backend object (:class:`RamTagger`,
+      :class:`OracleTagger`); ``ram_url`` makes a ``RamTagger``. Default: the oracle's with the
+      oracle reasoner, RAM with a VLM.
+    * ``resolution``: ``(width, height)``; ``shard``: ``(index, count)``, 1-based.
     * ``out``: the run directory (kept; an existing one is resumed). Without it the run goes to a
       temporary directory that is removed afterwards, and recordings and maps default to off.
+    * ``progress``: called with a dict per event (``{"event": "started", "total", "done",
+      ...}``, ``{"event": "episode", "episode": {...}, "done", "successes", "total"}``,
+      ``{"event": "stopping", "cause"}``) on the calling thread; an exception it raises stops
+      the run (the episodes in flight are written) and is raised. Without it, and unless
+      ``quiet``, a progress line goes to stderr.
 
-    It prints nothing on stdout (the summary is the return value); progress goes to stderr unless
-    ``quiet``. The GIL is released while it runs. Errors raise a :class:`RememnavError`
-    subclass (a setup problem, such as an unknown option value, raises :class:`SetupError`).
+    Ctrl-C (``KeyboardInterrupt``) stops starting episodes, waits for the ones in flight to be
+    written and raises ``KeyboardInterrupt``; the run directory then resumes with the same
+    options. The GIL is released while episodes run. Errors raise a :class:`RememnavError`
+    subclass (a setup problem, such as an unknown option value, raises :class:`SetupError`;
+    a value out of its bounds, ``ValueError`` naming the option). The options, with their
+    ``rememnav eval`` flags and defaults:
+
     """
-    args: list = []
+    if config is not None and not isinstance(config, AgentConfig):
+        raise TypeError(f"config must be an AgentConfig, got {type(config).__name__}")
+    if any(v is not None for v in (vlm_url, vlm_model, api_key_env)):
+        if reasoner not in (None, "openai"):
+            raise ValueError("vlm_url, vlm_model and api_key_env only apply with reasoner='openai'")
+        reasoner = OpenAiReasoner(base_url=vlm_url, model=vlm_model, api_key_env=api_key_env)
+    if ram_url is not None:
+        if tagger not in (None, "ram"):
+            raise ValueError("ram_url only applies with tagger='ram'")
+        tagger = RamTagger(url=ram_url)
     temporary = None
     if out is None:
         temporary = tempfile.mkdtemp(prefix="rememnav-eval-")
@@ -155,70 +184,62 @@ def evaluate(
         maps = False if maps is None else maps
     else:
         run_dir = os.fspath(out)
+    if progress is None and not quiet:
+        progress = _print_progress
     try:
         if isinstance(episodes, EpisodeSet):
             os.makedirs(run_dir, exist_ok=True)
             path = os.path.join(run_dir, "episodes.json.gz")
             episodes.save(path)
-            args += ["--episodes", path]
-        elif episodes is not None:
-            args += ["--episodes", os.fspath(episodes)]
-        if config is not None:
-            if not isinstance(config, AgentConfig):
-                raise TypeError(f"config must be an AgentConfig, got {type(config).__name__}")
-            default = AgentConfig()
-            if (config.to_dict()["sampling"] != default.to_dict()["sampling"]
-                    or config.stop_distance_m != default.stop_distance_m):
-                raise ValueError(
-                    "config: rememnav eval has no options for stop_distance_m or sampling; "
-                    "leave them at their defaults to evaluate"
-                )
-            args += ["--memory-capacity", str(config.memory_capacity),
-                     "--tau-theta-deg", repr(config.tau_theta_deg),
-                     "--max-steps", str(config.max_steps)]
-            if not config.semantic_grounding:
-                args.append("--no-grounding")
-            if not config.memory_correction:
-                args.append("--no-memory")
-            if not config.target_verification:
-                args.append("--no-verification")
-        _flag(args, "--scene-dir", None if scene_dir is None else os.fspath(scene_dir))
-        _flag(args, "--concurrency", concurrency)
-        _flag(args, "--limit", limit)
-        if categories is not None:
-            args += ["--categories", ",".join(categories)]
-        if scenes is not None:
-            args += ["--scenes", ",".join(scenes)]
-        _flag(args, "--seed", seed)
-        _flag(args, "--reasoner", reasoner)
-        _flag(args, "--tagger", tagger)
-        _flag(args, "--oracle-noise", oracle_noise)
-        _flag(args, "--vlm-url", vlm_url)
-        _flag(args, "--vlm-model", vlm_model)
-        _flag(args, "--api-key-env", api_key_env)
-        _flag(args, "--ram-url", ram_url)
-        _flag(args, "--success-distance", success_distance_m)
-        if record is not None:
-            args.append("--record" if record else "--no-record")
-        if maps is not None:
-            args.append("--maps" if maps else "--no-maps")
-        if quiet:
-            args.append("--quiet")
-        args += [os.fspath(a) for a in extra_args]
-        args += ["--out", run_dir]
-        return _run_keeping_sigint(args)
+            episodes = path
+        elif episodes == "builtin":
+            episodes = None
+        return _native.evaluate(
+            out=run_dir,
+            episodes=None if episodes is None else os.fspath(episodes),
+            scene_dir=None if scene_dir is None else os.fspath(scene_dir),
+            config=config,
+            reasoner=reasoner,
+            tagger=tagger,
+            oracle_noise=oracle_noise,
+            concurrency=concurrency,
+            limit=limit,
+            categories=None if categories is None else list(categories),
+            scenes=None if scenes is None else list(scenes),
+            seed=seed,
+            success_distance_m=success_distance_m,
+            resolution=resolution,
+            shard=shard,
+            max_requests=max_requests,
+            max_usd=max_usd,
+            prices=None if prices is None else os.fspath(prices),
+            record_answers=record_answers,
+            replay=None if replay is None else os.fspath(replay),
+            replay_missing=replay_missing,
+            record=record,
+            maps=maps,
+            fsync=fsync,
+            progress=progress,
+        )
     finally:
         if temporary is not None:
             shutil.rmtree(temporary, ignore_errors=True)
 
 
-def _run_keeping_sigint(args: list) -> Dict[str, Any]:
-    # `rememnav eval` installs a Ctrl-C handler (finish the episodes in flight, then stop); put
-    # Python's back afterwards so that KeyboardInterrupt works again.
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.getsignal(signal.SIGINT) if main else None
-    try:
-        return _native.evaluate_cli(args)
-    finally:
-        if main and previous is not None:
-            signal.signal(signal.SIGINT, previous)
+def _print_progress(event: Dict[str, Any]) -> None:
+    if event["event"] == "episode":
+        sr = event["successes"] / event["done"] if event["done"] else 0.0
+        end = "\n" if event["done"] == event["total"] else ""
+        print(f"\r{event['done']}/{event['total']} episodes  SR {sr:.3f}", end=end,
+              file=sys.stderr, flush=True)
+
+
+def _option_lines() -> str:
+    lines = []
+    for o in _native.eval_options():
+        default = "" if o["default"] is None else f" [default: {o['default']}]"
+        lines.append(f"    * ``{o['python']}`` (``--{o['key']}``): {o['help']}{default}.")
+    return "\n".join(lines) + "\n"
+
+
+evaluate.__doc__ = (evaluate.__doc__ or "") + _option_lines()

@@ -232,3 +232,33 @@ fn oracle_tagger() -> PyResult<Arc<dyn Tagger>> {
 pub(crate) fn type_name(value: &Bound<'_, PyAny>) -> String {
     value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string())
 }
+
+// What `rememnav.evaluate` takes from a backend object: the configuration it was made with.
+
+impl PyOracleReasoner {
+    /// The noise model it was made with.
+    pub(crate) fn noise(&self) -> &rememnav_agent::oracle::OracleNoise {
+        &self.reasoner.config().noise
+    }
+}
+
+impl PyOracleTagger {
+    /// The noise model it was made with.
+    pub(crate) fn noise(&self) -> &rememnav_agent::oracle::OracleNoise {
+        &self.tagger.config().noise
+    }
+}
+
+impl PyOpenAiReasoner {
+    /// The client's configuration.
+    pub(crate) fn config(&self) -> &OpenAiConfig {
+        self.reasoner.config()
+    }
+}
+
+impl PyRamTagger {
+    /// The client's configuration.
+    pub(crate) fn config(&self) -> &RamConfig {
+        self.tagger.config()
+    }
+}

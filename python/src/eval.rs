@@ -1,16 +1,368 @@
-//! `rememnav eval` from Python: the command line's own evaluation (`rememnav::evaluate`), so
-//! the summary is the one `rememnav eval` writes, computed by the same code.
+//! `rememnav.evaluate`: the evaluation library (`rememnav::Evaluation`) called directly with
+//! typed options, the same code as `rememnav eval` (so the same summary), with progress events
+//! for a Python callback and Ctrl-C as `KeyboardInterrupt` after the episodes in flight are
+//! written (the run directory resumes like the command line's).
 
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::Duration;
+
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rememnav::eval::{
+    BackendOptions, EpisodeChoice, EvalEvent, EvalOptions, NoiseChoice, OptionError,
+    ReasonerChoice, ReplayMissingChoice, ReplayOptions, Shard, StopCause, TaggerChoice,
+};
+use rememnav::{EvalReport, Evaluation};
 
+use crate::agent::PyAgentConfig;
+use crate::backends::{PyOpenAiReasoner, PyOracleReasoner, PyOracleTagger, PyRamTagger};
 use crate::errors::eval_error;
 use crate::pyjson::to_py;
 
-/// Runs `rememnav eval` with `args` (the words after `eval`; they must include `--out DIR`) and
-/// returns the run's `summary.json` as a dict. The GIL is released while it runs. The Python
-/// wrapper `rememnav.evaluate` builds `args` from keyword arguments.
+/// How often the waiting thread looks at Python's signals (Ctrl-C) and the progress queue.
+const POLL: Duration = Duration::from_millis(50);
+
+fn choice<T: serde::de::DeserializeOwned>(what: &str, value: &str) -> PyResult<T> {
+    serde_json::from_value(serde_json::Value::String(value.to_owned()))
+        .map_err(|_| PyValueError::new_err(format!("{what}: unknown value {value:?}")))
+}
+
+/// The reasoner keyword: a name (`"oracle"`, `"openai"`) or a backend object.
+fn reasoner(value: &Bound<'_, PyAny>, backends: &mut BackendOptions) -> PyResult<()> {
+    if let Ok(name) = value.extract::<String>() {
+        backends.reasoner = choice("reasoner", &name)?;
+    } else if let Ok(r) = value.cast::<PyOpenAiReasoner>() {
+        backends.reasoner = ReasonerChoice::OpenAi;
+        backends.openai = r.get().config().clone();
+    } else if let Ok(r) = value.cast::<PyOracleReasoner>() {
+        backends.reasoner = ReasonerChoice::Oracle;
+        backends.oracle_noise = preset("reasoner", r.get().noise())?;
+    } else {
+        return Err(PyTypeError::new_err(
+            "reasoner: expected \"oracle\", \"openai\", an OracleReasoner or an OpenAiReasoner",
+        ));
+    }
+    Ok(())
+}
+
+/// The tagger keyword: a name (`"oracle"`, `"ram"`, `"none"`) or a backend object.
+fn tagger(value: &Bound<'_, PyAny>, backends: &mut BackendOptions) -> PyResult<()> {
+    if let Ok(name) = value.extract::<String>() {
+        backends.tagger = Some(choice("tagger", &name)?);
+    } else if let Ok(t) = value.cast::<PyRamTagger>() {
+        backends.tagger = Some(TaggerChoice::Ram);
+        backends.ram = t.get().config().clone();
+    } else if let Ok(t) = value.cast::<PyOracleTagger>() {
+        backends.tagger = Some(TaggerChoice::Oracle);
+        backends.oracle_noise = preset("tagger", t.get().noise())?;
+    } else {
+        return Err(PyTypeError::new_err(
+            "tagger: expected \"oracle\", \"ram\", \"none\", an OracleTagger or a RamTagger",
+        ));
+    }
+    Ok(())
+}
+
+/// The noise preset an oracle object was made with (the run seed seeds it in an evaluation).
+fn preset(what: &str, noise: &rememnav_agent::oracle::OracleNoise) -> PyResult<NoiseChoice> {
+    use rememnav_agent::oracle::OracleNoise;
+    [
+        (OracleNoise::default(), NoiseChoice::Default),
+        (OracleNoise::none(), NoiseChoice::None),
+        (OracleNoise::hard(), NoiseChoice::Hard),
+    ]
+    .into_iter()
+    .find(|(n, _)| n == noise)
+    .map(|(_, c)| c)
+    .ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "{what}: evaluate takes an oracle with the noise preset \"default\", \"none\" or \
+             \"hard\" (seeded by the run seed); this one has custom noise settings"
+        ))
+    })
+}
+
+/// An [`OptionError`] (a value out of bounds) is a `ValueError`; everything else as
+/// `rememnav eval`'s errors map.
+fn error(e: &anyhow::Error) -> PyErr {
+    if let Some(o) = e.downcast_ref::<OptionError>() {
+        return PyValueError::new_err(o.to_string());
+    }
+    eval_error(e)
+}
+
+/// The report of an evaluation, as Python gets it.
+#[pyclass(module = "rememnav._native", name = "EvalReport", frozen)]
+pub(crate) struct PyEvalReport {
+    report: EvalReport,
+}
+
+#[pymethods]
+impl PyEvalReport {
+    /// The summary (`summary.json`) as a dict.
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.report.summary)
+    }
+
+    /// One dict per episode (its `episodes.jsonl` line), in episode order.
+    #[getter]
+    fn episodes(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.report.episodes)
+    }
+
+    /// The run manifest (`config.json`) as a dict.
+    #[getter]
+    fn manifest(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.report.manifest)
+    }
+
+    /// The protocol stamp that heads the summary.
+    #[getter]
+    fn protocol(&self) -> String {
+        self.report.manifest.to_string()
+    }
+
+    /// The run directory.
+    #[getter]
+    fn run_dir(&self) -> PathBuf {
+        self.report.run_dir.clone()
+    }
+
+    /// Whether every selected episode has a result.
+    #[getter]
+    fn complete(&self) -> bool {
+        self.report.summary.complete
+    }
+
+    /// The summary as `rememnav eval` prints it.
+    fn table(&self) -> String {
+        self.report.summary.table()
+    }
+
+    fn __repr__(&self) -> String {
+        let s = &self.report.summary;
+        format!(
+            "EvalReport(episodes={}, selected={}, sr={:.4}, spl={:.4}, run_dir={:?})",
+            s.episodes,
+            s.selected,
+            s.sr,
+            s.spl,
+            self.report.run_dir.display().to_string()
+        )
+    }
+}
+
+/// What the waiting thread gets from the evaluation thread.
+enum Message {
+    Event(Box<EvalEvent>),
+    Done(anyhow::Result<EvalReport>),
+}
+
+/// An event as the dict a progress callback gets.
+fn event_dict<'py>(py: Python<'py>, event: &EvalEvent) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    match event {
+        EvalEvent::Started { run_dir, total, done, successes, resumed } => {
+            d.set_item("event", "started")?;
+            d.set_item("run_dir", run_dir.display().to_string())?;
+            d.set_item("total", total)?;
+            d.set_item("done", done)?;
+            d.set_item("successes", successes)?;
+            d.set_item("resumed", resumed)?;
+        }
+        EvalEvent::Episode { line, done, successes, total } => {
+            d.set_item("event", "episode")?;
+            d.set_item("episode", to_py(py, line)?)?;
+            d.set_item("total", total)?;
+            d.set_item("done", done)?;
+            d.set_item("successes", successes)?;
+        }
+        EvalEvent::Stopping { cause } => {
+            d.set_item("event", "stopping")?;
+            d.set_item("cause", cause_name(cause))?;
+        }
+    }
+    Ok(d)
+}
+
+fn cause_name(cause: &StopCause) -> &'static str {
+    match cause {
+        StopCause::Completed => "completed",
+        StopCause::Cancelled => "cancelled",
+        StopCause::Budget => "budget",
+        StopCause::BackendFailures(_) => "backend_failures",
+    }
+}
+
+/// Runs an evaluation (see `rememnav.evaluate`). The evaluation runs on a thread of its own;
+/// this thread waits with the GIL released, calls `progress` with each event, and on Ctrl-C
+/// (Python's `KeyboardInterrupt`, or any exception a signal handler or `progress` raises)
+/// cancels the run, waits for the episodes in flight to be written, and raises it.
 #[pyfunction]
-pub(crate) fn evaluate_cli(py: Python<'_>, args: Vec<String>) -> PyResult<Py<PyAny>> {
-    let summary = py.detach(|| rememnav::evaluate(&args)).map_err(|e| eval_error(&e))?;
-    to_py(py, &summary)
+#[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false, progress = None))]
+#[allow(clippy::too_many_arguments, reason = "one keyword per option of rememnav eval")]
+#[allow(clippy::needless_pass_by_value, reason = "pyo3 extracts owned arguments")]
+pub(crate) fn evaluate(
+    py: Python<'_>,
+    out: PathBuf,
+    episodes: Option<PathBuf>,
+    scene_dir: Option<PathBuf>,
+    config: Option<PyRef<'_, PyAgentConfig>>,
+    reasoner: Option<&Bound<'_, PyAny>>,
+    tagger: Option<&Bound<'_, PyAny>>,
+    oracle_noise: Option<String>,
+    concurrency: Option<usize>,
+    limit: Option<usize>,
+    categories: Option<Vec<String>>,
+    scenes: Option<Vec<String>>,
+    seed: Option<u64>,
+    success_distance_m: Option<f64>,
+    resolution: Option<(u32, u32)>,
+    shard: Option<(usize, usize)>,
+    max_requests: Option<u64>,
+    max_usd: Option<f64>,
+    prices: Option<PathBuf>,
+    record_answers: bool,
+    replay: Option<PathBuf>,
+    replay_missing: Option<String>,
+    record: Option<bool>,
+    maps: Option<bool>,
+    fsync: bool,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<PyEvalReport> {
+    let defaults = EvalOptions::default();
+    let mut backends = BackendOptions::default();
+    if let Some(noise) = &oracle_noise {
+        backends.oracle_noise = choice("oracle_noise", noise)?;
+    }
+    if let Some(r) = reasoner {
+        self::reasoner(r, &mut backends)?;
+    }
+    if let Some(t) = tagger {
+        self::tagger(t, &mut backends)?;
+    }
+    let replay = match (replay, replay_missing) {
+        (Some(dir), missing) => Some(ReplayOptions {
+            dir,
+            missing: match missing {
+                Some(m) => choice("replay_missing", &m)?,
+                None => ReplayMissingChoice::Fail,
+            },
+        }),
+        (None, Some(_)) => {
+            return Err(PyValueError::new_err("replay_missing only applies with replay"));
+        }
+        (None, None) => None,
+    };
+    let (width, height) = resolution.unwrap_or((defaults.width, defaults.height));
+    let options = EvalOptions {
+        episodes: match episodes {
+            None => EpisodeChoice::Builtin,
+            Some(path) => EpisodeChoice::File { path, scene_dir },
+        },
+        limit,
+        categories: categories.unwrap_or_default(),
+        scenes: scenes.unwrap_or_default(),
+        shard: shard.map(|(index, count)| Shard { index, count }),
+        agent: config.map_or(defaults.agent, |c| c.config),
+        success_distance_m: success_distance_m.unwrap_or(defaults.success_distance_m),
+        width,
+        height,
+        backends,
+        seed: seed.unwrap_or(defaults.seed),
+        concurrency,
+        max_requests,
+        max_usd,
+        prices,
+        record_answers,
+        replay,
+        out: Some(out),
+        record,
+        maps,
+        fsync,
+    };
+    let (tx, rx) = mpsc::channel::<Message>();
+    let (evaluation, token) = py
+        .detach(|| {
+            Evaluation::prepare(options).map(|e| {
+                let token = e.cancel_token();
+                (e, token)
+            })
+        })
+        .map_err(|e| error(&e))?;
+    let worker = std::thread::Builder::new()
+        .name("rememnav-evaluate".into())
+        .spawn(move || {
+            let events = tx.clone();
+            let result = evaluation.run(|event| {
+                let _ = events.send(Message::Event(Box::new(event.clone())));
+            });
+            let _ = tx.send(Message::Done(result));
+        })
+        .map_err(|e| PyValueError::new_err(format!("starting the evaluation thread: {e}")))?;
+    // Wait: events to the callback, signals checked between polls. The first exception
+    // (KeyboardInterrupt, or one the callback raised) cancels the run; it is raised once the
+    // episodes in flight are written.
+    // Behind a mutex: waiting with the GIL released needs a `Sync` receiver.
+    let rx = std::sync::Mutex::new(rx);
+    let mut raised: Option<PyErr> = None;
+    let result = loop {
+        let next = py.detach(|| {
+            rx.lock().unwrap_or_else(std::sync::PoisonError::into_inner).recv_timeout(POLL)
+        });
+        match next {
+            Ok(Message::Event(event)) => {
+                if let (Some(callback), None) = (&progress, &raised) {
+                    let call = event_dict(py, &event).and_then(|d| callback.call1(py, (d,)));
+                    if let Err(e) = call {
+                        token.cancel();
+                        raised = Some(e);
+                    }
+                }
+            }
+            Ok(Message::Done(result)) => break result,
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                break Err(anyhow::anyhow!("the evaluation thread ended without a report"));
+            }
+        }
+        if raised.is_none()
+            && let Err(e) = py.check_signals()
+        {
+            token.cancel();
+            raised = Some(e);
+        }
+    };
+    let _ = worker.join();
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    let report = result.map_err(|e| error(&e))?;
+    if report.stop != StopCause::Cancelled || report.summary.complete {
+        report.ensure_complete().map_err(|e| error(&e))?;
+    }
+    Ok(PyEvalReport { report })
+}
+
+/// The evaluation's options as `rememnav eval` documents them: one dict per option with its
+/// `key` (the flag without `--`, and the `--config` key), `python` (the keyword of `evaluate`),
+/// `help` and `default` (shown; `None` when there is none). `rememnav.evaluate`'s docstring is
+/// built from it, so the help and defaults exist once.
+#[pyfunction]
+pub(crate) fn eval_options(py: Python<'_>) -> PyResult<Vec<Py<PyDict>>> {
+    let defaults = EvalOptions::default();
+    rememnav::eval::OPTIONS
+        .iter()
+        .map(|o| {
+            let d = PyDict::new(py);
+            d.set_item("key", o.key)?;
+            d.set_item("python", o.python)?;
+            d.set_item("help", o.help)?;
+            d.set_item("default", (o.default)(&defaults))?;
+            Ok(d.unbind())
+        })
+        .collect()
 }

@@ -52,6 +52,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metrics::spl, m)?)?;
     m.add_function(wrap_pyfunction!(metrics::soft_spl, m)?)?;
     m.add_function(wrap_pyfunction!(metrics::episode_metrics, m)?)?;
-    m.add_function(wrap_pyfunction!(eval::evaluate_cli, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::evaluate, m)?)?;
+    m.add_class::<eval::PyEvalReport>()?;
+    m.add_function(wrap_pyfunction!(eval::eval_options, m)?)?;
     Ok(())
 }

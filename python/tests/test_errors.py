@@ -105,5 +105,10 @@ def test_a_server_that_is_down_is_a_transient_backend_error(scene, episodes):
 def test_evaluate_setup_errors():
     with pytest.raises(rememnav.SetupError, match="--scenes"):
         rememnav.evaluate(scenes=["builtin-99"], limit=1)
-    with pytest.raises(rememnav.SetupError, match="invalid value 'bogus'"):
+    with pytest.raises(ValueError, match="reasoner: unknown value \"bogus\""):
         rememnav.evaluate(reasoner="bogus", limit=1)
+    # A value out of its bounds names the option, its flag and the keyword.
+    with pytest.raises(ValueError, match=r"--limit \(Python `limit`\) expects at least 1"):
+        rememnav.evaluate(limit=0)
+    with pytest.raises(ValueError, match=r"--concurrency \(Python `concurrency`\) expects 1 to 1024"):
+        rememnav.evaluate(concurrency=0)

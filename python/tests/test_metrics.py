@@ -61,7 +61,8 @@ def test_evaluate_equals_the_cli_summary(cli, tmp_path, capfd):
                    stdout=subprocess.DEVNULL)
     expected = json.loads((cli_out / "summary.json").read_text())
     capfd.readouterr()
-    summary = rememnav.evaluate(limit=4, scenes=["builtin-02"], seed=5, concurrency=2)
+    report = rememnav.evaluate(limit=4, scenes=["builtin-02"], seed=5, concurrency=2)
+    summary = report.summary
     # The summary is the return value: nothing goes to stdout (the process's, not just Python's).
     assert capfd.readouterr().out == ""
     assert summary["episodes"] == 4 and summary["complete"]
@@ -80,7 +81,11 @@ def test_evaluate_an_episode_set_with_a_config(cli, tmp_path):
     expected = json.loads((cli_out / "summary.json").read_text())
     out = tmp_path / "py"
     config = rememnav.AgentConfig(memory_correction=False, max_steps=20)
-    summary = rememnav.evaluate(file, config, limit=3, oracle_noise="none", out=out)
+    report = rememnav.evaluate(file, config, limit=3, oracle_noise="none", out=out)
+    summary = report.summary
+    assert report.complete and report.run_dir == str(out)
+    assert report.episodes == sorted(lines_of(out), key=lambda l: l["index"])
+    assert report.manifest == json.loads((out / "config.json").read_text())
     assert comparable(summary) == comparable(expected)
     assert (out / "episodes.jsonl").is_file() and (out / "config.json").is_file()
     lines = [json.loads(l) for l in (out / "episodes.jsonl").read_text().splitlines()]
@@ -90,13 +95,19 @@ def test_evaluate_an_episode_set_with_a_config(cli, tmp_path):
         m = rememnav.episode_metrics(l["stop_called"], l["distance_to_goal"], l["start_distance"], l["path_length"])
         assert (m["success"], m["spl"], m["soft_spl"]) == (l["success"], l["spl"], l["soft_spl"])
     # An EpisodeSet object runs the same episodes (written into the run directory).
-    again = rememnav.evaluate(episodes, config, limit=3, oracle_noise="none")
+    again = rememnav.evaluate(episodes, config, limit=3, oracle_noise="none").summary
     assert {k: again[k] for k in ("sr", "spl", "soft_spl", "dtg", "per_category", "failure_modes")} == \
         {k: summary[k] for k in ("sr", "spl", "soft_spl", "dtg", "per_category", "failure_modes")}
 
 
-def test_evaluate_refuses_what_the_cli_cannot_express():
-    with pytest.raises(ValueError, match="stop_distance_m"):
-        rememnav.evaluate(config=rememnav.AgentConfig(stop_distance_m=0.5), limit=1)
+def lines_of(run_dir):
+    return [json.loads(l) for l in (run_dir / "episodes.jsonl").read_text().splitlines()]
+
+
+def test_evaluate_takes_the_whole_agent_config_and_refuses_other_types(tmp_path):
+    config = rememnav.AgentConfig(stop_distance_m=0.5, max_steps=5)
+    report = rememnav.evaluate(config=config, limit=1, out=tmp_path / "r")
+    assert report.manifest["agent"]["stop_distance_m"] == 0.5
+    assert report.manifest["protocol"]["max_steps"] == 5 == report.manifest["sim"]["max_steps"]
     with pytest.raises(TypeError, match="AgentConfig"):
         rememnav.evaluate(config={"memory_capacity": 3}, limit=1)

@@ -515,7 +515,7 @@ pub(crate) mod tests {
         let mut v = serde_json::to_value(sample()).unwrap();
         v["agent"]["max_stepz"] = 3.into();
         let err = RunManifest::parse(&v.to_string()).unwrap_err().to_string();
-        assert!(err.contains("`agent`") && err.contains("max_stepz"), "{err}");
+        assert!(err.contains("`agent.max_stepz`: unknown field"), "{err}");
         let mut v = serde_json::to_value(sample()).unwrap();
         v["protocol"].as_object_mut().unwrap().remove("max_steps");
         let err = RunManifest::parse(&v.to_string()).unwrap_err().to_string();

@@ -499,6 +499,11 @@ impl Evaluation {
                 }
             });
         }
+        // Cancelled while the last episodes in flight ran: no line came after it.
+        if cause.is_none() && cancel.is_cancelled() {
+            cause = Some(StopCause::Cancelled);
+            on_event(&EvalEvent::Stopping { cause: StopCause::Cancelled });
+        }
         if let Some(e) = write_error {
             return Err(e);
         }
@@ -752,36 +757,43 @@ mod tests {
             maps: Some(false),
             ..EvalOptions::default()
         };
-        // Cancelled before the first episode ends: one episode (the one in flight) is written.
+        // Cancelled once the first episode is written: no episode starts after that, the one a
+        // worker may have started already finishes and is written.
         let evaluation = Evaluation::prepare(options.clone()).unwrap();
         let token = evaluation.cancel_token();
         let mut events = Vec::new();
         let report = evaluation
             .run(|e| {
-                if matches!(e, EvalEvent::Started { .. }) {
+                if matches!(e, EvalEvent::Episode { .. }) {
                     token.cancel();
                 }
                 events.push(e.clone());
             })
             .unwrap();
         assert_eq!(report.stop, StopCause::Cancelled);
-        assert_eq!(report.episodes.len(), 1);
+        let written = report.episodes.len();
+        assert!((1..3).contains(&written), "{written}");
         assert!(!report.summary.complete);
         let err = report.ensure_complete().unwrap_err().to_string();
-        assert!(err.contains("interrupted after 1 of 3 episodes"), "{err}");
+        assert!(err.contains(&format!("interrupted after {written} of 3 episodes")), "{err}");
         assert!(matches!(events[0], EvalEvent::Started { total: 3, done: 0, resumed: false, .. }));
-        // Resumed: the two others run; the report holds all three, in order.
+        let stopping = events.iter().filter(|e| matches!(e, EvalEvent::Stopping { .. })).count();
+        assert_eq!(stopping, 1);
+        // Resumed: the others run; the report holds all three, in order.
         let mut seen = 0;
         let evaluation = Evaluation::prepare(options).unwrap();
         let report = evaluation
             .run(|e| {
+                if let EvalEvent::Started { done, resumed, .. } = e {
+                    assert_eq!((*done, *resumed), (written, true));
+                }
                 if let EvalEvent::Episode { done, total, .. } = e {
                     seen += 1;
-                    assert_eq!((*done, *total), (1 + seen, 3));
+                    assert_eq!((*done, *total), (written + seen, 3));
                 }
             })
             .unwrap();
-        assert_eq!(seen, 2);
+        assert_eq!(seen, 3 - written);
         assert_eq!(report.stop, StopCause::Completed);
         report.ensure_complete().unwrap();
         let indices: Vec<usize> = report.episodes.iter().map(|l| l.index).collect();

@@ -168,8 +168,8 @@ impl fmt::Display for OptionError {
         match OptionSpec::find(&self.option) {
             Some(spec) => write!(
                 f,
-                "{} (--{}, Python `{}`) expects {}, got {}",
-                spec.key, spec.key, spec.python, self.expected, self.value
+                "--{} (Python `{}`) expects {}, got {}",
+                spec.key, spec.python, self.expected, self.value
             ),
             None => write!(f, "`{}` expects {}, got {}", self.option, self.expected, self.value),
         }
@@ -362,7 +362,7 @@ impl EvalOptions {
             EpisodeChoice::File { path, scene_dir } => {
                 if !path.is_file() {
                     bail!(
-                        "episodes (--episodes) expects an episode file or `builtin`; found no \
+                        "--episodes expects an episode file or `builtin`; found no \
                          file at {}",
                         path.display()
                     );
@@ -425,8 +425,8 @@ impl EvalOptions {
             Some(r) => {
                 if !r.dir.join(super::ANSWERS_FILE).is_file() {
                     bail!(
-                        "replay (--replay) expects a run directory recorded with record_answers \
-                         (--record-answers); {} has no {}",
+                        "--replay expects a run directory recorded with --record-answers; {} has no \
+                         {}",
                         r.dir.display(),
                         super::ANSWERS_FILE
                     );
@@ -449,8 +449,8 @@ impl EvalOptions {
             }
             if reasoner == ReasonerChoice::OpenAi && price.is_none() {
                 bail!(
-                    "max_usd (--max-usd) needs a price for the model {:?}, which the price table \
-                     (dated {}) does not have; add it to a prices (--prices) file",
+                    "--max-usd needs a price for the model {:?} (Python `max_usd`), which the price \
+                     table (dated {}) does not have; add it to a --prices file (`prices`)",
                     backends.openai.model,
                     prices.date
                 );
@@ -508,7 +508,7 @@ fn categories(names: &[String]) -> anyhow::Result<Vec<Category>> {
             let known: Vec<&str> =
                 rememnav_sim::HM3D_GOAL_CATEGORIES.iter().map(|c| c.as_str()).collect();
             anyhow::anyhow!(
-                "categories (--categories): unknown category {name:?} (goal categories: {})",
+                "--categories: unknown category {name:?} (goal categories: {})",
                 known.join(", ")
             )
         })?;
@@ -582,13 +582,13 @@ mod tests {
     fn bounds_name_the_option_its_flag_and_its_python_keyword() {
         let err = |o: EvalOptions| o.validate().map_or_else(|e| format!("{e:#}"), |()| "ok".into());
         let e = err(EvalOptions { limit: Some(0), ..EvalOptions::default() });
-        assert_eq!(e, "limit (--limit, Python `limit`) expects at least 1 episode, got 0");
+        assert_eq!(e, "--limit (Python `limit`) expects at least 1 episode, got 0");
         let e = err(EvalOptions { concurrency: Some(1025), ..EvalOptions::default() });
-        assert!(e.starts_with("concurrency (--concurrency") && e.contains("1025"), "{e}");
+        assert!(e.starts_with("--concurrency (Python `concurrency`)") && e.contains("1025"), "{e}");
         let mut agent = AgentConfig::default();
         agent.max_steps = 0;
         let e = err(EvalOptions { agent, ..EvalOptions::default() });
-        assert!(e.starts_with("max-steps (--max-steps, Python `config.max_steps`)"), "{e}");
+        assert!(e.starts_with("--max-steps (Python `config.max_steps`)"), "{e}");
         let mut agent = AgentConfig::default();
         agent.sampling.ray_count = 1;
         let e = err(EvalOptions { agent, ..EvalOptions::default() });

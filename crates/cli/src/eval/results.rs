@@ -670,90 +670,99 @@ pub(crate) fn with_ci(value: f64, ci: Option<Interval>) -> String {
 
 /// The printed table: totals, per-category rows, failure modes and latency.
 pub(crate) fn table(s: &Summary) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::new();
-    if let Some(stamp) = &s.protocol {
-        let _ = writeln!(out, "{stamp}");
-    }
-    if !s.served_models.is_empty() {
-        let _ = writeln!(out, "served model: {}", s.served_models.join(", "));
-    }
-    let _ = writeln!(
-        out,
-        "episodes {}{}  SR {}  SPL {}  SoftSPL {}  DTG {} m",
-        s.episodes,
-        if s.complete { String::new() } else { format!(" of {}", s.selected) },
-        with_ci(s.sr, s.sr_ci95),
-        with_ci(s.spl, s.spl_ci95),
-        with_ci(s.soft_spl, s.soft_spl_ci95),
-        dtg(s.dtg)
-    );
-    if s.budget_cut > 0 {
+    s.table()
+}
+
+impl Summary {
+    /// The summary as `rememnav eval` prints it: the protocol stamp, SR, SPL and SoftSPL with
+    /// their intervals, per category, failure modes, totals and latencies.
+    pub fn table(&self) -> String {
+        let s = self;
+        use std::fmt::Write as _;
+        let mut out = String::new();
+        if let Some(stamp) = &s.protocol {
+            let _ = writeln!(out, "{stamp}");
+        }
+        if !s.served_models.is_empty() {
+            let _ = writeln!(out, "served model: {}", s.served_models.join(", "));
+        }
         let _ = writeln!(
             out,
-            "cut short by the budget: {} episodes (not scored; they run again on resume)",
-            s.budget_cut
+            "episodes {}{}  SR {}  SPL {}  SoftSPL {}  DTG {} m",
+            s.episodes,
+            if s.complete { String::new() } else { format!(" of {}", s.selected) },
+            with_ci(s.sr, s.sr_ci95),
+            with_ci(s.spl, s.spl_ci95),
+            with_ci(s.soft_spl, s.soft_spl_ci95),
+            dtg(s.dtg)
         );
-    }
-    let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        "{:<16} {:>8} {:>20} {:>20} {:>20} {:>7}",
-        "category", "episodes", "SR [95% CI]", "SPL [95% CI]", "SoftSPL [95% CI]", "DTG m"
-    );
-    for c in &s.per_category {
+        if s.budget_cut > 0 {
+            let _ = writeln!(
+                out,
+                "cut short by the budget: {} episodes (not scored; they run again on resume)",
+                s.budget_cut
+            );
+        }
+        let _ = writeln!(out);
         let _ = writeln!(
             out,
             "{:<16} {:>8} {:>20} {:>20} {:>20} {:>7}",
-            c.category,
-            c.row.episodes,
-            with_ci(c.row.sr, c.row.sr_ci95),
-            with_ci(c.row.spl, c.row.spl_ci95),
-            with_ci(c.row.soft_spl, c.row.soft_spl_ci95),
-            dtg(c.row.dtg)
+            "category", "episodes", "SR [95% CI]", "SPL [95% CI]", "SoftSPL [95% CI]", "DTG m"
         );
-    }
-    let _ = writeln!(out);
-    let modes: Vec<String> = StopReason::ALL
-        .iter()
-        .map(|r| format!("{} {}", r.as_str(), s.failure_modes.get(r.as_str()).unwrap_or(&0)))
-        .collect();
-    let _ = writeln!(out, "stop reasons: {}", modes.join(", "));
-    let t = &s.totals;
-    if t.vlm_requests + t.tag_requests > 0 {
-        let _ = writeln!(
-            out,
-            "model calls: {} VLM requests ({} retries, {} re-asks, {} parse fallbacks), {} tagging \
+        for c in &s.per_category {
+            let _ = writeln!(
+                out,
+                "{:<16} {:>8} {:>20} {:>20} {:>20} {:>7}",
+                c.category,
+                c.row.episodes,
+                with_ci(c.row.sr, c.row.sr_ci95),
+                with_ci(c.row.spl, c.row.spl_ci95),
+                with_ci(c.row.soft_spl, c.row.soft_spl_ci95),
+                dtg(c.row.dtg)
+            );
+        }
+        let _ = writeln!(out);
+        let modes: Vec<String> = StopReason::ALL
+            .iter()
+            .map(|r| format!("{} {}", r.as_str(), s.failure_modes.get(r.as_str()).unwrap_or(&0)))
+            .collect();
+        let _ = writeln!(out, "stop reasons: {}", modes.join(", "));
+        let t = &s.totals;
+        if t.vlm_requests + t.tag_requests > 0 {
+            let _ = writeln!(
+                out,
+                "model calls: {} VLM requests ({} retries, {} re-asks, {} parse fallbacks), {} tagging \
              requests; tokens {} prompt + {} completion; {} images sent",
-            t.vlm_requests,
-            t.retries,
-            t.reasks,
-            t.parse_fallbacks,
-            t.tag_requests,
-            t.prompt_tokens,
-            t.completion_tokens,
-            t.images_sent
-        );
-        match t.cost_usd {
-            Some(c) => {
-                let _ = writeln!(out, "estimated cost: ${c:.4} (VLM tokens at list prices)");
-            }
-            None => {
-                let _ = writeln!(
-                    out,
-                    "estimated cost: unknown (the model has no price, see --prices, or an answer's token counts were unusable)"
-                );
+                t.vlm_requests,
+                t.retries,
+                t.reasks,
+                t.parse_fallbacks,
+                t.tag_requests,
+                t.prompt_tokens,
+                t.completion_tokens,
+                t.images_sent
+            );
+            match t.cost_usd {
+                Some(c) => {
+                    let _ = writeln!(out, "estimated cost: ${c:.4} (VLM tokens at list prices)");
+                }
+                None => {
+                    let _ = writeln!(
+                        out,
+                        "estimated cost: unknown (the model has no price, see --prices, or an answer's token counts were unusable)"
+                    );
+                }
             }
         }
-    }
-    let _ = writeln!(out);
-    let _ = writeln!(out, "{:<14} {:>10} {:>10} {:>10}", "latency (ms)", "mean", "p50", "p95");
-    for m in MODULES {
-        if let Some(l) = s.latency_ms.get(m) {
-            let _ = writeln!(out, "{:<14} {:>10.2} {:>10.2} {:>10.2}", m, l.mean, l.p50, l.p95);
+        let _ = writeln!(out);
+        let _ = writeln!(out, "{:<14} {:>10} {:>10} {:>10}", "latency (ms)", "mean", "p50", "p95");
+        for m in MODULES {
+            if let Some(l) = s.latency_ms.get(m) {
+                let _ = writeln!(out, "{:<14} {:>10.2} {:>10.2} {:>10.2}", m, l.mean, l.p50, l.p95);
+            }
         }
+        out
     }
-    out
 }
 
 #[cfg(test)]

@@ -117,7 +117,7 @@ impl Shard {
             {
                 Ok(Self { index, count })
             }
-            _ => bail!("shard (--shard) expects I/N with 1 ≤ I ≤ N (e.g. 2/8), got {value:?}"),
+            _ => bail!("--shard expects I/N with 1 ≤ I ≤ N (e.g. 2/8), got {value:?}"),
         }
     }
 
