@@ -165,7 +165,25 @@ impl Default for AgentConfig {
 }
 
 impl AgentConfig {
-    /// Checks every field; the error names the field and what was expected.
+    /// The largest memory capacity K that [`AgentConfig::validate`] accepts (the smallest is 1).
+    pub const MAX_MEMORY_CAPACITY: usize = 10_000;
+    /// The most decision steps that [`AgentConfig::validate`] accepts (the fewest is 1). Equal
+    /// to `rememnav_sim::SimConfig::MAX_STEPS`, the simulator's episode step limit (a unit test
+    /// checks it; this crate depends on the simulator only for its tests).
+    pub const MAX_STEPS: u32 = 100_000;
+    /// The largest trigger threshold τθ that [`AgentConfig::validate`] accepts (radians, π:
+    /// 180°); it must be above 0.
+    pub const MAX_TAU_THETA_RAD: Real = std::f64::consts::PI;
+
+    /// What [`AgentError::Config`] says is expected of `memory_capacity`.
+    const MEMORY_CAPACITY_EXPECTED: &str = "1 to 10000";
+    /// What [`AgentError::Config`] says is expected of `max_steps`.
+    const MAX_STEPS_EXPECTED: &str = "1 to 100000";
+
+    /// Checks every field; the error names the field and what was expected. These are the
+    /// bounds of the agent's options everywhere (the CLI, the service, the Python wheel):
+    /// `memory_capacity` 1 to [`Self::MAX_MEMORY_CAPACITY`], `max_steps` 1 to
+    /// [`Self::MAX_STEPS`], `tau_theta_rad` in (0, [`Self::MAX_TAU_THETA_RAD`]].
     ///
     /// # Errors
     /// [`AgentError::Config`] for the first invalid field.
@@ -187,12 +205,16 @@ impl AgentConfig {
                 bad(field, "a number in (0, 1]", format!("{v:?}"))
             }
         };
-        if self.memory_capacity == 0 {
-            return bad("memory_capacity", "at least 1", self.memory_capacity.to_string());
+        if !(1..=Self::MAX_MEMORY_CAPACITY).contains(&self.memory_capacity) {
+            return bad(
+                "memory_capacity",
+                Self::MEMORY_CAPACITY_EXPECTED,
+                self.memory_capacity.to_string(),
+            );
         }
         if !(self.tau_theta_rad.is_finite()
             && self.tau_theta_rad > 0.0
-            && self.tau_theta_rad <= std::f64::consts::PI)
+            && self.tau_theta_rad <= Self::MAX_TAU_THETA_RAD)
         {
             return bad(
                 "tau_theta_rad",
@@ -201,8 +223,8 @@ impl AgentConfig {
             );
         }
         positive("stop_distance_m", self.stop_distance_m)?;
-        if self.max_steps == 0 {
-            return bad("max_steps", "at least 1", self.max_steps.to_string());
+        if !(1..=Self::MAX_STEPS).contains(&self.max_steps) {
+            return bad("max_steps", Self::MAX_STEPS_EXPECTED, self.max_steps.to_string());
         }
         let s = &self.sampling;
         positive("sampling.floor_tolerance_m", s.floor_tolerance_m)?;
@@ -309,6 +331,74 @@ mod tests {
         assert!(err.contains("sampling.clip_fraction") && err.contains("1.5"), "{err}");
         let c = AgentConfig { memory_capacity: 0, ..AgentConfig::default() };
         assert!(c.validate().unwrap_err().to_string().contains("memory_capacity"));
+    }
+
+    /// The error of `c`'s validation: its field, what it expected and the value, and its text.
+    fn refusal(c: AgentConfig) -> (&'static str, &'static str, String, String) {
+        let err = c.validate().unwrap_err();
+        let text = err.to_string();
+        match err {
+            AgentError::Config { field, expected, value } => (field, expected, value, text),
+            other => panic!("not a config error: {other}"),
+        }
+    }
+
+    #[test]
+    fn memory_capacity_is_1_to_10000() {
+        assert_eq!(AgentConfig::MAX_MEMORY_CAPACITY, 10_000);
+        let d = AgentConfig::default();
+        for k in [1, 10_000] {
+            AgentConfig { memory_capacity: k, ..d }.validate().unwrap();
+        }
+        for k in [0, 10_001] {
+            let (field, expected, value, text) = refusal(AgentConfig { memory_capacity: k, ..d });
+            assert_eq!((field, expected, value), ("memory_capacity", "1 to 10000", k.to_string()));
+            assert_eq!(
+                text,
+                format!("agent config field `memory_capacity` must be 1 to 10000, got {k}")
+            );
+        }
+        // The message is built from the constant.
+        let (_, expected, _, _) = refusal(AgentConfig { memory_capacity: 0, ..d });
+        assert_eq!(expected, format!("1 to {}", AgentConfig::MAX_MEMORY_CAPACITY));
+    }
+
+    #[test]
+    fn max_steps_is_1_to_100000() {
+        assert_eq!(AgentConfig::MAX_STEPS, 100_000);
+        let d = AgentConfig::default();
+        for n in [1, 100_000] {
+            AgentConfig { max_steps: n, ..d }.validate().unwrap();
+        }
+        for n in [0, 100_001, u32::MAX] {
+            let (field, expected, value, text) = refusal(AgentConfig { max_steps: n, ..d });
+            assert_eq!((field, expected, value), ("max_steps", "1 to 100000", n.to_string()));
+            assert_eq!(
+                text,
+                format!("agent config field `max_steps` must be 1 to 100000, got {n}")
+            );
+        }
+        let (_, expected, _, _) = refusal(AgentConfig { max_steps: 0, ..d });
+        assert_eq!(expected, format!("1 to {}", AgentConfig::MAX_STEPS));
+    }
+
+    #[test]
+    fn the_agents_step_limit_is_the_simulators() {
+        assert_eq!(AgentConfig::MAX_STEPS, rememnav_sim::SimConfig::MAX_STEPS);
+    }
+
+    #[test]
+    fn tau_theta_is_in_0_to_pi() {
+        assert_eq!(AgentConfig::MAX_TAU_THETA_RAD, std::f64::consts::PI);
+        let d = AgentConfig::default();
+        for t in [1e-9, std::f64::consts::PI] {
+            AgentConfig { tau_theta_rad: t, ..d }.validate().unwrap();
+        }
+        for t in [0.0, -0.1, std::f64::consts::PI + 1e-9, Real::NAN, Real::INFINITY] {
+            let (field, expected, _, text) = refusal(AgentConfig { tau_theta_rad: t, ..d });
+            assert_eq!((field, expected), ("tau_theta_rad", "an angle in (0, π] radians"), "{t}");
+            assert!(text.contains("tau_theta_rad"), "{text}");
+        }
     }
 
     #[test]
