@@ -75,6 +75,7 @@ pub(crate) fn sim_error(error: &SimError) -> PyErr {
     match error {
         SimError::UnknownName { .. }
         | SimError::InvalidParameter { .. }
+        | SimError::Config { .. }
         | SimError::EpisodeFile { .. }
         | SimError::Episodes(_)
         | SimError::EpisodeStart { .. }

@@ -63,6 +63,75 @@ impl Default for SimConfig {
     }
 }
 
+impl SimConfig {
+    /// The longest episode [`SimConfig::validate`] accepts (steps; the shortest is 1).
+    pub const MAX_STEPS: u32 = 100_000;
+    /// The largest success distance [`SimConfig::validate`] accepts (metres; it must be above 0).
+    pub const MAX_SUCCESS_DISTANCE_M: Real = 100.0;
+    /// The smallest image side [`SimConfig::validate`] accepts (pixels).
+    pub const MIN_IMAGE_SIDE: u32 = 16;
+    /// The largest image side [`SimConfig::validate`] accepts (pixels).
+    pub const MAX_IMAGE_SIDE: u32 = 4096;
+    /// The highest camera mount [`SimConfig::validate`] accepts (metres; it must be above 0).
+    pub const MAX_CAMERA_HEIGHT_M: Real = 10.0;
+
+    /// Checks every field; the error names it (`max_steps`, `intrinsics.width`, `mount.tilt_rad`,
+    /// `body.radius_m`, …) and what was expected. These are the bounds of the simulator's
+    /// options everywhere (the CLI, the Python wheel):
+    ///
+    /// - `intrinsics`: width and height [`Self::MIN_IMAGE_SIDE`] to [`Self::MAX_IMAGE_SIDE`]
+    ///   pixels (the field of view is in (0, π) by construction of [`CameraIntrinsics`]);
+    /// - `mount`: height in (0, [`Self::MAX_CAMERA_HEIGHT_M`]] metres, tilt in (−π/2, π/2)
+    ///   radians (as [`CameraMount::validate`]);
+    /// - `render`: [`RenderSettings::validate`];
+    /// - `body`: [`BodyConfig::validate`];
+    /// - `success_distance_m`: in (0, [`Self::MAX_SUCCESS_DISTANCE_M`]] metres;
+    /// - `max_steps`: 1 to [`Self::MAX_STEPS`];
+    /// - `privileged`: either way.
+    ///
+    /// [`SceneRuntime::new`] and [`SimEnvironment::new`] call it.
+    ///
+    /// # Errors
+    /// [`SimError::Config`] for the first field out of its bounds.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |field, expected, value: String| Err(SimError::Config { field, expected, value });
+        let sides = Self::MIN_IMAGE_SIDE..=Self::MAX_IMAGE_SIDE;
+        let k = &self.intrinsics;
+        if !sides.contains(&k.width()) {
+            return bad("intrinsics.width", "16 to 4096 pixels", k.width().to_string());
+        }
+        if !sides.contains(&k.height()) {
+            return bad("intrinsics.height", "16 to 4096 pixels", k.height().to_string());
+        }
+        let m = &self.mount;
+        if !(m.height_m.is_finite() && m.height_m > 0.0 && m.height_m <= Self::MAX_CAMERA_HEIGHT_M)
+        {
+            return bad(
+                "mount.height_m",
+                "a height in (0, 10] metres",
+                format!("{:?}", m.height_m),
+            );
+        }
+        if !(m.tilt_rad.is_finite() && m.tilt_rad.abs() < std::f64::consts::FRAC_PI_2) {
+            return bad(
+                "mount.tilt_rad",
+                "an angle in (−π/2, π/2) radians",
+                format!("{:?}", m.tilt_rad),
+            );
+        }
+        self.render.validate()?;
+        self.body.validate()?;
+        let d = self.success_distance_m;
+        if !(d.is_finite() && d > 0.0 && d <= Self::MAX_SUCCESS_DISTANCE_M) {
+            return bad("success_distance_m", "a distance in (0, 100] metres", format!("{d:?}"));
+        }
+        if !(1..=Self::MAX_STEPS).contains(&self.max_steps) {
+            return bad("max_steps", "1 to 100000", self.max_steps.to_string());
+        }
+        Ok(())
+    }
+}
+
 /// What all episodes of one scene share.
 pub struct SceneRuntime {
     scene: Arc<Scene>,
@@ -85,8 +154,10 @@ impl SceneRuntime {
     /// Builds the renderer, motion model and navigability grid of a scene.
     ///
     /// # Errors
-    /// As [`MotionModel::new`] and [`NavGrid::from_scene`].
+    /// [`SimError::Config`] when `config` fails [`SimConfig::validate`]; otherwise as
+    /// [`MotionModel::new`] and [`NavGrid::from_scene`].
     pub fn new(scene: Arc<Scene>, config: &SimConfig) -> Result<Self, SimError> {
+        config.validate()?;
         let motion = MotionModel::new(&scene, config.body)?;
         let nav = NavGridConfig {
             cell_size_m: None,
@@ -233,6 +304,7 @@ impl SimEnvironment {
     /// metrics.
     ///
     /// # Errors
+    /// [`SimError::Config`] when `config` fails [`SimConfig::validate`],
     /// [`SimError::InvalidParameter`] when the target has no view point, and
     /// [`SimError::EpisodeStart`] when the start is outside the scene, off the floor plane, inside
     /// an obstacle or not on navigable floor ([`SceneRuntime::check_start`]): such an episode
@@ -243,6 +315,7 @@ impl SimEnvironment {
         episode: Episode,
         goals: &[GoalObject],
     ) -> Result<Self, SimError> {
+        config.validate()?;
         let bad = |reason: String| Err(SimError::InvalidParameter { field: "episode", reason });
         if goals.iter().all(|g| g.view_points.is_empty()) {
             return bad(format!("{:?}: the target has no view points", episode.episode_id));
@@ -385,5 +458,192 @@ impl Environment for SimEnvironment {
         }
         let (pose, step, done) = (running.pose, running.step, running.done);
         Ok(StepResult { observation: self.observe(&pose, step), done, motion })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    use super::*;
+
+    /// The field, expected text and value of `c`'s refusal, and its message.
+    fn refusal(c: &SimConfig) -> (&'static str, &'static str, String, String) {
+        let err = c.validate().unwrap_err();
+        let text = err.to_string();
+        match err {
+            SimError::Config { field, expected, value } => (field, expected, value, text),
+            other => panic!("not a config error: {other}"),
+        }
+    }
+
+    /// `edit` applied to the default configuration.
+    fn with(edit: impl FnOnce(&mut SimConfig)) -> SimConfig {
+        let mut c = SimConfig::default();
+        edit(&mut c);
+        c
+    }
+
+    fn intrinsics(width: u32, height: u32) -> CameraIntrinsics {
+        CameraIntrinsics::new(width, height, 79f64.to_radians()).unwrap()
+    }
+
+    /// Every configuration of `accepted` validates; every one of `refused` is refused naming
+    /// `field`, with `expected` in the message.
+    fn bounds(field: &str, expected: &str, accepted: &[SimConfig], refused: &[SimConfig]) {
+        for c in accepted {
+            c.validate().unwrap_or_else(|e| panic!("{field}: {c:?} refused: {e}"));
+        }
+        for c in refused {
+            let (f, e, _, text) = refusal(c);
+            assert_eq!((f, e), (field, expected), "{text}");
+            assert!(
+                text.starts_with(&format!("sim config field `{field}` must be {expected}, got "))
+            );
+        }
+    }
+
+    #[test]
+    fn the_defaults_and_the_constants() {
+        SimConfig::default().validate().unwrap();
+        assert_eq!(SimConfig::MAX_STEPS, 100_000);
+        assert_eq!(SimConfig::MAX_SUCCESS_DISTANCE_M, 100.0);
+        assert_eq!((SimConfig::MIN_IMAGE_SIDE, SimConfig::MAX_IMAGE_SIDE), (16, 4096));
+        assert_eq!(SimConfig::MAX_CAMERA_HEIGHT_M, 10.0);
+        assert_eq!(RenderSettings::MAX_THREADS, 1024);
+        assert_eq!((BodyConfig::MAX_RADIUS_M, BodyConfig::MAX_HEIGHT_M), (2.0, 10.0));
+        assert_eq!(BodyConfig::MIN_SUB_STEP_M, 0.001);
+    }
+
+    #[test]
+    fn max_steps_is_1_to_100000() {
+        let at = |n| with(|c| c.max_steps = n);
+        bounds(
+            "max_steps",
+            "1 to 100000",
+            &[at(1), at(100_000)],
+            &[at(0), at(100_001), at(u32::MAX)],
+        );
+        let (.., text) = refusal(&at(0));
+        assert_eq!(text, "sim config field `max_steps` must be 1 to 100000, got 0");
+    }
+
+    #[test]
+    fn success_distance_is_in_0_to_100_metres() {
+        let at = |d| with(|c| c.success_distance_m = d);
+        bounds(
+            "success_distance_m",
+            "a distance in (0, 100] metres",
+            &[at(1e-9), at(0.1), at(100.0)],
+            &[at(0.0), at(-1.0), at(100.000_001), at(Real::NAN), at(Real::INFINITY)],
+        );
+        let (.., text) = refusal(&at(0.0));
+        assert_eq!(
+            text,
+            "sim config field `success_distance_m` must be a distance in (0, 100] metres, got 0.0"
+        );
+    }
+
+    #[test]
+    fn image_sides_are_16_to_4096_pixels() {
+        let at = |w, h| with(|c| c.intrinsics = intrinsics(w, h));
+        bounds(
+            "intrinsics.width",
+            "16 to 4096 pixels",
+            &[at(16, 16), at(4096, 4096), at(16, 4096)],
+            &[at(15, 480), at(4097, 480), at(1, 1)],
+        );
+        bounds("intrinsics.height", "16 to 4096 pixels", &[], &[at(640, 15), at(640, 4097)]);
+        let (.., text) = refusal(&at(15, 480));
+        assert_eq!(text, "sim config field `intrinsics.width` must be 16 to 4096 pixels, got 15");
+    }
+
+    #[test]
+    fn the_mount_is_at_most_10_metres_high_and_tilted_less_than_a_right_angle() {
+        let high = |h| with(|c| c.mount.height_m = h);
+        bounds(
+            "mount.height_m",
+            "a height in (0, 10] metres",
+            &[high(1e-9), high(10.0)],
+            &[high(0.0), high(-0.5), high(10.000_001), high(Real::NAN)],
+        );
+        let tilt = |t| with(|c| c.mount.tilt_rad = t);
+        let below = FRAC_PI_2 - 1e-9;
+        bounds(
+            "mount.tilt_rad",
+            "an angle in (−π/2, π/2) radians",
+            &[tilt(0.0), tilt(below), tilt(-below)],
+            &[tilt(FRAC_PI_2), tilt(-FRAC_PI_2), tilt(PI), tilt(Real::NAN)],
+        );
+    }
+
+    #[test]
+    fn render_settings() {
+        let depth = |d| with(|c| c.render.max_depth_m = d);
+        bounds(
+            "render.max_depth_m",
+            "a distance > 0 metres, or NaN or +inf for no limit",
+            &[depth(1e-6), depth(10.0), depth(f32::MAX), depth(f32::INFINITY), depth(f32::NAN)],
+            &[depth(0.0), depth(-1.0), depth(f32::NEG_INFINITY)],
+        );
+        let threads = |n| with(|c| c.render.threads = n);
+        bounds(
+            "render.threads",
+            "0 (every core) to 1024",
+            &[threads(0), threads(1), threads(1024)],
+            &[threads(1025), threads(usize::MAX)],
+        );
+        // Any background colour.
+        with(|c| c.render.background_rgb = [255, 0, 7]).validate().unwrap();
+    }
+
+    #[test]
+    fn body() {
+        let radius = |r| with(|c| c.body.radius_m = r);
+        bounds(
+            "body.radius_m",
+            "a radius in (0, 2] metres",
+            &[radius(0.011), radius(2.0)],
+            &[radius(0.0), radius(-0.18), radius(2.000_001), radius(Real::NAN)],
+        );
+        let height = |h| with(|c| c.body.height_m = h);
+        bounds(
+            "body.height_m",
+            "a height in (0, 10] metres",
+            &[height(0.051), height(10.0)],
+            &[height(0.0), height(10.000_001), height(Real::INFINITY)],
+        );
+        let step = |s| with(|c| c.body.max_step_m = s);
+        bounds(
+            "body.max_step_m",
+            "a height in [0, body.height_m) metres",
+            &[step(0.0), step(0.879)],
+            &[step(-0.01), step(0.88), step(Real::NAN)],
+        );
+        let sub = |s| with(|c| c.body.sub_step_m = s);
+        bounds(
+            "body.sub_step_m",
+            "a finite distance of at least 0.001 metres",
+            &[sub(0.001), sub(5.0)],
+            &[sub(0.000_999), sub(0.0), sub(Real::INFINITY)],
+        );
+        let skin = |s| with(|c| c.body.skin_m = s);
+        bounds(
+            "body.skin_m",
+            "a distance in (0, body.radius_m) metres",
+            &[skin(1e-6), skin(0.179)],
+            &[skin(0.0), skin(0.18), skin(Real::NAN)],
+        );
+        // Sliding and the privileged channel either way.
+        with(|c| c.body.allow_slide = false).validate().unwrap();
+        with(|c| c.privileged = false).validate().unwrap();
+    }
+
+    #[test]
+    fn a_scene_runtime_refuses_an_invalid_config() {
+        let scene = Arc::new(crate::builtin::scene(crate::builtin::SCENE_SEEDS[0]).unwrap());
+        let config = with(|c| c.max_steps = 0);
+        let err = SceneRuntime::new(scene, &config).unwrap_err().to_string();
+        assert!(err.contains("`max_steps`"), "{err}");
     }
 }

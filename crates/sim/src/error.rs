@@ -23,6 +23,16 @@ pub enum SimError {
         /// What was wrong, with the value.
         reason: String,
     },
+    /// A [`crate::SimConfig`] field is out of its bounds ([`crate::SimConfig::validate`]).
+    #[error("sim config field `{field}` must be {expected}, got {value}")]
+    Config {
+        /// Dotted field path, e.g. `"body.radius_m"`.
+        field: &'static str,
+        /// What is expected, e.g. `"1 to 100000"`.
+        expected: &'static str,
+        /// The value given.
+        value: String,
+    },
     /// A scene file could not be read as a scene (see [`crate::format`]).
     #[error("{problem}: {path}")]
     SceneFile {

@@ -48,6 +48,62 @@ pub struct BodyConfig {
     pub skin_m: Real,
 }
 
+impl BodyConfig {
+    /// The largest body radius [`BodyConfig::validate`] accepts (metres).
+    pub const MAX_RADIUS_M: Real = 2.0;
+    /// The largest body height [`BodyConfig::validate`] accepts (metres).
+    pub const MAX_HEIGHT_M: Real = 10.0;
+    /// The shortest sub-step [`BodyConfig::validate`] accepts (metres): it bounds the number of
+    /// controller calls one move takes.
+    pub const MIN_SUB_STEP_M: Real = 0.001;
+
+    /// Checks every field; the error names it (`body.radius_m`, …) and what was expected:
+    /// `radius_m` in (0, [`Self::MAX_RADIUS_M`]], `height_m` in (0, [`Self::MAX_HEIGHT_M`]],
+    /// `max_step_m` in [0, `height_m`), `sub_step_m` finite and at least
+    /// [`Self::MIN_SUB_STEP_M`], `skin_m` in (0, `radius_m`); `allow_slide` is either way.
+    ///
+    /// # Errors
+    /// [`SimError::Config`] for the first field out of its bounds.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |field, expected, value: Real| {
+            Err(SimError::Config { field, expected, value: format!("{value:?}") })
+        };
+        if !(self.radius_m.is_finite()
+            && self.radius_m > 0.0
+            && self.radius_m <= Self::MAX_RADIUS_M)
+        {
+            return bad("body.radius_m", "a radius in (0, 2] metres", self.radius_m);
+        }
+        if !(self.height_m.is_finite()
+            && self.height_m > 0.0
+            && self.height_m <= Self::MAX_HEIGHT_M)
+        {
+            return bad("body.height_m", "a height in (0, 10] metres", self.height_m);
+        }
+        if !(self.max_step_m.is_finite()
+            && self.max_step_m >= 0.0
+            && self.max_step_m < self.height_m)
+        {
+            return bad(
+                "body.max_step_m",
+                "a height in [0, body.height_m) metres",
+                self.max_step_m,
+            );
+        }
+        if !(self.sub_step_m.is_finite() && self.sub_step_m >= Self::MIN_SUB_STEP_M) {
+            return bad(
+                "body.sub_step_m",
+                "a finite distance of at least 0.001 metres",
+                self.sub_step_m,
+            );
+        }
+        if !(self.skin_m.is_finite() && self.skin_m > 0.0 && self.skin_m < self.radius_m) {
+            return bad("body.skin_m", "a distance in (0, body.radius_m) metres", self.skin_m);
+        }
+        Ok(())
+    }
+}
+
 impl Default for BodyConfig {
     fn default() -> Self {
         Self {
@@ -154,8 +210,7 @@ impl MotionModel {
     /// The collider of `scene` for a body described by `config`.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] for a non-positive radius, height or sub-step, or a step
-    /// height outside `[0, height_m)`.
+    /// [`SimError::Config`] when `config` fails [`BodyConfig::validate`].
     pub fn new(scene: &Scene, config: BodyConfig) -> Result<Self, SimError> {
         Self::with_collider(scene, config, ColliderKind::Cuboids)
     }
@@ -170,23 +225,8 @@ impl MotionModel {
         config: BodyConfig,
         kind: ColliderKind,
     ) -> Result<Self, SimError> {
+        config.validate()?;
         let c = &config;
-        let bad = |field, reason: String| Err(SimError::InvalidParameter { field, reason });
-        if !(c.radius_m.is_finite() && c.radius_m > 0.0) {
-            return bad("radius_m", format!("must be > 0, got {:?}", c.radius_m));
-        }
-        if !(c.height_m.is_finite() && c.height_m > 0.0) {
-            return bad("height_m", format!("must be > 0, got {:?}", c.height_m));
-        }
-        if !(c.max_step_m.is_finite() && c.max_step_m >= 0.0 && c.max_step_m < c.height_m) {
-            return bad("max_step_m", format!("must be in [0, height_m), got {:?}", c.max_step_m));
-        }
-        if !(c.sub_step_m.is_finite() && c.sub_step_m > 0.0) {
-            return bad("sub_step_m", format!("must be > 0, got {:?}", c.sub_step_m));
-        }
-        if !(c.skin_m.is_finite() && c.skin_m > 0.0 && c.skin_m < c.radius_m) {
-            return bad("skin_m", format!("must be in (0, radius_m), got {:?}", c.skin_m));
-        }
         let grid = scene.grid();
         let [nx, ny, _] = grid.dims();
         let (nx, ny) = (nx as usize, ny as usize);

@@ -8,6 +8,7 @@ use rememnav_geometry::{
     SemanticImage, ViewLabel,
 };
 
+use crate::error::SimError;
 use crate::render::raster::{ChunkedMesh, NO_QUAD, View, rasterise_rows, visible_quads};
 use crate::render::shade::{QuadLook, ShadeParams, Shader, depth_and_instances};
 use crate::scene::Scene;
@@ -32,6 +33,38 @@ pub struct RenderSettings {
     /// Threads for [`Renderer::render_panorama`]: 0 uses every available core (at most 6, one
     /// per view), 1 renders the six views one after another on the calling thread.
     pub threads: usize,
+}
+
+impl RenderSettings {
+    /// The most threads [`RenderSettings::validate`] accepts (a panorama uses at most six).
+    pub const MAX_THREADS: usize = 1024;
+
+    /// Checks the settings of a simulator's renderer; the error names the field
+    /// (`render.max_depth_m`, `render.threads`). `max_depth_m` is a distance above 0, or NaN or
+    /// `+∞` for no limit (0 or less would make every depth 0, which [`Renderer::new`] allows but
+    /// no agent can use); `threads` is 0 (every core) to [`Self::MAX_THREADS`];
+    /// `background_rgb` is any colour.
+    ///
+    /// # Errors
+    /// [`SimError::Config`] for the first field out of its bounds.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let d = self.max_depth_m;
+        if !(d.is_nan() || d > 0.0) {
+            return Err(SimError::Config {
+                field: "render.max_depth_m",
+                expected: "a distance > 0 metres, or NaN or +inf for no limit",
+                value: format!("{d:?}"),
+            });
+        }
+        if self.threads > Self::MAX_THREADS {
+            return Err(SimError::Config {
+                field: "render.threads",
+                expected: "0 (every core) to 1024",
+                value: self.threads.to_string(),
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for RenderSettings {
