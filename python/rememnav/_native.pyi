@@ -2,7 +2,7 @@
 python/tests/test_import.py)."""
 
 import os
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, ClassVar, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -168,6 +168,9 @@ class Simulator:
     def metrics(self) -> Dict[str, Any]: ...
 
 class AgentConfig:
+    MAX_MEMORY_CAPACITY: ClassVar[int]
+    MAX_STEPS: ClassVar[int]
+    MAX_TAU_THETA_DEG: ClassVar[float]
     def __init__(
         self,
         *,

@@ -86,7 +86,9 @@ fn action_to_py(py: Python<'_>, action: &Action) -> PyResult<Py<PyAny>> {
 /// τθ = 40°, `d_stop` = 0.8 m, 40 steps, all three modules on, the correction query as Eq. 7
 /// (`correction_context = False`). `sampling` and `goal_buffer` override fields of the action
 /// sampler and of the goal-buffer policy (`to_dict()` lists them; `docs/paper-fidelity.md`).
-/// Invalid values raise `ValueError`.
+/// Invalid values raise `ValueError` naming the keyword; the bounds are the Rust configuration's
+/// (`AgentConfig.MAX_MEMORY_CAPACITY`, `AgentConfig.MAX_STEPS`, `AgentConfig.MAX_TAU_THETA_DEG`),
+/// the same as `rememnav eval`'s flags.
 #[pyclass(module = "rememnav._native", name = "AgentConfig", frozen, eq, from_py_object)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PyAgentConfig {
@@ -95,6 +97,21 @@ pub(crate) struct PyAgentConfig {
 
 #[pymethods]
 impl PyAgentConfig {
+    /// The largest `memory_capacity` (the smallest is 1).
+    #[classattr]
+    const MAX_MEMORY_CAPACITY: usize = AgentConfig::MAX_MEMORY_CAPACITY;
+
+    /// The largest `max_steps` (the smallest is 1).
+    #[classattr]
+    const MAX_STEPS: u32 = AgentConfig::MAX_STEPS;
+
+    /// The largest `tau_theta_deg` (180; it must be above 0).
+    #[classattr]
+    #[allow(non_snake_case, reason = "a Python class constant")]
+    fn MAX_TAU_THETA_DEG() -> f64 {
+        AgentConfig::MAX_TAU_THETA_RAD.to_degrees()
+    }
+
     #[new]
     #[pyo3(signature = (*, memory_capacity = None, tau_theta_deg = None, stop_distance_m = None, max_steps = None, semantic_grounding = None, memory_correction = None, target_verification = None, sampling = None, correction_context = None, goal_buffer = None))]
     #[allow(clippy::too_many_arguments, reason = "keyword arguments of the Python constructor")]
@@ -127,7 +144,7 @@ impl PyAgentConfig {
             correction_context: correction_context.unwrap_or(d.correction_context),
             goal_buffer: merged(&d.goal_buffer, goal_buffer, "goal_buffer")?,
         };
-        config.validate().map_err(|e| agent_error(&e))?;
+        config.validate().map_err(|e| config_error(&e, tau_theta_deg))?;
         Ok(Self { config })
     }
 
@@ -196,6 +213,25 @@ impl PyAgentConfig {
             py_bool(c.modules.memory_correction),
             py_bool(c.modules.target_verification)
         )
+    }
+}
+
+/// An [`AgentConfig::validate`] error as a `ValueError` naming the constructor's keyword: the
+/// bounds are the Rust configuration's, `tau_theta_rad` is the `tau_theta_deg` keyword (bound
+/// and value in degrees), and `sampling.…` and `goal_buffer.…` are keys of those dicts.
+fn config_error(error: &rememnav_agent::AgentError, tau_theta_deg: Option<f64>) -> PyErr {
+    match error {
+        rememnav_agent::AgentError::Config { field: "tau_theta_rad", value, .. } => {
+            let given = tau_theta_deg.map_or_else(|| value.clone(), |d| format!("{d:?}"));
+            PyValueError::new_err(format!(
+                "AgentConfig: tau_theta_deg must be an angle in (0, {}] degrees, got {given}",
+                AgentConfig::MAX_TAU_THETA_RAD.to_degrees()
+            ))
+        }
+        rememnav_agent::AgentError::Config { field, expected, value } => {
+            PyValueError::new_err(format!("AgentConfig: {field} must be {expected}, got {value}"))
+        }
+        other => agent_error(other),
     }
 }
 

@@ -127,6 +127,33 @@ def test_config_and_ablations(scene, episodes):
     assert not no_tags.config.semantic_grounding
 
 
+def test_config_bounds_are_the_rust_configurations():
+    # One set of bounds: `AgentConfig::validate`'s, the same as `rememnav eval`'s flags.
+    assert rememnav.AgentConfig.MAX_MEMORY_CAPACITY == 10000
+    assert rememnav.AgentConfig.MAX_STEPS == 100000
+    assert rememnav.AgentConfig.MAX_TAU_THETA_DEG == 180.0
+    widest = rememnav.AgentConfig(memory_capacity=10000, max_steps=100000, tau_theta_deg=180.0)
+    assert (widest.memory_capacity, widest.max_steps) == (10000, 100000)
+    assert math.isclose(widest.tau_theta_rad, math.pi)
+    narrowest = rememnav.AgentConfig(memory_capacity=1, max_steps=1, tau_theta_deg=1e-6)
+    assert (narrowest.memory_capacity, narrowest.max_steps) == (1, 1)
+    refused = [
+        ({"max_steps": 100001}, "max_steps must be 1 to 100000, got 100001"),
+        ({"max_steps": 0}, "max_steps must be 1 to 100000, got 0"),
+        ({"memory_capacity": 10001}, "memory_capacity must be 1 to 10000, got 10001"),
+        ({"memory_capacity": 0}, "memory_capacity must be 1 to 10000, got 0"),
+        ({"tau_theta_deg": 180.5}, "tau_theta_deg must be an angle in (0, 180] degrees, got 180.5"),
+        ({"tau_theta_deg": 0.0}, "tau_theta_deg must be an angle in (0, 180] degrees, got 0.0"),
+        ({"tau_theta_deg": float("nan")}, "tau_theta_deg must be an angle in (0, 180] degrees, got NaN"),
+        ({"stop_distance_m": -1.0}, "stop_distance_m must be a finite number > 0, got -1.0"),
+        ({"sampling": {"ray_count": 1}}, "sampling.ray_count must be between 2 and 10000, got 1"),
+    ]
+    for kwargs, message in refused:
+        with pytest.raises(ValueError) as error:
+            rememnav.AgentConfig(**kwargs)
+        assert str(error.value) == f"AgentConfig: {message}", kwargs
+
+
 def test_backend_reprs_never_show_a_key(monkeypatch):
     monkeypatch.setenv("MY_VLM_KEY", "sk-secret-123")
     vlm = rememnav.OpenAiReasoner("http://localhost:9/v1", "qwen", api_key_env="MY_VLM_KEY")
