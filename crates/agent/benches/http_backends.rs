@@ -131,8 +131,7 @@ fn cpu_seconds() -> f64 {
 }
 
 fn median(mut times: Vec<f64>) -> (f64, f64) {
-    times.sort_by(f64::total_cmp);
-    (times[times.len() / 2], times[0])
+    (rememnav_geometry::percentile(&mut times, 0.5), rememnav_geometry::percentile(&mut times, 0.0))
 }
 
 /// Milliseconds of `f`, median over `n` runs.

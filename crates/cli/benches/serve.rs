@@ -101,8 +101,7 @@ fn trajectory(n: usize) -> (String, Vec<Observation>) {
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    rememnav_geometry::percentile(&mut v, 0.5)
 }
 
 /// CPU seconds of process `pid` (user + system) from `/proc/<pid>/stat`; 0 where there is none.

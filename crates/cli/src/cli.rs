@@ -29,13 +29,22 @@ impl Cli {
     pub(crate) fn command_with_option_help() -> clap::Command {
         let with_help = |mut run: clap::Command| {
             for spec in crate::eval::OPTIONS {
-                let id = spec.key.replace('-', "_");
-                run = run.mut_arg(id, |a| a.help(spec.help_with_default()));
+                run = run.mut_arg(spec.key.replace('-', "_"), |a| a.help(spec.help_with_default()));
             }
             run
         };
         Self::command()
             .mut_subcommand("eval", |eval| with_help(eval).mut_subcommand("ablations", with_help))
+            .mut_subcommand("serve", |mut serve| {
+                for spec in crate::eval::OPTIONS {
+                    let id = spec.key.replace('-', "_");
+                    // The backend options; `serve --seed` is its own (no run seed).
+                    if id != "seed" && serve.get_arguments().any(|a| a.get_id() == id.as_str()) {
+                        serve = serve.mut_arg(id, |a| a.help(spec.help_with_default()));
+                    }
+                }
+                serve
+            })
     }
 
     /// Parses the process's arguments (see [`Cli::command_with_option_help`]); exits with
@@ -153,34 +162,31 @@ pub(crate) struct ServeArgs {
 #[derive(Debug, Clone, Args)]
 #[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
 pub(crate) struct BackendArgs {
-    /// Reasoner backend [default: oracle].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_enum)]
     pub reasoner: Option<ReasonerChoice>,
-    /// Tagger backend; `none` switches semantic grounding off [default: oracle; ram with
-    /// `--reasoner openai`].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_enum)]
     pub tagger: Option<TaggerChoice>,
-    /// Base URL of the OpenAI-compatible server, up to `/v1` (`--reasoner openai`)
-    /// [default: http://localhost:8000/v1].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "URL")]
     pub vlm_url: Option<String>,
-    /// Model name sent to the server (`--reasoner openai`) [default: Qwen/Qwen3-VL-4B-Instruct].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "NAME")]
     pub vlm_model: Option<String>,
-    /// Environment variable holding the server's API key; an unset or empty variable sends no
-    /// key (local servers) [default: OPENAI_API_KEY].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "VAR")]
     pub api_key_env: Option<String>,
-    /// How the answer format is enforced (`--reasoner openai`) [default: json_schema].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_enum, value_name = "MODE")]
     pub structured_output: Option<StructuredOutputChoice>,
-    /// Sampling temperature sent to the VLM (`--reasoner openai`) [default: 0].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "T")]
     pub temperature: Option<f64>,
-    /// Base URL of the RAM tagging service (`--tagger ram`) [default: http://localhost:8001].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "URL")]
     pub ram_url: Option<String>,
-    /// Noise model of the oracle backends [default: default].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_enum)]
     pub oracle_noise: Option<NoiseChoice>,
 }
@@ -598,4 +604,38 @@ pub(crate) struct BenchRenderArgs {
     /// Number of poses, spread over the free floor.
     #[arg(long, default_value_t = 20)]
     pub poses: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every option of `eval`, `eval ablations` and `serve` has help, and an option of the
+    /// table gets exactly the table's (with its default), in each.
+    #[test]
+    fn every_flag_has_help_and_the_table_options_have_the_tables() {
+        let cli = Cli::command_with_option_help();
+        let eval = cli.find_subcommand("eval").unwrap();
+        let ablations = eval.find_subcommand("ablations").unwrap();
+        let serve = cli.find_subcommand("serve").unwrap();
+        for command in [eval, ablations, serve] {
+            for arg in command.get_arguments() {
+                let id = arg.get_id().as_str();
+                if id == "help" || id == "version" {
+                    continue;
+                }
+                let help = arg.get_help().map(ToString::to_string).unwrap_or_default();
+                assert!(!help.is_empty(), "{} --{id} has no help", command.get_name());
+                let spec = crate::eval::OPTIONS.iter().find(|o| o.key.replace('-', "_") == id);
+                if let Some(spec) =
+                    spec.filter(|_| !(command.get_name() == "serve" && id == "seed"))
+                {
+                    assert_eq!(help, spec.help_with_default(), "--{id}");
+                }
+            }
+        }
+        let max_steps = eval.get_arguments().find(|a| a.get_id() == "max_steps").unwrap();
+        let help = max_steps.get_help().unwrap().to_string();
+        assert!(help.ends_with("[default: 40]"), "{help}");
+    }
 }

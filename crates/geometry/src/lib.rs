@@ -95,6 +95,7 @@ mod lazy;
 mod mask;
 pub mod math;
 mod pose;
+mod quantile;
 mod view;
 
 pub use action::{Action, PolarAction, endpoint_in_world};
@@ -113,4 +114,5 @@ pub use lazy::{LazyImage, LazyRgbImage};
 pub use mask::ImageMask;
 pub use math::{Isometry3, Point3, Real, Vec3};
 pub use pose::{AgentPose, wrap_angle};
+pub use quantile::{percentile, percentile_sorted};
 pub use view::ViewLabel;

@@ -37,8 +37,7 @@ pub(crate) fn render(args: &BenchRenderArgs) -> anyhow::Result<()> {
 
 /// Median and 90th percentile of `samples` (seconds), in milliseconds.
 fn median_p90_ms(samples: &mut [f64]) -> (f64, f64) {
-    samples.sort_by(f64::total_cmp);
-    let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize] * 1e3;
+    let at = |q: f64| rememnav_geometry::percentile(samples, q) * 1e3;
     (at(0.5), at(0.9))
 }
 

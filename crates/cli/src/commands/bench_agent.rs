@@ -65,7 +65,7 @@ pub(crate) fn decision(args: &BenchDecisionArgs) -> anyhow::Result<()> {
     anyhow::ensure!(!decisions.is_empty(), "no decision steps were recorded");
     decisions.sort_by(f64::total_cmp);
     let n = decisions.len() as f64;
-    let at = |q: f64| decisions[((decisions.len() - 1) as f64 * q).round() as usize] * 1e3;
+    let at = |q: f64| rememnav_geometry::percentile_sorted(&decisions, q) * 1e3;
     let mut out = String::new();
     let _ = writeln!(
         out,

@@ -222,6 +222,14 @@ fn none(_: &EvalOptions) -> Option<String> {
     None
 }
 
+/// A unit enum's name as the config file and the flags spell it (its serde name).
+fn json_name(value: &impl serde::Serialize) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        other => format!("{other:?}"),
+    }
+}
+
 /// Every option of an evaluation run, in `rememnav eval --help` order. Defaults are read from
 /// [`EvalOptions::default`] and the configs' own defaults, never written here.
 pub const OPTIONS: &[OptionSpec] = &[
@@ -256,6 +264,61 @@ pub const OPTIONS: &[OptionSpec] = &[
         python: "scenes",
         help: "Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`)",
         default: none,
+    },
+    OptionSpec {
+        key: "reasoner",
+        python: "reasoner",
+        help: "Reasoner backend",
+        default: |o| Some(json_name(&o.backends.reasoner)),
+    },
+    OptionSpec {
+        key: "tagger",
+        python: "tagger",
+        help: "Tagger backend; `none` switches semantic grounding off",
+        default: |_| Some("oracle; ram with `--reasoner openai`".into()),
+    },
+    OptionSpec {
+        key: "vlm-url",
+        python: "vlm_url",
+        help: "Base URL of the OpenAI-compatible server, up to `/v1` (`--reasoner openai`)",
+        default: |o| Some(o.backends.openai.base_url.clone()),
+    },
+    OptionSpec {
+        key: "vlm-model",
+        python: "vlm_model",
+        help: "Model name sent to the server (`--reasoner openai`)",
+        default: |o| Some(o.backends.openai.model.clone()),
+    },
+    OptionSpec {
+        key: "api-key-env",
+        python: "api_key_env",
+        help: "Environment variable holding the server's API key; an unset or empty variable \
+               sends no key (local servers)",
+        default: |o| Some(o.backends.openai.api_key_env.clone()),
+    },
+    OptionSpec {
+        key: "structured-output",
+        python: "reasoner=OpenAiReasoner(structured_output=…)",
+        help: "How the answer format is enforced (`--reasoner openai`)",
+        default: |o| Some(json_name(&o.backends.openai.structured_output)),
+    },
+    OptionSpec {
+        key: "temperature",
+        python: "reasoner=OpenAiReasoner(temperature=…)",
+        help: "Sampling temperature sent to the VLM (`--reasoner openai`)",
+        default: |o| Some(o.backends.openai.temperature.to_string()),
+    },
+    OptionSpec {
+        key: "ram-url",
+        python: "ram_url",
+        help: "Base URL of the RAM tagging service (`--tagger ram`)",
+        default: |o| Some(o.backends.ram.url.clone()),
+    },
+    OptionSpec {
+        key: "oracle-noise",
+        python: "oracle_noise",
+        help: "Noise model of the oracle backends",
+        default: |o| Some(json_name(&o.backends.oracle_noise)),
     },
     OptionSpec {
         key: "memory-capacity",
@@ -416,8 +479,9 @@ impl EvalOptions {
         }
         // Episodes in flight each render their panoramas; together they use the cores once
         // (rendering threads do not change the images).
-        sim.render.threads = (cores / concurrency).max(1);
-        // SIMVALIDATE sim.validate().map_err(|e| sim_error(&e))?;
+        sim.render.threads =
+            (cores / concurrency).clamp(1, rememnav_sim::RenderSettings::MAX_THREADS);
+        sim.validate().map_err(sim_error)?;
         if let Some(shard) = o.shard {
             Shard::parse(&format!("{}/{}", shard.index, shard.count))?;
         }
@@ -530,9 +594,21 @@ fn agent_error(e: AgentError) -> anyhow::Error {
     }
 }
 
-/// A simulator configuration error, naming the option that sets the field where there is one.
-fn sim_error(e: &rememnav_sim::SimError) -> anyhow::Error {
-    anyhow::anyhow!("invalid simulator configuration: {e}")
+/// A simulator configuration error as an [`OptionError`] on the option that sets the field
+/// (`resolution`, `success-distance`, `max-steps`), else on `sim.<field>`.
+fn sim_error(e: rememnav_sim::SimError) -> anyhow::Error {
+    match e {
+        rememnav_sim::SimError::Config { field, expected, value } => {
+            let option = match field {
+                "intrinsics.width" | "intrinsics.height" => "resolution".to_owned(),
+                "success_distance_m" => "success-distance".to_owned(),
+                "max_steps" => "max-steps".to_owned(),
+                other => format!("sim.{other}"),
+            };
+            OptionError { option, expected: format!("{expected} ({field})"), value }.into()
+        }
+        other => anyhow::Error::new(other).context("invalid simulator configuration"),
+    }
 }
 
 impl BackendSettings {

@@ -10,6 +10,8 @@ use rememnav_agent::{EpisodeEnd, EpisodeStats};
 use rememnav_sim::{AggregateMetrics, EpisodeMetrics};
 use serde::{Deserialize, Serialize};
 
+use rememnav_geometry::percentile_sorted;
+
 use super::stats::{self, Interval};
 
 /// Why an episode ended.
@@ -552,15 +554,6 @@ pub(crate) const MODULES: [&str; 11] = [
     "decision",
 ];
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    // Nearest rank.
-    let rank = (p * sorted.len() as f64).ceil().max(1.0) as usize;
-    sorted[rank.min(sorted.len()) - 1]
-}
-
 /// Sorts lines into episode order.
 pub(crate) fn sort_lines(lines: &mut [EpisodeLine]) {
     lines.sort_by(|a, b| a.index.cmp(&b.index).then_with(|| a.episode_id.cmp(&b.episode_id)));
@@ -631,7 +624,10 @@ pub(crate) fn summarize(lines: &[EpisodeLine], selected: usize) -> Summary {
         .map(|(module, mut v)| {
             v.sort_by(f64::total_cmp);
             let mean = if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 };
-            (module, Latency { mean, p50: percentile(&v, 0.5), p95: percentile(&v, 0.95) })
+            (
+                module,
+                Latency { mean, p50: percentile_sorted(&v, 0.5), p95: percentile_sorted(&v, 0.95) },
+            )
         })
         .collect();
     Summary {
@@ -926,13 +922,5 @@ mod tests {
         }
         let s = summarize(&lines, 2);
         assert_eq!((s.totals.prompt_tokens, s.totals.image_pixels), (u64::MAX, u64::MAX));
-    }
-
-    #[test]
-    fn nearest_rank_percentiles() {
-        let v = [1.0, 2.0, 3.0, 4.0];
-        assert_eq!(percentile(&v, 0.5), 2.0);
-        assert_eq!(percentile(&v, 0.95), 4.0);
-        assert_eq!(percentile(&[], 0.5), 0.0);
     }
 }

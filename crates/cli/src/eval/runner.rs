@@ -63,17 +63,14 @@ impl Shared<'_> {
 /// The seed of an episode: a function of the run seed and the episode id only, so that results
 /// do not depend on which worker ran it or when.
 pub(crate) fn episode_seed(run_seed: u64, episode_id: &str) -> u64 {
-    // FNV-1a over the id, then a splitmix64 finaliser over (run seed, hash).
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in episode_id.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut z =
-        run_seed.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_mul(0xbf58_476d_1ce4_e5b9) ^ h;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    // FNV-1a over the id, then the SplitMix64 finaliser over (run seed, hash).
+    let h = rememnav_geometry::fnv1a(episode_id.as_bytes());
+    rememnav_geometry::mix64(
+        run_seed
+            .wrapping_add(rememnav_geometry::SPLITMIX64_GAMMA)
+            .wrapping_mul(0xbf58_476d_1ce4_e5b9)
+            ^ h,
+    )
 }
 
 /// Runs `todo` on `threads` workers, sending each finished line on `tx`. Workers stop taking
@@ -470,5 +467,9 @@ mod tests {
         assert_eq!(episode_seed(0, "a"), episode_seed(0, "a"));
         assert_ne!(episode_seed(0, "a"), episode_seed(0, "b"));
         assert_ne!(episode_seed(0, "a"), episode_seed(1, "a"));
+        // Pinned: every run directory's `episode_seed`s (and the oracle draws seeded by them)
+        // depend on these bits; computed independently of the shared hash and mixer.
+        assert_eq!(episode_seed(0, "builtin-01-e0000"), 12_324_092_382_419_812_239);
+        assert_eq!(episode_seed(7, "x"), 15_953_333_767_813_516_358);
     }
 }

@@ -159,9 +159,7 @@ fn median_and_p90(mut ms: Vec<f64>) -> (f64, f64) {
     if ms.is_empty() {
         return (0.0, 0.0);
     }
-    ms.sort_by(f64::total_cmp);
-    let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
-    (at(0.5), at(0.9))
+    (rememnav_geometry::percentile(&mut ms, 0.5), rememnav_geometry::percentile(&mut ms, 0.9))
 }
 
 /// Times panoramas from `poses` (with `options.threads` and with one thread) and, for the first
