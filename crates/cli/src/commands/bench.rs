@@ -37,7 +37,8 @@ pub(crate) fn render(args: &BenchRenderArgs) -> anyhow::Result<()> {
 
 /// Median and 90th percentile of `samples` (seconds), in milliseconds.
 fn median_p90_ms(samples: &mut [f64]) -> (f64, f64) {
-    let at = |q: f64| rememnav_geometry::percentile(samples, q) * 1e3;
+    samples.sort_by(f64::total_cmp);
+    let at = |q: f64| rememnav_geometry::percentile_sorted(samples, q) * 1e3;
     (at(0.5), at(0.9))
 }
 
