@@ -252,9 +252,11 @@ pub struct SelectActionAnswer {
 pub(crate) trait WithUsage {
     /// Takes the usage out of the answer.
     fn take_usage(&mut self) -> Option<QueryUsage>;
-    /// The usage, left in place.
+    /// The usage, left in place (the answer log records it).
+    #[cfg(feature = "http")]
     fn usage(&self) -> Option<QueryUsage>;
     /// Sets the usage (a replayed answer costs what the recorded one did).
+    #[cfg(feature = "http")]
     fn set_usage(&mut self, usage: Option<QueryUsage>);
 }
 
@@ -264,9 +266,11 @@ macro_rules! with_usage {
             fn take_usage(&mut self) -> Option<QueryUsage> {
                 self.usage.take()
             }
+            #[cfg(feature = "http")]
             fn usage(&self) -> Option<QueryUsage> {
                 self.usage
             }
+            #[cfg(feature = "http")]
             fn set_usage(&mut self, usage: Option<QueryUsage>) {
                 self.usage = usage;
             }

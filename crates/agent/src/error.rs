@@ -73,8 +73,9 @@ pub enum BackendError {
         /// What the call cost before it failed (requests, retries), when the backend counts it.
         usage: Option<QueryUsage>,
     },
-    /// A run's budget ([`crate::http::RequestGate`]: `--max-requests`, `--max-usd`) refused the
-    /// request before it was sent. Not a model failure: the episode is cut short, not scored.
+    /// A run's budget ([`RequestGate`](crate::http::RequestGate) of the `http` feature:
+    /// `--max-requests`, `--max-usd`) refused the request before it was sent. Not a model
+    /// failure: the episode is cut short, not scored.
     #[error("{query} request refused: {message}")]
     Budget {
         /// The query.

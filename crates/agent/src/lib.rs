@@ -16,6 +16,23 @@
 //! The agent never reads simulator internals: it sees the [`rememnav_geometry::Observation`]
 //! and acts through [`rememnav_geometry::Environment`].
 //!
+//! # Features
+//!
+//! | feature | default | gives | pulls in |
+//! |---|---|---|---|
+//! | `http` | yes | [`http`] ([`HttpClient`], [`HttpPolicy`], [`ApiKey`], [`ImageFormat`], [`RequestGate`](http::RequestGate)), [`OpenAiReasoner`] and [`OpenAiConfig`], [`RamTagger`] and [`RamConfig`], answer record/replay ([`replay`]) | reqwest (rustls), hyper, url, httpdate, image, tokio (`sync`, `time`) |
+//! | `recording` | yes | MCAP episode recordings: [`recording`], [`EpisodeRecorder`] | mcap, base64 |
+//!
+//! Either feature brings the crate's JPEG encoder (the images sent to a VLM and those in a
+//! recording are JPEG). With `default-features = false` the crate is the decision loop alone:
+//! [`Agent`], [`run_episode`], the [`Reasoner`] and [`Tagger`] traits, [`stages`], [`sampling`],
+//! the [`oracle`] backends, [`StepRecord`], [`EpisodeStats`], [`BackendError`] — and what
+//! needs no transport: the paper's prompts ([`openai::prompts`]), tolerant answer parsing
+//! ([`openai::extract_json_object`]), the RAM answer format and synonyms ([`ram`]). It needs no
+//! async runtime of its own: implement [`Reasoner`] (and, for semantic grounding, [`Tagger`])
+//! and [`rememnav_geometry::Environment`]; `examples/embed_agent.rs` does both for a grid world
+//! (`cargo run -p rememnav-agent --no-default-features --example embed_agent`).
+//!
 //! # One decision step
 //!
 //! [`Agent::step`] runs the [`stages`] in this order (`docs/paper-fidelity.md` maps each to
@@ -62,18 +79,30 @@
 //! fallen back from: the step fails with the error, and the runner decides (retry, skip the
 //! episode, abort).
 
+// Links to the items of a feature that is off render as plain text; the build with every
+// feature on (the default) checks them all.
+#![cfg_attr(
+    not(all(feature = "http", feature = "recording")),
+    allow(rustdoc::broken_intra_doc_links, reason = "links to items of features that are off")
+)]
+
 mod agent;
 mod backend;
 mod config;
 mod episode;
 mod error;
+#[cfg(feature = "http")]
 pub mod http;
+// The images sent to a VLM and those in recordings are JPEG: either feature brings the encoder.
+#[cfg(any(feature = "http", feature = "recording"))]
 mod jpeg;
 pub mod openai;
 pub mod oracle;
 pub mod ram;
 mod record;
+#[cfg(feature = "recording")]
 pub mod recording;
+#[cfg(feature = "http")]
 pub mod replay;
 pub mod sampling;
 pub mod stages;
@@ -89,13 +118,17 @@ pub use backend::{
 pub use config::{AgentConfig, GoalBufferPolicy, ModuleSwitches, SamplingConfig};
 pub use episode::{EpisodeEnd, EpisodeRun, run_episode};
 pub use error::{AgentError, BackendError, QueryKind};
+#[cfg(feature = "http")]
 pub use http::{ApiKey, HttpClient, HttpPolicy, ImageFormat};
+#[cfg(feature = "http")]
 pub use openai::{OpenAiConfig, OpenAiReasoner, StructuredOutput};
+#[cfg(feature = "http")]
 pub use ram::{RamConfig, RamTagger};
 pub use record::{
     ApproachRecord, Fallback, GoalBufferRecord, ModuleTimings, QueryRecord, RetrievedNode,
     StepImages, StepRecord, TriggerRecord,
 };
+#[cfg(feature = "recording")]
 pub use recording::{
     EpisodeRecorder, RecordingError, RecordingMeta, RecordingOptions, RecordingStats,
 };

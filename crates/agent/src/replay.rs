@@ -1,5 +1,6 @@
 //! Record and replay of model answers: every reasoner and tagger exchange of a run, written to
-//! an append-only log, and backends that answer from that log with no server.
+//! an append-only log, and backends that answer from that log with no server (feature `http`,
+//! on by default).
 //!
 //! # The log
 //! One JSON object per line ([`AnswerEntry`]), appended and flushed per exchange, so that a

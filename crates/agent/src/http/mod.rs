@@ -3,6 +3,8 @@
 //! jitter, `Retry-After`, a global concurrency limit), the [`HttpPolicy`] that configures it,
 //! a [`RequestGate`] that caps a run's requests and cost, an [`ApiKey`] that never prints,
 //! and image encoding for data URLs ([`ImageFormat`]).
+//!
+//! Feature `http` (on by default).
 
 mod client;
 mod gate;

@@ -1,25 +1,36 @@
-//! The OpenAI-compatible VLM reasoner: [`OpenAiReasoner`] with its [`OpenAiConfig`], the four
-//! [`prompts`] and tolerant answer parsing ([`extract_json_object`]).
+//! The OpenAI-compatible VLM reasoner: [`OpenAiReasoner`] with its [`OpenAiConfig`] (feature
+//! `http`), the four [`prompts`] and tolerant answer parsing ([`extract_json_object`]). The
+//! prompts and the parser need no transport and are there without the feature, for reasoners
+//! that reach their model some other way.
 //!
 //! See `docs/backends.md` for the servers it has been written for (vLLM, SGLang, Ollama,
 //! Gemini's OpenAI-compatible endpoint, OpenAI) and which structured-output mode each takes.
 
+#[cfg(feature = "http")]
 mod config;
+#[cfg(feature = "http")]
+mod fields;
 mod loose;
 mod parse;
 pub mod prompts;
+#[cfg(feature = "http")]
 mod reasoner;
 
+#[cfg(feature = "http")]
 pub use config::{MaxTokensField, OpenAiConfig, StructuredOutput};
 pub use parse::extract_json_object;
 pub use prompts::target_name;
+#[cfg(feature = "http")]
 pub use reasoner::OpenAiReasoner;
 
+#[cfg(feature = "http")]
 pub(crate) use config::{check_image, check_url};
+#[cfg(feature = "http")]
 pub(crate) use reasoner::check_credentials;
 
 /// Entry points for `rememnav-fuzz` (crates/fuzz): the private parsers of model answers. Not a
 /// stable API.
+#[cfg(feature = "http")]
 #[doc(hidden)]
 pub mod fuzzing {
     use serde_json::Value;

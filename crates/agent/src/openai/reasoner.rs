@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
 use super::config::{OpenAiConfig, StructuredOutput};
-use super::parse::{arrow_field, bool_field, direction_field, extract_json_object, text_field};
+use super::fields::{arrow_field, bool_field, direction_field, text_field};
+use super::parse::extract_json_object;
 use super::prompts::{self, Prompt, SchemaKind};
 use crate::backend::{
     BackendInfo, BackendResult, BoxFuture, CorrectAnswer, CorrectRequest, NavigateAnswer,

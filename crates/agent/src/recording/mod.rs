@@ -1,6 +1,6 @@
 //! Per-episode MCAP recordings for Foxglove: camera views, the annotated action view, the
 //! panorama, transforms, a 3D scene (trajectory, memory, trigger hits, goal estimates), the
-//! decision of every step and a log line per step.
+//! decision of every step and a log line per step (feature `recording`, on by default).
 //!
 //! Every message is JSON (`json` message encoding) with a JSON Schema (`jsonschema` schema
 //! encoding): the official Foxglove schemas (`foxglove.CompressedImage`, `foxglove.RawImage`,
