@@ -529,6 +529,7 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let config = AgentConfig { modules, ..AgentConfig::default() };
     let mut agent = Agent::new(config, Arc::new(reasoner), None)?;
 
+    // The seed feeds the backends' random draws (the oracle's noise); ours draws none.
     let on_step = |_: &Observation, record: &StepRecord| print_step(&plan, record);
     let run = block_on(run_episode(&mut agent, &mut world, "plant", 7, on_step))?;
 

@@ -20,7 +20,7 @@
 //!
 //! | feature | default | gives | pulls in |
 //! |---|---|---|---|
-//! | `http` | yes | [`http`] ([`HttpClient`], [`HttpPolicy`], [`ApiKey`], [`ImageFormat`], [`RequestGate`](http::RequestGate)), [`OpenAiReasoner`] and [`OpenAiConfig`], [`RamTagger`] and [`RamConfig`], answer record/replay ([`replay`]) | reqwest (rustls), hyper, url, httpdate, image, tokio (`sync`, `time`) |
+//! | `http` | yes | [`http`] ([`HttpClient`], [`HttpPolicy`], [`ApiKey`], [`ImageFormat`], [`RequestGate`](http::RequestGate)), [`OpenAiReasoner`] and [`OpenAiConfig`], [`RamTagger`] and [`RamConfig`], answer record/replay ([`replay`]) | reqwest (hyper, rustls, tokio), url, httpdate, image, base64 |
 //! | `recording` | yes | MCAP episode recordings: [`recording`], [`EpisodeRecorder`] | mcap, base64 |
 //!
 //! Either feature brings the crate's JPEG encoder (the images sent to a VLM and those in a
