@@ -2,7 +2,7 @@
 python/tests/test_import.py)."""
 
 import os
-from typing import Any, ClassVar, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, ClassVar, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -272,10 +272,37 @@ class EvalReport:
     @property
     def protocol(self) -> str: ...
     @property
-    def run_dir(self) -> str: ...
+    def run_dir(self) -> "os.PathLike[str]": ...
     @property
     def complete(self) -> bool: ...
     def table(self) -> str: ...
 
-def evaluate(*, out: str, **options: Any) -> EvalReport: ...
+def evaluate(
+    *,
+    out: Union[str, "os.PathLike[str]"],
+    episodes: Optional[Union[str, "os.PathLike[str]"]] = None,
+    scene_dir: Optional[Union[str, "os.PathLike[str]"]] = None,
+    config: Optional[AgentConfig] = None,
+    reasoner: Union[str, OracleReasoner, OpenAiReasoner, None] = None,
+    tagger: Union[str, OracleTagger, RamTagger, None] = None,
+    oracle_noise: Optional[str] = None,
+    concurrency: Optional[int] = None,
+    limit: Optional[int] = None,
+    categories: Optional[Sequence[str]] = None,
+    scenes: Optional[Sequence[str]] = None,
+    seed: Optional[int] = None,
+    success_distance_m: Optional[float] = None,
+    resolution: Optional[Tuple[int, int]] = None,
+    shard: Optional[Tuple[int, int]] = None,
+    max_requests: Optional[int] = None,
+    max_usd: Optional[float] = None,
+    prices: Optional[Union[str, "os.PathLike[str]"]] = None,
+    record_answers: bool = False,
+    replay: Optional[Union[str, "os.PathLike[str]"]] = None,
+    replay_missing: Optional[str] = None,
+    record: Optional[bool] = None,
+    maps: Optional[bool] = None,
+    fsync: bool = False,
+    progress: Optional[Callable[[Dict[str, Any]], None]] = None,
+) -> EvalReport: ...
 def eval_options() -> List[Dict[str, Any]]: ...

@@ -157,8 +157,8 @@ impl PyEvalReport {
 
 /// What the waiting thread gets from the evaluation thread.
 enum Message {
-    Event(Box<EvalEvent>),
-    Done(anyhow::Result<EvalReport>),
+    Event(EvalEvent),
+    Done(anyhow::Result<Box<EvalReport>>),
 }
 
 /// An event as the dict a progress callback gets.
@@ -284,6 +284,17 @@ pub(crate) fn evaluate(
         maps,
         fsync,
     };
+    let report = run_waiting(py, &options, progress.as_ref())?;
+    Ok(PyEvalReport { report })
+}
+
+/// Prepares and runs the evaluation on a thread of its own while this one waits (see
+/// [`evaluate`]).
+fn run_waiting(
+    py: Python<'_>,
+    options: &EvalOptions,
+    progress: Option<&Py<PyAny>>,
+) -> PyResult<EvalReport> {
     let (tx, rx) = mpsc::channel::<Message>();
     let (evaluation, token) = py
         .detach(|| {
@@ -298,9 +309,9 @@ pub(crate) fn evaluate(
         .spawn(move || {
             let events = tx.clone();
             let result = evaluation.run(|event| {
-                let _ = events.send(Message::Event(Box::new(event.clone())));
+                let _ = events.send(Message::Event(event.clone()));
             });
-            let _ = tx.send(Message::Done(result));
+            let _ = tx.send(Message::Done(result.map(Box::new)));
         })
         .map_err(|e| PyValueError::new_err(format!("starting the evaluation thread: {e}")))?;
     // Wait: events to the callback, signals checked between polls. The first exception
@@ -315,7 +326,7 @@ pub(crate) fn evaluate(
         });
         match next {
             Ok(Message::Event(event)) => {
-                if let (Some(callback), None) = (&progress, &raised) {
+                if let (Some(callback), None) = (progress, &raised) {
                     let call = event_dict(py, &event).and_then(|d| callback.call1(py, (d,)));
                     if let Err(e) = call {
                         token.cancel();
@@ -344,7 +355,7 @@ pub(crate) fn evaluate(
     if report.stop != StopCause::Cancelled || report.summary.complete {
         report.ensure_complete().map_err(|e| error(&e))?;
     }
-    Ok(PyEvalReport { report })
+    Ok(*report)
 }
 
 /// The evaluation's options as `rememnav eval` documents them: one dict per option with its

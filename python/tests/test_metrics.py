@@ -83,7 +83,7 @@ def test_evaluate_an_episode_set_with_a_config(cli, tmp_path):
     config = rememnav.AgentConfig(memory_correction=False, max_steps=20)
     report = rememnav.evaluate(file, config, limit=3, oracle_noise="none", out=out)
     summary = report.summary
-    assert report.complete and report.run_dir == str(out)
+    assert report.complete and report.run_dir == out
     assert report.episodes == sorted(lines_of(out), key=lambda l: l["index"])
     assert report.manifest == json.loads((out / "config.json").read_text())
     assert comparable(summary) == comparable(expected)

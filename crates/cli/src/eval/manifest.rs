@@ -242,6 +242,7 @@ pub struct SimSection {
 /// How an invocation ran.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[allow(clippy::struct_excessive_bools, reason = "the file's switches, one field each")]
 pub struct RunSection {
     /// Episodes in flight.
     pub concurrency: usize,
@@ -287,7 +288,7 @@ impl RunManifest {
     /// Reads `dir/config.json`.
     ///
     /// # Errors
-    /// When the file is missing, larger than [`MAX_MANIFEST_BYTES`], not JSON, or not a
+    /// When the file is missing, larger than 4 MiB, not JSON, or not a
     /// manifest of this version (naming the field).
     pub fn read(path: &Path) -> anyhow::Result<Self> {
         use std::io::Read as _;

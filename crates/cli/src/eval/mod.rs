@@ -12,7 +12,7 @@
 //! use rememnav::{EvalOptions, Evaluation};
 //!
 //! let options = EvalOptions { limit: Some(5), out: Some("runs/five".into()), ..EvalOptions::default() };
-//! let evaluation = Evaluation::prepare(options)?;
+//! let evaluation = Evaluation::prepare(&options)?;
 //! let report = evaluation.run(|event| eprintln!("{event:?}"))?;
 //! println!("SR {:.3} over {} episodes", report.summary.sr, report.summary.episodes);
 //! # anyhow::Ok(())
@@ -211,6 +211,7 @@ pub use options::{
     ReplayOptions,
 };
 pub use prices::Price;
+pub use runner::{STUCK_DISTANCE_M, STUCK_WINDOW_STEPS};
 pub use results::{CategoryRow, EpisodeLine, ErrorKind, Latency, Row, StopReason, Summary, Totals};
 pub use settings::Shard;
 pub use stats::Interval;
@@ -328,9 +329,9 @@ impl Evaluation {
     /// An invalid option (an [`OptionError`] for a value out of bounds), an episode file or
     /// scene that cannot be read, a backend that cannot be set up, a run directory that is
     /// locked by another run or holds a run with another manifest (naming the fields).
-    pub fn prepare(options: EvalOptions) -> anyhow::Result<Self> {
+    pub fn prepare(options: &EvalOptions) -> anyhow::Result<Self> {
         let Prepared { settings, gate, reasoner, tagger, replay, selection, set } =
-            prepare_backends(&options)?;
+            prepare_backends(options)?;
         let total = selection.episodes.len();
         let tagger_info = tagger.as_ref().map(|t| t.info());
         let manifest = settings.manifest(total, set, &reasoner.info(), tagger_info.as_ref());
@@ -759,7 +760,7 @@ mod tests {
         };
         // Cancelled once the first episode is written: no episode starts after that, the one a
         // worker may have started already finishes and is written.
-        let evaluation = Evaluation::prepare(options.clone()).unwrap();
+        let evaluation = Evaluation::prepare(&options).unwrap();
         let token = evaluation.cancel_token();
         let mut events = Vec::new();
         let report = evaluation
@@ -781,7 +782,7 @@ mod tests {
         assert_eq!(stopping, 1);
         // Resumed: the others run; the report holds all three, in order.
         let mut seen = 0;
-        let evaluation = Evaluation::prepare(options).unwrap();
+        let evaluation = Evaluation::prepare(&options).unwrap();
         let report = evaluation
             .run(|e| {
                 if let EvalEvent::Started { done, resumed, .. } = e {

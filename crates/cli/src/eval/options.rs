@@ -420,22 +420,7 @@ impl EvalOptions {
         let o = self;
         let backends = BackendSettings::from_options(&o.backends, o.seed)?;
         let (reasoner, tagger) = (backends.reasoner, backends.tagger);
-        let source = match &o.episodes {
-            EpisodeChoice::Builtin => EpisodeSource::Builtin,
-            EpisodeChoice::File { path, scene_dir } => {
-                if !path.is_file() {
-                    bail!(
-                        "--episodes expects an episode file or `builtin`; found no \
-                         file at {}",
-                        path.display()
-                    );
-                }
-                let scene_dir = scene_dir.clone().unwrap_or_else(|| {
-                    path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf)
-                });
-                EpisodeSource::File { path: path.clone(), scene_dir }
-            }
-        };
+        let source = source(&o.episodes)?;
         if o.limit == Some(0) {
             return Err(bad("limit", "at least 1 episode", 0));
         }
@@ -499,27 +484,7 @@ impl EvalOptions {
             }
             None => None,
         };
-        let prices = match &o.prices {
-            Some(path) => super::prices::PriceTable::load(path)?,
-            None => super::prices::PriceTable::builtin(),
-        };
-        let price = match reasoner {
-            ReasonerChoice::OpenAi => prices.price(&backends.openai.model),
-            ReasonerChoice::Oracle => None,
-        };
-        if let Some(x) = o.max_usd {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(bad("max-usd", "a positive amount of US dollars", x));
-            }
-            if reasoner == ReasonerChoice::OpenAi && price.is_none() {
-                bail!(
-                    "--max-usd needs a price for the model {:?} (Python `max_usd`), which the price \
-                     table (dated {}) does not have; add it to a --prices file (`prices`)",
-                    backends.openai.model,
-                    prices.date
-                );
-            }
-        }
+        let (prices, price) = prices(o, &backends)?;
         if o.max_requests == Some(0) {
             return Err(bad("max-requests", "at least 1 request", 0));
         }
@@ -558,6 +523,56 @@ impl EvalOptions {
     pub fn validate(&self) -> anyhow::Result<()> {
         self.settings().map(|_| ())
     }
+}
+
+/// Where the episodes come from, the file checked.
+fn source(episodes: &EpisodeChoice) -> anyhow::Result<EpisodeSource> {
+    Ok(match episodes {
+        EpisodeChoice::Builtin => EpisodeSource::Builtin,
+        EpisodeChoice::File { path, scene_dir } => {
+            if !path.is_file() {
+                bail!(
+                    "--episodes expects an episode file or `builtin`; found no \
+                     file at {}",
+                    path.display()
+                );
+            }
+            let scene_dir = scene_dir.clone().unwrap_or_else(|| {
+                path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+            });
+            EpisodeSource::File { path: path.clone(), scene_dir }
+        }
+    })
+}
+
+/// The price table and the VLM's price in it, the cost budget checked against them.
+fn prices(
+    o: &EvalOptions,
+    backends: &BackendSettings,
+) -> anyhow::Result<(super::prices::PriceTable, Option<super::prices::Price>)> {
+    let reasoner = backends.reasoner;
+    let prices = match &o.prices {
+        Some(path) => super::prices::PriceTable::load(path)?,
+        None => super::prices::PriceTable::builtin(),
+    };
+    let price = match reasoner {
+        ReasonerChoice::OpenAi => prices.price(&backends.openai.model),
+        ReasonerChoice::Oracle => None,
+    };
+    if let Some(x) = o.max_usd {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(bad("max-usd", "a positive amount of US dollars", x));
+        }
+        if reasoner == ReasonerChoice::OpenAi && price.is_none() {
+            bail!(
+                "--max-usd needs a price for the model {:?} (Python `max_usd`), which the price \
+                 table (dated {}) does not have; add it to a --prices file (`prices`)",
+                backends.openai.model,
+                prices.date
+            );
+        }
+    }
+    Ok((prices, price))
 }
 
 /// The categories named, parsed and deduplicated (blank names skipped).
@@ -661,8 +676,7 @@ mod tests {
         assert_eq!(e, "--limit (Python `limit`) expects at least 1 episode, got 0");
         let e = err(EvalOptions { concurrency: Some(1025), ..EvalOptions::default() });
         assert!(e.starts_with("--concurrency (Python `concurrency`)") && e.contains("1025"), "{e}");
-        let mut agent = AgentConfig::default();
-        agent.max_steps = 0;
+        let agent = AgentConfig { max_steps: 0, ..AgentConfig::default() };
         let e = err(EvalOptions { agent, ..EvalOptions::default() });
         assert!(e.starts_with("--max-steps (Python `config.max_steps`)"), "{e}");
         let mut agent = AgentConfig::default();

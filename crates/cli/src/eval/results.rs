@@ -24,8 +24,8 @@ pub enum StopReason {
     FalsePositiveStop,
     /// The step limit without STOP.
     Timeout,
-    /// The step limit without STOP, and the last [`super::runner::STUCK_WINDOW_STEPS`] steps
-    /// moved less than [`super::runner::STUCK_DISTANCE_M`] in all.
+    /// The step limit without STOP, and the last [`super::STUCK_WINDOW_STEPS`] steps moved
+    /// less than [`super::STUCK_DISTANCE_M`] in all.
     Stuck,
     /// The episode could not run (see `error`).
     Error,
@@ -374,7 +374,7 @@ impl LineWriter {
 }
 
 /// Success rate and friends over a group of episodes, with 95% intervals (`null` for an empty
-/// group; see [`super::stats`] and `docs/evaluation.md`).
+/// group; see `docs/evaluation.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Row {
     /// Episodes in the group.
@@ -673,8 +673,8 @@ impl Summary {
     /// The summary as `rememnav eval` prints it: the protocol stamp, SR, SPL and SoftSPL with
     /// their intervals, per category, failure modes, totals and latencies.
     pub fn table(&self) -> String {
-        let s = self;
         use std::fmt::Write as _;
+        let s = self;
         let mut out = String::new();
         if let Some(stamp) = &s.protocol {
             let _ = writeln!(out, "{stamp}");

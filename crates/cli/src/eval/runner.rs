@@ -29,9 +29,9 @@ use super::source::{EvalEpisode, SceneTable};
 use rememnav_agent::recording::{RecordingMeta, RecordingOptions};
 
 /// An episode that timed out is `stuck` when its last this-many steps…
-pub(crate) const STUCK_WINDOW_STEPS: usize = 5;
+pub const STUCK_WINDOW_STEPS: usize = 5;
 /// …moved less than this in all (planar metres).
-pub(crate) const STUCK_DISTANCE_M: f64 = 0.1;
+pub const STUCK_DISTANCE_M: f64 = 0.1;
 
 /// What every worker shares.
 pub(crate) struct Shared<'a> {
@@ -411,8 +411,7 @@ mod tests {
 
     #[test]
     fn a_panicking_episode_becomes_an_internal_error_and_the_run_goes_on() {
-        let mut agent = rememnav_agent::AgentConfig::default();
-        agent.max_steps = 3;
+        let agent = rememnav_agent::AgentConfig { max_steps: 3, ..Default::default() };
         let options = crate::eval::EvalOptions {
             limit: Some(3),
             agent,

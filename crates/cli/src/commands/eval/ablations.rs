@@ -242,7 +242,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
             dir.join(v.name).display()
         );
         super::run_options(&variant)
-            .and_then(|options| super::evaluate(options, quiet)?.ensure_complete())
+            .and_then(|options| super::evaluate(&options, quiet)?.ensure_complete())
             .with_context(|| format!("the variant {} ({})", v.name, v.label))?;
     }
     // Read under the runs' locks, as `eval compare` reads, so that a variant another process

@@ -55,10 +55,6 @@ impl RunDir {
         }
         Ok(Self { dir: dir.to_path_buf(), manifest, lines })
     }
-
-    fn seed(&self) -> Option<u64> {
-        Some(self.manifest.seed)
-    }
 }
 
 /// `n (a, b, c, …)`; `0` for none.
@@ -276,7 +272,7 @@ fn side(run: &RunDir) -> Side {
     Side {
         dir: run.dir.display().to_string(),
         protocol: run.manifest.to_string(),
-        seed: run.seed(),
+        seed: Some(run.manifest.seed),
         errored,
         budget_cut: run.lines.values().filter(|l| l.stop_reason == StopReason::Budget).count(),
     }

@@ -37,7 +37,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     if let Some(from) = &args.estimate_from {
         return print_stdout(&crate::eval::estimate(&options, from)?);
     }
-    let report = evaluate(options, quiet)?;
+    let report = evaluate(&options, quiet)?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&report.summary)?))?;
     } else {
@@ -49,7 +49,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
 /// One evaluation with the command line's progress display and Ctrl-C (cancels the run: the
 /// episodes in flight finish and are written).
 pub(super) fn evaluate(
-    options: crate::eval::EvalOptions,
+    options: &crate::eval::EvalOptions,
     quiet: bool,
 ) -> anyhow::Result<EvalReport> {
     let evaluation = Evaluation::prepare(options)?;
