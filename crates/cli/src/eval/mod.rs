@@ -211,8 +211,8 @@ pub use options::{
     ReplayOptions,
 };
 pub use prices::Price;
-pub use runner::{STUCK_DISTANCE_M, STUCK_WINDOW_STEPS};
 pub use results::{CategoryRow, EpisodeLine, ErrorKind, Latency, Row, StopReason, Summary, Totals};
+pub use runner::{STUCK_DISTANCE_M, STUCK_WINDOW_STEPS};
 pub use settings::Shard;
 pub use stats::Interval;
 
@@ -254,6 +254,8 @@ struct Prepared {
     replay: Option<Arc<rememnav_agent::replay::Replay>>,
     selection: source::Selection,
     set: EpisodeSetId,
+    /// The manifest of the run replayed (`--replay`).
+    recorded: Option<RunManifest>,
 }
 
 /// Checks the options, builds the backends (with replay) and selects the episodes.
@@ -268,6 +270,7 @@ fn prepare_backends(options: &EvalOptions) -> anyhow::Result<Prepared> {
     // Replay: every query is answered from the recording; the backends above answer only what
     // is missing, with `ReplayMissingChoice::Live`.
     let mut replay = None;
+    let mut recorded_manifest = None;
     let (reasoner, tagger) = match &settings.replay {
         None => (reasoner, tagger),
         Some((dir, missing)) => {
@@ -281,12 +284,13 @@ fn prepare_backends(options: &EvalOptions) -> anyhow::Result<Prepared> {
             };
             let r = Arc::new(rememnav_agent::replay::Replay::new(
                 entries,
-                recorded.reasoner.info,
+                recorded.reasoner.info.clone(),
                 policy,
                 Some(reasoner),
                 tagger.clone(),
             ));
             replay = Some(Arc::clone(&r));
+            recorded_manifest = Some(recorded);
             let t: Option<Arc<dyn Tagger>> = tagger.map(|_| Arc::clone(&r) as Arc<dyn Tagger>);
             (r as Arc<dyn Reasoner>, t)
         }
@@ -305,7 +309,16 @@ fn prepare_backends(options: &EvalOptions) -> anyhow::Result<Prepared> {
             );
         }
     }
-    Ok(Prepared { settings, gate, reasoner, tagger, replay, selection, set })
+    Ok(Prepared {
+        settings,
+        gate,
+        reasoner,
+        tagger,
+        replay,
+        selection,
+        set,
+        recorded: recorded_manifest,
+    })
 }
 
 /// The expected requests, tokens and cost of the run `options` describe, from the per-step
@@ -330,11 +343,14 @@ impl Evaluation {
     /// scene that cannot be read, a backend that cannot be set up, a run directory that is
     /// locked by another run or holds a run with another manifest (naming the fields).
     pub fn prepare(options: &EvalOptions) -> anyhow::Result<Self> {
-        let Prepared { settings, gate, reasoner, tagger, replay, selection, set } =
+        let Prepared { settings, gate, reasoner, tagger, replay, selection, set, recorded } =
             prepare_backends(options)?;
         let total = selection.episodes.len();
         let tagger_info = tagger.as_ref().map(|t| t.info());
         let manifest = settings.manifest(total, set, &reasoner.info(), tagger_info.as_ref());
+        if let Some(recorded) = &recorded {
+            warn_replay_differences(recorded, &manifest);
+        }
         let out = settings.out.clone().unwrap_or_else(fresh_run_dir);
         let (lock, resumed) = prepare_run_dir(&out, &manifest, settings.durability)?;
 
@@ -538,6 +554,23 @@ impl Evaluation {
         results::sort_lines(&mut lines);
         tracing::info!("wrote {}", out.join(SUMMARY_FILE).display());
         Ok(EvalReport { run_dir: out, manifest, summary, episodes: lines, stop, budget })
+    }
+}
+
+/// Warns, naming the fields, when the run replayed had other options than this one (the
+/// replaying reasoner and the replay itself aside): its recording then lacks some queries.
+fn warn_replay_differences(recorded: &RunManifest, now: &RunManifest) {
+    let differing: Vec<String> = recorded
+        .differences(now, Scope::Resume)
+        .into_iter()
+        .filter(|k| !k.starts_with("answers") && !k.starts_with("reasoner.info"))
+        .collect();
+    if !differing.is_empty() {
+        tracing::warn!(
+            "--replay: this run's options differ from the recorded run's ({}); queries they \
+             change are not in the recording",
+            differing.join(", ")
+        );
     }
 }
 

@@ -41,3 +41,19 @@ pub fn reserialize_line(line: &str) -> Result<String, String> {
 pub fn load_config(text: &[u8]) -> Result<(), String> {
     inner::load_config(text)
 }
+
+/// Parses `bytes` as a run manifest (`config.json`) as resume, merge, compare and replay read it;
+/// a manifest that parses is serialised and parsed again, and must come back equal.
+///
+/// # Errors
+/// The parser's message (it names the field), or a round trip that changed the manifest.
+pub fn round_trip_manifest(bytes: &[u8]) -> Result<(), String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8: {e}"))?;
+    let manifest = crate::RunManifest::parse(text).map_err(|e| format!("{e:#}"))?;
+    let again = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?;
+    match crate::RunManifest::parse(&again) {
+        Ok(back) if back == manifest => Ok(()),
+        Ok(_) => Err(format!("the manifest changed in a round trip: {again}")),
+        Err(e) => Err(format!("the manifest written does not parse: {e:#}: {again}")),
+    }
+}

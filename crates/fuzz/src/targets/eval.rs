@@ -1,7 +1,7 @@
-//! Targets for the evaluation's files: `episodes.jsonl` as a resume reads it, and the
-//! `--config` TOML file.
+//! Targets for the evaluation's files: `episodes.jsonl` as a resume reads it, the `--config`
+//! TOML file, and the run manifest `config.json`.
 
-use rememnav::fuzzing::eval::{load_config, read_results, reserialize_line};
+use rememnav::fuzzing::eval::{load_config, read_results, reserialize_line, round_trip_manifest};
 
 use crate::Target;
 
@@ -23,7 +23,44 @@ pub const TARGETS: &[Target] = &[
         max_len: 4 << 10,
         test_cases: 10_000,
     },
+    Target {
+        name: "eval_manifest",
+        about: "config.json as resume, merge, compare and replay read it: Ok and an equal round trip, or an error naming the field",
+        run: manifest,
+        seeds: manifest_seeds,
+        max_len: 16 << 10,
+        test_cases: 4_000,
+    },
 ];
+
+/// A manifest written by `rememnav eval --limit 1 --resolution 96x72 --max-steps 3`.
+const MANIFEST: &str = include_str!("eval_seeds/manifest.json");
+
+fn manifest_seeds() -> Vec<Vec<u8>> {
+    vec![
+        MANIFEST.as_bytes().to_vec(),
+        MANIFEST
+            .replace(
+                "\"kind\": \"builtin\"",
+                "\"kind\": \"file\", \"path\": \"e.json\", \"scene_dir\": \".\"",
+            )
+            .into_bytes(),
+        MANIFEST.replace("\"shard\": null", "\"shard\": {\"index\": 2, \"count\": 3}").into_bytes(),
+        MANIFEST.replace("\"max_steps\": 3", "\"max_stepz\": 3").into_bytes(),
+        b"{}".to_vec(),
+    ]
+}
+
+fn manifest(data: &[u8]) -> Result<(), String> {
+    match round_trip_manifest(data) {
+        Ok(()) => Ok(()),
+        // A manifest that parsed must come back equal.
+        Err(m) if m.starts_with("the manifest") => Err(m),
+        // An error names the field (`agent.max_steps`) or says it is no JSON or UTF-8.
+        Err(m) if m.contains('`') || m.starts_with("not UTF-8") || m.contains("line ") => Ok(()),
+        Err(m) => Err(format!("error naming no field: {m}")),
+    }
+}
 
 /// Lines written by real `rememnav eval` runs (oracle, 96×72, 8 steps): a success and a
 /// false-positive stop; and two error lines of a run whose VLM server was down, relabelled as
