@@ -4,6 +4,7 @@ a progress callback, and stopped by Ctrl-C (SIGINT) with a resumable run directo
 import json
 import os
 import signal
+import threading
 
 import pytest
 
@@ -44,9 +45,10 @@ def test_sigint_raises_keyboard_interrupt_after_writing_the_episodes_in_flight(t
     out = tmp_path / "run"
 
     def interrupt(event):
-        # Ctrl-C as the terminal sends it: SIGINT to the process, while episodes are running.
+        # Ctrl-C as a terminal sends it: SIGINT to the process from outside the main thread,
+        # which is waiting on the evaluation (or in this callback) while the next episode runs.
         if event["event"] == "episode" and event["done"] == 1:
-            os.kill(os.getpid(), signal.SIGINT)
+            threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGINT)).start()
 
     with pytest.raises(KeyboardInterrupt):
         rememnav.evaluate(out=out, progress=interrupt, **OPTIONS)
