@@ -236,13 +236,13 @@ pub(crate) struct EvalRunArgs {
     pub scenes: Option<Vec<String>>,
     #[command(flatten)]
     pub backends: BackendArgs,
-    /// Ablation: no semantic grounding (no tag lines with the panorama).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub no_grounding: bool,
-    /// Ablation: no memory trigger and correction.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub no_memory: bool,
-    /// Ablation: no target verification (a claim starts the approach).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub no_verification: bool,
     // Help: `OPTIONS` in eval/options.rs.
@@ -266,16 +266,16 @@ pub(crate) struct EvalRunArgs {
     // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// No MCAP recordings (default: on for runs of up to 100 episodes).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, conflicts_with = "record")]
     pub no_record: bool,
-    /// MCAP recordings even for runs of more than 100 episodes.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub record: bool,
-    /// No maps (default: on for runs of up to 100 episodes).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, conflicts_with = "maps")]
     pub no_maps: bool,
-    /// Maps even for runs of more than 100 episodes.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub maps: bool,
     // Help: `OPTIONS` in eval/options.rs.
@@ -300,23 +300,16 @@ pub(crate) struct EvalRunArgs {
     /// The run directory whose measured averages --estimate uses.
     #[arg(long, value_name = "DIR", requires = "estimate")]
     pub estimate_from: Option<PathBuf>,
-    /// Store every reasoner and tagger exchange in `answers.jsonl` in the run directory (for
-    /// `--replay`).
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub record_answers: bool,
-    /// Answer every query from the `answers.jsonl` of a recorded run directory, with no server.
-    /// Give the recorded run's options; `--reasoner`/`--tagger` then name the live backends for
-    /// `--replay-missing live`.
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "DIR")]
     pub replay: Option<PathBuf>,
-    /// What a query that is not in the recording does: `fail` (the episode ends with an error
-    /// naming what differs) or `live` (ask the live backend) [default: fail].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_enum, value_name = "MODE", requires = "replay")]
     pub replay_missing: Option<ReplayMissingChoice>,
-    /// Sync every result line to disk as it is written (`fsync`), and the run directory after
-    /// each `summary.json`/`config.json` rename: results survive a power loss or kernel crash,
-    /// not only a crash of the process [default: each line is handed to the operating system
-    /// in one write].
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long)]
     pub fsync: bool,
     /// Print only the summary JSON on stdout (no table).
@@ -627,6 +620,12 @@ mod tests {
                 let help = arg.get_help().map(ToString::to_string).unwrap_or_default();
                 assert!(!help.is_empty(), "{} --{id} has no help", command.get_name());
                 let spec = crate::eval::OPTIONS.iter().find(|o| o.key.replace('-', "_") == id);
+                // Every run option is in the table; the command line's own (the config file,
+                // estimates, output format, logging) are not options of an evaluation.
+                let own = ["config", "estimate", "estimate_from", "json", "quiet", "verbose"];
+                if command.get_name() != "serve" && !own.contains(&id) {
+                    assert!(spec.is_some(), "--{id} is not in eval::OPTIONS");
+                }
                 if let Some(spec) =
                     spec.filter(|_| !(command.get_name() == "serve" && id == "seed"))
                 {

@@ -222,6 +222,11 @@ fn none(_: &EvalOptions) -> Option<String> {
     None
 }
 
+/// When recordings and maps are on by default.
+fn auto_output() -> String {
+    format!("on for runs of up to {} episodes", super::settings::AUTO_OUTPUT_MAX_EPISODES)
+}
+
 /// A unit enum's name as the config file and the flags spell it (its serde name).
 fn json_name(value: &impl serde::Serialize) -> String {
     match serde_json::to_value(value) {
@@ -321,6 +326,24 @@ pub const OPTIONS: &[OptionSpec] = &[
         default: |o| Some(json_name(&o.backends.oracle_noise)),
     },
     OptionSpec {
+        key: "no-grounding",
+        python: "config=AgentConfig(semantic_grounding=False)",
+        help: "Ablation: no semantic grounding (no tag lines with the panorama)",
+        default: none,
+    },
+    OptionSpec {
+        key: "no-memory",
+        python: "config=AgentConfig(memory_correction=False)",
+        help: "Ablation: no memory trigger and correction",
+        default: none,
+    },
+    OptionSpec {
+        key: "no-verification",
+        python: "config=AgentConfig(target_verification=False)",
+        help: "Ablation: no target verification (a claim starts the approach)",
+        default: none,
+    },
+    OptionSpec {
         key: "memory-capacity",
         python: "config.memory_capacity",
         help: "Memory capacity K",
@@ -406,6 +429,60 @@ pub const OPTIONS: &[OptionSpec] = &[
         python: "out",
         help: "Run directory; an existing one is resumed",
         default: |_| Some("runs/eval-YYYYMMDDTHHMMSSZ".into()),
+    },
+    OptionSpec {
+        key: "no-record",
+        python: "record=False",
+        help: "No MCAP recordings",
+        default: |_| Some(auto_output()),
+    },
+    OptionSpec {
+        key: "record",
+        python: "record=True",
+        help: "MCAP recordings whatever the run's size",
+        default: |_| Some(auto_output()),
+    },
+    OptionSpec {
+        key: "no-maps",
+        python: "maps=False",
+        help: "No maps",
+        default: |_| Some(auto_output()),
+    },
+    OptionSpec {
+        key: "maps",
+        python: "maps=True",
+        help: "Maps whatever the run's size",
+        default: |_| Some(auto_output()),
+    },
+    OptionSpec {
+        key: "record-answers",
+        python: "record_answers",
+        help: "Store every reasoner and tagger exchange in `answers.jsonl` in the run directory \
+               (for `--replay`)",
+        default: none,
+    },
+    OptionSpec {
+        key: "replay",
+        python: "replay",
+        help: "Answer every query from the `answers.jsonl` of a recorded run directory, with no \
+               server. Give the recorded run's options; `--reasoner`/`--tagger` then name the \
+               live backends for `--replay-missing live`",
+        default: none,
+    },
+    OptionSpec {
+        key: "replay-missing",
+        python: "replay_missing",
+        help: "What a query that is not in the recording does: `fail` (the episode ends with an \
+               error naming what differs) or `live` (ask the live backend)",
+        default: |_| Some(json_name(&ReplayMissingChoice::Fail)),
+    },
+    OptionSpec {
+        key: "fsync",
+        python: "fsync",
+        help: "Sync every result line to disk as it is written (`fsync`), and the run directory \
+               after each `summary.json`/`config.json` rename: results survive a power loss or \
+               kernel crash, not only a crash of the process",
+        default: |_| Some("each line is handed to the operating system in one write".into()),
     },
 ];
 
