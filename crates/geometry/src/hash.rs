@@ -3,11 +3,18 @@
 //! seeded generator (the simulator's houses and episodes, the oracle's draws, the evaluation's
 //! bootstrap, the fuzzer's mutations). Both are the same on every platform and build.
 
+/// FNV-1a's offset basis: the hash of no bytes.
+pub const FNV1A_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
 /// FNV-1a, 64-bit, of `bytes`.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes
-        .iter()
-        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+    fnv1a_continue(FNV1A_OFFSET, bytes)
+}
+
+/// FNV-1a of what `hash` hashed followed by `bytes`: `fnv1a_continue(fnv1a(a), b)` is
+/// `fnv1a(a ++ b)`, for data hashed in parts.
+pub fn fnv1a_continue(hash: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(hash, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// The increment of [`SplitMix64`] (2⁶⁴ / φ).
@@ -65,5 +72,6 @@ mod tests {
         assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
         assert_eq!(fnv1a(b"foobar"), 0x8594_4171_f739_67e8);
+        assert_eq!(super::fnv1a_continue(fnv1a(b"foo"), b"bar"), fnv1a(b"foobar"));
     }
 }

@@ -108,7 +108,7 @@ pub use environment::{
     Environment, MotionSummary, Observation, PrivilegedObservation, StepResult, ViewObservation,
 };
 pub use error::GeometryError;
-pub use hash::{SPLITMIX64_GAMMA, SplitMix64, fnv1a, mix64};
+pub use hash::{FNV1A_OFFSET, SPLITMIX64_GAMMA, SplitMix64, fnv1a, fnv1a_continue, mix64};
 pub use image::{DepthImage, ImageBuf, RgbImage, SemanticImage};
 pub use lazy::{LazyImage, LazyRgbImage};
 pub use mask::ImageMask;

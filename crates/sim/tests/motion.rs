@@ -91,13 +91,9 @@ fn the_body_never_ends_up_inside_geometry() {
     let scene = room();
     let grid = NavGrid::from_scene(&scene, &NavGridConfig::default()).unwrap();
     let model = MotionModel::new(&scene, BodyConfig::default()).unwrap();
-    // A fixed LCG: deterministic random actions.
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = move || {
-        state =
-            state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    // Deterministic random actions, from the workspace's one seeded generator.
+    let mut rng = rememnav_geometry::SplitMix64::new(7);
+    let mut next = move || rng.unit();
     let mut pose = AgentPose::new(Point3::new(1.0, 1.0, 0.0), 0.0).unwrap();
     let mut collisions = 0;
     for step in 0..3000 {

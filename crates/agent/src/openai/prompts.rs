@@ -266,13 +266,9 @@ pub fn text_hash(text: &str) -> String {
 
 /// [`text_hash`] of the concatenation of `parts`.
 pub fn bytes_hash(parts: &[&[u8]]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for part in parts {
-        for &b in *part {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
+    let h = parts.iter().fold(rememnav_geometry::FNV1A_OFFSET, |h, part| {
+        rememnav_geometry::fnv1a_continue(h, part)
+    });
     format!("{h:016x}")
 }
 

@@ -20,16 +20,12 @@ fn fingerprint(scene: &Scene) -> String {
     for o in scene.objects() {
         *counts.entry(o.category.as_str()).or_default() += 1;
     }
-    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    let mut hash = rememnav_geometry::FNV1A_OFFSET;
     for &c in scene.grid().cells() {
-        for b in c.to_le_bytes() {
-            hash = (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
+        hash = rememnav_geometry::fnv1a_continue(hash, &c.to_le_bytes());
     }
     for s in scene.palette() {
-        for b in s.material.color {
-            hash = (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
+        hash = rememnav_geometry::fnv1a_continue(hash, &s.material.color);
     }
     let counts: Vec<String> = counts.iter().map(|(c, n)| format!("{c}:{n}")).collect();
     format!("voxels {occupied} hash {hash:016x} {}", counts.join(" "))
@@ -544,7 +540,7 @@ fn many_seeds_never_panic() {
             20 => 0.025,
             _ => 0.05,
         };
-        let seed = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let seed = seed.wrapping_mul(rememnav_geometry::SPLITMIX64_GAMMA);
         let result = std::panic::catch_unwind(|| {
             let config = HouseConfig { seed, rooms: Some(rooms), voxel_size_m };
             let scene = generate_house(&config).unwrap();
