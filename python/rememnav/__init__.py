@@ -194,10 +194,11 @@ def evaluate(
             episodes = path
         elif episodes == "builtin":
             episodes = None
+        # Paths go as they are (str or os.PathLike); the native function reads both.
         return _native.evaluate(
             out=run_dir,
-            episodes=None if episodes is None else os.fspath(episodes),
-            scene_dir=None if scene_dir is None else os.fspath(scene_dir),
+            episodes=episodes,
+            scene_dir=scene_dir,
             config=config,
             reasoner=reasoner,
             tagger=tagger,
@@ -212,9 +213,9 @@ def evaluate(
             shard=shard,
             max_requests=max_requests,
             max_usd=max_usd,
-            prices=None if prices is None else os.fspath(prices),
+            prices=prices,
             record_answers=record_answers,
-            replay=None if replay is None else os.fspath(replay),
+            replay=replay,
             replay_missing=replay_missing,
             record=record,
             maps=maps,

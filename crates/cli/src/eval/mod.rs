@@ -220,12 +220,7 @@ pub use stats::Interval;
 /// directory locked and its manifest written (or a resumed run's checked). [`Evaluation::run`]
 /// runs what is left.
 pub struct Evaluation {
-    settings: EvalSettings,
-    gate: Option<Arc<rememnav_agent::http::RequestGate>>,
-    reasoner: Arc<dyn Reasoner>,
-    tagger: Option<Arc<dyn Tagger>>,
-    replay: Option<Arc<rememnav_agent::replay::Replay>>,
-    selection: source::Selection,
+    setup: Setup,
     manifest: RunManifest,
     out: PathBuf,
     _lock: lock::RunLock,
@@ -239,20 +234,27 @@ impl std::fmt::Debug for Evaluation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Evaluation")
             .field("run_dir", &self.out)
-            .field("selected", &self.selection.episodes.len())
+            .field("selected", &self.setup.selection.episodes.len())
             .field("done", &self.done.len())
             .finish_non_exhaustive()
     }
 }
 
-/// What [`prepare_backends`] gives.
-struct Prepared {
+/// The checked settings, the backends (behind the budget's gate, with replay) and the episodes
+/// of a run.
+struct Setup {
     settings: EvalSettings,
     gate: Option<Arc<rememnav_agent::http::RequestGate>>,
     reasoner: Arc<dyn Reasoner>,
     tagger: Option<Arc<dyn Tagger>>,
     replay: Option<Arc<rememnav_agent::replay::Replay>>,
     selection: source::Selection,
+}
+
+/// What [`prepare_backends`] gives.
+struct Prepared {
+    setup: Setup,
+    /// The selection's identity (before the shard).
     set: EpisodeSetId,
     /// The manifest of the run replayed (`--replay`).
     recorded: Option<RunManifest>,
@@ -310,12 +312,7 @@ fn prepare_backends(options: &EvalOptions) -> anyhow::Result<Prepared> {
         }
     }
     Ok(Prepared {
-        settings,
-        gate,
-        reasoner,
-        tagger,
-        replay,
-        selection,
+        setup: Setup { settings, gate, reasoner, tagger, replay, selection },
         set,
         recorded: recorded_manifest,
     })
@@ -327,9 +324,9 @@ fn prepare_backends(options: &EvalOptions) -> anyhow::Result<Prepared> {
 /// # Errors
 /// When the options are invalid or `from` cannot be read.
 pub(crate) fn estimate(options: &EvalOptions, from: &Path) -> anyhow::Result<String> {
-    let p = prepare_backends(options)?;
-    let total = p.selection.episodes.len();
-    prices::estimate(&read_lines(&from.join(EPISODES_FILE))?, from, &p.settings, total)
+    let Prepared { setup, .. } = prepare_backends(options)?;
+    let total = setup.selection.episodes.len();
+    prices::estimate(&read_lines(&from.join(EPISODES_FILE))?, from, &setup.settings, total)
 }
 
 impl Evaluation {
@@ -343,11 +340,11 @@ impl Evaluation {
     /// scene that cannot be read, a backend that cannot be set up, a run directory that is
     /// locked by another run or holds a run with another manifest (naming the fields).
     pub fn prepare(options: &EvalOptions) -> anyhow::Result<Self> {
-        let Prepared { settings, gate, reasoner, tagger, replay, selection, set, recorded } =
-            prepare_backends(options)?;
-        let total = selection.episodes.len();
-        let tagger_info = tagger.as_ref().map(|t| t.info());
-        let manifest = settings.manifest(total, set, &reasoner.info(), tagger_info.as_ref());
+        let Prepared { mut setup, set, recorded } = prepare_backends(options)?;
+        let settings = &setup.settings;
+        let total = setup.selection.episodes.len();
+        let tagger_info = setup.tagger.as_ref().map(|t| t.info());
+        let manifest = settings.manifest(total, set, &setup.reasoner.info(), tagger_info.as_ref());
         if let Some(recorded) = &recorded {
             warn_replay_differences(recorded, &manifest);
         }
@@ -355,36 +352,24 @@ impl Evaluation {
         let (lock, resumed) = prepare_run_dir(&out, &manifest, settings.durability)?;
 
         // Record: every exchange, appended to answers.jsonl as it happens.
-        let (reasoner, tagger) = if settings.record_answers {
+        if settings.record_answers {
             let path = out.join(ANSWERS_FILE);
             let log = Arc::new(
                 rememnav_agent::replay::AnswerLog::open(&path)
                     .with_context(|| format!("opening {}", path.display()))?,
             );
-            let r = rememnav_agent::replay::Recorder::reasoner(reasoner, Arc::clone(&log));
-            let t = tagger.map(|t| {
+            let r = rememnav_agent::replay::Recorder::reasoner(
+                Arc::clone(&setup.reasoner),
+                Arc::clone(&log),
+            );
+            setup.reasoner = Arc::new(r);
+            setup.tagger = setup.tagger.take().map(|t| {
                 Arc::new(rememnav_agent::replay::Recorder::tagger(t, Arc::clone(&log)))
                     as Arc<dyn Tagger>
             });
-            (Arc::new(r) as Arc<dyn Reasoner>, t)
-        } else {
-            (reasoner, tagger)
-        };
-        let done = done_lines(&out.join(EPISODES_FILE), &selection)?;
-        Ok(Self {
-            settings,
-            gate,
-            reasoner,
-            tagger,
-            replay,
-            selection,
-            manifest,
-            out,
-            _lock: lock,
-            resumed,
-            done,
-            cancel: CancelToken::new(),
-        })
+        }
+        let done = done_lines(&out.join(EPISODES_FILE), &setup.selection)?;
+        Ok(Self { setup, manifest, out, _lock: lock, resumed, done, cancel: CancelToken::new() })
     }
 
     /// The token that stops this evaluation (clone it before [`Evaluation::run`]).
@@ -413,7 +398,11 @@ impl Evaluation {
     #[allow(clippy::too_many_lines, reason = "the run's steps in order; each is a call")]
     pub fn run(self, mut on_event: impl FnMut(&EvalEvent)) -> anyhow::Result<EvalReport> {
         let Self {
-            settings, gate, reasoner, tagger, replay, selection, manifest, out, done, ..
+            setup: Setup { settings, gate, reasoner, tagger, replay, selection },
+            manifest,
+            out,
+            done,
+            ..
         } = self;
         let cancel = self.cancel;
         let total = selection.episodes.len();
