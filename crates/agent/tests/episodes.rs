@@ -151,7 +151,7 @@ fn with_noise_off_the_agent_succeeds_on_most_episodes() {
     // arrows can end under furniture the body cannot enter and some approaches never get within
     // d_stop of their estimates; clipping rays there (`sampling.clip_to_obstacles`, off by
     // default, `docs/paper-fidelity.md` § 7) removes most of those failures. Both are printed;
-    // the exact outcomes are pinned by crates/cli/tests/regression.rs.
+    // the exact outcomes are pinned by tests/regression.rs.
     let cases = cases(3, 5);
     let oracle = OracleConfig { noise: OracleNoise::none(), ..OracleConfig::default() };
     let paper = Totals::of(&run(AgentConfig::default(), &oracle, &cases));
