@@ -18,7 +18,7 @@ use rememnav::{EvalReport, Evaluation};
 
 use crate::agent::PyAgentConfig;
 use crate::backends::{PyOpenAiReasoner, PyOracleReasoner, PyOracleTagger, PyRamTagger};
-use crate::errors::eval_error;
+use crate::errors::{SetupError, eval_error};
 use crate::pyjson::to_py;
 
 /// How often the waiting thread looks at Python's signals (Ctrl-C) and the progress queue.
@@ -313,11 +313,11 @@ fn run_waiting(
             });
             let _ = tx.send(Message::Done(result.map(Box::new)));
         })
-        .map_err(|e| PyValueError::new_err(format!("starting the evaluation thread: {e}")))?;
+        .map_err(|e| SetupError::new_err(format!("starting the evaluation thread: {e}")))?;
     // Wait: events to the callback, signals checked between polls. The first exception
     // (KeyboardInterrupt, or one the callback raised) cancels the run; it is raised once the
-    // episodes in flight are written.
-    // Behind a mutex: waiting with the GIL released needs a `Sync` receiver.
+    // episodes in flight are written. The receiver is behind a mutex: waiting with the GIL
+    // released needs a `Sync` one.
     let rx = std::sync::Mutex::new(rx);
     let mut raised: Option<PyErr> = None;
     let result = loop {
