@@ -609,8 +609,8 @@ fn source(episodes: &EpisodeChoice) -> anyhow::Result<EpisodeSource> {
         EpisodeChoice::File { path, scene_dir } => {
             if !path.is_file() {
                 bail!(
-                    "--episodes expects an episode file or `builtin`; found no \
-                     file at {}",
+                    "--episodes (Python `episodes`) expects an episode file or `builtin`; found \
+                     no file at {}",
                     path.display()
                 );
             }
@@ -664,7 +664,7 @@ fn categories(names: &[String]) -> anyhow::Result<Vec<Category>> {
             let known: Vec<&str> =
                 rememnav_sim::HM3D_GOAL_CATEGORIES.iter().map(|c| c.as_str()).collect();
             anyhow::anyhow!(
-                "--categories: unknown category {name:?} (goal categories: {})",
+                "--categories (Python `categories`): unknown category {name:?} (goal categories: {})",
                 known.join(", ")
             )
         })?;

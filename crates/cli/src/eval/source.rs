@@ -89,7 +89,7 @@ fn select_builtin(settings: &EvalSettings) -> anyhow::Result<Selection> {
     for id in &subset.scenes {
         if !builtin::SCENE_SEEDS.iter().any(|&s| &builtin::scene_id(s) == id) {
             bail!(
-                "--scenes: {id:?} is not a built-in scene (they are {} to {})",
+                "--scenes (Python `scenes`): {id:?} is not a built-in scene (they are {} to {})",
                 builtin::scene_id(builtin::SCENE_SEEDS[0]),
                 builtin::scene_id(builtin::SCENE_SEEDS[builtin::SCENE_SEEDS.len() - 1])
             );
@@ -155,7 +155,9 @@ fn select_builtin(settings: &EvalSettings) -> anyhow::Result<Selection> {
         }
     }
     if episodes.is_empty() {
-        bail!("no built-in episode matches --categories and --scenes");
+        bail!(
+            "no built-in episode matches --categories and --scenes (Python `categories`, `scenes`)"
+        );
     }
     Ok(Selection { episodes, scenes: SceneTable { entries, sim: settings.sim.clone() } })
 }
@@ -175,7 +177,10 @@ fn select_file(
     set.validate().with_context(|| format!("--episodes {}", path.display()))?;
     for id in &subset.scenes {
         if !set.episodes.iter().any(|e| &e.scene_id == id) {
-            bail!("--scenes: no episode of {} is in scene {id:?}", path.display());
+            bail!(
+                "--scenes (Python `scenes`): no episode of {} is in scene {id:?}",
+                path.display()
+            );
         }
     }
     let mut episodes = Vec::new();
@@ -215,7 +220,7 @@ fn select_file(
                     if !file.is_file() {
                         bail!(
                             "episode {:?} is in scene {:?}, which is not a built-in house and has \
-                             no scene file (use --scene-dir); looked for {}",
+                             no scene file (use --scene-dir, Python `scene_dir`); looked for {}",
                             e.episode_id,
                             e.scene_id,
                             file.display()
@@ -232,7 +237,10 @@ fn select_file(
         episodes.push(EvalEpisode { index: episodes.len(), episode: e.clone(), goals });
     }
     if episodes.is_empty() {
-        bail!("no episode of {} matches --categories and --scenes", path.display());
+        bail!(
+            "no episode of {} matches --categories and --scenes (Python `categories`, `scenes`)",
+            path.display()
+        );
     }
     Ok(Selection { episodes, scenes: SceneTable { entries, sim: settings.sim.clone() } })
 }
