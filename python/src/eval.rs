@@ -67,16 +67,7 @@ fn tagger(value: &Bound<'_, PyAny>, backends: &mut BackendOptions) -> PyResult<(
 
 /// The noise preset an oracle object was made with (the run seed seeds it in an evaluation).
 fn preset(what: &str, noise: &rememnav_agent::oracle::OracleNoise) -> PyResult<NoiseChoice> {
-    use rememnav_agent::oracle::OracleNoise;
-    [
-        (OracleNoise::default(), NoiseChoice::Default),
-        (OracleNoise::none(), NoiseChoice::None),
-        (OracleNoise::hard(), NoiseChoice::Hard),
-    ]
-    .into_iter()
-    .find(|(n, _)| n == noise)
-    .map(|(_, c)| c)
-    .ok_or_else(|| {
+    NoiseChoice::of(noise).ok_or_else(|| {
         PyValueError::new_err(format!(
             "{what}: evaluate takes an oracle with the noise preset \"default\", \"none\" or \
              \"hard\" (seeded by the run seed); this one has custom noise settings"

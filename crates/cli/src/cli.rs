@@ -27,24 +27,13 @@ impl Cli {
     /// The command line with the help of the evaluation's options taken from their table
     /// (`crate::eval::OPTIONS`: help and default written once, shared with the Python wheel).
     pub(crate) fn command_with_option_help() -> clap::Command {
-        let with_help = |mut run: clap::Command| {
-            for spec in crate::eval::OPTIONS {
-                run = run.mut_arg(spec.key.replace('-', "_"), |a| a.help(spec.help_with_default()));
-            }
-            run
-        };
         Self::command()
-            .mut_subcommand("eval", |eval| with_help(eval).mut_subcommand("ablations", with_help))
-            .mut_subcommand("serve", |mut serve| {
-                for spec in crate::eval::OPTIONS {
-                    let id = spec.key.replace('-', "_");
-                    // The backend options; `serve --seed` is its own (no run seed).
-                    if id != "seed" && serve.get_arguments().any(|a| a.get_id() == id.as_str()) {
-                        serve = serve.mut_arg(id, |a| a.help(spec.help_with_default()));
-                    }
-                }
-                serve
+            .mut_subcommand("eval", |eval| {
+                with_option_help(eval, &[])
+                    .mut_subcommand("ablations", |a| with_option_help(a, &[]))
             })
+            // The backend options; `serve --seed` is its own (no run seed).
+            .mut_subcommand("serve", |serve| with_option_help(serve, &["seed"]))
     }
 
     /// Parses the process's arguments (see [`Cli::command_with_option_help`]); exits with
@@ -53,6 +42,20 @@ impl Cli {
         let matches = Self::command_with_option_help().get_matches();
         Self::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
     }
+}
+
+/// `command` with the table's help on each of its arguments that is an evaluation option, but
+/// the ids in `except`.
+fn with_option_help(mut command: clap::Command, except: &[&str]) -> clap::Command {
+    for spec in crate::eval::OPTIONS {
+        let id = spec.key.replace('-', "_");
+        if !except.contains(&id.as_str())
+            && command.get_arguments().any(|a| a.get_id() == id.as_str())
+        {
+            command = command.mut_arg(id, |a| a.help(spec.help_with_default()));
+        }
+    }
+    command
 }
 
 #[derive(Debug, Subcommand)]

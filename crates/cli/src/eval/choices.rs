@@ -1,6 +1,8 @@
 //! The backends and modes an evaluation chooses between (the values of `--reasoner`,
 //! `--tagger`, `--oracle-noise`, `--structured-output`, `--replay-missing`).
 
+use rememnav_agent::oracle::OracleNoise;
+
 /// The reasoner behind the four queries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -54,7 +56,7 @@ pub enum ReplayMissingChoice {
     Live,
 }
 
-/// The oracle's noise model.
+/// The oracle's noise model (a preset of [`OracleNoise`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
@@ -66,4 +68,23 @@ pub enum NoiseChoice {
     /// A harsher model: more misses, look-alike claims and wrong tags, more strongly
     /// correlated errors, a hotter direction softmax.
     Hard,
+}
+
+impl NoiseChoice {
+    /// Every preset.
+    pub const ALL: [Self; 3] = [Self::Default, Self::None, Self::Hard];
+
+    /// The oracle noise model of this preset.
+    pub fn noise(self) -> OracleNoise {
+        match self {
+            Self::Default => OracleNoise::default(),
+            Self::None => OracleNoise::none(),
+            Self::Hard => OracleNoise::hard(),
+        }
+    }
+
+    /// The preset whose noise model is `noise` (`None`: custom settings).
+    pub fn of(noise: &OracleNoise) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.noise() == *noise)
+    }
 }

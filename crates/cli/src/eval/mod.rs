@@ -497,11 +497,13 @@ impl Evaluation {
                         scored += 1;
                         successes += usize::from(line.success);
                     }
-                    let event =
-                        EvalEvent::Episode { line: Box::new(line), done: scored, successes, total };
-                    on_event(&event);
-                    let EvalEvent::Episode { line, .. } = event else { unreachable!() };
-                    lines.push(*line);
+                    on_event(&EvalEvent::Episode {
+                        line: Box::new(line.clone()),
+                        done: scored,
+                        successes,
+                        total,
+                    });
+                    lines.push(line);
                 }
             });
         }

@@ -191,6 +191,8 @@ pub struct OptionSpec {
     pub key: &'static str,
     /// The keyword of the Python `evaluate`.
     pub python: &'static str,
+    /// The config fields it sets, as their errors name them (`agent.max_steps`).
+    pub fields: &'static [&'static str],
     /// What it does.
     pub help: &'static str,
     /// Its default, shown (`None`: none, or explained by the help).
@@ -198,15 +200,9 @@ pub struct OptionSpec {
 }
 
 impl OptionSpec {
-    /// The option with key `key`, or whose agent field `key` is (`agent.max_steps`).
+    /// The option with key `key`, or that sets the config field `key` (`agent.max_steps`).
     pub fn find(key: &str) -> Option<&'static OptionSpec> {
-        let key = match key {
-            "agent.max_steps" => "max-steps",
-            "agent.memory_capacity" => "memory-capacity",
-            "agent.tau_theta_rad" => "tau-theta-deg",
-            other => other,
-        };
-        OPTIONS.iter().find(|o| o.key == key)
+        OPTIONS.iter().find(|o| o.key == key || o.fields.contains(&key))
     }
 
     /// The help with the default appended, as `--help` prints it.
@@ -241,6 +237,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "episodes",
         python: "episodes",
+        fields: &[],
         help: "Episode file (`.json` / `.json.gz`) or `builtin` (20 built-in houses × 50 \
                episodes)",
         default: |_| Some("builtin".into()),
@@ -248,6 +245,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "scene-dir",
         python: "scene_dir",
+        fields: &[],
         help: "Directory holding the `<scene_id>.rvox` scenes of an episode file (`builtin-NN` \
                ids are the built-in houses)",
         default: |_| Some("the episode file's directory".into()),
@@ -255,48 +253,56 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "limit",
         python: "limit",
+        fields: &[],
         help: "Only the first N episodes (after the category and scene filters)",
         default: none,
     },
     OptionSpec {
         key: "categories",
         python: "categories",
+        fields: &[],
         help: "Only these target categories (comma-separated, e.g. `chair,bed`)",
         default: none,
     },
     OptionSpec {
         key: "scenes",
         python: "scenes",
+        fields: &[],
         help: "Only these scene ids (comma-separated, e.g. `builtin-01,builtin-02`)",
         default: none,
     },
     OptionSpec {
         key: "reasoner",
         python: "reasoner",
+        fields: &[],
         help: "Reasoner backend",
         default: |o| Some(json_name(&o.backends.reasoner)),
     },
     OptionSpec {
         key: "tagger",
         python: "tagger",
+        fields: &[],
         help: "Tagger backend; `none` switches semantic grounding off",
         default: |_| Some("oracle; ram with `--reasoner openai`".into()),
     },
     OptionSpec {
         key: "vlm-url",
         python: "vlm_url",
+        fields: &[],
         help: "Base URL of the OpenAI-compatible server, up to `/v1` (`--reasoner openai`)",
         default: |o| Some(o.backends.openai.base_url.clone()),
     },
     OptionSpec {
         key: "vlm-model",
         python: "vlm_model",
+        fields: &[],
         help: "Model name sent to the server (`--reasoner openai`)",
         default: |o| Some(o.backends.openai.model.clone()),
     },
     OptionSpec {
         key: "api-key-env",
         python: "api_key_env",
+        fields: &[],
         help: "Environment variable holding the server's API key; an unset or empty variable \
                sends no key (local servers)",
         default: |o| Some(o.backends.openai.api_key_env.clone()),
@@ -304,60 +310,70 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "structured-output",
         python: "reasoner=OpenAiReasoner(structured_output=…)",
+        fields: &[],
         help: "How the answer format is enforced (`--reasoner openai`)",
         default: |o| Some(json_name(&o.backends.openai.structured_output)),
     },
     OptionSpec {
         key: "temperature",
         python: "reasoner=OpenAiReasoner(temperature=…)",
+        fields: &[],
         help: "Sampling temperature sent to the VLM (`--reasoner openai`)",
         default: |o| Some(o.backends.openai.temperature.to_string()),
     },
     OptionSpec {
         key: "ram-url",
         python: "ram_url",
+        fields: &[],
         help: "Base URL of the RAM tagging service (`--tagger ram`)",
         default: |o| Some(o.backends.ram.url.clone()),
     },
     OptionSpec {
         key: "oracle-noise",
         python: "oracle_noise",
+        fields: &[],
         help: "Noise model of the oracle backends",
         default: |o| Some(json_name(&o.backends.oracle_noise)),
     },
     OptionSpec {
         key: "no-grounding",
         python: "config=AgentConfig(semantic_grounding=False)",
+        fields: &[],
         help: "Ablation: no semantic grounding (no tag lines with the panorama)",
         default: none,
     },
     OptionSpec {
         key: "no-memory",
         python: "config=AgentConfig(memory_correction=False)",
+        fields: &[],
         help: "Ablation: no memory trigger and correction",
         default: none,
     },
     OptionSpec {
         key: "no-verification",
         python: "config=AgentConfig(target_verification=False)",
+        fields: &[],
         help: "Ablation: no target verification (a claim starts the approach)",
         default: none,
     },
     OptionSpec {
         key: "memory-capacity",
         python: "config.memory_capacity",
+        fields: &["agent.memory_capacity"],
         help: "Memory capacity K",
         default: |o| Some(o.agent.memory_capacity.to_string()),
     },
     OptionSpec {
         key: "tau-theta-deg",
         python: "config.tau_theta_deg",
+        fields: &["agent.tau_theta_rad"],
         help: "Trigger threshold τθ in degrees",
         default: |o| Some(format!("{}", o.agent.tau_theta_rad.to_degrees().round())),
     },
     OptionSpec {
         key: "max-steps",
         python: "config.max_steps",
+        fields: &["agent.max_steps", "sim.max_steps"],
         help: "Decision steps per episode: the protocol's step limit, the agent's and the \
                simulator's",
         default: |o| Some(o.agent.max_steps.to_string()),
@@ -365,18 +381,21 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "success-distance",
         python: "success_distance_m",
+        fields: &["sim.success_distance_m"],
         help: "Success distance in metres (geodesic, to a view point of a target)",
         default: |o| Some(format!("{:?}", o.success_distance_m)),
     },
     OptionSpec {
         key: "resolution",
         python: "resolution",
+        fields: &["sim.intrinsics.width", "sim.intrinsics.height"],
         help: "Image size of each view, `WIDTHxHEIGHT`",
         default: |o| Some(format!("{}x{}", o.width, o.height)),
     },
     OptionSpec {
         key: "concurrency",
         python: "concurrency",
+        fields: &[],
         help: "Episodes in flight, one worker thread each",
         default: |_| {
             Some(format!(
@@ -388,12 +407,14 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "seed",
         python: "seed",
+        fields: &[],
         help: "Run seed: the oracle's seed and, with each episode id, each episode's seed",
         default: |o| Some(o.seed.to_string()),
     },
     OptionSpec {
         key: "shard",
         python: "shard",
+        fields: &[],
         help: "Only shard I of N (1-based): the episodes at positions I−1, I−1+N, … of the \
                selection. `rememnav eval merge` combines the shards' run directories into the \
                unsharded result",
@@ -402,6 +423,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "max-requests",
         python: "max_requests",
+        fields: &[],
         help: "Send at most N model-server requests in this invocation (VLM and tagging, \
                retries and re-asks included): a hard cap checked before every request. Episodes \
                cut short by it are not scored (their lines say `\"stop_reason\": \"budget\"`) and \
@@ -411,6 +433,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "max-usd",
         python: "max_usd",
+        fields: &[],
         help: "Send no model request once this invocation's estimated cost reaches X US dollars \
                (needs a price for the model, see --prices); only requests already in flight can \
                add to it. Cut episodes are not scored and run again when the run resumes with \
@@ -420,6 +443,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "prices",
         python: "prices",
+        fields: &[],
         help: "Price table (TOML: `date`, `[models.\"name\"] input = …, output = …` in USD per \
                million tokens) instead of the built-in one",
         default: |_| Some(format!("built-in, dated {}", super::prices::PriceTable::builtin().date)),
@@ -427,36 +451,42 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "out",
         python: "out",
+        fields: &[],
         help: "Run directory; an existing one is resumed",
         default: |_| Some("runs/eval-YYYYMMDDTHHMMSSZ".into()),
     },
     OptionSpec {
         key: "no-record",
         python: "record=False",
+        fields: &[],
         help: "No MCAP recordings",
         default: |_| Some(auto_output()),
     },
     OptionSpec {
         key: "record",
         python: "record=True",
+        fields: &[],
         help: "MCAP recordings whatever the run's size",
         default: |_| Some(auto_output()),
     },
     OptionSpec {
         key: "no-maps",
         python: "maps=False",
+        fields: &[],
         help: "No maps",
         default: |_| Some(auto_output()),
     },
     OptionSpec {
         key: "maps",
         python: "maps=True",
+        fields: &[],
         help: "Maps whatever the run's size",
         default: |_| Some(auto_output()),
     },
     OptionSpec {
         key: "record-answers",
         python: "record_answers",
+        fields: &[],
         help: "Store every reasoner and tagger exchange in `answers.jsonl` in the run directory \
                (for `--replay`)",
         default: none,
@@ -464,6 +494,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "replay",
         python: "replay",
+        fields: &[],
         help: "Answer every query from the `answers.jsonl` of a recorded run directory, with no \
                server. Give the recorded run's options; `--reasoner`/`--tagger` then name the \
                live backends for `--replay-missing live`",
@@ -472,6 +503,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "replay-missing",
         python: "replay_missing",
+        fields: &[],
         help: "What a query that is not in the recording does: `fail` (the episode ends with an \
                error naming what differs) or `live` (ask the live backend)",
         default: |_| Some(json_name(&ReplayMissingChoice::Fail)),
@@ -479,6 +511,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     OptionSpec {
         key: "fsync",
         python: "fsync",
+        fields: &[],
         help: "Sync every result line to disk as it is written (`fsync`), and the run directory \
                after each `summary.json`/`config.json` rename: results survive a power loss or \
                kernel crash, not only a crash of the process",
@@ -686,19 +719,16 @@ fn agent_error(e: AgentError) -> anyhow::Error {
     }
 }
 
-/// A simulator configuration error as an [`OptionError`] on the option that sets the field
-/// (`resolution`, `success-distance`, `max-steps`), else on `sim.<field>`.
+/// A simulator configuration error as an [`OptionError`] on `sim.<field>` (shown as the option
+/// that sets it, when one does).
 fn sim_error(e: rememnav_sim::SimError) -> anyhow::Error {
     match e {
-        rememnav_sim::SimError::Config { field, expected, value } => {
-            let option = match field {
-                "intrinsics.width" | "intrinsics.height" => "resolution".to_owned(),
-                "success_distance_m" => "success-distance".to_owned(),
-                "max_steps" => "max-steps".to_owned(),
-                other => format!("sim.{other}"),
-            };
-            OptionError { option, expected: format!("{expected} ({field})"), value }.into()
+        rememnav_sim::SimError::Config { field, expected, value } => OptionError {
+            option: format!("sim.{field}"),
+            expected: format!("{expected} ({field})"),
+            value,
         }
+        .into(),
         other => anyhow::Error::new(other).context("invalid simulator configuration"),
     }
 }
@@ -783,5 +813,6 @@ mod tests {
             format!("{} [default: {}]", max_steps.help, AgentConfig::default().max_steps)
         );
         assert_eq!(OptionSpec::find("agent.tau_theta_rad").unwrap().key, "tau-theta-deg");
+        assert_eq!(OptionSpec::find("sim.intrinsics.height").unwrap().key, "resolution");
     }
 }

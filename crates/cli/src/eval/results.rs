@@ -665,10 +665,6 @@ pub(crate) fn with_ci(value: f64, ci: Option<Interval>) -> String {
 }
 
 /// The printed table: totals, per-category rows, failure modes and latency.
-pub(crate) fn table(s: &Summary) -> String {
-    s.table()
-}
-
 impl Summary {
     /// The summary as `rememnav eval` prints it: the protocol stamp, SR, SPL and SoftSPL with
     /// their intervals, per category, failure modes, totals and latencies.
@@ -877,7 +873,7 @@ mod tests {
         assert_eq!((s.episodes, s.budget_cut, s.complete), (2, 1, false));
         assert_eq!(s.failure_modes.values().sum::<usize>(), 2);
         assert!(!s.failure_modes.contains_key("budget"));
-        assert!(table(&s).contains("cut short by the budget: 1 episodes"), "{}", table(&s));
+        assert!(s.table().contains("cut short by the budget: 1 episodes"), "{}", s.table());
     }
 
     #[test]
@@ -900,7 +896,7 @@ mod tests {
         // bed: episodes 0, 2, 4, 6 of 0, 2, 4, 6, 8 succeed; chair: 1, 3, 5, 7 of 1, 3, 5, 7, 9.
         assert_eq!(s.per_category[0].row.sr_ci95, stats::wilson(4, 5));
         assert_eq!(s.per_category[1].row.sr_ci95, stats::wilson(4, 5));
-        let text = table(&s);
+        let text = s.table();
         assert!(text.contains("SR 0.800 [0.490, 0.943]"), "{text}");
         let json = serde_json::to_value(&s).unwrap();
         assert_eq!(json["per_category"][0]["sr_ci95"][1], stats::wilson(4, 5).unwrap()[1]);
@@ -908,7 +904,7 @@ mod tests {
         let empty = summarize(&[], 3);
         assert_eq!((empty.sr_ci95, empty.spl_ci95, empty.soft_spl_ci95), (None, None, None));
         assert!(serde_json::to_value(&empty).unwrap()["sr_ci95"].is_null());
-        assert!(table(&empty).contains("SR 0.000  SPL"), "{}", table(&empty));
+        assert!(empty.table().contains("SR 0.000  SPL"), "{}", empty.table());
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
-use rememnav_agent::oracle::{OracleConfig, OracleNoise};
+use rememnav_agent::oracle::OracleConfig;
 use rememnav_agent::{AgentConfig, BackendInfo, OpenAiConfig, RamConfig};
 use rememnav_sim::{Category, SimConfig};
 use serde::Deserialize;
@@ -277,14 +277,7 @@ pub(crate) type Backends = (Arc<dyn Reasoner>, Option<Arc<dyn Tagger>>);
 
 /// The oracles' configuration for a noise model and a seed, validated.
 pub(crate) fn oracle_config(noise: NoiseChoice, seed: u64) -> anyhow::Result<OracleConfig> {
-    let oracle = OracleConfig {
-        noise: match noise {
-            NoiseChoice::Default => OracleNoise::default(),
-            NoiseChoice::None => OracleNoise::none(),
-            NoiseChoice::Hard => OracleNoise::hard(),
-        },
-        ..OracleConfig::with_seed(seed)
-    };
+    let oracle = OracleConfig { noise: noise.noise(), ..OracleConfig::with_seed(seed) };
     oracle.validate().context("invalid oracle configuration")?;
     Ok(oracle)
 }

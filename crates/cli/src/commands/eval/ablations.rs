@@ -115,7 +115,7 @@ fn check_options(args: &EvalRunArgs) -> anyhow::Result<()> {
     }
     // The full variant's settings, checked as `rememnav eval` checks them, show what the config
     // file sets.
-    let settings = super::run_options(args)?.settings()?;
+    let settings = super::args::options(args)?.settings()?;
     let config = args.config.as_ref().map_or_else(
         || "the config file".to_owned(),
         |p| format!("the config file {}", p.display()),
@@ -241,7 +241,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
             v.label,
             dir.join(v.name).display()
         );
-        super::run_options(&variant)
+        super::args::options(&variant)
             .and_then(|options| super::evaluate(&options, quiet)?.ensure_complete())
             .with_context(|| format!("the variant {} ({})", v.name, v.label))?;
     }

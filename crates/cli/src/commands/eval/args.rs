@@ -11,7 +11,7 @@ use rememnav_agent::{OpenAiConfig, RamConfig, StructuredOutput};
 use crate::cli::{BackendArgs, EvalRunArgs};
 use crate::eval::choices::StructuredOutputChoice;
 use crate::eval::options::{BackendOptions, EpisodeChoice, EvalOptions, ReplayOptions};
-use crate::eval::settings::{BackendSettings, FileConfig, Shard, backend_error, load_file};
+use crate::eval::settings::{BackendSettings, FileConfig, Shard, load_file};
 use crate::eval::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 
 fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
@@ -99,7 +99,6 @@ fn resolve_openai(
     if let Some(t) = pick(args.temperature, file.temperature) {
         c.temperature = t;
     }
-    c.validate().map_err(|e| backend_error("openai", e))?;
     Ok(c)
 }
 
@@ -122,7 +121,6 @@ fn resolve_ram(
     if let Some(url) = pick(args.ram_url.clone(), file.ram_url.clone()) {
         c.url = url;
     }
-    c.validate().map_err(|e| backend_error("ram", e))?;
     Ok(c)
 }
 

@@ -16,7 +16,7 @@ use super::print_stdout;
 use crate::cli::EvalMergeArgs;
 use crate::eval::lock::{LOCK_FILE, RunLock, lock_run_dirs};
 use crate::eval::manifest::{RunManifest, Scope};
-use crate::eval::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize, table};
+use crate::eval::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize};
 use crate::eval::settings::Shard;
 use crate::eval::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, write_json};
 
@@ -149,7 +149,7 @@ pub(super) fn run(args: &EvalMergeArgs) -> anyhow::Result<()> {
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&summary)?))?;
     } else {
-        print_stdout(&table(&summary))?;
+        print_stdout(&summary.table())?;
     }
     if !summary.complete {
         bail!(

@@ -12,8 +12,8 @@ use std::io::Write;
 
 use anyhow::Context;
 
-use crate::cli::{EvalArgs, EvalRunArgs};
-use crate::eval::results::{StopReason, table};
+use crate::cli::EvalArgs;
+use crate::eval::results::StopReason;
 use crate::eval::{EvalEvent, EvalReport, Evaluation};
 
 pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
@@ -41,7 +41,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&report.summary)?))?;
     } else {
-        print_stdout(&table(&report.summary))?;
+        print_stdout(&report.summary.table())?;
     }
     report.ensure_complete()
 }
@@ -73,9 +73,4 @@ pub(super) fn evaluate(
         d.finish();
     }
     Ok(report)
-}
-
-/// The options of one evaluation run, for `eval ablations`' variants.
-pub(super) fn run_options(args: &EvalRunArgs) -> anyhow::Result<crate::eval::EvalOptions> {
-    args::options(args)
 }
