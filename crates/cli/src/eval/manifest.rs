@@ -260,6 +260,56 @@ pub struct RunSection {
     pub record: bool,
     /// Whether maps were drawn.
     pub maps: bool,
+    /// Where the episodes ran (one process, or a cluster). Missing in the files of earlier
+    /// versions, which all ran in one process.
+    #[serde(default)]
+    pub execution: ExecutionSection,
+}
+
+/// Where a run's episodes ran: one process (`rememnav eval`, `rememnav.evaluate`) or the
+/// workers of a cluster (`rememnav.ray.evaluate`). Leaves out nothing a result depends on: a run
+/// resumes, merges and compares across engines.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExecutionSection {
+    /// `local` (one process) or `ray`.
+    pub engine: String,
+    /// Processes that ran episodes (1 for `local`).
+    pub workers: usize,
+    /// The hosts the workers ran on (a cluster run).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hosts: Vec<String>,
+    /// Episodes per task (a cluster run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chunk_episodes: Option<usize>,
+    /// How often a failed task is tried again (a cluster run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_task_retries: Option<u32>,
+    /// The VLM servers the workers were given, without credentials.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vlm_urls: Vec<String>,
+    /// The RAM servers the workers were given, without credentials.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ram_urls: Vec<String>,
+    /// How servers were assigned to workers (`round-robin`, `node`, `template`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub url_assignment: Option<String>,
+}
+
+impl Default for ExecutionSection {
+    /// One process.
+    fn default() -> Self {
+        Self {
+            engine: "local".to_owned(),
+            workers: 1,
+            hosts: Vec::new(),
+            chunk_episodes: None,
+            max_task_retries: None,
+            vlm_urls: Vec::new(),
+            ram_urls: Vec::new(),
+            url_assignment: None,
+        }
+    }
 }
 
 /// The prices used for costs.
@@ -497,6 +547,7 @@ pub(crate) mod tests {
                 fsync: false,
                 record: true,
                 maps: true,
+                execution: ExecutionSection::default(),
             },
         }
     }

@@ -20,6 +20,7 @@
 
 mod budget;
 pub(crate) mod choices;
+pub(crate) mod distributed;
 pub(crate) mod fuzzing;
 mod hook;
 pub(crate) mod lock;
@@ -42,7 +43,7 @@ use anyhow::{Context, bail};
 use rememnav_agent::{Agent, Reasoner, Tagger};
 
 use manifest::Scope;
-use results::{Durability, LineWriter, read_lines, resume_lines, summarize};
+use results::{Durability, read_lines, resume_lines};
 use settings::EvalSettings;
 
 /// The run directory's files.
@@ -144,7 +145,8 @@ pub struct EvalReport {
 }
 
 /// What a budget let through.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BudgetUse {
     /// Requests sent.
     pub requests: u64,
@@ -200,9 +202,14 @@ impl EvalReport {
     }
 }
 
+pub use distributed::{
+    ChunkOutcome, ChunkResult, ChunkRunner, Collector, EpisodeFile, FileKind, Lease,
+    MAX_CHUNK_EPISODES, MAX_CHUNK_FILE_BYTES, PendingEpisode,
+};
 pub use choices::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 pub use manifest::{
-    AnswersSection, Build, CameraProtocol, EpisodeSetId, EpisodesSection, OracleSection,
+    AnswersSection, Build, CameraProtocol, EpisodeSetId, EpisodesSection, ExecutionSection,
+    OracleSection,
     PricesSection, Protocol, ReasonerSection, ReplaySection, RunManifest, RunSection, SimSection,
     SourceSection, TaggerSection, Versions,
 };
@@ -221,21 +228,17 @@ pub use stats::Interval;
 /// runs what is left.
 pub struct Evaluation {
     setup: Setup,
-    manifest: RunManifest,
-    out: PathBuf,
-    _lock: lock::RunLock,
-    resumed: bool,
-    /// The episodes with a result, by id (their latest line).
-    done: Vec<EpisodeLine>,
+    /// The run directory and what is written to it.
+    collector: distributed::Collector,
     cancel: CancelToken,
 }
 
 impl std::fmt::Debug for Evaluation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Evaluation")
-            .field("run_dir", &self.out)
+            .field("run_dir", &self.collector.run_dir())
             .field("selected", &self.setup.selection.episodes.len())
-            .field("done", &self.done.len())
+            .field("pending", &self.collector.pending().len())
             .finish_non_exhaustive()
     }
 }
@@ -348,12 +351,16 @@ impl Evaluation {
         if let Some(recorded) = &recorded {
             warn_replay_differences(recorded, &manifest);
         }
-        let out = settings.out.clone().unwrap_or_else(fresh_run_dir);
-        let (lock, resumed) = prepare_run_dir(&out, &manifest, settings.durability)?;
+        let collector = distributed::Collector::create(
+            settings,
+            &setup.selection,
+            manifest,
+            &setup.reasoner.info(),
+        )?;
 
         // Record: every exchange, appended to answers.jsonl as it happens.
         if settings.record_answers {
-            let path = out.join(ANSWERS_FILE);
+            let path = collector.run_dir().join(ANSWERS_FILE);
             let log = Arc::new(
                 rememnav_agent::replay::AnswerLog::open(&path)
                     .with_context(|| format!("opening {}", path.display()))?,
@@ -368,8 +375,7 @@ impl Evaluation {
                     as Arc<dyn Tagger>
             });
         }
-        let done = done_lines(&out.join(EPISODES_FILE), &setup.selection)?;
-        Ok(Self { setup, manifest, out, _lock: lock, resumed, done, cancel: CancelToken::new() })
+        Ok(Self { setup, collector, cancel: CancelToken::new() })
     }
 
     /// The token that stops this evaluation (clone it before [`Evaluation::run`]).
@@ -379,12 +385,12 @@ impl Evaluation {
 
     /// The run's manifest, as written to `config.json`.
     pub fn manifest(&self) -> &RunManifest {
-        &self.manifest
+        self.collector.manifest()
     }
 
     /// The run directory.
     pub fn run_dir(&self) -> &Path {
-        &self.out
+        self.collector.run_dir()
     }
 
     /// Runs the episodes without a result, `on_event` seeing each as it is written, then writes
@@ -399,118 +405,73 @@ impl Evaluation {
     pub fn run(self, mut on_event: impl FnMut(&EvalEvent)) -> anyhow::Result<EvalReport> {
         let Self {
             setup: Setup { settings, gate, reasoner, tagger, replay, selection },
-            manifest,
-            out,
-            done,
-            ..
+            mut collector,
+            cancel,
         } = self;
-        let cancel = self.cancel;
-        let total = selection.episodes.len();
-        let durability = settings.durability;
-        let mut lines = done;
-        let finished: BTreeSet<String> = lines.iter().map(|l| l.episode_id.clone()).collect();
         let todo: Vec<&source::EvalEpisode> = selection
             .episodes
             .iter()
-            .filter(|e| !finished.contains(&e.episode.episode_id))
+            .filter(|e| collector.is_pending(&e.episode.episode_id))
             .collect();
-        let maps_dir = settings.maps_on(total).then(|| out.join("maps"));
-        if let Some(dir) = &maps_dir {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
-        let recordings_dir = settings.record_on(total).then(|| out.join("recordings"));
-        if self.resumed {
+        let out = collector.run_dir().to_path_buf();
+        let total = selection.episodes.len();
+        if collector.resumed() {
             tracing::info!(
                 "resuming {}: {} of {total} episodes done, {} to run",
                 out.display(),
-                lines.len(),
+                total - todo.len(),
                 todo.len()
             );
         } else {
             tracing::info!("run directory: {}", out.display());
         }
-        let mut successes = lines.iter().filter(|l| l.success).count();
-        let mut scored = lines.len();
-        on_event(&EvalEvent::Started {
-            run_dir: out.clone(),
-            total,
-            done: scored,
-            successes,
-            resumed: self.resumed,
-        });
-        let run_config = serde_json::to_value(&manifest)?;
+        on_event(&collector.started());
+        let run_config = serde_json::to_value(collector.manifest())?;
         let shared = runner::Shared {
             agent: settings.agent,
             sim: settings.sim.clone(),
             seed: settings.seed,
-            reasoner,
+            reasoner: Arc::clone(&reasoner),
             tagger,
             scenes: &selection.scenes,
-            maps_dir,
-            recordings_dir,
+            maps_dir: collector.maps_dir.clone(),
+            recordings_dir: collector.recordings_dir.clone(),
             run_config: &run_config,
             stop: &cancel.0,
             price: settings.price,
             gate: gate.clone(),
         };
-        // The workers stop on the token; the run's own reasons to stop set it too, so remember
-        // which came first.
-        let mut cause: Option<StopCause> = None;
-        let mut writer = LineWriter::open(&out.join(EPISODES_FILE), durability)?;
+        // The workers stop on the token; the run's own reasons to stop set it too, and the
+        // collector remembers which came first.
         let mut write_error = None;
-        let mut backend_failures = 0usize;
         if !todo.is_empty() {
             let (tx, rx) = std::sync::mpsc::channel();
             std::thread::scope(|scope| {
                 let (shared, todo) = (&shared, &todo);
                 scope.spawn(move || runner::run_workers(shared, todo, settings.concurrency, &tx));
                 for line in rx {
-                    if let Some(err) = &line.error {
-                        tracing::warn!("{}: {err}", line.episode_id);
-                    }
-                    // A server that is down fails every episode: stop after a few in a row
-                    // instead of burning through the episode set.
-                    if line.error_kind.is_some_and(ErrorKind::is_backend) {
-                        backend_failures += 1;
-                        if backend_failures >= MAX_BACKEND_FAILURES_IN_A_ROW && cause.is_none() {
-                            let c =
-                                StopCause::BackendFailures(line.error.clone().unwrap_or_default());
-                            on_event(&EvalEvent::Stopping { cause: c.clone() });
-                            cause = Some(c);
-                            cancel.0.store(true, Ordering::SeqCst);
-                        }
-                    } else {
-                        backend_failures = 0;
-                    }
-                    if let Err(e) = writer.append(&line) {
-                        cancel.0.store(true, Ordering::SeqCst);
-                        write_error.get_or_insert(e);
+                    if write_error.is_some() {
                         continue;
                     }
-                    if cause.is_none() && cancel.is_cancelled() {
-                        cause = Some(StopCause::Cancelled);
-                        on_event(&EvalEvent::Stopping { cause: StopCause::Cancelled });
+                    if cancel.is_cancelled() {
+                        collector.stop(StopCause::Cancelled).iter().for_each(&mut on_event);
                     }
-                    // An episode the budget cut short has not finished: it is kept for the
-                    // summary's count, not scored, and runs again on resume.
-                    if line.stop_reason != StopReason::Budget {
-                        scored += 1;
-                        successes += usize::from(line.success);
+                    match collector.accept_line(line, Vec::new()) {
+                        Ok(events) => events.iter().for_each(&mut on_event),
+                        Err(e) => {
+                            cancel.0.store(true, Ordering::SeqCst);
+                            write_error = Some(e);
+                        }
                     }
-                    on_event(&EvalEvent::Episode {
-                        line: Box::new(line.clone()),
-                        done: scored,
-                        successes,
-                        total,
-                    });
-                    lines.push(line);
+                    if collector.stop_cause().is_some() {
+                        cancel.0.store(true, Ordering::SeqCst);
+                    }
                 }
             });
         }
         // Cancelled while the last episodes in flight ran: no line came after it.
-        if cause.is_none() && cancel.is_cancelled() {
-            cause = Some(StopCause::Cancelled);
-            on_event(&EvalEvent::Stopping { cause: StopCause::Cancelled });
+        if cancel.is_cancelled() {
+            collector.stop(StopCause::Cancelled).iter().for_each(&mut on_event);
         }
         if let Some(e) = write_error {
             return Err(e);
@@ -526,25 +487,14 @@ impl Evaluation {
                 );
             }
         }
-        let mut summary = summarize(&lines, total);
-        summary.protocol = Some(manifest.to_string());
-        summary.served_models = served_models(&shared.reasoner.info());
-        write_json(&out.join(SUMMARY_FILE), &summary, durability)?;
+        collector.note_served_models(&reasoner.info());
         let budget = gate.as_ref().map(|g| BudgetUse {
             requests: g.requests(),
             usd: g.spent_usd(),
             refusals: g.refusals(),
             exhausted: g.exhausted(),
         });
-        let stop = match cause {
-            Some(c) => c,
-            None if summary.complete => StopCause::Completed,
-            None if budget.is_some_and(|b| b.exhausted || b.refusals > 0) => StopCause::Budget,
-            None => StopCause::Cancelled,
-        };
-        results::sort_lines(&mut lines);
-        tracing::info!("wrote {}", out.join(SUMMARY_FILE).display());
-        Ok(EvalReport { run_dir: out, manifest, summary, episodes: lines, stop, budget })
+        collector.finish(budget, None)
     }
 }
 

@@ -23,7 +23,8 @@ use super::settings::{
 pub const MAX_CONCURRENCY: usize = 1024;
 
 /// Where the episodes come from.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum EpisodeChoice {
     /// The 1,000 built-in episodes (20 houses × 50).
     #[default]
@@ -39,7 +40,8 @@ pub enum EpisodeChoice {
 }
 
 /// The reasoner and tagger and their clients' configurations.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BackendOptions {
     /// The reasoner.
     pub reasoner: ReasonerChoice,
@@ -66,7 +68,8 @@ impl Default for BackendOptions {
 }
 
 /// Answers replayed from a recorded run directory.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ReplayOptions {
     /// A run directory recorded with `record_answers`.
     pub dir: PathBuf,
@@ -74,8 +77,11 @@ pub struct ReplayOptions {
     pub missing: ReplayMissingChoice,
 }
 
-/// An evaluation's options. [`Default`] is `rememnav eval` with no flags.
-#[derive(Debug, Clone, PartialEq)]
+/// An evaluation's options. [`Default`] is `rememnav eval` with no flags. They serialize (as
+/// JSON, say) to be sent to the workers of a distributed run; secrets are not among them (an
+/// API key is read from the environment variable its client configuration names).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EvalOptions {
     /// The episodes.
     pub episodes: EpisodeChoice,

@@ -172,6 +172,17 @@ fn error_line(
     kind: ErrorKind,
     wall_s: f64,
 ) -> EpisodeLine {
+    error_line_of(shared.seed, item, error, kind, wall_s)
+}
+
+/// The line of an episode that ended in `error`, in a run seeded with `run_seed`.
+pub(crate) fn error_line_of(
+    run_seed: u64,
+    item: &EvalEpisode,
+    error: String,
+    kind: ErrorKind,
+    wall_s: f64,
+) -> EpisodeLine {
     let e = &item.episode;
     EpisodeLine {
         episode_id: e.episode_id.clone(),
@@ -188,7 +199,7 @@ fn error_line(
         error: Some(error),
         error_kind: Some(kind),
         index: item.index,
-        episode_seed: episode_seed(shared.seed, &e.episode_id),
+        episode_seed: episode_seed(run_seed, &e.episode_id),
         stop_called: false,
         end: None,
         collisions: 0,

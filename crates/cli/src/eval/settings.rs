@@ -482,6 +482,7 @@ impl EvalSettings {
                 fsync: self.durability == super::results::Durability::Synced,
                 record: self.record_on(selected),
                 maps: self.maps_on(selected),
+                execution: m::ExecutionSection::default(),
             },
         }
     }
