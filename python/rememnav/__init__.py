@@ -166,16 +166,6 @@ def evaluate(
     ``rememnav eval`` flags and defaults:
 
     """
-    if config is not None and not isinstance(config, AgentConfig):
-        raise TypeError(f"config must be an AgentConfig, got {type(config).__name__}")
-    if any(v is not None for v in (vlm_url, vlm_model, api_key_env)):
-        if reasoner not in (None, "openai"):
-            raise ValueError("vlm_url, vlm_model and api_key_env only apply with reasoner='openai'")
-        reasoner = OpenAiReasoner(base_url=vlm_url, model=vlm_model, api_key_env=api_key_env)
-    if ram_url is not None:
-        if tagger not in (None, "ram"):
-            raise ValueError("ram_url only applies with tagger='ram'")
-        tagger = RamTagger(url=ram_url)
     temporary = None
     if out is None:
         temporary = tempfile.mkdtemp(prefix="rememnav-eval-")
@@ -187,26 +177,22 @@ def evaluate(
     if progress is None and not quiet:
         progress = _print_progress
     try:
-        if isinstance(episodes, EpisodeSet):
-            os.makedirs(run_dir, exist_ok=True)
-            path = os.path.join(run_dir, "episodes.json.gz")
-            episodes.save(path)
-            episodes = path
-        elif episodes == "builtin":
-            episodes = None
-        # Paths go as they are (str or os.PathLike); the native function reads both.
-        return _native.evaluate(
-            out=run_dir,
-            episodes=episodes,
-            scene_dir=scene_dir,
-            config=config,
+        options = _eval_options(
+            run_dir,
+            episodes,
+            config,
             reasoner=reasoner,
             tagger=tagger,
             oracle_noise=oracle_noise,
+            vlm_url=vlm_url,
+            vlm_model=vlm_model,
+            api_key_env=api_key_env,
+            ram_url=ram_url,
+            scene_dir=scene_dir,
             concurrency=concurrency,
             limit=limit,
-            categories=None if categories is None else list(categories),
-            scenes=None if scenes is None else list(scenes),
+            categories=categories,
+            scenes=scenes,
             seed=seed,
             success_distance_m=success_distance_m,
             resolution=resolution,
@@ -220,11 +206,58 @@ def evaluate(
             record=record,
             maps=maps,
             fsync=fsync,
-            progress=progress,
         )
+        return _native.evaluate(options, progress=progress)
     finally:
         if temporary is not None:
             shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _eval_options(
+    run_dir: str,
+    episodes: Union[PathLike, EpisodeSet, None] = None,
+    config: Optional[AgentConfig] = None,
+    *,
+    reasoner: Union[str, OracleReasoner, OpenAiReasoner, None] = None,
+    tagger: Union[str, OracleTagger, RamTagger, None] = None,
+    vlm_url: Optional[str] = None,
+    vlm_model: Optional[str] = None,
+    api_key_env: Optional[str] = None,
+    ram_url: Optional[str] = None,
+    categories: Optional[Sequence[str]] = None,
+    scenes: Optional[Sequence[str]] = None,
+    **options: Any,
+) -> "_native.EvalOptions":
+    """The native options of :func:`evaluate`'s keywords, for the run directory ``run_dir``
+    (where an :class:`EpisodeSet` is saved)."""
+    if config is not None and not isinstance(config, AgentConfig):
+        raise TypeError(f"config must be an AgentConfig, got {type(config).__name__}")
+    if any(v is not None for v in (vlm_url, vlm_model, api_key_env)):
+        if reasoner not in (None, "openai"):
+            raise ValueError("vlm_url, vlm_model and api_key_env only apply with reasoner='openai'")
+        reasoner = OpenAiReasoner(base_url=vlm_url, model=vlm_model, api_key_env=api_key_env)
+    if ram_url is not None:
+        if tagger not in (None, "ram"):
+            raise ValueError("ram_url only applies with tagger='ram'")
+        tagger = RamTagger(url=ram_url)
+    if isinstance(episodes, EpisodeSet):
+        os.makedirs(run_dir, exist_ok=True)
+        path = os.path.join(run_dir, "episodes.json.gz")
+        episodes.save(path)
+        episodes = path
+    elif episodes == "builtin":
+        episodes = None
+    # Paths go as they are (str or os.PathLike); the native options read both.
+    return _native.EvalOptions(
+        out=run_dir,
+        episodes=episodes,
+        config=config,
+        reasoner=reasoner,
+        tagger=tagger,
+        categories=None if categories is None else list(categories),
+        scenes=None if scenes is None else list(scenes),
+        **options,
+    )
 
 
 def _print_progress(event: Dict[str, Any]) -> None:

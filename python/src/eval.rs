@@ -77,7 +77,7 @@ fn preset(what: &str, noise: &rememnav_agent::oracle::OracleNoise) -> PyResult<N
 
 /// An [`OptionError`] (a value out of bounds) is a `ValueError`; everything else as
 /// `rememnav eval`'s errors map.
-fn error(e: &anyhow::Error) -> PyErr {
+pub(crate) fn error(e: &anyhow::Error) -> PyErr {
     if let Some(o) = e.downcast_ref::<OptionError>() {
         return PyValueError::new_err(o.to_string());
     }
@@ -87,7 +87,7 @@ fn error(e: &anyhow::Error) -> PyErr {
 /// The report of an evaluation, as Python gets it.
 #[pyclass(module = "rememnav._native", name = "EvalReport", frozen)]
 pub(crate) struct PyEvalReport {
-    report: EvalReport,
+    pub(crate) report: EvalReport,
 }
 
 #[pymethods]
@@ -128,6 +128,12 @@ impl PyEvalReport {
         self.report.summary.complete
     }
 
+    /// Raises the error `rememnav eval` exits with when the run did not finish (stopped at the
+    /// budget, a server down, interrupted), saying how to resume; returns `None` otherwise.
+    fn ensure_complete(&self) -> PyResult<()> {
+        self.report.ensure_complete().map_err(|e| error(&e))
+    }
+
     /// The summary as `rememnav eval` prints it.
     fn table(&self) -> String {
         self.report.summary.table()
@@ -153,7 +159,7 @@ enum Message {
 }
 
 /// An event as the dict a progress callback gets.
-fn event_dict<'py>(py: Python<'py>, event: &EvalEvent) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn event_dict<'py>(py: Python<'py>, event: &EvalEvent) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     match event {
         EvalEvent::Started { run_dir, total, done, successes, resumed } => {
@@ -188,94 +194,219 @@ fn cause_name(cause: &StopCause) -> &'static str {
     }
 }
 
+/// An evaluation's options (`rememnav::EvalOptions`), made from the keywords of
+/// `rememnav.evaluate`: checked when the evaluation is prepared, sent as JSON to the workers of a
+/// distributed run (`rememnav.ray`). Picklable; holds no secret (an API key is read from the
+/// environment variable the options name, on each machine).
+#[pyclass(module = "rememnav._native", name = "EvalOptions", frozen)]
+#[derive(Clone)]
+pub(crate) struct PyEvalOptions {
+    pub(crate) options: EvalOptions,
+}
+
+/// The most bytes of options JSON read back.
+const MAX_OPTIONS_JSON_BYTES: usize = 16 << 20;
+
+#[pymethods]
+impl PyEvalOptions {
+    #[new]
+    #[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false))]
+    #[allow(clippy::too_many_arguments, reason = "one keyword per option of rememnav eval")]
+    fn new(
+        out: PathBuf,
+        episodes: Option<PathBuf>,
+        scene_dir: Option<PathBuf>,
+        config: Option<PyRef<'_, PyAgentConfig>>,
+        reasoner: Option<&Bound<'_, PyAny>>,
+        tagger: Option<&Bound<'_, PyAny>>,
+        oracle_noise: Option<String>,
+        concurrency: Option<usize>,
+        limit: Option<usize>,
+        categories: Option<Vec<String>>,
+        scenes: Option<Vec<String>>,
+        seed: Option<u64>,
+        success_distance_m: Option<f64>,
+        resolution: Option<(u32, u32)>,
+        shard: Option<(usize, usize)>,
+        max_requests: Option<u64>,
+        max_usd: Option<f64>,
+        prices: Option<PathBuf>,
+        record_answers: bool,
+        replay: Option<PathBuf>,
+        replay_missing: Option<String>,
+        record: Option<bool>,
+        maps: Option<bool>,
+        fsync: bool,
+    ) -> PyResult<Self> {
+        let defaults = EvalOptions::default();
+        let mut backends = BackendOptions::default();
+        if let Some(noise) = &oracle_noise {
+            backends.oracle_noise = choice("oracle_noise", noise)?;
+        }
+        if let Some(r) = reasoner {
+            self::reasoner(r, &mut backends)?;
+        }
+        if let Some(t) = tagger {
+            self::tagger(t, &mut backends)?;
+        }
+        let replay = match (replay, replay_missing) {
+            (Some(dir), missing) => Some(ReplayOptions {
+                dir,
+                missing: match missing {
+                    Some(m) => choice("replay_missing", &m)?,
+                    None => ReplayMissingChoice::Fail,
+                },
+            }),
+            (None, Some(_)) => {
+                return Err(PyValueError::new_err("replay_missing only applies with replay"));
+            }
+            (None, None) => None,
+        };
+        let (width, height) = resolution.unwrap_or((defaults.width, defaults.height));
+        let options = EvalOptions {
+            episodes: match episodes {
+                None => EpisodeChoice::Builtin,
+                Some(path) => EpisodeChoice::File { path, scene_dir },
+            },
+            limit,
+            categories: categories.unwrap_or_default(),
+            scenes: scenes.unwrap_or_default(),
+            shard: shard.map(|(index, count)| Shard { index, count }),
+            agent: config.map_or(defaults.agent, |c| c.config),
+            success_distance_m: success_distance_m.unwrap_or(defaults.success_distance_m),
+            width,
+            height,
+            backends,
+            seed: seed.unwrap_or(defaults.seed),
+            concurrency,
+            max_requests,
+            max_usd,
+            prices,
+            record_answers,
+            replay,
+            out: Some(out),
+            record,
+            maps,
+            fsync,
+        };
+        Ok(Self { options })
+    }
+
+    /// The options as JSON.
+    fn to_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.options).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// Options from [`PyEvalOptions::to_json`]'s JSON (at most 16 MiB); an unknown or mistyped
+    /// field is a `ValueError` naming it.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        if text.len() > MAX_OPTIONS_JSON_BYTES {
+            return Err(PyValueError::new_err(format!(
+                "evaluation options JSON of {} bytes; at most {MAX_OPTIONS_JSON_BYTES}",
+                text.len()
+            )));
+        }
+        let mut de = serde_json::Deserializer::from_str(text);
+        let options = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            PyValueError::new_err(format!("evaluation options, at `{}`: {}", e.path(), e.inner()))
+        })?;
+        Ok(Self { options })
+    }
+
+    fn __reduce__(&self, py: Python<'_>) -> PyResult<(Py<PyAny>, (String,))> {
+        let from_json = py.get_type::<Self>().getattr("from_json")?.unbind();
+        Ok((from_json, (self.to_json()?,)))
+    }
+
+    /// A copy pointing at other model servers: `vlm_url` for the VLM client, `ram_url` for the
+    /// RAM client (`None`: unchanged).
+    #[pyo3(signature = (*, vlm_url = None, ram_url = None))]
+    fn with_servers(&self, vlm_url: Option<String>, ram_url: Option<String>) -> Self {
+        let mut options = self.options.clone();
+        if let Some(url) = vlm_url {
+            options.backends.openai.base_url = url;
+        }
+        if let Some(url) = ram_url {
+            options.backends.ram.url = url;
+        }
+        Self { options }
+    }
+
+    /// A copy with `concurrency` episodes in flight.
+    fn with_concurrency(&self, concurrency: usize) -> Self {
+        let mut options = self.options.clone();
+        options.concurrency = Some(concurrency);
+        Self { options }
+    }
+
+    /// A copy writing to the run directory `out`.
+    fn with_out(&self, out: PathBuf) -> Self {
+        let mut options = self.options.clone();
+        options.out = Some(out);
+        Self { options }
+    }
+
+    /// The reasoner (`"oracle"`, `"openai"`).
+    #[getter]
+    fn reasoner(&self) -> String {
+        json_name(&self.options.backends.reasoner)
+    }
+
+    /// The tagger (`"oracle"`, `"ram"`, `"none"`; `None`: the reasoner's default).
+    #[getter]
+    fn tagger(&self) -> Option<String> {
+        self.options.backends.tagger.as_ref().map(json_name)
+    }
+
+    /// The VLM server's URL.
+    #[getter]
+    fn vlm_url(&self) -> String {
+        self.options.backends.openai.base_url.clone()
+    }
+
+    /// The RAM server's URL.
+    #[getter]
+    fn ram_url(&self) -> String {
+        self.options.backends.ram.url.clone()
+    }
+
+    /// Episodes in flight (`None`: the default).
+    #[getter]
+    fn concurrency(&self) -> Option<usize> {
+        self.options.concurrency
+    }
+
+    /// The run directory.
+    #[getter]
+    fn out(&self) -> Option<PathBuf> {
+        self.options.out.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("EvalOptions({})", self.to_json().unwrap_or_default())
+    }
+}
+
+fn json_name(value: &impl serde::Serialize) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => String::new(),
+    }
+}
+
 /// Runs an evaluation (see `rememnav.evaluate`). The evaluation runs on a thread of its own;
 /// this thread waits with the GIL released, calls `progress` with each event, and on Ctrl-C
 /// (Python's `KeyboardInterrupt`, or any exception a signal handler or `progress` raises)
 /// cancels the run, waits for the episodes in flight to be written, and raises it.
 #[pyfunction]
-#[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false, progress = None))]
-#[allow(clippy::too_many_arguments, reason = "one keyword per option of rememnav eval")]
-#[allow(clippy::needless_pass_by_value, reason = "pyo3 extracts owned arguments")]
+#[pyo3(signature = (options, *, progress = None))]
 pub(crate) fn evaluate(
     py: Python<'_>,
-    out: PathBuf,
-    episodes: Option<PathBuf>,
-    scene_dir: Option<PathBuf>,
-    config: Option<PyRef<'_, PyAgentConfig>>,
-    reasoner: Option<&Bound<'_, PyAny>>,
-    tagger: Option<&Bound<'_, PyAny>>,
-    oracle_noise: Option<String>,
-    concurrency: Option<usize>,
-    limit: Option<usize>,
-    categories: Option<Vec<String>>,
-    scenes: Option<Vec<String>>,
-    seed: Option<u64>,
-    success_distance_m: Option<f64>,
-    resolution: Option<(u32, u32)>,
-    shard: Option<(usize, usize)>,
-    max_requests: Option<u64>,
-    max_usd: Option<f64>,
-    prices: Option<PathBuf>,
-    record_answers: bool,
-    replay: Option<PathBuf>,
-    replay_missing: Option<String>,
-    record: Option<bool>,
-    maps: Option<bool>,
-    fsync: bool,
+    options: PyRef<'_, PyEvalOptions>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<PyEvalReport> {
-    let defaults = EvalOptions::default();
-    let mut backends = BackendOptions::default();
-    if let Some(noise) = &oracle_noise {
-        backends.oracle_noise = choice("oracle_noise", noise)?;
-    }
-    if let Some(r) = reasoner {
-        self::reasoner(r, &mut backends)?;
-    }
-    if let Some(t) = tagger {
-        self::tagger(t, &mut backends)?;
-    }
-    let replay = match (replay, replay_missing) {
-        (Some(dir), missing) => Some(ReplayOptions {
-            dir,
-            missing: match missing {
-                Some(m) => choice("replay_missing", &m)?,
-                None => ReplayMissingChoice::Fail,
-            },
-        }),
-        (None, Some(_)) => {
-            return Err(PyValueError::new_err("replay_missing only applies with replay"));
-        }
-        (None, None) => None,
-    };
-    let (width, height) = resolution.unwrap_or((defaults.width, defaults.height));
-    let options = EvalOptions {
-        episodes: match episodes {
-            None => EpisodeChoice::Builtin,
-            Some(path) => EpisodeChoice::File { path, scene_dir },
-        },
-        limit,
-        categories: categories.unwrap_or_default(),
-        scenes: scenes.unwrap_or_default(),
-        shard: shard.map(|(index, count)| Shard { index, count }),
-        agent: config.map_or(defaults.agent, |c| c.config),
-        success_distance_m: success_distance_m.unwrap_or(defaults.success_distance_m),
-        width,
-        height,
-        backends,
-        seed: seed.unwrap_or(defaults.seed),
-        concurrency,
-        max_requests,
-        max_usd,
-        prices,
-        record_answers,
-        replay,
-        out: Some(out),
-        record,
-        maps,
-        fsync,
-    };
-    let report = run_waiting(py, &options, progress.as_ref())?;
+    let report = run_waiting(py, &options.options, progress.as_ref())?;
     Ok(PyEvalReport { report })
 }
 

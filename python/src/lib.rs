@@ -15,6 +15,7 @@
 
 mod agent;
 mod backends;
+mod distributed;
 mod errors;
 mod eval;
 mod metrics;
@@ -53,6 +54,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metrics::soft_spl, m)?)?;
     m.add_function(wrap_pyfunction!(metrics::episode_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(eval::evaluate, m)?)?;
+    m.add_class::<eval::PyEvalOptions>()?;
+    m.add_class::<distributed::PyCollector>()?;
+    m.add_class::<distributed::PyChunkRunner>()?;
     m.add_class::<eval::PyEvalReport>()?;
     m.add_function(wrap_pyfunction!(eval::eval_options, m)?)?;
     Ok(())

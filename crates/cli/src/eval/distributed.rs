@@ -48,6 +48,19 @@ pub const MAX_CHUNK_FILE_BYTES: u64 = 2 << 30;
 /// The first bytes of an encoded [`ChunkResult`] (its format's version is the last digit).
 const CHUNK_MAGIC: &[u8; 8] = b"RMNCHK1\n";
 
+/// The error of bytes that are not a chunk result ([`Collector::accept_chunk`]): the chunk can
+/// run again, unlike a run directory that cannot be written.
+#[derive(Debug)]
+pub struct BadChunk(pub anyhow::Error);
+
+impl std::fmt::Display for BadChunk {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#}", self.0)
+    }
+}
+
+impl std::error::Error for BadChunk {}
+
 /// An episode without a result, as the driver hands it out.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PendingEpisode {
@@ -196,12 +209,12 @@ impl ChunkResult {
             );
         }
         let (json, mut body) = rest.split_at(len as usize);
-        let header: ChunkHeader = serde_path_to_error::deserialize(
-            &mut serde_json::Deserializer::from_slice(json),
-        )
-        .map_err(|e| anyhow::anyhow!("a chunk result's header, at `{}`: {}", e.path(), e.inner()))?;
-        if header.lines.len() > MAX_CHUNK_EPISODES || header.files.len() > 2 * MAX_CHUNK_EPISODES
-        {
+        let header: ChunkHeader =
+            serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_slice(json))
+                .map_err(|e| {
+                    anyhow::anyhow!("a chunk result's header, at `{}`: {}", e.path(), e.inner())
+                })?;
+        if header.lines.len() > MAX_CHUNK_EPISODES || header.files.len() > 2 * MAX_CHUNK_EPISODES {
             bail!(
                 "a chunk result holds {} lines and {} files, more than a chunk of at most \
                  {MAX_CHUNK_EPISODES} episodes has",
@@ -232,7 +245,11 @@ impl ChunkResult {
         for f in header.files {
             let (bytes, rest) = body.split_at(f.len as usize);
             body = rest;
-            files.push(EpisodeFile { episode_id: f.episode_id, kind: f.kind, bytes: bytes.to_vec() });
+            files.push(EpisodeFile {
+                episode_id: f.episode_id,
+                kind: f.kind,
+                bytes: bytes.to_vec(),
+            });
         }
         Ok(Self {
             lines: header.lines,
@@ -333,6 +350,17 @@ impl LeasePool {
             exhausted: spent_requests || spent_usd,
         }
     }
+}
+
+/// What [`Collector::lease`] offers a chunk.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LeaseOffer {
+    /// The run has no budget: the chunk runs without a lease.
+    Unlimited,
+    /// The chunk may spend this.
+    Lease(Lease),
+    /// Nothing is left to lease: no chunk starts until a lease in flight is settled.
+    Spent,
 }
 
 /// What [`Collector::accept_chunk`] did with a chunk's result.
@@ -509,13 +537,17 @@ impl Collector {
         Some(EvalEvent::Stopping { cause })
     }
 
-    /// A lease of the budget for one of `free_slots` chunks that may start now. `Ok(None)`: the
-    /// run has no budget. `Err(())`: the budget has nothing left to lease.
-    #[allow(clippy::result_unit_err, reason = "one reason: the budget is spent")]
-    pub fn lease(&mut self, free_slots: usize) -> Result<Option<Lease>, ()> {
+    /// Whether the run has a budget to lease from (`max_requests`, or `max_usd` with a priced
+    /// model).
+    pub fn budgeted(&self) -> bool {
+        self.pool.is_some()
+    }
+
+    /// A lease of the budget for one of `free_slots` chunks that may start now.
+    pub fn lease(&mut self, free_slots: usize) -> LeaseOffer {
         match &mut self.pool {
-            None => Ok(None),
-            Some(pool) => pool.lease(free_slots).map(Some).ok_or(()),
+            None => LeaseOffer::Unlimited,
+            Some(pool) => pool.lease(free_slots).map_or(LeaseOffer::Spent, LeaseOffer::Lease),
         }
     }
 
@@ -548,7 +580,7 @@ impl Collector {
             );
         }
         for file in files {
-            self.write_file(&line.episode_id, file)?;
+            self.write_file(&line.episode_id, &file)?;
         }
         let mut events = Vec::new();
         if let Some(err) = &line.error {
@@ -586,7 +618,7 @@ impl Collector {
 
     /// Writes a file of episode `id` from a worker where the run keeps it (nothing when the run
     /// keeps no such files).
-    fn write_file(&self, id: &str, file: EpisodeFile) -> anyhow::Result<()> {
+    fn write_file(&self, id: &str, file: &EpisodeFile) -> anyhow::Result<()> {
         if file.episode_id != id {
             bail!("a file of episode {:?} sent with the line of {id:?}", file.episode_id);
         }
@@ -610,8 +642,8 @@ impl Collector {
     /// [`ChunkResult::encode`] makes it), and settles the lease.
     ///
     /// # Errors
-    /// Bytes that are not a chunk result (the lease then counts as spent: the caller may run the
-    /// chunk again), or as [`Collector::accept_line`].
+    /// [`BadChunk`] for bytes that are not a chunk result (the lease then counts as spent: the
+    /// caller may run the chunk again), or as [`Collector::accept_line`].
     pub fn accept_chunk(
         &mut self,
         ids: &[String],
@@ -622,7 +654,7 @@ impl Collector {
             Ok(r) => r,
             Err(e) => {
                 self.settle(lease, None);
-                return Err(e);
+                return Err(BadChunk(e).into());
             }
         };
         self.settle(lease, result.budget);
@@ -635,8 +667,7 @@ impl Collector {
         let can_lease = self.pool.as_ref().is_some_and(LeasePool::can_lease);
         let (mut events, mut retry, mut seen) = (Vec::new(), Vec::new(), BTreeSet::new());
         for line in result.lines {
-            if !chunk.contains(line.episode_id.as_str()) || !seen.insert(line.episode_id.clone())
-            {
+            if !chunk.contains(line.episode_id.as_str()) || !seen.insert(line.episode_id.clone()) {
                 tracing::warn!(
                     "{}: a result dropped (not in the chunk, or twice in it)",
                     line.episode_id
@@ -758,7 +789,8 @@ impl std::fmt::Debug for ChunkRunner {
 }
 
 /// Manifest fields a worker may have of its own: the model servers it was given.
-const WORKER_OWN_FIELDS: [&str; 2] = ["reasoner.info.settings.base_url", "tagger.info.settings.url"];
+const WORKER_OWN_FIELDS: [&str; 2] =
+    ["reasoner.info.settings.base_url", "tagger.info.settings.url"];
 
 impl ChunkRunner {
     /// Checks `options`, builds the backends and selects the episodes, as the driver does.
@@ -830,27 +862,7 @@ impl ChunkRunner {
             todo.push(&self.selection.episodes[i]);
         }
         let settings = &self.settings;
-        let gate = match lease {
-            None => None,
-            Some(l) => {
-                let price = settings.price.map(|p| rememnav_agent::http::TokenPrice {
-                    input_usd_per_mtok: p.input,
-                    output_usd_per_mtok: p.output,
-                });
-                let usd = l.usd.filter(|u| *u > 0.0).zip(price);
-                Some(Arc::new(
-                    RequestGate::new(l.requests, usd).context("the chunk's budget lease")?,
-                ))
-            }
-        };
-        let (reasoner, tagger) = match &gate {
-            None => (Arc::clone(&self.reasoner), self.tagger.clone()),
-            Some(g) => super::budget::build_backends(
-                &settings.backends,
-                settings.agent.modules.semantic_grounding,
-                Some(g),
-            )?,
-        };
+        let (gate, reasoner, tagger) = self.backends(lease)?;
         let total = self.selection.episodes.len();
         let maps_dir = settings.maps_on(total).then(|| scratch.join(FileKind::Map.dir()));
         if let Some(dir) = &maps_dir {
@@ -877,22 +889,7 @@ impl ChunkRunner {
         super::runner::run_workers(&shared, &todo, settings.concurrency.min(todo.len()), &tx);
         drop(tx);
         let lines: Vec<EpisodeLine> = rx.into_iter().collect();
-        let mut files = Vec::new();
-        for line in &lines {
-            for kind in [FileKind::Map, FileKind::Recording] {
-                let path = kind.path(scratch, &line.episode_id);
-                match std::fs::read(&path) {
-                    Ok(bytes) => {
-                        let _ = std::fs::remove_file(&path);
-                        files.push(EpisodeFile { episode_id: line.episode_id.clone(), kind, bytes });
-                    }
-                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                    Err(e) => {
-                        return Err(e).with_context(|| format!("reading {}", path.display()));
-                    }
-                }
-            }
-        }
+        let files = take_files(scratch, &lines)?;
         let budget = gate.as_ref().map(|g| BudgetUse {
             requests: g.requests(),
             usd: g.spent_usd(),
@@ -907,10 +904,55 @@ impl ChunkRunner {
         })
     }
 
+    /// The backends of a chunk: those built once without a lease, gated ones with.
+    #[allow(clippy::type_complexity, reason = "a gate and the backends behind it")]
+    fn backends(
+        &self,
+        lease: Option<Lease>,
+    ) -> anyhow::Result<(Option<Arc<RequestGate>>, Arc<dyn Reasoner>, Option<Arc<dyn Tagger>>)>
+    {
+        let Some(lease) = lease else {
+            return Ok((None, Arc::clone(&self.reasoner), self.tagger.clone()));
+        };
+        let settings = &self.settings;
+        let price = settings.price.map(|p| rememnav_agent::http::TokenPrice {
+            input_usd_per_mtok: p.input,
+            output_usd_per_mtok: p.output,
+        });
+        let usd = lease.usd.filter(|u| *u > 0.0).zip(price);
+        let gate =
+            Arc::new(RequestGate::new(lease.requests, usd).context("the chunk's budget lease")?);
+        let (reasoner, tagger) = super::budget::build_backends(
+            &settings.backends,
+            settings.agent.modules.semantic_grounding,
+            Some(&gate),
+        )?;
+        Ok((Some(gate), reasoner, tagger))
+    }
+
     /// Whether [`ChunkRunner::cancel_token`] was cancelled.
     pub fn is_cancelled(&self) -> bool {
         self.cancel.0.load(Ordering::SeqCst)
     }
+}
+
+/// Reads the maps and recordings of `lines`' episodes from `scratch` and removes them there.
+fn take_files(scratch: &Path, lines: &[EpisodeLine]) -> anyhow::Result<Vec<EpisodeFile>> {
+    let mut files = Vec::new();
+    for line in lines {
+        for kind in [FileKind::Map, FileKind::Recording] {
+            let path = kind.path(scratch, &line.episode_id);
+            match std::fs::read(&path) {
+                Ok(bytes) => {
+                    let _ = std::fs::remove_file(&path);
+                    files.push(EpisodeFile { episode_id: line.episode_id.clone(), kind, bytes });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+            }
+        }
+    }
+    Ok(files)
 }
 
 #[cfg(test)]
@@ -1126,7 +1168,8 @@ mod tests {
     fn leases_share_out_what_is_left_and_never_exceed_the_budget() {
         // 10 requests over 4 free slots: 10/4 → 2, then 8/3 → 2, 6/2 → 3, 3/1 → 3.
         let mut p = pool(Some(10), None);
-        let leases: Vec<u64> = (1..=4).rev().map(|s| p.lease(s).unwrap().requests.unwrap()).collect();
+        let leases: Vec<u64> =
+            (1..=4).rev().map(|s| p.lease(s).unwrap().requests.unwrap()).collect();
         assert_eq!(leases, [2, 2, 3, 3]);
         assert!(!p.can_lease(), "all 10 are out");
         assert!(p.lease(1).is_none());

@@ -202,16 +202,15 @@ impl EvalReport {
     }
 }
 
-pub use distributed::{
-    ChunkOutcome, ChunkResult, ChunkRunner, Collector, EpisodeFile, FileKind, Lease,
-    MAX_CHUNK_EPISODES, MAX_CHUNK_FILE_BYTES, PendingEpisode,
-};
 pub use choices::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
+pub use distributed::{
+    BadChunk, ChunkOutcome, ChunkResult, ChunkRunner, Collector, EpisodeFile, FileKind, Lease,
+    LeaseOffer, MAX_CHUNK_EPISODES, MAX_CHUNK_FILE_BYTES, PendingEpisode,
+};
 pub use manifest::{
     AnswersSection, Build, CameraProtocol, EpisodeSetId, EpisodesSection, ExecutionSection,
-    OracleSection,
-    PricesSection, Protocol, ReasonerSection, ReplaySection, RunManifest, RunSection, SimSection,
-    SourceSection, TaggerSection, Versions,
+    OracleSection, PricesSection, Protocol, ReasonerSection, ReplaySection, RunManifest,
+    RunSection, SimSection, SourceSection, TaggerSection, Versions,
 };
 pub use options::{
     BackendOptions, EpisodeChoice, EvalOptions, MAX_CONCURRENCY, OPTIONS, OptionError, OptionSpec,
