@@ -286,3 +286,102 @@ fn a_hostile_config_file_is_refused_naming_the_key_or_the_bound() {
     }
     assert!(!dir.path().join("run").exists(), "a refused configuration writes nothing");
 }
+
+/// The scheduler variables `--shard auto` reads: removed from each run below, so that the
+/// environment the tests run in cannot choose the shard.
+const SHARD_VARS: [&str; 7] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_MAX",
+    "SLURM_ARRAY_TASK_STEP",
+    "JOB_COMPLETION_INDEX",
+    "REMEMNAV_SHARD_COUNT",
+];
+
+/// `rememnav eval` of the first 4 built-in episodes, small and short, into `out`, with only the
+/// scheduler variables `env` set.
+fn eval_with_env(out: &Path, args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut command = common::rememnav();
+    command
+        .args(["eval", "--limit", "4", "--resolution", "96x72", "--max-steps", "3"])
+        .args(["--no-record", "--no-maps", "--json", "--out", out.to_str().unwrap()])
+        .args(args)
+        .env("NO_COLOR", "1");
+    for var in SHARD_VARS {
+        command.env_remove(var);
+    }
+    command.envs(env.iter().copied()).output().unwrap()
+}
+
+/// The run directory's recorded shard and the selection positions of its episodes.
+fn shard_and_positions(out: &Path) -> (serde_json::Value, Vec<u64>) {
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    let mut positions: Vec<u64> =
+        common::lines(out).iter().map(|l| l["index"].as_u64().unwrap()).collect();
+    positions.sort_unstable();
+    (config["episodes"]["shard"].clone(), positions)
+}
+
+#[test]
+fn shard_auto_takes_the_shard_of_a_slurm_array_task() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("task1");
+    let env = [("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "2")];
+    let o = eval_with_env(&out, &["--shard", "auto"], &env);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--shard auto: shard 2/2 from the SLURM array job"),
+        "{}",
+        stderr(&o)
+    );
+    // Task 1 of 0..=1 is shard 2 of 2: positions 1 and 3 of the 4 episodes.
+    let (shard, positions) = shard_and_positions(&out);
+    assert_eq!(shard, serde_json::json!({ "index": 2, "count": 2 }));
+    assert_eq!(positions, [1, 3]);
+}
+
+#[test]
+fn shard_auto_takes_the_shard_of_a_kubernetes_indexed_job_pod() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pod0");
+    let config = dir.path().join("shard.toml");
+    std::fs::write(&config, "shard = \"auto\"\n").unwrap();
+    let args = ["--config", config.to_str().unwrap(), "--shard-count", "3"];
+    let o = eval_with_env(&out, &args, &[("JOB_COMPLETION_INDEX", "0")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("shard 1/3 from the Kubernetes Indexed Job"), "{}", stderr(&o));
+    // Index 0 of 3 is shard 1 of 3: positions 0 and 3 of the 4 episodes.
+    let (shard, positions) = shard_and_positions(&out);
+    assert_eq!(shard, serde_json::json!({ "index": 1, "count": 3 }));
+    assert_eq!(positions, [0, 3]);
+}
+
+#[test]
+fn shard_auto_without_a_scheduler_is_an_error_naming_the_variables() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let failed = |args: &[&str], env: &[(&str, &str)]| {
+        let o = eval_with_env(&out, args, env);
+        assert!(!o.status.success(), "{args:?} {env:?}");
+        stderr(&o)
+    };
+    let e = failed(&["--shard", "auto"], &[]);
+    assert!(e.contains("--shard auto found no scheduler in the environment"), "{e}");
+    for var in &SHARD_VARS[..6] {
+        assert!(e.contains(var), "{var}: {e}");
+    }
+    let both = [("SLURM_ARRAY_TASK_ID", "0"), ("JOB_COMPLETION_INDEX", "0")];
+    let e = failed(&["--shard", "auto", "--shard-count", "2"], &both);
+    assert!(e.contains("ambiguous"), "{e}");
+    let e = failed(&["--shard", "auto"], &[("JOB_COMPLETION_INDEX", "x".repeat(500).as_str())]);
+    assert!(e.contains("JOB_COMPLETION_INDEX=\"xxxx") && e.len() < 400, "{e}");
+    let e = failed(&["--shard", "1/2", "--shard-count", "2"], &[]);
+    assert!(e.contains("--shard-count only applies with --shard auto"), "{e}");
+    let config = dir.path().join("count.toml");
+    std::fs::write(&config, "shard-count = 2\n").unwrap();
+    let e = failed(&["--config", config.to_str().unwrap()], &[]);
+    assert!(e.contains("--shard-count only applies with --shard auto"), "{e}");
+    assert!(!out.exists(), "a refused shard writes nothing");
+}

@@ -285,8 +285,12 @@ pub(crate) struct EvalRunArgs {
     #[arg(long, value_name = "WxH")]
     pub resolution: Option<String>,
     // Help: `OPTIONS` in eval/options.rs.
-    #[arg(long, value_name = "I/N")]
+    #[arg(long, value_name = "I/N|auto")]
     pub shard: Option<String>,
+    /// With `--shard auto` in a Kubernetes Indexed Job: the number of shards (the Job's
+    /// `completions`), which the pod's environment does not give; else REMEMNAV_SHARD_COUNT.
+    #[arg(long, value_name = "N")]
+    pub shard_count: Option<usize>,
     // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "N")]
     pub max_requests: Option<u64>,
@@ -625,7 +629,17 @@ mod tests {
                 let spec = crate::eval::OPTIONS.iter().find(|o| o.key.replace('-', "_") == id);
                 // Every run option is in the table; the command line's own (the config file,
                 // estimates, output format, logging) are not options of an evaluation.
-                let own = ["config", "estimate", "estimate_from", "json", "quiet", "verbose"];
+                // `--shard-count` is the command line's reading of `--shard auto`; the
+                // evaluation gets the shard it resolves.
+                let own = [
+                    "config",
+                    "estimate",
+                    "estimate_from",
+                    "json",
+                    "quiet",
+                    "verbose",
+                    "shard_count",
+                ];
                 if command.get_name() != "serve" && !own.contains(&id) {
                     assert!(spec.is_some(), "--{id} is not in eval::OPTIONS");
                 }

@@ -16,7 +16,7 @@ use serde_json::Value;
 
 use super::choices::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 use super::prices::Price;
-use super::settings::Shard;
+use super::shard::Shard;
 
 /// The largest `config.json` read back (bytes): a manifest is a few kilobytes.
 pub(crate) const MAX_MANIFEST_BYTES: u64 = 4 << 20;

@@ -30,6 +30,7 @@ pub(crate) mod prices;
 pub(crate) mod results;
 mod runner;
 pub(crate) mod settings;
+mod shard;
 mod source;
 pub(crate) mod stats;
 
@@ -213,7 +214,7 @@ pub use options::{
 pub use prices::Price;
 pub use results::{CategoryRow, EpisodeLine, ErrorKind, Latency, Row, StopReason, Summary, Totals};
 pub use runner::{STUCK_DISTANCE_M, STUCK_WINDOW_STEPS};
-pub use settings::Shard;
+pub use shard::{MAX_SHARDS, Shard, ShardSource};
 pub use stats::Interval;
 
 /// A prepared evaluation: options checked, backends built, episodes selected, the run

@@ -16,8 +16,9 @@ use rememnav_sim::{Category, SimConfig};
 
 use super::choices::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 use super::settings::{
-    BackendSettings, EpisodeSource, EvalSettings, HTTP_DEFAULT_CONCURRENCY, Shard, Subset,
+    BackendSettings, EpisodeSource, EvalSettings, HTTP_DEFAULT_CONCURRENCY, Subset,
 };
+use super::shard::Shard;
 
 /// The most episodes in flight.
 pub const MAX_CONCURRENCY: usize = 1024;
@@ -416,8 +417,11 @@ pub const OPTIONS: &[OptionSpec] = &[
         python: "shard",
         fields: &[],
         help: "Only shard I of N (1-based): the episodes at positions I−1, I−1+N, … of the \
-               selection. `rememnav eval merge` combines the shards' run directories into the \
-               unsharded result",
+               selection. On the command line and in the config file, `auto` takes I and N from \
+               a SLURM array job (SLURM_ARRAY_TASK_ID and its range) or a Kubernetes Indexed Job \
+               (JOB_COMPLETION_INDEX, with --shard-count or REMEMNAV_SHARD_COUNT); see \
+               docs/distributed.md. `rememnav eval merge` combines the shards' run directories \
+               into the unsharded result",
         default: none,
     },
     OptionSpec {

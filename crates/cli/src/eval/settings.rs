@@ -17,6 +17,7 @@ use rememnav_agent::{OpenAiReasoner, RamTagger, Reasoner, Tagger};
 use super::choices::{
     NoiseChoice, ReasonerChoice, ReplayMissingChoice, StructuredOutputChoice, TaggerChoice,
 };
+use super::shard::Shard;
 
 /// Runs with more episodes than this have recordings and maps off unless asked for.
 pub(crate) const AUTO_OUTPUT_MAX_EPISODES: usize = 100;
@@ -66,6 +67,7 @@ pub(crate) struct FileConfig {
     pub(crate) maps: Option<bool>,
     pub(crate) resolution: Option<String>,
     pub(crate) shard: Option<String>,
+    pub(crate) shard_count: Option<usize>,
     pub(crate) max_requests: Option<u64>,
     pub(crate) max_usd: Option<f64>,
     pub(crate) prices: Option<PathBuf>,
@@ -90,41 +92,6 @@ pub(crate) struct Subset {
     pub limit: Option<usize>,
     pub categories: Vec<Category>,
     pub scenes: Vec<String>,
-}
-
-/// Shard `index` (1-based) of `count`: the selection's episodes at positions `index − 1`,
-/// `index − 1 + count`, … (round robin, so every shard gets a mix of houses and categories).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct Shard {
-    /// Which shard, from 1.
-    pub index: usize,
-    /// How many shards.
-    pub count: usize,
-}
-
-impl Shard {
-    /// Parses `I/N` with 1 ≤ I ≤ N ≤ 100000.
-    ///
-    /// # Errors
-    /// When `value` is not `I/N` in those bounds.
-    pub fn parse(value: &str) -> anyhow::Result<Self> {
-        let parsed = value.split_once('/').and_then(|(i, n)| {
-            Some((i.trim().parse::<usize>().ok()?, n.trim().parse::<usize>().ok()?))
-        });
-        match parsed {
-            Some((index, count))
-                if (1..=100_000).contains(&count) && (1..=count).contains(&index) =>
-            {
-                Ok(Self { index, count })
-            }
-            _ => bail!("--shard expects I/N with 1 ≤ I ≤ N (e.g. 2/8), got {value:?}"),
-        }
-    }
-
-    /// Whether the episode at `position` of the selection is in this shard.
-    pub fn keeps(self, position: usize) -> bool {
-        position % self.count == self.index - 1
-    }
 }
 
 /// Everything a run needs, validated.
@@ -354,6 +321,7 @@ impl FileConfig {
             ("maps", self.maps.is_some()),
             ("resolution", self.resolution.is_some()),
             ("shard", self.shard.is_some()),
+            ("shard-count", self.shard_count.is_some()),
             ("max-requests", self.max_requests.is_some()),
             ("max-usd", self.max_usd.is_some()),
             ("prices", self.prices.is_some()),
@@ -490,20 +458,6 @@ impl EvalSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shards_partition_the_selection() {
-        let shards: Vec<Shard> =
-            (1..=3).map(|i| Shard::parse(&format!("{i}/3")).unwrap()).collect();
-        for position in 0..20 {
-            assert_eq!(shards.iter().filter(|s| s.keeps(position)).count(), 1);
-        }
-        assert!(shards[0].keeps(0) && shards[1].keeps(1) && shards[2].keeps(5));
-        for bad in ["0/3", "4/3", "3", "a/b", "1/0"] {
-            let err = Shard::parse(bad).unwrap_err().to_string();
-            assert!(err.contains("--shard"), "{err}");
-        }
-    }
 
     #[test]
     fn file_keys_are_the_flag_names() {

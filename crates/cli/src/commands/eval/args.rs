@@ -9,9 +9,10 @@ use anyhow::bail;
 use rememnav_agent::{OpenAiConfig, RamConfig, StructuredOutput};
 
 use crate::cli::{BackendArgs, EvalRunArgs};
+use crate::eval::Shard;
 use crate::eval::choices::StructuredOutputChoice;
 use crate::eval::options::{BackendOptions, EpisodeChoice, EvalOptions, ReplayOptions};
-use crate::eval::settings::{BackendSettings, FileConfig, Shard, load_file};
+use crate::eval::settings::{BackendSettings, FileConfig, load_file};
 use crate::eval::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 
 fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
@@ -150,6 +151,25 @@ fn backend_options(args: &BackendArgs, file: &FileConfig) -> anyhow::Result<Back
     })
 }
 
+/// The shard `--shard` names (`I/N`, or `auto`: from the scheduler's environment variables,
+/// which `var` reads, and `--shard-count`).
+fn shard(
+    value: Option<&str>,
+    count: Option<usize>,
+    var: impl Fn(&str) -> Option<String>,
+) -> anyhow::Result<Option<Shard>> {
+    match value.map(str::trim) {
+        Some("auto") => {
+            let (shard, source) = Shard::from_env(var, count)?;
+            tracing::info!("--shard auto: shard {}/{} from {source}", shard.index, shard.count);
+            Ok(Some(shard))
+        }
+        _ if count.is_some() => bail!("--shard-count only applies with --shard auto"),
+        Some(value) => Shard::parse(value).map(Some),
+        None => Ok(None),
+    }
+}
+
 /// The options of `args` over the config file `args.config` names.
 pub(crate) fn options(args: &EvalRunArgs) -> anyhow::Result<EvalOptions> {
     let file = match &args.config {
@@ -192,7 +212,11 @@ pub(crate) fn options_with(args: &EvalRunArgs, file: FileConfig) -> anyhow::Resu
         Some(res) => parse_resolution(&res)?,
         None => (defaults.width, defaults.height),
     };
-    let shard = pick(args.shard.clone(), file.shard).as_deref().map(Shard::parse).transpose()?;
+    let shard = shard(
+        pick(args.shard.clone(), file.shard).as_deref(),
+        pick(args.shard_count, file.shard_count),
+        |name| std::env::var(name).ok(),
+    )?;
     let replay_missing = pick(args.replay_missing, file.replay_missing);
     let replay = match pick(args.replay.clone(), file.replay) {
         Some(dir) => Some(ReplayOptions {
@@ -231,6 +255,27 @@ pub(crate) fn options_with(args: &EvalRunArgs, file: FileConfig) -> anyhow::Resu
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shard_is_given_or_read_from_the_environment_with_its_count() {
+        let env = |name: &str| match name {
+            "JOB_COMPLETION_INDEX" => Some("2".to_owned()),
+            _ => None,
+        };
+        let given = shard(Some("2/8"), None, env).unwrap();
+        assert_eq!(given, Some(Shard { index: 2, count: 8 }));
+        assert_eq!(shard(None, None, env).unwrap(), None);
+        let auto = shard(Some("auto"), Some(4), env).unwrap();
+        assert_eq!(auto, Some(Shard { index: 3, count: 4 }));
+        for (value, count) in [(Some("2/8"), Some(8)), (None, Some(8))] {
+            let err = shard(value, count, env).unwrap_err().to_string();
+            assert_eq!(err, "--shard-count only applies with --shard auto");
+        }
+        let err = shard(Some("auto"), None, env).unwrap_err().to_string();
+        assert!(err.contains("--shard-count N"), "{err}");
+        let err = shard(Some("automatic"), None, env).unwrap_err().to_string();
+        assert!(err.contains("I/N") && err.contains("or auto"), "{err}");
+    }
 
     #[test]
     fn resolution_is_width_by_height() {

@@ -14,10 +14,10 @@ use serde_json::Value;
 
 use super::print_stdout;
 use crate::cli::EvalMergeArgs;
+use crate::eval::Shard;
 use crate::eval::lock::{LOCK_FILE, RunLock, lock_run_dirs};
 use crate::eval::manifest::{RunManifest, Scope};
 use crate::eval::results::{Durability, EpisodeLine, read_lines, sort_lines, summarize};
-use crate::eval::settings::Shard;
 use crate::eval::{CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE, write_json};
 
 /// A shard's run directory, read.
