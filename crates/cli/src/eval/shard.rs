@@ -76,7 +76,7 @@ fn quoted(value: &str) -> String {
     }
 }
 
-/// The variables of the environment `--shard auto` looks at, read once: a variable set to the
+/// The environment `--shard auto` looks at, through the caller's lookup: a variable set to the
 /// empty string counts as unset.
 struct Vars<F> {
     var: F,
@@ -212,7 +212,7 @@ fn slurm_shard<F: Fn(&str) -> Option<String>>(
     let all = || vars.shown(&SLURM_VARS);
     let Some(id) = vars.number(SLURM_TASK_ID)? else {
         bail!(
-            "--shard auto: {SLURM_TASK_ID} is not set, but {}: not a task of an array job",
+            "--shard auto: {SLURM_TASK_ID} is not set (but {} is): not a task of an array job",
             all()
         );
     };
@@ -469,5 +469,53 @@ mod tests {
         assert!(err.contains("expected 1 to 100000"), "{err}");
         let err = of(&[(SLURM_TASK_ID, "0"), (SLURM_TASK_COUNT, "0")], None).unwrap_err();
         assert!(err.contains("gives 0 shards"), "{err}");
+    }
+
+    proptest::proptest! {
+        /// Every task of a SLURM array `MIN-MAX:STEP` gets its own shard, in task order, with
+        /// `SLURM_ARRAY_TASK_MAX` present (as SLURM sets it) or not.
+        #[test]
+        fn the_tasks_of_a_slurm_range_are_its_shards_in_order(
+            min in 0u64..1000, step in 1u64..20, count in 1u64..200, k in 0u64..200, full: bool,
+        ) {
+            let k = k % count;
+            let (id, max) = (min + k * step, min + (count - 1) * step);
+            let (id, max, min, step, count) =
+                (id.to_string(), max.to_string(), min.to_string(), step.to_string(), count.to_string());
+            let mut vars = vec![(SLURM_TASK_ID, id.as_str()), (SLURM_TASK_COUNT, count.as_str())];
+            vars.push((SLURM_TASK_MIN, min.as_str()));
+            vars.push((SLURM_TASK_STEP, step.as_str()));
+            if full {
+                vars.push((SLURM_TASK_MAX, max.as_str()));
+            }
+            let (shard, source) = of(&vars, None).map_err(proptest::test_runner::TestCaseError::fail)?;
+            proptest::prop_assert_eq!(source, ShardSource::Slurm);
+            proptest::prop_assert_eq!(shard.index as u64, k + 1);
+            proptest::prop_assert_eq!(shard.count.to_string(), count);
+        }
+
+        /// Whatever the variables hold, the lookup answers without panicking, and a shard it
+        /// gives is in bounds.
+        #[test]
+        fn any_environment_gives_a_shard_in_bounds_or_an_error(
+            values in proptest::collection::vec(
+                proptest::option::of("[0-9]{0,3}|[0-9]{18,22}|[ -~]{0,60}"),
+                6,
+            ),
+            count in proptest::option::of(0usize..200_000),
+        ) {
+            let names = [SLURM_TASK_ID, SLURM_TASK_COUNT, SLURM_TASK_MIN, SLURM_TASK_MAX, SLURM_TASK_STEP, K8S_COMPLETION_INDEX];
+            let vars: Vec<(&str, &str)> = names
+                .iter()
+                .zip(&values)
+                .filter_map(|(n, v)| v.as_deref().map(|v| (*n, v)))
+                .collect();
+            match of(&vars, count) {
+                Ok((shard, _)) => proptest::prop_assert!(
+                    (1..=MAX_SHARDS).contains(&shard.count) && (1..=shard.count).contains(&shard.index)
+                ),
+                Err(e) => proptest::prop_assert!(e.len() < 1000, "{}", e),
+            }
+        }
     }
 }
