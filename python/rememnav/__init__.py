@@ -115,7 +115,7 @@ def evaluate(
     seed: Optional[int] = None,
     success_distance_m: Optional[float] = None,
     resolution: Optional[Tuple[int, int]] = None,
-    shard: Optional[Tuple[int, int]] = None,
+    shard: Union[Tuple[int, int], str, None] = None,
     max_requests: Optional[int] = None,
     max_usd: Optional[float] = None,
     prices: Optional[PathLike] = None,
@@ -149,7 +149,9 @@ def evaluate(
     * ``tagger``: ``"oracle"``, ``"ram"``, ``"none"`` or a backend object (:class:`RamTagger`,
       :class:`OracleTagger`); ``ram_url`` makes a ``RamTagger``. Default: the oracle's with the
       oracle reasoner, RAM with a VLM.
-    * ``resolution``: ``(width, height)``; ``shard``: ``(index, count)``, 1-based.
+    * ``resolution``: ``(width, height)``; ``shard``: ``(index, count)``, 1-based, or
+      ``"auto"``: from the environment of a SLURM array task or a Kubernetes Indexed Job pod
+      (``REMEMNAV_SHARD_COUNT`` giving the Job's count), as ``rememnav eval --shard auto``.
     * ``out``: the run directory (kept; an existing one is resumed). Without it the run goes to a
       temporary directory that is removed afterwards, and recordings and maps default to off.
     * ``progress``: called with a dict per event (``{"event": "started", "total", "done",

@@ -275,34 +275,101 @@ class EvalReport:
     def run_dir(self) -> "os.PathLike[str]": ...
     @property
     def complete(self) -> bool: ...
+    def ensure_complete(self) -> None: ...
     def table(self) -> str: ...
 
+class EvalOptions:
+    def __init__(
+        self,
+        *,
+        out: Union[str, "os.PathLike[str]"],
+        episodes: Optional[Union[str, "os.PathLike[str]"]] = None,
+        scene_dir: Optional[Union[str, "os.PathLike[str]"]] = None,
+        config: Optional[AgentConfig] = None,
+        reasoner: Union[str, OracleReasoner, OpenAiReasoner, None] = None,
+        tagger: Union[str, OracleTagger, RamTagger, None] = None,
+        oracle_noise: Optional[str] = None,
+        concurrency: Optional[int] = None,
+        limit: Optional[int] = None,
+        categories: Optional[Sequence[str]] = None,
+        scenes: Optional[Sequence[str]] = None,
+        seed: Optional[int] = None,
+        success_distance_m: Optional[float] = None,
+        resolution: Optional[Tuple[int, int]] = None,
+        shard: Union[Tuple[int, int], str, None] = None,
+        max_requests: Optional[int] = None,
+        max_usd: Optional[float] = None,
+        prices: Optional[Union[str, "os.PathLike[str]"]] = None,
+        record_answers: bool = False,
+        replay: Optional[Union[str, "os.PathLike[str]"]] = None,
+        replay_missing: Optional[str] = None,
+        record: Optional[bool] = None,
+        maps: Optional[bool] = None,
+        fsync: bool = False,
+    ) -> None: ...
+    def to_json(self) -> str: ...
+    @staticmethod
+    def from_json(text: str) -> "EvalOptions": ...
+    def with_servers(self, *, vlm_url: Optional[str] = None, ram_url: Optional[str] = None) -> "EvalOptions": ...
+    def with_concurrency(self, concurrency: int) -> "EvalOptions": ...
+    def with_out(self, out: Union[str, "os.PathLike[str]"]) -> "EvalOptions": ...
+    @property
+    def reasoner(self) -> str: ...
+    @property
+    def tagger(self) -> Optional[str]: ...
+    @property
+    def vlm_url(self) -> str: ...
+    @property
+    def ram_url(self) -> str: ...
+    @property
+    def concurrency(self) -> Optional[int]: ...
+    @property
+    def out(self) -> Optional["os.PathLike[str]"]: ...
+
 def evaluate(
+    options: EvalOptions,
     *,
-    out: Union[str, "os.PathLike[str]"],
-    episodes: Optional[Union[str, "os.PathLike[str]"]] = None,
-    scene_dir: Optional[Union[str, "os.PathLike[str]"]] = None,
-    config: Optional[AgentConfig] = None,
-    reasoner: Union[str, OracleReasoner, OpenAiReasoner, None] = None,
-    tagger: Union[str, OracleTagger, RamTagger, None] = None,
-    oracle_noise: Optional[str] = None,
-    concurrency: Optional[int] = None,
-    limit: Optional[int] = None,
-    categories: Optional[Sequence[str]] = None,
-    scenes: Optional[Sequence[str]] = None,
-    seed: Optional[int] = None,
-    success_distance_m: Optional[float] = None,
-    resolution: Optional[Tuple[int, int]] = None,
-    shard: Optional[Tuple[int, int]] = None,
-    max_requests: Optional[int] = None,
-    max_usd: Optional[float] = None,
-    prices: Optional[Union[str, "os.PathLike[str]"]] = None,
-    record_answers: bool = False,
-    replay: Optional[Union[str, "os.PathLike[str]"]] = None,
-    replay_missing: Optional[str] = None,
-    record: Optional[bool] = None,
-    maps: Optional[bool] = None,
-    fsync: bool = False,
     progress: Optional[Callable[[Dict[str, Any]], None]] = None,
 ) -> EvalReport: ...
+
+class Collector:
+    def __init__(self, options: EvalOptions, execution: str) -> None: ...
+    def pending(self) -> List[str]: ...
+    def manifest_json(self) -> str: ...
+    @property
+    def run_dir(self) -> "os.PathLike[str]": ...
+    def started(self) -> Dict[str, Any]: ...
+    @property
+    def budgeted(self) -> bool: ...
+    def lease(self, free_slots: int) -> Optional[Tuple[Optional[int], Optional[float]]]: ...
+    @property
+    def stopping(self) -> bool: ...
+    def accept_chunk(
+        self,
+        ids: List[str],
+        data: bytes,
+        lease: Optional[Tuple[Optional[int], Optional[float]]],
+    ) -> Tuple[List[Dict[str, Any]], List[str]]: ...
+    def fail_chunk(
+        self,
+        ids: List[str],
+        lease: Optional[Tuple[Optional[int], Optional[float]]],
+        message: str,
+    ) -> List[Dict[str, Any]]: ...
+    def stop(self, cause: str) -> Optional[Dict[str, Any]]: ...
+    def finish(self, execution: Optional[str] = None) -> EvalReport: ...
+
+class ChunkRunner:
+    def __init__(self, options: EvalOptions) -> None: ...
+    @property
+    def selected(self) -> int: ...
+    def run(
+        self,
+        manifest_json: str,
+        ids: List[str],
+        lease: Optional[Tuple[Optional[int], Optional[float]]],
+        scratch: Union[str, "os.PathLike[str]"],
+    ) -> bytes: ...
+    def cancel(self) -> None: ...
+
 def eval_options() -> List[Dict[str, Any]]: ...

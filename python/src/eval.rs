@@ -194,6 +194,31 @@ fn cause_name(cause: &StopCause) -> &'static str {
     }
 }
 
+/// The `shard` keyword: `(index, count)`, or `"auto"` (from a SLURM array task's or a Kubernetes
+/// Indexed Job pod's environment, as `rememnav eval --shard auto`).
+#[derive(FromPyObject)]
+pub(crate) enum ShardArg {
+    Pair((usize, usize)),
+    Name(String),
+}
+
+impl ShardArg {
+    fn shard(self) -> PyResult<Shard> {
+        match self {
+            Self::Pair((index, count)) => Ok(Shard { index, count }),
+            Self::Name(name) if name == "auto" => {
+                // The run's manifest records the shard taken (`episodes.shard`).
+                Shard::from_env(|k| std::env::var(k).ok(), None)
+                    .map(|(shard, _)| shard)
+                    .map_err(|e| PyValueError::new_err(format!("shard=\"auto\": {e:#}")))
+            }
+            Self::Name(other) => Err(PyValueError::new_err(format!(
+                "shard: (index, count) or \"auto\", got {other:?}"
+            ))),
+        }
+    }
+}
+
 /// An evaluation's options (`rememnav::EvalOptions`), made from the keywords of
 /// `rememnav.evaluate`: checked when the evaluation is prepared, sent as JSON to the workers of a
 /// distributed run (`rememnav.ray`). Picklable; holds no secret (an API key is read from the
@@ -203,9 +228,6 @@ fn cause_name(cause: &StopCause) -> &'static str {
 pub(crate) struct PyEvalOptions {
     pub(crate) options: EvalOptions,
 }
-
-/// The most bytes of options JSON read back.
-const MAX_OPTIONS_JSON_BYTES: usize = 16 << 20;
 
 #[pymethods]
 impl PyEvalOptions {
@@ -227,7 +249,7 @@ impl PyEvalOptions {
         seed: Option<u64>,
         success_distance_m: Option<f64>,
         resolution: Option<(u32, u32)>,
-        shard: Option<(usize, usize)>,
+        shard: Option<ShardArg>,
         max_requests: Option<u64>,
         max_usd: Option<f64>,
         prices: Option<PathBuf>,
@@ -271,7 +293,7 @@ impl PyEvalOptions {
             limit,
             categories: categories.unwrap_or_default(),
             scenes: scenes.unwrap_or_default(),
-            shard: shard.map(|(index, count)| Shard { index, count }),
+            shard: shard.map(ShardArg::shard).transpose()?,
             agent: config.map_or(defaults.agent, |c| c.config),
             success_distance_m: success_distance_m.unwrap_or(defaults.success_distance_m),
             width,
@@ -294,23 +316,15 @@ impl PyEvalOptions {
 
     /// The options as JSON.
     fn to_json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.options).map_err(|e| PyValueError::new_err(e.to_string()))
+        self.options.to_json().map_err(|e| PyValueError::new_err(format!("{e:#}")))
     }
 
-    /// Options from [`PyEvalOptions::to_json`]'s JSON (at most 16 MiB); an unknown or mistyped
-    /// field is a `ValueError` naming it.
+    /// Options from `to_json`'s JSON (at most 16 MiB); an unknown or mistyped field is a
+    /// `ValueError` naming it.
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Self> {
-        if text.len() > MAX_OPTIONS_JSON_BYTES {
-            return Err(PyValueError::new_err(format!(
-                "evaluation options JSON of {} bytes; at most {MAX_OPTIONS_JSON_BYTES}",
-                text.len()
-            )));
-        }
-        let mut de = serde_json::Deserializer::from_str(text);
-        let options = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            PyValueError::new_err(format!("evaluation options, at `{}`: {}", e.path(), e.inner()))
-        })?;
+        let options =
+            EvalOptions::from_json(text).map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
         Ok(Self { options })
     }
 

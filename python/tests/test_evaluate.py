@@ -65,3 +65,22 @@ def test_sigint_raises_keyboard_interrupt_after_writing_the_episodes_in_flight(t
     assert report.complete and len(report.episodes) == 3
     assert [l for l in report.episodes if l["episode_id"] in {x["episode_id"] for x in lines}] == \
         sorted(lines, key=lambda l: l["index"])
+
+
+def test_shard_auto_reads_a_slurm_array_task(tmp_path, monkeypatch):
+    for name in ("SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_MAX", "SLURM_ARRAY_TASK_STEP",
+                 "JOB_COMPLETION_INDEX", "REMEMNAV_SHARD_COUNT"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("SLURM_ARRAY_TASK_ID", "1")
+    monkeypatch.setenv("SLURM_ARRAY_TASK_COUNT", "2")
+    options = dict(OPTIONS, limit=4)
+    report = rememnav.evaluate(out=tmp_path / "shard", shard="auto", **options)
+    assert report.manifest["episodes"]["shard"] == {"index": 2, "count": 2}
+    # Task 1 of 2 is shard 2/2: the selection's positions 1 and 3.
+    assert [l["index"] for l in report.episodes] == [1, 3]
+    monkeypatch.delenv("SLURM_ARRAY_TASK_ID")
+    monkeypatch.delenv("SLURM_ARRAY_TASK_COUNT")
+    with pytest.raises(ValueError, match="shard=\"auto\": .*found no scheduler"):
+        rememnav.evaluate(out=tmp_path / "none", shard="auto", **options)
+    with pytest.raises(ValueError, match="shard: \\(index, count\\) or \"auto\""):
+        rememnav.evaluate(out=tmp_path / "bad", shard="half", **options)

@@ -214,8 +214,8 @@ pub use manifest::{
     RunSection, SimSection, SourceSection, TaggerSection, Versions,
 };
 pub use options::{
-    BackendOptions, EpisodeChoice, EvalOptions, MAX_CONCURRENCY, OPTIONS, OptionError, OptionSpec,
-    ReplayOptions,
+    BackendOptions, EpisodeChoice, EvalOptions, MAX_CONCURRENCY, MAX_OPTIONS_JSON_BYTES, OPTIONS,
+    OptionError, OptionSpec, ReplayOptions,
 };
 pub use prices::Price;
 pub use results::{CategoryRow, EpisodeLine, ErrorKind, Latency, Row, StopReason, Summary, Totals};

@@ -423,8 +423,8 @@ pub const OPTIONS: &[OptionSpec] = &[
         python: "shard",
         fields: &[],
         help: "Only shard I of N (1-based): the episodes at positions I−1, I−1+N, … of the \
-               selection. On the command line and in the config file, `auto` takes I and N from \
-               a SLURM array job (SLURM_ARRAY_TASK_ID and its range) or a Kubernetes Indexed Job \
+               selection. `auto` (Python: \"auto\") takes I and N from a SLURM array job \
+               (SLURM_ARRAY_TASK_ID and its range) or a Kubernetes Indexed Job \
                (JOB_COMPLETION_INDEX, with --shard-count or REMEMNAV_SHARD_COUNT); see \
                docs/distributed.md. `rememnav eval merge` combines the shards' run directories \
                into the unsharded result",
@@ -529,7 +529,37 @@ pub const OPTIONS: &[OptionSpec] = &[
     },
 ];
 
+/// The largest options JSON read ([`EvalOptions::from_json`]).
+pub const MAX_OPTIONS_JSON_BYTES: usize = 16 << 20;
+
 impl EvalOptions {
+    /// The options as JSON, as [`EvalOptions::from_json`] reads them (to send them to the
+    /// workers of a distributed run).
+    ///
+    /// # Errors
+    /// A number that JSON cannot hold (a non-finite float).
+    pub fn to_json(&self) -> anyhow::Result<String> {
+        Ok(serde_json::to_string(self)?)
+    }
+
+    /// Options from [`EvalOptions::to_json`]'s JSON, at most [`MAX_OPTIONS_JSON_BYTES`]; their
+    /// values are checked when the evaluation is prepared, not here.
+    ///
+    /// # Errors
+    /// A text too long, not JSON, or with an unknown or mistyped field (named by its path,
+    /// `agent.max_steps`).
+    pub fn from_json(text: &str) -> anyhow::Result<Self> {
+        if text.len() > MAX_OPTIONS_JSON_BYTES {
+            bail!(
+                "evaluation options JSON of {} bytes; at most {MAX_OPTIONS_JSON_BYTES}",
+                text.len()
+            );
+        }
+        let mut de = serde_json::Deserializer::from_str(text);
+        serde_path_to_error::deserialize(&mut de)
+            .map_err(|e| anyhow::anyhow!("evaluation options, at `{}`: {}", e.path(), e.inner()))
+    }
+
     /// Checks every option and resolves what the run derives from them (the tagger, the
     /// simulator's settings, the concurrency, the prices).
     ///

@@ -57,3 +57,72 @@ pub fn round_trip_manifest(bytes: &[u8]) -> Result<(), String> {
         Err(e) => Err(format!("the manifest written does not parse: {e:#}: {again}")),
     }
 }
+
+/// Decodes `bytes` as a chunk result (what a worker of a distributed run sends the driver); one
+/// that decodes is encoded and decoded again, and must come back equal.
+///
+/// # Errors
+/// The decoder's message, or a round trip that changed the result.
+pub fn round_trip_chunk_result(bytes: &[u8]) -> Result<(), String> {
+    let result = crate::eval::ChunkResult::decode(bytes).map_err(|e| format!("{e:#}"))?;
+    let again = result.encode().map_err(|e| format!("the result does not encode: {e:#}"))?;
+    match crate::eval::ChunkResult::decode(&again) {
+        Ok(back) if back == result => Ok(()),
+        Ok(_) => Err("the chunk result changed in a round trip".to_owned()),
+        Err(e) => Err(format!("the chunk result written does not decode: {e:#}")),
+    }
+}
+
+/// A chunk result of `lines` (result lines' JSON) and a file, encoded: a seed.
+///
+/// # Errors
+/// A line that is not a result.
+pub fn chunk_result_bytes(lines: &[&str], file: &[u8]) -> Result<Vec<u8>, String> {
+    let lines: Vec<crate::eval::EpisodeLine> = lines
+        .iter()
+        .map(|l| serde_json::from_str(l).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    let files = lines
+        .first()
+        .map(|l| crate::eval::EpisodeFile {
+            episode_id: l.episode_id.clone(),
+            kind: crate::eval::FileKind::Map,
+            bytes: file.to_vec(),
+        })
+        .into_iter()
+        .collect();
+    let result = crate::eval::ChunkResult {
+        lines,
+        files,
+        budget: Some(crate::eval::BudgetUse {
+            requests: 3,
+            usd: 0.01,
+            refusals: 1,
+            exhausted: false,
+        }),
+        served_models: vec!["stand-in".to_owned()],
+    };
+    result.encode().map_err(|e| e.to_string())
+}
+
+/// Parses `bytes` as evaluation options' JSON (what the driver of a distributed run sends its
+/// workers); options that parse are written and parsed again, and must come back equal.
+///
+/// # Errors
+/// The parser's message (it names the field), or a round trip that changed the options.
+pub fn round_trip_options(bytes: &[u8]) -> Result<(), String> {
+    let text = std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8: {e}"))?;
+    let options = crate::EvalOptions::from_json(text).map_err(|e| format!("{e:#}"))?;
+    let again = options.to_json().map_err(|e| format!("the options do not encode: {e:#}"))?;
+    match crate::EvalOptions::from_json(&again) {
+        Ok(back) if back == options => Ok(()),
+        Ok(_) => Err(format!("the options changed in a round trip: {again}")),
+        Err(e) => Err(format!("the options written do not parse: {e:#}: {again}")),
+    }
+}
+
+/// `rememnav eval`'s options with no flags, as JSON: a seed.
+#[must_use]
+pub fn default_options_json() -> String {
+    crate::EvalOptions::default().to_json().unwrap_or_default()
+}

@@ -1,7 +1,11 @@
 //! Targets for the evaluation's files: `episodes.jsonl` as a resume reads it, the `--config`
-//! TOML file, and the run manifest `config.json`.
+//! TOML file, the run manifest `config.json`; and what the driver and workers of a distributed
+//! run send each other (options' JSON, chunk results).
 
-use rememnav::fuzzing::eval::{load_config, read_results, reserialize_line, round_trip_manifest};
+use rememnav::fuzzing::eval::{
+    chunk_result_bytes, default_options_json, load_config, read_results, reserialize_line,
+    round_trip_chunk_result, round_trip_manifest, round_trip_options,
+};
 
 use crate::Target;
 
@@ -31,7 +35,76 @@ pub const TARGETS: &[Target] = &[
         max_len: 16 << 10,
         test_cases: 4_000,
     },
+    Target {
+        name: "eval_chunk_result",
+        about: "a chunk result as the driver of a distributed run decodes it: Ok and an equal round trip, or an error",
+        run: chunk_result,
+        seeds: chunk_result_seeds,
+        max_len: 16 << 10,
+        test_cases: 4_000,
+    },
+    Target {
+        name: "eval_options",
+        about: "evaluation options' JSON as a worker of a distributed run reads it: Ok and an equal round trip, or an error naming the field",
+        run: options,
+        seeds: options_seeds,
+        max_len: 8 << 10,
+        test_cases: 4_000,
+    },
 ];
+
+fn chunk_result_seeds() -> Vec<Vec<u8>> {
+    let mut seeds = Vec::new();
+    if let Ok(bytes) = chunk_result_bytes(&LINES, b"\x89PNG\r\n") {
+        // Whole, cut inside the files, and with a header length off by one.
+        seeds.push(bytes[..bytes.len() - 3].to_vec());
+        let mut off = bytes.clone();
+        off[8] = off[8].wrapping_add(1);
+        seeds.push(off);
+        seeds.push(bytes);
+    }
+    if let Ok(bytes) = chunk_result_bytes(&[], b"") {
+        seeds.push(bytes);
+    }
+    seeds.push(b"RMNCHK1\n".to_vec());
+    seeds
+}
+
+fn chunk_result(data: &[u8]) -> Result<(), String> {
+    match round_trip_chunk_result(data) {
+        Ok(()) => Ok(()),
+        Err(m) if m.contains("round trip") || m.contains("does not") => Err(m),
+        Err(_) => Ok(()),
+    }
+}
+
+fn options_seeds() -> Vec<Vec<u8>> {
+    let default = default_options_json();
+    vec![
+        default.clone().into_bytes(),
+        default.replace("\"limit\":null", "\"limit\":5").into_bytes(),
+        default
+            .replace(
+                "\"episodes\":\"builtin\"",
+                "\"episodes\":{\"file\":{\"path\":\"e.json\",\"scene_dir\":null}}",
+            )
+            .into_bytes(),
+        default.replace("\"max_steps\"", "\"max_stepz\"").into_bytes(),
+        b"{}".to_vec(),
+    ]
+}
+
+fn options(data: &[u8]) -> Result<(), String> {
+    match round_trip_options(data) {
+        Ok(()) => Ok(()),
+        Err(m) if m.contains("round trip") || m.contains("written do not") => Err(m),
+        // An error names the field or says it is no JSON or UTF-8.
+        Err(m) if m.contains('`') || m.starts_with("not UTF-8") || m.contains("bytes; at most") => {
+            Ok(())
+        }
+        Err(m) => Err(format!("error naming no field: {m}")),
+    }
+}
 
 /// A manifest written by `rememnav eval --limit 1 --resolution 96x72 --max-steps 3`.
 const MANIFEST: &str = include_str!("eval_seeds/manifest.json");
