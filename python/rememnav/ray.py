@@ -175,9 +175,10 @@ class _Worker:
 def _actor_class(ray: Any, slots: int) -> Any:
     """:class:`_Worker` as a Ray actor class running ``slots`` chunks at once, with a separate
     thread for ``ready`` and ``cancel``."""
+    groups = {"ready": "control", "cancel": "control", "run": "chunks"}
     methods = {
-        name: ray.method(concurrency_group="control")(getattr(_Worker, name))
-        for name in ("ready", "cancel")
+        name: ray.method(concurrency_group=group)(getattr(_Worker, name))
+        for name, group in groups.items()
     }
     cls = type("RememnavWorker", (_Worker,), methods)
     return ray.remote(concurrency_groups={"control": 1, "chunks": slots})(cls)
@@ -372,9 +373,9 @@ def _schedule(
     failures: Dict[Tuple[str, ...], int] = collections.defaultdict(int)
     inflight: Dict[Any, Tuple[int, List[str], Lease]] = {}
     load = [0] * len(actors)
-    # One chunk more than a worker runs at once waits at it, so that it never idles between
-    # chunks.
-    depth = slots + 1
+    # As many chunks at a worker as it runs at once: one more waiting there would start late
+    # (Ray runs a threaded actor's queued calls behind the running ones), a tail of its own.
+    depth = slots
     capacity = depth * len(actors)
     replacements = 0
     interrupted: Optional[BaseException] = None

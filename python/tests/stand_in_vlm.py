@@ -18,6 +18,13 @@ NAVIGATE = {"description": "a hall with a door", "rationale": "the door",
             "target_visible": False, "direction": 30}
 
 
+class _Server(ThreadingHTTPServer):
+    # The listen backlog is set when the socket binds: a small one drops the connections of a
+    # burst of clients, which then wait for TCP to try again (a second or more).
+    request_queue_size = 1024
+    daemon_threads = True
+
+
 class StandIn:
     """``with StandIn(delay_s=2.0) as server:`` … ``server.url``, ``server.chat``."""
 
@@ -77,9 +84,7 @@ class StandIn:
                 self.end_headers()
                 self.wfile.write(data)
 
-        self._server = ThreadingHTTPServer(("0.0.0.0", 0), Handler)
-        self._server.daemon_threads = True
-        self._server.request_queue_size = 256
+        self._server = _Server(("0.0.0.0", 0), Handler)
         host, port = "127.0.0.1", self._server.server_address[1]
         self.url = f"http://{host}:{port}/v1"
         self.ram_url = f"http://{host}:{port}"

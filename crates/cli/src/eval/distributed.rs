@@ -778,6 +778,8 @@ pub struct ChunkRunner {
     /// This worker's own manifest (its code and options), compared with the driver's.
     own: RunManifest,
     cancel: CancelToken,
+    /// One runtime for every chunk: the backends' pooled connections live on it.
+    runtime: Result<tokio::runtime::Runtime, String>,
 }
 
 impl std::fmt::Debug for ChunkRunner {
@@ -809,7 +811,16 @@ impl ChunkRunner {
             .enumerate()
             .map(|(i, e)| (e.episode.episode_id.clone(), i))
             .collect();
-        Ok(Self { settings, reasoner, tagger, selection, by_id, own, cancel: CancelToken::new() })
+        Ok(Self {
+            settings,
+            reasoner,
+            tagger,
+            selection,
+            by_id,
+            own,
+            cancel: CancelToken::new(),
+            runtime: super::runner::io_runtime(),
+        })
     }
 
     /// Episodes selected.
@@ -886,7 +897,8 @@ impl ChunkRunner {
             gate: gate.clone(),
         };
         let (tx, rx) = std::sync::mpsc::channel();
-        super::runner::run_workers(&shared, &todo, settings.concurrency.min(todo.len()), &tx);
+        let threads = settings.concurrency.min(todo.len());
+        super::runner::run_workers_on(&shared, &self.runtime, &todo, threads, &tx);
         drop(tx);
         let lines: Vec<EpisodeLine> = rx.into_iter().collect();
         let files = take_files(scratch, &lines)?;

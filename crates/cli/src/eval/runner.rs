@@ -81,18 +81,36 @@ pub(crate) fn run_workers(
     threads: usize,
     tx: &Sender<EpisodeLine>,
 ) {
-    let next = AtomicUsize::new(0);
+    run_workers_on(shared, &io_runtime(), todo, threads, tx);
+}
+
+/// The multi-threaded Tokio runtime that drives the episodes' HTTP connections and timers.
+/// A client's pooled connections belong to the runtime they were made on: whoever runs
+/// episodes again with the same backends (the chunks of a distributed run's worker) keeps one
+/// runtime for all of them.
+pub(crate) fn io_runtime() -> Result<tokio::runtime::Runtime, String> {
     let io_threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(4);
-    let runtime = tokio::runtime::Builder::new_multi_thread()
+    tokio::runtime::Builder::new_multi_thread()
         .worker_threads(io_threads)
         .thread_name("rememnav-io")
         .enable_all()
         .build()
-        .map_err(|e| format!("starting the Tokio runtime: {e}"));
+        .map_err(|e| format!("starting the Tokio runtime: {e}"))
+}
+
+/// [`run_workers`] on `runtime`.
+pub(crate) fn run_workers_on(
+    shared: &Shared<'_>,
+    runtime: &Result<tokio::runtime::Runtime, String>,
+    todo: &[&EvalEpisode],
+    threads: usize,
+    tx: &Sender<EpisodeLine>,
+) {
+    let next = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         for _ in 0..threads.min(todo.len()).max(1) {
             let tx = tx.clone();
-            let (next, runtime) = (&next, &runtime);
+            let next = &next;
             scope.spawn(move || worker(shared, runtime, todo, next, &tx));
         }
     });
