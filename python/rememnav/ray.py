@@ -425,7 +425,7 @@ def _schedule(
                     break
                 lease = None
                 if collector.budgeted:
-                    lease = collector.lease(capacity - len(inflight))
+                    lease = collector.lease(capacity - len(inflight), len(queue[0]))
                     if lease is None:
                         if not inflight:
                             emit([collector.stop("budget")])

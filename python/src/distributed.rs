@@ -96,10 +96,10 @@ impl PyCollector {
         Ok(self.get()?.budgeted())
     }
 
-    /// A lease `(requests, usd)` for one of `free_slots` chunks that may start now, or `None`:
-    /// no budget (see `budgeted`) or nothing left of it.
-    fn lease(&mut self, free_slots: usize) -> PyResult<Option<PyLease>> {
-        Ok(match self.get()?.lease(free_slots) {
+    /// A lease `(requests, usd)` for a chunk of `episodes` episodes, one of `free_slots`
+    /// chunks that may start now, or `None`: no budget (see `budgeted`) or nothing left of it.
+    fn lease(&mut self, free_slots: usize, episodes: usize) -> PyResult<Option<PyLease>> {
+        Ok(match self.get()?.lease(free_slots, episodes) {
             LeaseOffer::Lease(l) => Some((l.requests, l.usd)),
             LeaseOffer::Unlimited | LeaseOffer::Spent => None,
         })

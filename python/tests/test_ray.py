@@ -177,6 +177,10 @@ def test_a_budget_stops_the_cluster(cluster, tmp_path):
     assert 0 < len(written) < 40
     # Every line written is a finished episode or one cut short once the budget was spent.
     assert all(l["error"] is None or l["error_kind"] == "budget" for l in written)
+    # An episode takes 8 requests (4 steps: a navigate query and an arrow choice each), and a
+    # lease covers whole episodes: the 30 requests finish at least two of them (a run in one
+    # process starts all its episodes at once and cuts each short).
+    assert sum(l["error"] is None for l in written) >= 2
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert not summary["complete"]
     manifest = json.loads((tmp_path / "run" / "config.json").read_text())

@@ -271,7 +271,16 @@ pub(crate) struct LeasePool {
     refusals: u64,
     out_requests: u64,
     out_usd: f64,
+    /// The most requests (and cost) one finished episode took so far; before any finished,
+    /// `prior_requests` (and no cost bound).
+    episode_requests: Option<u64>,
+    episode_usd: Option<f64>,
+    prior_requests: u64,
 }
+
+/// Requests per step assumed of an episode before one has finished: the navigate query and the
+/// arrow choice of every step, and a verification or a correction on every other one.
+const PRIOR_REQUESTS_PER_STEP: u64 = 3;
 
 impl LeasePool {
     /// The pool of `settings`' budget; `None` without one.
@@ -285,6 +294,9 @@ impl LeasePool {
             refusals: 0,
             out_requests: 0,
             out_usd: 0.0,
+            episode_requests: None,
+            episode_usd: None,
+            prior_requests: u64::from(settings.agent.max_steps) * PRIOR_REQUESTS_PER_STEP,
         })
     }
 
@@ -296,18 +308,43 @@ impl LeasePool {
         self.max_usd.map(|m| (m - self.used_usd - self.out_usd).max(0.0))
     }
 
-    /// A lease for one of `free_slots` chunks that may start now: a fair share of what is
-    /// neither spent nor leased (at least one request); `None` when nothing is left.
-    pub(crate) fn lease(&mut self, free_slots: usize) -> Option<Lease> {
+    /// A lease for a chunk of `episodes` episodes, one of `free_slots` chunks that may start
+    /// now: what is neither spent nor leased, shared fairly among the free slots, but at least
+    /// what the chunk's episodes need (the most one finished episode took, times `episodes`), so
+    /// that near the budget's end fewer chunks start, each able to finish, instead of every
+    /// chunk starting and being cut short; never more than is left. `None` when nothing is
+    /// left.
+    pub(crate) fn lease(&mut self, free_slots: usize, episodes: usize) -> Option<Lease> {
         if !self.can_lease() {
             return None;
         }
-        let slots = free_slots.max(1);
-        let requests = self.left_requests().map(|r| (r / slots as u64).max(1));
-        let usd = self.left_usd().map(|r| r / slots as f64);
+        let slots = free_slots.max(1) as u64;
+        let episodes = episodes.max(1) as u64;
+        let requests = self.left_requests().map(|left| {
+            let need =
+                self.episode_requests.unwrap_or(self.prior_requests).saturating_mul(episodes);
+            (left / slots).max(need).max(1).min(left)
+        });
+        let usd = self.left_usd().map(|left| {
+            let share = left / slots as f64;
+            let need = self.episode_usd.map_or(share, |u| u * episodes as f64);
+            share.max(need).min(left)
+        });
         self.out_requests += requests.unwrap_or(0);
         self.out_usd += usd.unwrap_or(0.0);
         Some(Lease { requests, usd })
+    }
+
+    /// Learns what a finished episode took (its requests, retries included, and cost).
+    pub(crate) fn observe(&mut self, line: &EpisodeLine) {
+        if line.error.is_some() || line.stop_reason == StopReason::Budget {
+            return;
+        }
+        let requests = u64::from(line.stats.vlm_requests) + u64::from(line.stats.tag_requests);
+        self.episode_requests = Some(self.episode_requests.map_or(requests, |r| r.max(requests)));
+        if let Some(usd) = line.cost_usd.filter(|u| u.is_finite() && *u >= 0.0) {
+            self.episode_usd = Some(self.episode_usd.map_or(usd, |u| u.max(usd)));
+        }
     }
 
     /// Whether a lease can be given (something is neither spent nor leased).
@@ -543,11 +580,14 @@ impl Collector {
         self.pool.is_some()
     }
 
-    /// A lease of the budget for one of `free_slots` chunks that may start now.
-    pub fn lease(&mut self, free_slots: usize) -> LeaseOffer {
+    /// A lease of the budget for a chunk of `episodes` episodes, one of `free_slots` chunks
+    /// that may start now (see the module's help).
+    pub fn lease(&mut self, free_slots: usize, episodes: usize) -> LeaseOffer {
         match &mut self.pool {
             None => LeaseOffer::Unlimited,
-            Some(pool) => pool.lease(free_slots).map_or(LeaseOffer::Spent, LeaseOffer::Lease),
+            Some(pool) => {
+                pool.lease(free_slots, episodes).map_or(LeaseOffer::Spent, LeaseOffer::Lease)
+            }
         }
     }
 
@@ -598,6 +638,9 @@ impl Collector {
             self.backend_failures = 0;
         }
         self.writer.append(&line)?;
+        if let Some(pool) = &mut self.pool {
+            pool.observe(&line);
+        }
         self.pending.remove(&line.episode_id);
         self.written.insert(line.episode_id.clone());
         // An episode the budget cut short has not finished: it is kept for the summary's count,
@@ -1169,6 +1212,9 @@ mod tests {
             refusals: 0,
             out_requests: 0,
             out_usd: 0.0,
+            episode_requests: None,
+            episode_usd: None,
+            prior_requests: 1,
         }
     }
 
@@ -1178,16 +1224,17 @@ mod tests {
 
     #[test]
     fn leases_share_out_what_is_left_and_never_exceed_the_budget() {
-        // 10 requests over 4 free slots: 10/4 → 2, then 8/3 → 2, 6/2 → 3, 3/1 → 3.
+        // 10 requests over 4 free slots, one-request episodes: 10/4 → 2, then 8/3 → 2, 6/2 → 3,
+        // 3/1 → 3.
         let mut p = pool(Some(10), None);
         let leases: Vec<u64> =
-            (1..=4).rev().map(|s| p.lease(s).unwrap().requests.unwrap()).collect();
+            (1..=4).rev().map(|s| p.lease(s, 1).unwrap().requests.unwrap()).collect();
         assert_eq!(leases, [2, 2, 3, 3]);
         assert!(!p.can_lease(), "all 10 are out");
-        assert!(p.lease(1).is_none());
+        assert!(p.lease(1, 1).is_none());
         // The first chunk spent 1 of its 2: 1 comes back.
         p.settle(Lease { requests: Some(2), usd: None }, used(1, 0.0));
-        assert_eq!(p.lease(1).unwrap().requests, Some(1));
+        assert_eq!(p.lease(1, 1).unwrap().requests, Some(1));
         // A failed chunk spends its whole lease; a report above the lease is bounded by it.
         p.settle(Lease { requests: Some(2), usd: None }, None);
         p.settle(Lease { requests: Some(3), usd: None }, used(99, 0.0));
@@ -1196,16 +1243,70 @@ mod tests {
         // Spent: 1 + 2 + 3 + 0 + 1 = 7 of 10.
         assert_eq!(p.usage().requests, 7);
         assert!(!p.usage().exhausted);
-        assert_eq!(p.lease(2).unwrap().requests, Some(1), "3 left over 2 slots: at least one");
+        assert_eq!(p.lease(2, 1).unwrap().requests, Some(1), "3 left over 2 slots: at least one");
         // The cost cap alike: $1 over 4 slots → $0.25.
         let mut p = pool(None, Some(1.0));
-        let l = p.lease(4).unwrap();
+        let l = p.lease(4, 1).unwrap();
         assert_eq!(l, Lease { requests: None, usd: Some(0.25) });
         p.settle(l, used(0, 0.25));
-        assert!((p.lease(3).unwrap().usd.unwrap() - 0.25).abs() < 1e-12, "$0.75 over 3");
+        assert!((p.lease(3, 1).unwrap().usd.unwrap() - 0.25).abs() < 1e-12, "$0.75 over 3");
         let mut p = pool(None, Some(1.0));
-        let l = p.lease(1).unwrap();
+        let l = p.lease(1, 1).unwrap();
         p.settle(l, used(3, 1.0));
         assert!(p.usage().exhausted && !p.can_lease());
+    }
+
+    fn finished(requests: u32, usd: f64) -> EpisodeLine {
+        let options = options(None, 1);
+        let selection = super::super::source::select(&options.settings().unwrap()).unwrap();
+        let mut line = super::super::runner::error_line_of(
+            0,
+            &selection.episodes[0],
+            String::new(),
+            ErrorKind::Internal,
+            0.0,
+        );
+        line.error = None;
+        line.error_kind = None;
+        line.stop_reason = StopReason::Timeout;
+        line.stats.vlm_requests = requests;
+        line.cost_usd = Some(usd);
+        line
+    }
+
+    #[test]
+    fn near_the_end_leases_cover_whole_episodes_instead_of_splitting_thin() {
+        // 30 requests over 16 slots, episodes of 8 requests before any finished (prior 8): a
+        // 2-episode chunk gets 16, the next 14 (all that is left), then none.
+        let mut p = pool(Some(30), None);
+        p.prior_requests = 8;
+        assert_eq!(p.lease(16, 2).unwrap().requests, Some(16));
+        assert_eq!(p.lease(15, 2).unwrap().requests, Some(14));
+        assert!(p.lease(14, 2).is_none());
+        // Learned: the most a finished episode took (12), not the prior; cut-short and failed
+        // episodes teach nothing.
+        let mut p = pool(Some(1000), Some(10.0));
+        p.prior_requests = 8;
+        p.observe(&finished(12, 0.5));
+        p.observe(&finished(6, 0.2));
+        let mut cut = finished(99, 9.0);
+        cut.stop_reason = StopReason::Budget;
+        p.observe(&cut);
+        assert_eq!((p.episode_requests, p.episode_usd), (Some(12), Some(0.5)));
+        // Plenty left: the fair share (1000/10 = 100, $1) beats the need (2 × 12, 2 × $0.5).
+        let l = p.lease(10, 2).unwrap();
+        assert_eq!(l.requests, Some(100));
+        assert!((l.usd.unwrap() - 1.0).abs() < 1e-12);
+        // Little left: the need (24 requests, $1) over the share, as far as what is left goes.
+        let mut p = pool(Some(40), Some(1.5));
+        p.episode_requests = Some(12);
+        p.episode_usd = Some(0.5);
+        let l = p.lease(10, 2).unwrap();
+        assert_eq!(l.requests, Some(24));
+        assert!((l.usd.unwrap() - 1.0).abs() < 1e-12);
+        let l = p.lease(9, 2).unwrap();
+        assert_eq!(l.requests, Some(16), "40 − 24 left");
+        assert!((l.usd.unwrap() - 0.5).abs() < 1e-12, "$1.5 − $1 left");
+        assert!(p.lease(8, 2).is_none());
     }
 }
