@@ -18,8 +18,8 @@ and their hosts).
   left, its worker's requests pass a gate of that size, and the driver stops handing out chunks
   when nothing is left.
 * ``vlm_urls`` / ``ram_urls``: a list (assigned to workers round-robin), a dict from a node's IP
-  address or host name to the URL (each worker uses its node's server), or a string with
-  ``{node_ip}`` or ``{hostname}`` (formatted on each worker). The client settings are the
+  address or host name to the URL (each worker uses its node's server), or a string: one server
+  for every worker, or, with ``{node_ip}`` or ``{hostname}``, formatted on each worker. The client settings are the
   options' (``OpenAiReasoner``, ``RamTagger``, ``api_key_env`` read on each worker).
 
 Needs ``ray`` (``pip install 'rememnav[ray]'``); ``import rememnav`` does not. Episode files and
@@ -31,11 +31,11 @@ from __future__ import annotations
 
 import collections
 import json
+import logging
 import math
 import os
 import re
 import socket
-import sys
 import tempfile
 import urllib.parse
 from typing import Any, Callable, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -43,6 +43,8 @@ from typing import Any, Callable, Deque, Dict, List, Mapping, Optional, Sequence
 from . import EvalReport, PathLike, _eval_options, _native, _print_progress
 
 __all__ = ["evaluate"]
+
+_log = logging.getLogger("rememnav.ray")
 
 #: Test hook: ``<stage>:<action>:<marker>`` makes the first chunk task that finds no file at
 #: ``<marker>`` create it and fail at ``<stage>`` (``before`` or ``after`` running its episodes)
@@ -82,7 +84,7 @@ def _server_plan(spec: ServerSpec, what: str) -> Tuple[Optional[str], List[str],
     if spec is None:
         return None, [], None
     if isinstance(spec, str):
-        mode = "template" if ("{node_ip}" in spec or "{hostname}" in spec) else "all"
+        mode = "template" if ("{node_ip}" in spec or "{hostname}" in spec) else "one"
         first = None if mode == "template" else spec
         return first, [_redact(spec)], mode
     if isinstance(spec, Mapping):
@@ -371,7 +373,7 @@ def _schedule(
     the exception that interrupted it (Ctrl-C, a progress callback's), if any."""
     queue: Deque[List[str]] = collections.deque(_chunks(pending, chunk_size))
     failures: Dict[Tuple[str, ...], int] = collections.defaultdict(int)
-    inflight: Dict[Any, Tuple[int, List[str], Lease]] = {}
+    inflight: Dict[Any, Tuple[int, Any, List[str], Lease]] = {}
     load = [0] * len(actors)
     # As many chunks at a worker as it runs at once: one more waiting there would start late
     # (Ray runs a threaded actor's queued calls behind the running ones), a tail of its own.
@@ -381,7 +383,6 @@ def _schedule(
     interrupted: Optional[BaseException] = None
 
     def emit(events: Sequence[Optional[Dict[str, Any]]]) -> None:
-        nonlocal interrupted
         for event in events:
             if event is None or progress is None or interrupted is not None:
                 continue
@@ -395,21 +396,22 @@ def _schedule(
         if interrupted is None:
             interrupted = e
             queue.clear()
-            emit([collector.stop("cancelled")])
+            collector.stop("cancelled")  # the callback gets no event after the exception
             for a in actors:
                 a.cancel.remote()
 
-    def failed(i: int, ids: List[str], lease: Lease, error: BaseException) -> None:
+    def failed(i: int, actor: Any, ids: List[str], lease: Lease, error: BaseException) -> None:
         nonlocal replacements
         key = tuple(ids)
         failures[key] += 1
-        if isinstance(error, ray.exceptions.RayActorError) and replacements < max(
-            1, max_task_retries
-        ) * len(actors):
+        # A dead worker is replaced once: its other chunks in flight fail too, after the new
+        # one has taken its place.
+        if (isinstance(error, ray.exceptions.RayActorError) and actors[i] is actor
+                and replacements < max(1, max_task_retries) * len(actors)):
             replacements += 1
             actors[i] = start(i)
         message = f"the Ray task failed {failures[key]} times: {_describe(ray, error)}"
-        print(f"rememnav.ray: chunk of {len(ids)} episodes: {message}", file=sys.stderr)
+        _log.warning("a chunk of %d episodes (first %s): %s", len(ids), ids[0], message)
         if failures[key] <= max_task_retries and not collector.stopping:
             emit(collector.fail_chunk([], lease, ""))  # the lease counts as spent
             queue.appendleft(ids)
@@ -432,23 +434,23 @@ def _schedule(
                         break
                 ids = queue.popleft()
                 ref = actors[i].run.remote(manifest, ids, lease)
-                inflight[ref] = (i, ids, lease)
+                inflight[ref] = (i, actors[i], ids, lease)
                 load[i] += 1
             if not inflight:
                 break
             done, _ = ray.wait(list(inflight), num_returns=1, timeout=0.1)
             for ref in done:
-                i, ids, lease = inflight.pop(ref)
+                i, actor, ids, lease = inflight.pop(ref)
                 load[i] -= 1
                 try:
                     host, data = ray.get(ref)
                 except ray.exceptions.RayError as e:
-                    failed(i, ids, lease, e)
+                    failed(i, actor, ids, lease, e)
                     continue
                 try:
                     events, retry = collector.accept_chunk(ids, data, lease)
                 except ValueError as e:
-                    failed(i, ids, None, e)  # accept_chunk counted the lease as spent
+                    failed(i, actor, ids, None, e)  # accept_chunk counted the lease as spent
                     continue
                 hosts.add(host)
                 emit(events)

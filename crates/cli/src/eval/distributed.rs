@@ -1094,7 +1094,8 @@ mod tests {
         };
         let local_dir = dir.path().join("local");
         assert_eq!(names(&local_dir), names(&out));
-        for name in names(&out).iter().filter(|n| n.ends_with(".png")) {
+        let maps = names(&out);
+        for name in maps.iter().filter(|n| Path::new(n).extension().is_some_and(|e| e == "png")) {
             assert_eq!(
                 std::fs::read(local_dir.join(name)).unwrap(),
                 std::fs::read(out.join(name)).unwrap(),
@@ -1218,6 +1219,7 @@ mod tests {
         }
     }
 
+    #[allow(clippy::unnecessary_wraps, reason = "the shape `settle` takes")]
     fn used(requests: u64, usd: f64) -> Option<BudgetUse> {
         Some(BudgetUse { requests, usd, refusals: 0, exhausted: false })
     }

@@ -291,7 +291,7 @@ pub struct ExecutionSection {
     /// The RAM servers the workers were given, without credentials.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ram_urls: Vec<String>,
-    /// How servers were assigned to workers (`round-robin`, `node`, `template`).
+    /// How servers were assigned to workers (`one` for all, `round-robin`, `node`, `template`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub url_assignment: Option<String>,
 }

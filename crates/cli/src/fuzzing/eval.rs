@@ -62,14 +62,15 @@ pub fn round_trip_manifest(bytes: &[u8]) -> Result<(), String> {
 /// that decodes is encoded and decoded again, and must come back equal.
 ///
 /// # Errors
-/// The decoder's message, or a round trip that changed the result.
+/// The decoder's message, or one starting `round trip:` when the round trip changed the result.
 pub fn round_trip_chunk_result(bytes: &[u8]) -> Result<(), String> {
     let result = crate::eval::ChunkResult::decode(bytes).map_err(|e| format!("{e:#}"))?;
-    let again = result.encode().map_err(|e| format!("the result does not encode: {e:#}"))?;
+    let again =
+        result.encode().map_err(|e| format!("round trip: the result does not encode: {e:#}"))?;
     match crate::eval::ChunkResult::decode(&again) {
         Ok(back) if back == result => Ok(()),
-        Ok(_) => Err("the chunk result changed in a round trip".to_owned()),
-        Err(e) => Err(format!("the chunk result written does not decode: {e:#}")),
+        Ok(_) => Err("round trip: the chunk result changed".to_owned()),
+        Err(e) => Err(format!("round trip: the chunk result written does not decode: {e:#}")),
     }
 }
 
@@ -109,15 +110,17 @@ pub fn chunk_result_bytes(lines: &[&str], file: &[u8]) -> Result<Vec<u8>, String
 /// workers); options that parse are written and parsed again, and must come back equal.
 ///
 /// # Errors
-/// The parser's message (it names the field), or a round trip that changed the options.
+/// The parser's message (it names the field), or one starting `round trip:` when the round
+/// trip changed the options.
 pub fn round_trip_options(bytes: &[u8]) -> Result<(), String> {
     let text = std::str::from_utf8(bytes).map_err(|e| format!("not UTF-8: {e}"))?;
     let options = crate::EvalOptions::from_json(text).map_err(|e| format!("{e:#}"))?;
-    let again = options.to_json().map_err(|e| format!("the options do not encode: {e:#}"))?;
+    let again =
+        options.to_json().map_err(|e| format!("round trip: the options do not encode: {e:#}"))?;
     match crate::EvalOptions::from_json(&again) {
         Ok(back) if back == options => Ok(()),
-        Ok(_) => Err(format!("the options changed in a round trip: {again}")),
-        Err(e) => Err(format!("the options written do not parse: {e:#}: {again}")),
+        Ok(_) => Err(format!("round trip: the options changed: {again}")),
+        Err(e) => Err(format!("round trip: the options written do not parse: {e:#}: {again}")),
     }
 }
 

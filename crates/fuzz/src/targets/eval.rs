@@ -71,10 +71,10 @@ fn chunk_result_seeds() -> Vec<Vec<u8>> {
 }
 
 fn chunk_result(data: &[u8]) -> Result<(), String> {
+    // Bytes that decode must come back equal; anything else is refused (with any message).
     match round_trip_chunk_result(data) {
-        Ok(()) => Ok(()),
-        Err(m) if m.contains("round trip") || m.contains("does not") => Err(m),
-        Err(_) => Ok(()),
+        Err(m) if m.starts_with("round trip:") => Err(m),
+        Ok(()) | Err(_) => Ok(()),
     }
 }
 
@@ -97,7 +97,7 @@ fn options_seeds() -> Vec<Vec<u8>> {
 fn options(data: &[u8]) -> Result<(), String> {
     match round_trip_options(data) {
         Ok(()) => Ok(()),
-        Err(m) if m.contains("round trip") || m.contains("written do not") => Err(m),
+        Err(m) if m.starts_with("round trip:") => Err(m),
         // An error names the field or says it is no JSON or UTF-8.
         Err(m) if m.contains('`') || m.starts_with("not UTF-8") || m.contains("bytes; at most") => {
             Ok(())
