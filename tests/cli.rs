@@ -7,6 +7,8 @@ use std::process::Output;
 
 mod common;
 
+use common::SHARD_VARS;
+
 fn rememnav(args: &[&str]) -> Output {
     common::rememnav().args(args).env("NO_COLOR", "1").output().unwrap()
 }
@@ -286,18 +288,6 @@ fn a_hostile_config_file_is_refused_naming_the_key_or_the_bound() {
     }
     assert!(!dir.path().join("run").exists(), "a refused configuration writes nothing");
 }
-
-/// The scheduler variables `--shard auto` reads: removed from each run below, so that the
-/// environment the tests run in cannot choose the shard.
-const SHARD_VARS: [&str; 7] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_COUNT",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_MAX",
-    "SLURM_ARRAY_TASK_STEP",
-    "JOB_COMPLETION_INDEX",
-    "REMEMNAV_SHARD_COUNT",
-];
 
 /// `rememnav eval` of the first 4 built-in episodes, small and short, into `out`, with only the
 /// scheduler variables `env` set.

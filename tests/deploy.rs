@@ -14,6 +14,8 @@ use serde_norway::Value as Yaml;
 
 mod common;
 
+use common::SHARD_VARS;
+
 /// The repository's root.
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
@@ -30,17 +32,6 @@ fn stderr(o: &Output) -> String {
 fn read_json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
-
-/// The scheduler variables `--shard auto` reads.
-const SHARD_VARS: [&str; 7] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_COUNT",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_MAX",
-    "SLURM_ARRAY_TASK_STEP",
-    "JOB_COMPLETION_INDEX",
-    "REMEMNAV_SHARD_COUNT",
-];
 
 /// `bash SCRIPT ARGS…` with the program under test as `REMEMNAV`, `RUN_ROOT` and only the
 /// scheduler variables in `env`.

@@ -40,7 +40,7 @@ import tempfile
 import urllib.parse
 from typing import Any, Callable, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-from . import EvalReport, PathLike, _eval_options, _native, _print_progress
+from . import EvalReport, PathLike, _eval_options, _native, _option_lines, _print_progress
 
 __all__ = ["evaluate"]
 
@@ -246,6 +246,8 @@ def evaluate(
 
     Ctrl-C stops handing out chunks, cancels the workers' (the episodes running finish and are
     written) and raises ``KeyboardInterrupt``; the run directory resumes with the same options.
+    The options of :func:`rememnav.evaluate`, with their ``rememnav eval`` flags and defaults:
+
     """
     ray = _import_ray()
     if max_task_retries < 0:
@@ -461,3 +463,6 @@ def _schedule(
                 raise  # a second Ctrl-C: stop waiting
             interrupt(e)
     return interrupted
+
+
+evaluate.__doc__ = (evaluate.__doc__ or "") + _option_lines()

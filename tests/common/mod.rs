@@ -25,6 +25,18 @@ pub(crate) const REMEMNAV: &str =
         (None, None) => panic!("built outside a package with a rememnav binary"),
     };
 
+/// The scheduler variables `--shard auto` reads: removed from the runs of tests that use it, so
+/// that the environment the tests run in cannot choose the shard.
+pub(crate) const SHARD_VARS: [&str; 7] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_MAX",
+    "SLURM_ARRAY_TASK_STEP",
+    "JOB_COMPLETION_INDEX",
+    "REMEMNAV_SHARD_COUNT",
+];
+
 /// A command that runs the `rememnav` program under test, as `rememnav`: clap names the program
 /// `rememnav` in `--version`, but its `Usage:` lines take the name from `argv[0]`, which would
 /// otherwise be `rememnav-e2e` here.

@@ -286,8 +286,16 @@ impl LeasePool {
     /// The pool of `settings`' budget; `None` without one.
     pub(crate) fn of(settings: &EvalSettings) -> Option<Self> {
         let max_usd = settings.max_usd.filter(|_| settings.price.is_some());
-        (settings.max_requests.is_some() || max_usd.is_some()).then_some(Self {
-            max_requests: settings.max_requests,
+        let prior = u64::from(settings.agent.max_steps) * PRIOR_REQUESTS_PER_STEP;
+        (settings.max_requests.is_some() || max_usd.is_some())
+            .then(|| Self::new(settings.max_requests, max_usd, prior))
+    }
+
+    /// A pool of `max_requests` and `max_usd`, nothing spent, `prior_requests` an episode
+    /// until one has finished.
+    fn new(max_requests: Option<u64>, max_usd: Option<f64>, prior_requests: u64) -> Self {
+        Self {
+            max_requests,
             max_usd,
             used_requests: 0,
             used_usd: 0.0,
@@ -296,8 +304,8 @@ impl LeasePool {
             out_usd: 0.0,
             episode_requests: None,
             episode_usd: None,
-            prior_requests: u64::from(settings.agent.max_steps) * PRIOR_REQUESTS_PER_STEP,
-        })
+            prior_requests,
+        }
     }
 
     fn left_requests(&self) -> Option<u64> {
@@ -1205,18 +1213,7 @@ mod tests {
     }
 
     fn pool(max_requests: Option<u64>, max_usd: Option<f64>) -> LeasePool {
-        LeasePool {
-            max_requests,
-            max_usd,
-            used_requests: 0,
-            used_usd: 0.0,
-            refusals: 0,
-            out_requests: 0,
-            out_usd: 0.0,
-            episode_requests: None,
-            episode_usd: None,
-            prior_requests: 1,
-        }
+        LeasePool::new(max_requests, max_usd, 1)
     }
 
     #[allow(clippy::unnecessary_wraps, reason = "the shape `settle` takes")]
