@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
 import pytest
@@ -163,6 +164,29 @@ def test_a_killed_driver_resumes_to_the_same_result(cluster, local, tmp_path):
     report = rray.evaluate(out=out, config=config(), workers=2, **OPTIONS)
     assert_same_run(report, local)
     assert len(lines(out)) == 40
+
+
+def test_ctrl_c_stops_the_cluster_after_writing_what_runs_and_the_run_resumes(
+        cluster, local, tmp_path):
+    out = tmp_path / "run"
+
+    def interrupt(event):
+        # Ctrl-C as a terminal sends it: SIGINT to the process, while the driver waits on Ray.
+        if event["event"] == "episode" and event["done"] == 4:
+            threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGINT)).start()
+
+    with pytest.raises(KeyboardInterrupt):
+        rray.evaluate(out=out, config=config(), workers=2, chunk_size=2, progress=interrupt,
+                      **OPTIONS)
+    written = lines(out)
+    assert 4 <= len(written) < 40, len(written)
+    assert all(l["error"] is None for l in written)
+    assert len({l["episode_id"] for l in written}) == len(written)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == len(written) and not summary["complete"]
+    # The run directory resumes (here in a run on the cluster again) to the same result.
+    report = rray.evaluate(out=out, config=config(), workers=2, **OPTIONS)
+    assert_same_run(report, local)
 
 
 def test_a_budget_stops_the_cluster(cluster, tmp_path):
