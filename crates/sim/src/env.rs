@@ -16,7 +16,7 @@ use std::sync::{Arc, Mutex};
 
 use rememnav_geometry::{
     Action, AgentPose, CameraIntrinsics, CameraMount, Environment, MotionSummary, Observation,
-    Point3, PrivilegedObservation, Real, StepResult, ViewLabel, ViewObservation,
+    Point3, PrivilegedObservation, Real, StepResult, ViewLabel, ViewObservation, wrap_angle,
 };
 
 use crate::category::Category;
@@ -26,6 +26,7 @@ use crate::geodesic::DistanceField;
 use crate::metrics::{EpisodeMetrics, EpisodeMetricsTracker, PAPER_SUCCESS_DISTANCE_M};
 use crate::motion::{BodyConfig, MotionModel};
 use crate::navgrid::{NavGrid, NavGridConfig};
+use crate::noise::{EpisodeNoise, NoiseConfig};
 use crate::render::{RenderSettings, Renderer};
 use crate::scene::Scene;
 
@@ -47,6 +48,8 @@ pub struct SimConfig {
     pub max_steps: u32,
     /// Whether observations carry the privileged semantic channel (for oracle backends).
     pub privileged: bool,
+    /// Actuation, odometry and depth noise (all off by default).
+    pub noise: NoiseConfig,
 }
 
 impl Default for SimConfig {
@@ -59,6 +62,7 @@ impl Default for SimConfig {
             success_distance_m: PAPER_SUCCESS_DISTANCE_M,
             max_steps: 40,
             privileged: true,
+            noise: NoiseConfig::default(),
         }
     }
 }
@@ -87,7 +91,8 @@ impl SimConfig {
     /// - `body`: [`BodyConfig::validate`];
     /// - `success_distance_m`: in (0, [`Self::MAX_SUCCESS_DISTANCE_M`]] metres;
     /// - `max_steps`: 1 to [`Self::MAX_STEPS`];
-    /// - `privileged`: either way.
+    /// - `privileged`: either way;
+    /// - `noise`: [`NoiseConfig::validate`].
     ///
     /// [`SceneRuntime::new`] and [`SimEnvironment::new`] call it.
     ///
@@ -128,7 +133,7 @@ impl SimConfig {
         if !(1..=Self::MAX_STEPS).contains(&self.max_steps) {
             return bad("max_steps", "1 to 100000", self.max_steps.to_string());
         }
-        Ok(())
+        self.noise.validate()
     }
 }
 
@@ -277,7 +282,12 @@ impl SceneRuntime {
 
 #[derive(Debug, Clone)]
 struct Running {
+    /// Where the body is: what is rendered and scored.
     pose: AgentPose,
+    /// Where the agent's odometry says it is: what observations carry (the true pose without
+    /// odometry drift).
+    believed_pose: AgentPose,
+    noise: EpisodeNoise,
     step: u32,
     tracker: EpisodeMetricsTracker,
     done: bool,
@@ -335,9 +345,21 @@ impl SimEnvironment {
         &self.runtime
     }
 
-    /// The current pose (`None` before reset).
+    /// The current true pose (`None` before reset), as [`SimEnvironment::true_pose`].
     pub fn pose(&self) -> Option<AgentPose> {
+        self.true_pose()
+    }
+
+    /// Where the body truly is (`None` before reset): where the views are rendered from and what
+    /// the metrics, geodesic distances and success are computed from.
+    pub fn true_pose(&self) -> Option<AgentPose> {
         self.running.as_ref().map(|r| r.pose)
+    }
+
+    /// The pose the observations carry (`None` before reset): the true pose, or with odometry
+    /// drift ([`NoiseConfig::odometry_active`]) the drifting estimate of it.
+    pub fn believed_pose(&self) -> Option<AgentPose> {
+        self.running.as_ref().map(|r| r.believed_pose)
     }
 
     /// Geodesic distance from `position` to the nearest view point of the target category.
@@ -366,7 +388,15 @@ impl SimEnvironment {
         self.running.as_ref().is_some_and(|r| r.done)
     }
 
-    fn observe(&self, pose: &AgentPose, step: u32) -> Observation {
+    /// Renders the views at the true pose `pose` and builds the observation carrying
+    /// `believed_pose`, with the depth noise of `noise`.
+    fn observe(
+        &self,
+        pose: &AgentPose,
+        believed_pose: &AgentPose,
+        noise: crate::noise::DepthNoiser,
+        step: u32,
+    ) -> Observation {
         // Colour is shaded when (and only when) someone first reads it.
         let renders = self.runtime.renderer.render_panorama_lazy(
             pose,
@@ -374,20 +404,15 @@ impl SimEnvironment {
             self.config.intrinsics,
         );
         // Move every image into the observation (no copies): split each render into its view
-        // (colour, depth) and its semantic image.
-        let split = |view: ViewLabel, r: crate::render::LazyViewRender| {
-            (ViewObservation { view, rgb: r.rgb, depth: r.depth }, r.semantic)
+        // (colour, depth with its noise added in place) and its semantic image.
+        let split = |index: usize, r: crate::render::LazyViewRender| {
+            let mut depth = r.depth;
+            noise.apply(&mut depth, step, index);
+            (ViewObservation { view: ViewLabel::ALL[index], rgb: r.rgb, depth }, r.semantic)
         };
         let [r0, r1, r2, r3, r4, r5] = renders;
-        let [v0, v1, v2, v3, v4, v5] = ViewLabel::ALL;
-        let parts = [
-            split(v0, r0),
-            split(v1, r1),
-            split(v2, r2),
-            split(v3, r3),
-            split(v4, r4),
-            split(v5, r5),
-        ];
+        let parts =
+            [split(0, r0), split(1, r1), split(2, r2), split(3, r3), split(4, r4), split(5, r5)];
         let [(o0, s0), (o1, s1), (o2, s2), (o3, s3), (o4, s4), (o5, s5)] = parts;
         let views = [o0, o1, o2, o3, o4, o5];
         let privileged = self.config.privileged.then(|| PrivilegedObservation {
@@ -396,7 +421,7 @@ impl SimEnvironment {
         });
         Observation {
             step,
-            pose: *pose,
+            pose: *believed_pose,
             intrinsics: self.config.intrinsics,
             mount: self.config.mount,
             views,
@@ -413,8 +438,13 @@ impl Environment for SimEnvironment {
         let pose = AgentPose::new(Point3::new(x, y, z), self.episode.start_yaw_rad)?;
         // d* is measured live at reset, as Habitat does.
         let d_star = self.distance_from(&pose.position);
+        // The noise streams restart: the same episode gets the same noise.
+        let noise = EpisodeNoise::new(&self.config.noise, &self.episode.episode_id);
+        let depth_noise = noise.depth();
         self.running = Some(Running {
             pose,
+            believed_pose: pose,
+            noise,
             step: 0,
             tracker: EpisodeMetricsTracker::new(
                 self.config.success_distance_m,
@@ -425,7 +455,7 @@ impl Environment for SimEnvironment {
             stop_called: false,
             collisions: 0,
         });
-        Ok(self.observe(&pose, 0))
+        Ok(self.observe(&pose, &pose, depth_noise, 0))
     }
 
     fn step(&mut self, action: &Action) -> Result<StepResult, SimError> {
@@ -446,7 +476,15 @@ impl Environment for SimEnvironment {
             }
             Action::Move(polar) => {
                 polar.validate()?;
-                let out = self.runtime.motion.execute(&running.pose, polar);
+                let executed = running.noise.actuate(polar);
+                let mut out = self.runtime.motion.execute(&running.pose, &executed.action);
+                if executed.heading_slip_rad != 0.0 {
+                    // A turn in place: the body is a vertical cylinder, so it collides with
+                    // nothing new.
+                    out.pose.yaw_rad = wrap_angle(out.pose.yaw_rad + executed.heading_slip_rad);
+                }
+                running.believed_pose =
+                    running.noise.odometry(&running.believed_pose, &running.pose, &out.pose);
                 running.pose = out.pose;
                 running.tracker.moved_to(out.pose.position);
                 running.collisions += out.collisions;
@@ -456,8 +494,14 @@ impl Environment for SimEnvironment {
         if running.step >= self.config.max_steps {
             running.done = true;
         }
-        let (pose, step, done) = (running.pose, running.step, running.done);
-        Ok(StepResult { observation: self.observe(&pose, step), done, motion })
+        let (pose, believed, step, done) =
+            (running.pose, running.believed_pose, running.step, running.done);
+        let depth_noise = running.noise.depth();
+        Ok(StepResult {
+            observation: self.observe(&pose, &believed, depth_noise, step),
+            done,
+            motion,
+        })
     }
 }
 

@@ -22,6 +22,7 @@ pub mod mesh;
 pub mod metrics;
 mod motion;
 mod navgrid;
+mod noise;
 pub mod parry_bridge;
 mod ply;
 pub mod render;
@@ -43,6 +44,9 @@ pub use house::{HouseConfig, generate_house};
 pub use metrics::{AggregateMetrics, EpisodeMetrics, EpisodeMetricsTracker, aggregate_by};
 pub use motion::{BodyConfig, ColliderKind, MotionModel, MotionOutcome};
 pub use navgrid::{NavGrid, NavGridConfig};
+pub use noise::{
+    ActuationNoise, DepthNoise, DepthNoiser, EpisodeNoise, ExecutedMove, NoiseConfig, OdometryDrift,
+};
 pub use ply::{PlyStats, write_ply};
 pub use render::{RenderSettings, Renderer, ViewRender};
 pub use scene::{

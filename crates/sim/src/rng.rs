@@ -38,6 +38,18 @@ impl Rng {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
+    /// An approximately standard normal float: the sum of twelve uniforms minus six (the
+    /// Irwin–Hall distribution of order 12).
+    ///
+    /// Its mean is exactly 0 and its variance exactly 1; its tails stop at ±6 and are slightly
+    /// lighter than a Gaussian's, which is immaterial for sensor and actuation noise. It is used
+    /// instead of Box–Muller because it needs only additions: `f64::ln` and `f64::cos` are not
+    /// guaranteed to round the same on every platform, and this keeps the stream identical on
+    /// every IEEE-754 platform, as the rest of this module is. It costs twelve draws.
+    pub(crate) fn standard_normal(&mut self) -> f64 {
+        (0..12).map(|_| self.unit()).sum::<f64>() - 6.0
+    }
+
     /// A uniform float in `[lo, hi)` (`lo` when the range is empty).
     pub(crate) fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         if hi > lo { lo + (hi - lo) * self.unit() } else { lo }
@@ -125,6 +137,24 @@ mod tests {
         assert_eq!(rng.range_i32(4, 4), 4);
         assert_eq!(rng.below(0), 0);
         assert!(rng.pick::<u8>(&[]).is_none());
+    }
+
+    #[test]
+    fn standard_normal_has_mean_0_and_std_1() {
+        let n = 100_000;
+        let mut rng = Rng::new(11);
+        let draws: Vec<f64> = (0..n).map(|_| rng.standard_normal()).collect();
+        let mean = draws.iter().sum::<f64>() / f64::from(n);
+        let var = draws.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / f64::from(n - 1);
+        // Standard errors: 1/√n for the mean; √(2/n) for the variance is a Gaussian's, and the
+        // Irwin–Hall variance's is slightly smaller, so 5 of them is a loose bound.
+        let se = 1.0 / f64::from(n).sqrt();
+        assert!(mean.abs() < 5.0 * se, "mean {mean}");
+        assert!((var - 1.0).abs() < 5.0 * 2f64.sqrt() * se, "variance {var}");
+        assert!(draws.iter().all(|x| x.abs() <= 6.0));
+        // About 68.3 % of a standard normal lies within one σ.
+        let within = draws.iter().filter(|x| x.abs() < 1.0).count() as f64 / f64::from(n);
+        assert!((within - 0.6827).abs() < 0.01, "{within}");
     }
 
     #[test]
