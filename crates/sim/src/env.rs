@@ -10,6 +10,11 @@
 //! semantic channel that only oracle backends read); distances to goal and the Habitat metrics are
 //! read by the evaluator through [`SimEnvironment::distance_to_goal`] and
 //! [`SimEnvironment::metrics`].
+//!
+//! With [`SimConfig::noise`] (off by default) the executed moves are drawn around the commanded
+//! ones, depth is noisy, and the pose observations carry is the agent's drifting odometry
+//! ([`SimEnvironment::believed_pose`]); the views are rendered, and the metrics computed, at the
+//! true pose ([`SimEnvironment::true_pose`]).
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};

@@ -188,6 +188,9 @@ mod noise {
     const M: Material = Material::new([120, 120, 120], Texture::Paint);
     /// The room's centre: far from every wall.
     const CENTRE: [Real; 3] = [8.0, 8.0, 0.0];
+    /// The chair's one view point (the runtime keeps one geodesic field per category, so every
+    /// episode here has the same).
+    const VIEW_POINT: [Real; 3] = [1.0, 2.0, 0.0];
 
     fn config(noise: NoiseConfig) -> SimConfig {
         SimConfig {
@@ -222,8 +225,8 @@ mod noise {
         })
     }
 
-    /// An episode `id` starting at `start` facing +X, whose goal is the chair seen from `goal`.
-    fn env(noise: NoiseConfig, id: &str, start: [Real; 3], goal: [Real; 3]) -> SimEnvironment {
+    /// An episode `id` starting at `start` facing +X, whose goal is the chair.
+    fn env(noise: NoiseConfig, id: &str, start: [Real; 3]) -> SimEnvironment {
         let episode = Episode {
             episode_id: id.to_owned(),
             scene_id: "open".to_owned(),
@@ -242,7 +245,7 @@ mod noise {
             object_category: Category::Chair,
             room_id: None,
             position: [1.25, 1.25, 0.45],
-            view_points: vec![goal],
+            view_points: vec![VIEW_POINT],
         }];
         SimEnvironment::new(Arc::clone(runtime()), config(noise), episode, &goals).unwrap()
     }
@@ -267,9 +270,9 @@ mod noise {
     #[test]
     fn zero_noise_is_the_noise_free_simulator_bit_for_bit() {
         let actions = walk();
-        let mut plain = env(NoiseConfig::default(), "z", CENTRE, [1.0, 2.0, 0.0]);
+        let mut plain = env(NoiseConfig::default(), "z", CENTRE);
         let seeded = NoiseConfig { seed: 99, ..NoiseConfig::default() };
-        let mut zero = env(seeded, "z", CENTRE, [1.0, 2.0, 0.0]);
+        let mut zero = env(seeded, "z", CENTRE);
         let a = run(&mut plain, &actions);
         let b = run(&mut zero, &actions);
         // What the simulator did before the noise models: chain the motion model's moves.
@@ -297,7 +300,7 @@ mod noise {
         noise.actuation.r_std_m = r_std;
         noise.actuation.theta_std_rad = theta_std;
         noise.actuation.heading_slip_std_rad = slip_std;
-        let mut env = env(noise, "actuation", CENTRE, [1.0, 2.0, 0.0]);
+        let mut env = env(noise, "actuation", CENTRE);
         env.reset().unwrap();
         // Back and forth: 0.5 m after turning around, 600 times, far from every wall.
         let (n, r) = (600, 0.5);
@@ -333,14 +336,16 @@ mod noise {
     #[test]
     fn drift_moves_the_observed_pose_but_the_true_pose_is_rendered_and_scored() {
         let mut drift = NoiseConfig::default();
-        drift.odometry.xy_std_m_per_sqrt_m = 0.5;
+        drift.odometry.xy_std_m_per_sqrt_m = 0.05;
         drift.odometry.yaw_bias_rad_per_m = 1.0;
         assert!(drift.odometry_active());
-        // Start 0.5 m from the goal's view point: within the 1 m success distance.
-        let (start, goal) = ([3.0, 3.0, 0.0], [3.5, 3.0, 0.0]);
+        // Start 0.8 m from the view point: within the 1 m success distance. Walking there and
+        // back twice, the bias alone puts the belief about (1.05, −0.6) m off the truth, about
+        // 1.9 m from the view point.
+        let start = [1.8, 2.0, 0.0];
         let actions = [move_(1.5, 0.0), move_(1.5, PI), move_(1.0, PI), move_(1.0, PI)];
-        let mut clean = env(NoiseConfig::default(), "o", start, goal);
-        let mut noisy = env(drift, "o", start, goal);
+        let mut clean = env(NoiseConfig::default(), "o", start);
+        let mut noisy = env(drift, "o", start);
         let a = run(&mut clean, &actions);
         let b = run(&mut noisy, &actions);
         assert_eq!(b[0].0.pose, b[0].1, "the belief starts at the true pose");
@@ -352,7 +357,9 @@ mod noise {
         }
         let (last, truth) = b.last().unwrap();
         let off = (last.pose.position - truth.position).xy().norm();
-        assert!(off > 1.0, "the belief drifted {off} m");
+        // Scored at the believed pose, the episode would fail.
+        let believed_distance = noisy.distance_from(&last.pose.position);
+        assert!(believed_distance.is_none_or(|d| d > 1.0), "{believed_distance:?}, {off} m off");
         assert_eq!(noisy.believed_pose(), Some(last.pose));
         assert_eq!(noisy.pose(), noisy.true_pose());
         noisy.step(&Action::Stop).unwrap();
@@ -373,9 +380,9 @@ mod noise {
         noise.depth.std_m_at_1m = 0.02;
         noise.depth.dropout_fraction = 0.2;
         let actions = walk();
-        let a = run(&mut env(NoiseConfig::default(), "d", CENTRE, [1.0, 2.0, 0.0]), &actions);
-        let b = run(&mut env(noise, "d", CENTRE, [1.0, 2.0, 0.0]), &actions);
-        let c = run(&mut env(noise, "d", CENTRE, [1.0, 2.0, 0.0]), &actions);
+        let a = run(&mut env(NoiseConfig::default(), "d", CENTRE), &actions);
+        let b = run(&mut env(noise, "d", CENTRE), &actions);
+        let c = run(&mut env(noise, "d", CENTRE), &actions);
         let (mut valid, mut dropped) = (0usize, 0usize);
         for (((oa, pa), (ob, pb)), (oc, _)) in a.iter().zip(&b).zip(&c) {
             assert_eq!((pa, oa.pose), (pb, ob.pose), "depth noise moves nothing");
