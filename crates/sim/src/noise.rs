@@ -376,9 +376,9 @@ mod tests {
 
     #[test]
     fn validate_bounds_every_field_and_names_it() {
+        type Edit = fn(&mut NoiseConfig, Real);
         NoiseConfig::default().validate().unwrap();
         assert!(!NoiseConfig::default().is_active());
-        type Edit = fn(&mut NoiseConfig, Real);
         let fields: [(&str, Edit, Real); 8] = [
             ("noise.actuation.r_std_m", |c, v| c.actuation.r_std_m = v, 1.0),
             ("noise.actuation.theta_std_rad", |c, v| c.actuation.theta_std_rad = v, 1.0),
@@ -459,9 +459,9 @@ mod tests {
 
     #[test]
     fn executed_moves_have_the_configured_mean_and_spread() {
-        let mut config = NoiseConfig::default();
-        config.actuation =
+        let actuation =
             ActuationNoise { r_std_m: 0.05, theta_std_rad: 0.1, heading_slip_std_rad: 0.02 };
+        let mut config = NoiseConfig { actuation, ..NoiseConfig::default() };
         let mut noise = EpisodeNoise::new(&config, "episode-7");
         let command = PolarAction { r_m: 1.0, theta_rad: 0.3 };
         let n = 20_000;
