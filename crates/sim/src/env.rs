@@ -31,7 +31,7 @@ use crate::geodesic::DistanceField;
 use crate::metrics::{EpisodeMetrics, EpisodeMetricsTracker, PAPER_SUCCESS_DISTANCE_M};
 use crate::motion::{BodyConfig, MotionModel};
 use crate::navgrid::{NavGrid, NavGridConfig};
-use crate::noise::{EpisodeNoise, NoiseConfig};
+use crate::noise::{DepthNoiser, EpisodeNoise, NoiseConfig};
 use crate::render::{RenderSettings, Renderer};
 use crate::scene::Scene;
 
@@ -399,7 +399,7 @@ impl SimEnvironment {
         &self,
         pose: &AgentPose,
         believed_pose: &AgentPose,
-        noise: crate::noise::DepthNoiser,
+        noise: DepthNoiser,
         step: u32,
     ) -> Observation {
         // Colour is shaded when (and only when) someone first reads it.
@@ -488,12 +488,20 @@ impl Environment for SimEnvironment {
                     // nothing new.
                     out.pose.yaw_rad = wrap_angle(out.pose.yaw_rad + executed.heading_slip_rad);
                 }
+                let believed_before = running.believed_pose;
                 running.believed_pose =
-                    running.noise.odometry(&running.believed_pose, &running.pose, &out.pose);
+                    running.noise.odometry(&believed_before, &running.pose, &out.pose);
                 running.pose = out.pose;
                 running.tracker.moved_to(out.pose.position);
                 running.collisions += out.collisions;
-                Some(MotionSummary { displacement: out.displacement, collisions: out.collisions })
+                // The agent is told the displacement its odometry measured (the true one without
+                // drift), not the ground truth it could correct its drift with.
+                let displacement = if self.config.noise.odometry_active() {
+                    running.believed_pose.position - believed_before.position
+                } else {
+                    out.displacement
+                };
+                Some(MotionSummary { displacement, collisions: out.collisions })
             }
         };
         if running.step >= self.config.max_steps {

@@ -361,6 +361,17 @@ mod noise {
         let believed_distance = noisy.distance_from(&last.pose.position);
         assert!(believed_distance.is_none_or(|d| d > 1.0), "{believed_distance:?}, {off} m off");
         assert_eq!(noisy.believed_pose(), Some(last.pose));
+        // The step's displacement is the measured one: no ground truth leaks through it.
+        let before = noisy.believed_pose().unwrap().position;
+        let out = noisy.step(&move_(0.5, PI)).unwrap();
+        let after = out.observation.pose.position;
+        assert_eq!(out.motion.unwrap().displacement, after - before);
+        noisy.step(&move_(0.5, PI)).unwrap();
+        for _ in 0..2 {
+            clean.step(&move_(0.5, PI)).unwrap();
+        }
+        let truth = noisy.true_pose().unwrap();
+        assert!((truth.position - Point3::from(start)).norm() < 1e-3, "back at the start");
         assert_eq!(noisy.pose(), noisy.true_pose());
         noisy.step(&Action::Stop).unwrap();
         let m = noisy.metrics().unwrap();
