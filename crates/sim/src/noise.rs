@@ -20,7 +20,7 @@
 //!   quadratic growth of structured-light and stereo sensors) and clamped at 0. Colour and the
 //!   semantic channel are untouched.
 //!
-//! `g` is [`Rng::standard_normal`](crate::rng::Rng::standard_normal): an additions-only
+//! `g` is a draw of the crate's `Rng::standard_normal` (`rng.rs`): an additions-only
 //! approximation of a standard normal (mean 0, variance 1, tails cut at ±6), so the noise is the
 //! same bit for bit on every IEEE-754 platform.
 
