@@ -236,7 +236,8 @@ def evaluate(
       episodes in flight on each worker (default: 1 with the oracle, 16 with a VLM).
     * ``address``: the cluster (``ray.init(address=...)``; ``None``: the one Ray is connected
       to, or a local one it starts and stops). ``runtime_env``: the workers' (environment
-      variables such as API keys' names, a ``pip`` list), as Ray's actor option.
+      variables, such as the API key ``api_key_env`` names where the nodes lack it; a ``pip``
+      list), as Ray's actor option.
     * ``workers``: actors running chunks (default: the cluster's CPUs / ``worker_cpus``), each
       reserving ``worker_cpus`` CPUs.
     * ``vlm_urls``, ``ram_urls``: the model servers (see the module's help).
@@ -270,8 +271,6 @@ def evaluate(
         options.setdefault("tagger", "ram")
     run_dir = os.fspath(out)
     base = _eval_options(run_dir, episodes, config, **options)
-    # The manifest names one server (the first); the execution section lists them all.
-    base = base.with_servers(vlm_url=vlm_first, ram_url=ram_first)
     if progress is None and not quiet:
         progress = _print_progress
 
@@ -279,6 +278,14 @@ def evaluate(
     if started_ray:
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
+        # The manifest names one server: the first, or a template as the driver's node fills it
+        # in; the execution section lists them all.
+        here = (socket.gethostname(), ray.util.get_node_ip_address())
+        if vlm_mode == "template":
+            vlm_first = _resolve(vlm_urls, "vlm_urls", *here)
+        if ram_mode == "template":
+            ram_first = _resolve(ram_urls, "ram_urls", *here)
+        base = base.with_servers(vlm_url=vlm_first, ram_url=ram_first)
         return _drive(ray, base, workers, worker_cpus, vlm_urls, ram_urls, chunk_size,
                       max_task_retries, runtime_env, progress,
                       execution={

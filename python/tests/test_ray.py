@@ -231,6 +231,9 @@ def test_servers_are_assigned_round_robin_by_node_or_by_template(cluster, tmp_pa
                                resolution=(96, 72))
         assert report.complete
         assert report.manifest["run"]["execution"]["url_assignment"] == "template"
+        # The manifest names the template as the driver's node fills it in.
+        assert report.manifest["reasoner"]["info"]["settings"]["base_url"] == \
+            f"http://{node_ip}:{port}"
 
 
 def test_options_a_cluster_run_does_not_take_are_refused(cluster, tmp_path):
