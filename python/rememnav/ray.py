@@ -40,7 +40,15 @@ import tempfile
 import urllib.parse
 from typing import Any, Callable, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-from . import EvalReport, PathLike, _eval_options, _native, _option_lines, _print_progress
+from . import (
+    EvalReport,
+    PathLike,
+    SetupError,
+    _eval_options,
+    _native,
+    _option_lines,
+    _print_progress,
+)
 
 __all__ = ["evaluate"]
 
@@ -344,7 +352,7 @@ def _drive(
         try:
             infos = ray.get([a.ready.remote() for a in actors])
         except ray.exceptions.RayError as e:
-            raise _native_setup_error(f"a Ray worker: {_describe(ray, e)}") from e
+            raise SetupError(f"a Ray worker: {_describe(ray, e)}") from e
         execution["hosts"] = sorted({i["host"] for i in infos})
         interrupted = _schedule(ray, collector, actors, start, manifest, pending, chunk_size,
                                 slots, max_task_retries, progress, hosts)
@@ -357,12 +365,6 @@ def _drive(
         raise interrupted
     final.ensure_complete()
     return final
-
-
-def _native_setup_error(message: str) -> Exception:
-    from . import SetupError  # noqa: PLC0415
-
-    return SetupError(message)
 
 
 def _schedule(

@@ -22,19 +22,8 @@ fn lease_of(lease: Option<PyLease>) -> Option<Lease> {
     lease.map(|(requests, usd)| Lease { requests, usd })
 }
 
-/// The most bytes of execution JSON read.
-const MAX_EXECUTION_JSON_BYTES: usize = 1 << 20;
-
 fn execution(text: &str) -> PyResult<ExecutionSection> {
-    if text.len() > MAX_EXECUTION_JSON_BYTES {
-        return Err(PyValueError::new_err(format!(
-            "execution JSON of {} bytes; at most {MAX_EXECUTION_JSON_BYTES}",
-            text.len()
-        )));
-    }
-    let mut de = serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(&mut de)
-        .map_err(|e| PyValueError::new_err(format!("execution, at `{}`: {}", e.path(), e.inner())))
+    ExecutionSection::from_json(text).map_err(|e| PyValueError::new_err(format!("{e:#}")))
 }
 
 fn events(py: Python<'_>, events: &[EvalEvent]) -> PyResult<Vec<Py<PyDict>>> {

@@ -13,16 +13,25 @@ use super::settings::{BackendSettings, Backends, EvalSettings};
 
 /// The gate of `settings`' budgets; `None` without one.
 pub(crate) fn gate(settings: &EvalSettings) -> anyhow::Result<Option<Arc<RequestGate>>> {
-    if settings.max_requests.is_none() && settings.max_usd.is_none() {
+    gate_of(settings, settings.max_requests, settings.max_usd)
+        .context("invalid budget (--max-requests, --max-usd)")
+}
+
+/// A gate of `max_requests` and `max_usd` at `settings`' price (a run's budget, or a chunk's
+/// lease of it); `None` without either.
+pub(crate) fn gate_of(
+    settings: &EvalSettings,
+    max_requests: Option<u64>,
+    max_usd: Option<f64>,
+) -> anyhow::Result<Option<Arc<RequestGate>>> {
+    if max_requests.is_none() && max_usd.is_none() {
         return Ok(None);
     }
     // Without a price (the oracle) nothing is billed, so there is no cost to cap.
     let price = settings
         .price
         .map(|p| TokenPrice { input_usd_per_mtok: p.input, output_usd_per_mtok: p.output });
-    let gate = RequestGate::new(settings.max_requests, settings.max_usd.zip(price))
-        .context("invalid budget (--max-requests, --max-usd)")?;
-    Ok(Some(Arc::new(gate)))
+    Ok(Some(Arc::new(RequestGate::new(max_requests, max_usd.zip(price))?)))
 }
 
 /// The backends of `backends`, their HTTP clients behind `gate` when there is one.

@@ -953,12 +953,7 @@ impl ChunkRunner {
         drop(tx);
         let lines: Vec<EpisodeLine> = rx.into_iter().collect();
         let files = take_files(scratch, &lines)?;
-        let budget = gate.as_ref().map(|g| BudgetUse {
-            requests: g.requests(),
-            usd: g.spent_usd(),
-            refusals: g.refusals(),
-            exhausted: g.exhausted(),
-        });
+        let budget = gate.as_deref().map(BudgetUse::of);
         Ok(ChunkResult {
             lines,
             files,
@@ -974,17 +969,15 @@ impl ChunkRunner {
         lease: Option<Lease>,
     ) -> anyhow::Result<(Option<Arc<RequestGate>>, Arc<dyn Reasoner>, Option<Arc<dyn Tagger>>)>
     {
-        let Some(lease) = lease else {
+        let settings = &self.settings;
+        let gate = match lease {
+            None => None,
+            Some(l) => super::budget::gate_of(settings, l.requests, l.usd.filter(|u| *u > 0.0))
+                .context("the chunk's budget lease")?,
+        };
+        let Some(gate) = gate else {
             return Ok((None, Arc::clone(&self.reasoner), self.tagger.clone()));
         };
-        let settings = &self.settings;
-        let price = settings.price.map(|p| rememnav_agent::http::TokenPrice {
-            input_usd_per_mtok: p.input,
-            output_usd_per_mtok: p.output,
-        });
-        let usd = lease.usd.filter(|u| *u > 0.0).zip(price);
-        let gate =
-            Arc::new(RequestGate::new(lease.requests, usd).context("the chunk's budget lease")?);
         let (reasoner, tagger) = super::budget::build_backends(
             &settings.backends,
             settings.agent.modules.semantic_grounding,

@@ -296,6 +296,20 @@ pub struct ExecutionSection {
     pub url_assignment: Option<String>,
 }
 
+impl ExecutionSection {
+    /// The largest section JSON [`ExecutionSection::from_json`] reads.
+    pub const MAX_JSON_BYTES: usize = 1 << 20;
+
+    /// The section from JSON (what an engine gives the driver), at most
+    /// [`ExecutionSection::MAX_JSON_BYTES`].
+    ///
+    /// # Errors
+    /// A text too long, not JSON, or with an unknown or mistyped field (named by its path).
+    pub fn from_json(text: &str) -> anyhow::Result<Self> {
+        super::options::bounded_json(text, "execution", Self::MAX_JSON_BYTES)
+    }
+}
+
 impl Default for ExecutionSection {
     /// One process.
     fn default() -> Self {

@@ -159,6 +159,18 @@ pub struct BudgetUse {
     pub exhausted: bool,
 }
 
+impl BudgetUse {
+    /// What `gate` let through so far.
+    pub(crate) fn of(gate: &rememnav_agent::http::RequestGate) -> Self {
+        Self {
+            requests: gate.requests(),
+            usd: gate.spent_usd(),
+            refusals: gate.refusals(),
+            exhausted: gate.exhausted(),
+        }
+    }
+}
+
 impl EvalReport {
     /// `Ok` when every selected episode has a result; otherwise the error `rememnav eval`
     /// exits with, saying how to resume.
@@ -488,13 +500,7 @@ impl Evaluation {
             }
         }
         collector.note_served_models(&reasoner.info());
-        let budget = gate.as_ref().map(|g| BudgetUse {
-            requests: g.requests(),
-            usd: g.spent_usd(),
-            refusals: g.refusals(),
-            exhausted: g.exhausted(),
-        });
-        collector.finish(budget, None)
+        collector.finish(gate.as_deref().map(BudgetUse::of), None)
     }
 }
 

@@ -529,6 +529,20 @@ pub const OPTIONS: &[OptionSpec] = &[
     },
 ];
 
+/// `text` (at most `max` bytes) as JSON of a `T`; an error names `what` and the field at fault.
+pub(crate) fn bounded_json<T: serde::de::DeserializeOwned>(
+    text: &str,
+    what: &str,
+    max: usize,
+) -> anyhow::Result<T> {
+    if text.len() > max {
+        bail!("{what} JSON of {} bytes; at most {max}", text.len());
+    }
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(&mut de)
+        .map_err(|e| anyhow::anyhow!("{what}, at `{}`: {}", e.path(), e.inner()))
+}
+
 /// The largest options JSON read ([`EvalOptions::from_json`]).
 pub const MAX_OPTIONS_JSON_BYTES: usize = 16 << 20;
 
@@ -549,15 +563,7 @@ impl EvalOptions {
     /// A text too long, not JSON, or with an unknown or mistyped field (named by its path,
     /// `agent.max_steps`).
     pub fn from_json(text: &str) -> anyhow::Result<Self> {
-        if text.len() > MAX_OPTIONS_JSON_BYTES {
-            bail!(
-                "evaluation options JSON of {} bytes; at most {MAX_OPTIONS_JSON_BYTES}",
-                text.len()
-            );
-        }
-        let mut de = serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| anyhow::anyhow!("evaluation options, at `{}`: {}", e.path(), e.inner()))
+        bounded_json(text, "evaluation options", MAX_OPTIONS_JSON_BYTES)
     }
 
     /// Checks every option and resolves what the run derives from them (the tagger, the
