@@ -40,7 +40,15 @@ import tempfile
 import urllib.parse
 from typing import Any, Callable, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-from . import EvalReport, PathLike, _eval_options, _native, _option_lines, _print_progress
+from . import (
+    EvalReport,
+    PathLike,
+    SetupError,
+    _eval_options,
+    _native,
+    _option_lines,
+    _print_progress,
+)
 
 __all__ = ["evaluate"]
 
@@ -236,7 +244,8 @@ def evaluate(
       episodes in flight on each worker (default: 1 with the oracle, 16 with a VLM).
     * ``address``: the cluster (``ray.init(address=...)``; ``None``: the one Ray is connected
       to, or a local one it starts and stops). ``runtime_env``: the workers' (environment
-      variables such as API keys' names, a ``pip`` list), as Ray's actor option.
+      variables, such as the API key ``api_key_env`` names where the nodes lack it; a ``pip``
+      list), as Ray's actor option.
     * ``workers``: actors running chunks (default: the cluster's CPUs / ``worker_cpus``), each
       reserving ``worker_cpus`` CPUs.
     * ``vlm_urls``, ``ram_urls``: the model servers (see the module's help).
@@ -270,8 +279,6 @@ def evaluate(
         options.setdefault("tagger", "ram")
     run_dir = os.fspath(out)
     base = _eval_options(run_dir, episodes, config, **options)
-    # The manifest names one server (the first); the execution section lists them all.
-    base = base.with_servers(vlm_url=vlm_first, ram_url=ram_first)
     if progress is None and not quiet:
         progress = _print_progress
 
@@ -279,6 +286,14 @@ def evaluate(
     if started_ray:
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
+        # The manifest names one server: the first, or a template as the driver's node fills it
+        # in; the execution section lists them all.
+        here = (socket.gethostname(), ray.util.get_node_ip_address())
+        if vlm_mode == "template":
+            vlm_first = _resolve(vlm_urls, "vlm_urls", *here)
+        if ram_mode == "template":
+            ram_first = _resolve(ram_urls, "ram_urls", *here)
+        base = base.with_servers(vlm_url=vlm_first, ram_url=ram_first)
         return _drive(ray, base, workers, worker_cpus, vlm_urls, ram_urls, chunk_size,
                       max_task_retries, runtime_env, progress,
                       execution={
@@ -337,7 +352,7 @@ def _drive(
         try:
             infos = ray.get([a.ready.remote() for a in actors])
         except ray.exceptions.RayError as e:
-            raise _native_setup_error(f"a Ray worker: {_describe(ray, e)}") from e
+            raise SetupError(f"a Ray worker: {_describe(ray, e)}") from e
         execution["hosts"] = sorted({i["host"] for i in infos})
         interrupted = _schedule(ray, collector, actors, start, manifest, pending, chunk_size,
                                 slots, max_task_retries, progress, hosts)
@@ -350,12 +365,6 @@ def _drive(
         raise interrupted
     final.ensure_complete()
     return final
-
-
-def _native_setup_error(message: str) -> Exception:
-    from . import SetupError  # noqa: PLC0415
-
-    return SetupError(message)
 
 
 def _schedule(
