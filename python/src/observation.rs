@@ -383,7 +383,16 @@ impl PyObservation {
             .try_into()
             .map_err(|_| PyValueError::new_err("rgb and depth must hold 6 arrays"))?;
         Ok(Self::wrap(
-            Observation { step, pose: pose.pose, intrinsics, mount, views, privileged },
+            Observation {
+                step,
+                pose: pose.pose,
+                // The caller's localisation: whether it is the truth is theirs to know.
+                pose_source: rememnav_geometry::PoseSource::External,
+                intrinsics,
+                mount,
+                views,
+                privileged,
+            },
             false,
         ))
     }
@@ -398,6 +407,14 @@ impl PyObservation {
     #[getter]
     fn pose(&self) -> PyPose {
         PyPose { pose: self.obs.pose }
+    }
+
+    /// Where `pose` comes from: `"ground_truth"` (the simulator without odometry drift),
+    /// `"odometry"` (the simulator's drifting odometry; the truth is `Simulator.true_pose`) or
+    /// `"external"` (an observation built from your own images and pose).
+    #[getter]
+    fn pose_source(&self) -> &'static str {
+        self.obs.pose_source.as_str()
     }
 
     /// Whether the episode ended with this observation (STOP or the step limit).

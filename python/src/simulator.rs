@@ -7,12 +7,12 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use rememnav_geometry::{CameraIntrinsics, CameraMount, Environment, ViewLabel};
-use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment};
+use rememnav_sim::{NoiseConfig, SceneRuntime, SimConfig, SimEnvironment};
 
 use crate::agent::action_from_py;
 use crate::errors::{SimulatorError, geometry_error, sim_error};
 use crate::observation::{PyObservation, PyPose, PyView};
-use crate::pyjson::to_py;
+use crate::pyjson::{merged, to_json, to_py};
 use crate::scene::{PyEpisode, PyScene};
 
 /// The simulator of one scene: `reset(episode)` places the agent at the episode's start and
@@ -38,9 +38,11 @@ impl PySimulator {
 impl PySimulator {
     /// A simulator of `scene` with the paper's camera (640×480, HFOV 79°, 0.88 m high, tilted
     /// −0.25 rad) and protocol (40 steps, success within 1.0 m). `privileged` adds the semantic
-    /// channel that the oracle backends need.
+    /// channel that the oracle backends need. `noise` (a dict laid out as the `[noise]` table of
+    /// `rememnav eval --config`: `seed`, `actuation`, `odometry`, `depth`) switches on the
+    /// simulator's noise models; off by default.
     #[new]
-    #[pyo3(signature = (scene, *, width = None, height = None, hfov_deg = None, camera_height_m = None, camera_tilt_rad = None, max_steps = None, success_distance_m = None, privileged = true))]
+    #[pyo3(signature = (scene, *, width = None, height = None, hfov_deg = None, camera_height_m = None, camera_tilt_rad = None, max_steps = None, success_distance_m = None, privileged = true, noise = None))]
     #[allow(clippy::too_many_arguments, reason = "keyword arguments of the Python constructor")]
     fn new(
         py: Python<'_>,
@@ -53,6 +55,7 @@ impl PySimulator {
         max_steps: Option<u32>,
         success_distance_m: Option<f64>,
         privileged: bool,
+        noise: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let defaults = SimConfig::default();
         let intrinsics = CameraIntrinsics::new(
@@ -76,8 +79,21 @@ impl PySimulator {
         if max_steps == 0 {
             return Err(PyValueError::new_err("max_steps must be at least 1, got 0"));
         }
-        let config =
-            SimConfig { intrinsics, mount, max_steps, success_distance_m, privileged, ..defaults };
+        let noise: NoiseConfig = merged(
+            &NoiseConfig::default(),
+            noise.map(|n| to_json(n, "noise")).transpose()?,
+            "noise",
+        )?;
+        let config = SimConfig {
+            intrinsics,
+            mount,
+            max_steps,
+            success_distance_m,
+            privileged,
+            noise,
+            ..defaults
+        };
+        config.validate().map_err(|e| sim_error(&e))?;
         let scene = Arc::clone(&scene.scene);
         let runtime = py.detach(|| SceneRuntime::new(scene, &config)).map_err(|e| sim_error(&e))?;
         Ok(Self { runtime: Arc::new(runtime), config, env: None })
@@ -150,10 +166,24 @@ impl PySimulator {
         self.env.as_ref().is_some_and(SimEnvironment::is_done)
     }
 
-    /// The agent's pose in the running episode (None before reset).
+    /// The agent's true pose in the running episode (None before reset): where the body is,
+    /// what is rendered and scored. The same as `true_pose`.
     #[getter]
     fn pose(&self) -> Option<PyPose> {
         self.env.as_ref().and_then(SimEnvironment::pose).map(|pose| PyPose { pose })
+    }
+
+    /// The agent's true pose (None before reset).
+    #[getter]
+    fn true_pose(&self) -> Option<PyPose> {
+        self.env.as_ref().and_then(SimEnvironment::true_pose).map(|pose| PyPose { pose })
+    }
+
+    /// The pose the observations carry (None before reset): the true pose, or under odometry
+    /// drift the drifting estimate of it.
+    #[getter]
+    fn believed_pose(&self) -> Option<PyPose> {
+        self.env.as_ref().and_then(SimEnvironment::believed_pose).map(|pose| PyPose { pose })
     }
 
     /// Geodesic distance to the nearest target view point, metres (None before reset, or when

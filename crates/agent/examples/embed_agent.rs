@@ -272,6 +272,7 @@ impl GridWorld {
         Ok(Observation {
             step: self.step,
             pose: self.pose,
+            pose_source: rememnav_geometry::PoseSource::GroundTruth,
             intrinsics: self.intrinsics,
             mount: self.mount,
             views: [a?, b?, c?, d?, e?, f?],

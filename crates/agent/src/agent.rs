@@ -174,6 +174,7 @@ impl Agent {
         StepRecord {
             step: obs.step,
             pose: obs.pose,
+            pose_source: obs.pose_source,
             target: self.target.clone(),
             stop_check: false,
             tags: None,

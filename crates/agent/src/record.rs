@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use rememnav_geometry::{Action, AgentPose, LazyRgbImage, Point3, Real, ViewLabel};
+use rememnav_geometry::{Action, AgentPose, LazyRgbImage, Point3, PoseSource, Real, ViewLabel};
 use rememnav_memory::TriggerHit;
 use serde::{Deserialize, Serialize};
 
@@ -213,8 +213,11 @@ pub struct StepImages {
 pub struct StepRecord {
     /// Decision step t.
     pub step: u32,
-    /// The agent's pose at the start of the step.
+    /// The agent's pose at the start of the step (the observation's).
     pub pose: AgentPose,
+    /// Where `pose` came from: the truth, or odometry that may have drifted from it.
+    #[serde(default)]
+    pub pose_source: PoseSource,
     /// The target category.
     pub target: String,
     /// The step ended in STOP because the goal-buffer mean was within `d_stop` (Eq. 15).

@@ -48,13 +48,42 @@ impl PrivilegedObservation {
     }
 }
 
+/// Where an observation's pose comes from, so that a consumer knows whether it is the truth.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum PoseSource {
+    /// The body's true pose (a simulator without odometry drift).
+    #[default]
+    GroundTruth,
+    /// Dead reckoning that drifts away from the true pose (a simulator's odometry-drift model,
+    /// a robot's wheel odometry): the truth is known only to the environment.
+    Odometry,
+    /// Reported by a client (the agent service): whatever its localisation gives.
+    External,
+}
+
+impl PoseSource {
+    /// Its name as serde writes it (`ground_truth`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::GroundTruth => "ground_truth",
+            Self::Odometry => "odometry",
+            Self::External => "external",
+        }
+    }
+}
+
 /// Everything the agent receives at a decision step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
     /// Decision step, 0 at reset.
     pub step: u32,
-    /// The agent's pose (world frame).
+    /// The agent's pose (world frame), as [`Observation::pose_source`] says it was obtained.
     pub pose: AgentPose,
+    /// Where `pose` comes from: the truth, or odometry that may have drifted from it.
+    pub pose_source: PoseSource,
     /// Intrinsics shared by the six views.
     pub intrinsics: CameraIntrinsics,
     /// Camera mount shared by the six views.
@@ -75,7 +104,8 @@ impl Observation {
 /// What executing a move did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotionSummary {
-    /// Executed displacement in the world frame (metres).
+    /// Executed displacement in the world frame (metres), as the observation's pose source
+    /// measured it: under odometry drift, the change of the believed pose, not the truth.
     pub displacement: Vec3,
     /// Sub-steps in which the body touched an obstacle.
     pub collisions: u32,

@@ -105,7 +105,8 @@ pub use camera::{
     world_from_camera,
 };
 pub use environment::{
-    Environment, MotionSummary, Observation, PrivilegedObservation, StepResult, ViewObservation,
+    Environment, MotionSummary, Observation, PoseSource, PrivilegedObservation, StepResult,
+    ViewObservation,
 };
 pub use error::GeometryError;
 pub use hash::{FNV1A_OFFSET, SPLITMIX64_GAMMA, SplitMix64, fnv1a, fnv1a_continue, mix64};

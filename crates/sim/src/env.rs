@@ -21,7 +21,8 @@ use std::sync::{Arc, Mutex};
 
 use rememnav_geometry::{
     Action, AgentPose, CameraIntrinsics, CameraMount, Environment, MotionSummary, Observation,
-    Point3, PrivilegedObservation, Real, StepResult, ViewLabel, ViewObservation, wrap_angle,
+    Point3, PoseSource, PrivilegedObservation, Real, StepResult, ViewLabel, ViewObservation,
+    wrap_angle,
 };
 
 use crate::category::Category;
@@ -293,6 +294,8 @@ struct Running {
     /// odometry drift).
     believed_pose: AgentPose,
     noise: EpisodeNoise,
+    /// The true position at each observation so far (index = step).
+    true_path: Vec<Point3>,
     step: u32,
     tracker: EpisodeMetricsTracker,
     done: bool,
@@ -361,6 +364,13 @@ impl SimEnvironment {
         self.running.as_ref().map(|r| r.pose)
     }
 
+    /// The true position at each observation of the episode so far, the reset's first (index =
+    /// step): the path that was walked, whatever the observations' poses say. Empty before
+    /// reset.
+    pub fn true_path(&self) -> &[Point3] {
+        self.running.as_ref().map_or(&[], |r| r.true_path.as_slice())
+    }
+
     /// The pose the observations carry (`None` before reset): the true pose, or with odometry
     /// drift ([`NoiseConfig::odometry_active`]) the drifting estimate of it.
     pub fn believed_pose(&self) -> Option<AgentPose> {
@@ -427,6 +437,11 @@ impl SimEnvironment {
         Observation {
             step,
             pose: *believed_pose,
+            pose_source: if self.config.noise.odometry_active() {
+                PoseSource::Odometry
+            } else {
+                PoseSource::GroundTruth
+            },
             intrinsics: self.config.intrinsics,
             mount: self.config.mount,
             views,
@@ -450,6 +465,7 @@ impl Environment for SimEnvironment {
             pose,
             believed_pose: pose,
             noise,
+            true_path: vec![pose.position],
             step: 0,
             tracker: EpisodeMetricsTracker::new(
                 self.config.success_distance_m,
@@ -507,6 +523,7 @@ impl Environment for SimEnvironment {
         if running.step >= self.config.max_steps {
             running.done = true;
         }
+        running.true_path.push(running.pose.position);
         let (pose, believed, step, done) =
             (running.pose, running.believed_pose, running.step, running.done);
         let depth_noise = running.noise.depth();

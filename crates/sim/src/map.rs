@@ -18,8 +18,11 @@ pub struct MapLayers<'a> {
     pub targets: &'a [GoalObject],
     /// The start pose (a circle with a heading tick).
     pub start: Option<AgentPose>,
-    /// The agent's positions, in order (a polyline, with the final position marked).
+    /// The agent's true positions, in order (a polyline, with the final position marked).
     pub trajectory: &'a [Point3],
+    /// The positions its odometry believed, in order, when they differ from the truth (a
+    /// thinner orange polyline): the gap to `trajectory` is the drift.
+    pub believed_trajectory: &'a [Point3],
     /// Goal estimates added while approaching a verified target (crosses).
     pub goal_estimates: &'a [Point3],
     /// Memory nodes (squares).
@@ -36,6 +39,7 @@ const PATH: [u8; 3] = [20, 20, 160];
 const GOAL_ESTIMATE: [u8; 3] = [200, 0, 200];
 const MEMORY: [u8; 3] = [0, 160, 160];
 const TRIGGER_HIT: [u8; 3] = [255, 200, 0];
+const BELIEVED_PATH: [u8; 3] = [240, 120, 0];
 
 /// Draws the map at `pixels_per_m`.
 pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> RgbImage {
@@ -114,6 +118,14 @@ pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> Rgb
     for p in layers.trajectory {
         let (x, y) = px(p);
         fill_circle(&mut img, x, y, width * 1.2, PATH, 1.0);
+    }
+    let thin = (width * 0.6).max(1.0);
+    for pair in layers.believed_trajectory.windows(2) {
+        draw_line(&mut img, px(&pair[0]), px(&pair[1]), thin, BELIEVED_PATH, 0.9);
+    }
+    for p in layers.believed_trajectory {
+        let (x, y) = px(p);
+        fill_circle(&mut img, x, y, thin * 1.2, BELIEVED_PATH, 0.9);
     }
     for g in layers.goal_estimates {
         let (x, y) = px(g);

@@ -160,7 +160,15 @@ fn observation(step: u32, pose: AgentPose, walls: [Real; 6]) -> Observation {
             depth: floor_and_wall_depth(&camera, walls[i]),
         }
     });
-    Observation { step, pose, intrinsics, mount, views, privileged: None }
+    Observation {
+        step,
+        pose,
+        pose_source: rememnav_geometry::PoseSource::GroundTruth,
+        intrinsics,
+        mount,
+        views,
+        privileged: None,
+    }
 }
 
 const OPEN: [Real; 6] = [Real::INFINITY; 6];

@@ -281,7 +281,15 @@ mod tests {
                 depth: floor_and_wall_depth(&camera, wall_m),
             }
         });
-        Observation { step: 0, pose, intrinsics, mount, views, privileged: None }
+        Observation {
+            step: 0,
+            pose,
+            pose_source: rememnav_geometry::PoseSource::GroundTruth,
+            intrinsics,
+            mount,
+            views,
+            privileged: None,
+        }
     }
 
     #[test]

@@ -77,6 +77,7 @@ fn scene_at(scale: u32) -> Observation {
     Observation {
         step: 0,
         pose,
+        pose_source: rememnav_geometry::PoseSource::GroundTruth,
         intrinsics,
         mount,
         views,

@@ -1,10 +1,12 @@
-//! `maps/<episode_id>.png`: the scene from above with the episode's targets, start, trajectory,
-//! memory nodes, trigger hits and goal estimates.
+//! `maps/<episode_id>.png`: the scene from above with the episode's targets, start, true
+//! trajectory (and, under odometry drift, the believed one), memory nodes, trigger hits and goal
+//! estimates. Memory nodes, trigger hits and goal estimates are where the agent believed they
+//! were: what its memory holds.
 
 use std::path::Path;
 
 use rememnav_agent::StepRecord;
-use rememnav_geometry::{Action, Point3};
+use rememnav_geometry::{Action, Point3, PoseSource};
 use rememnav_sim::map::{MapLayers, draw_map};
 use rememnav_sim::{GoalObject, SceneRuntime};
 
@@ -13,16 +15,22 @@ use crate::output;
 /// Pixels per metre of the maps.
 const MAP_SCALE: f64 = 30.0;
 
-/// Draws and writes the map of one finished episode.
+/// Draws and writes the map of one finished episode: `true_path` is where the body was at each
+/// observation (the final one's included), `believed_final` the final observation's pose.
 pub(crate) fn write_map(
     path: &Path,
     runtime: &SceneRuntime,
     goals: &[GoalObject],
     records: &[StepRecord],
-    final_position: Option<Point3>,
+    true_path: &[Point3],
+    believed_final: Point3,
 ) -> anyhow::Result<()> {
-    let mut trajectory: Vec<Point3> = records.iter().map(|r| r.pose.position).collect();
-    trajectory.extend(final_position);
+    let believed: Vec<Point3> = if records.iter().any(|r| r.pose_source != PoseSource::GroundTruth)
+    {
+        records.iter().map(|r| r.pose.position).chain([believed_final]).collect()
+    } else {
+        Vec::new()
+    };
     let goal_estimates: Vec<Point3> = records.iter().filter_map(|r| r.goal_estimate).collect();
     // Memory stores the position of every non-stop step, keeping the last `memory_len`.
     let stored: Vec<&StepRecord> = records.iter().filter(|r| r.action != Action::Stop).collect();
@@ -41,7 +49,8 @@ pub(crate) fn write_map(
         navgrid: Some(runtime.grid()),
         targets: goals,
         start: records.first().map(|r| r.pose),
-        trajectory: &trajectory,
+        trajectory: true_path,
+        believed_trajectory: &believed,
         goal_estimates: &goal_estimates,
         memory_nodes: &memory_nodes,
         trigger_hits: &trigger_hits,

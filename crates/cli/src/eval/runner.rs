@@ -16,8 +16,7 @@ use std::time::Instant;
 
 use rememnav_agent::http::RequestGate;
 use rememnav_agent::{
-    Agent, AgentConfig, EpisodeEnd, EpisodeRun, EpisodeStats, Reasoner, StepRecord, Tagger,
-    run_episode,
+    Agent, AgentConfig, EpisodeEnd, EpisodeRun, EpisodeStats, Reasoner, Tagger, run_episode,
 };
 use rememnav_geometry::Point3;
 use rememnav_sim::{SimConfig, SimEnvironment};
@@ -233,10 +232,9 @@ pub(crate) fn error_line_of(
     }
 }
 
-/// Whether the trajectory's last steps barely moved.
-fn stuck(records: &[StepRecord], final_position: Point3) -> bool {
-    let mut positions: Vec<Point3> = records.iter().map(|r| r.pose.position).collect();
-    positions.push(final_position);
+/// Whether the true path's last steps barely moved (`path`: the true position at each
+/// observation, the final one's included).
+fn stuck(positions: &[Point3]) -> bool {
     if positions.len() <= STUCK_WINDOW_STEPS {
         return false;
     }
@@ -321,20 +319,23 @@ fn run_recorded(
         let line = error_line(shared, item, reason, ErrorKind::Environment, 0.0);
         return (line, Some(hook));
     };
-    let final_position = run.final_observation.pose.position;
+    // Where the body went, whatever the observations' poses say (they drift under odometry
+    // noise): the scored path.
+    let true_path = env.true_path();
     let stop_reason = if metrics.success {
         StopReason::Success
     } else if run.end == EpisodeEnd::Stopped {
         StopReason::FalsePositiveStop
-    } else if stuck(&run.records, final_position) {
+    } else if stuck(true_path) {
         StopReason::Stuck
     } else {
         StopReason::Timeout
     };
     if let Some(dir) = &shared.maps_dir {
         let path = dir.join(crate::paths::file_name_for_id(&e.episode_id, "png"));
+        let believed_final = run.final_observation.pose.position;
         if let Err(err) =
-            write_map(&path, &runtime, &item.goals, &run.records, Some(final_position))
+            write_map(&path, &runtime, &item.goals, &run.records, true_path, believed_final)
         {
             tracing::warn!("{}: drawing the map failed: {err:#}", e.episode_id);
         }

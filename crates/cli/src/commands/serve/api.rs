@@ -579,6 +579,8 @@ impl StepRequest<'_> {
         let observation = Observation {
             step,
             pose,
+            // The client's localisation: the service cannot tell whether it is the truth.
+            pose_source: rememnav_geometry::PoseSource::External,
             intrinsics: *expect.intrinsics,
             mount: *expect.mount,
             views,
