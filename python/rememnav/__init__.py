@@ -126,6 +126,11 @@ def evaluate(
     record: Optional[bool] = None,
     maps: Optional[bool] = None,
     fsync: bool = False,
+    noise: Optional[Dict[str, Any]] = None,
+    actuation_noise: Union[float, str, None] = None,
+    odometry_drift: Union[float, str, None] = None,
+    depth_noise: Union[float, str, None] = None,
+    noise_seed: Optional[int] = None,
     progress: Optional[Callable[[Dict[str, Any]], None]] = None,
     quiet: bool = True,
 ) -> EvalReport:
@@ -149,6 +154,10 @@ def evaluate(
     * ``tagger``: ``"oracle"``, ``"ram"``, ``"none"`` or a backend object (:class:`RamTagger`,
       :class:`OracleTagger`); ``ram_url`` makes a ``RamTagger``. Default: the oracle's with the
       oracle reasoner, RAM with a VLM.
+    * ``noise``: a dict laid out as the ``[noise]`` table of ``rememnav eval --config``
+      (``seed``, ``actuation``, ``odometry``, ``depth``); ``actuation_noise``,
+      ``odometry_drift``, ``depth_noise``: a level (a float) or ``"field=value,…"``, over it, as
+      their flags.
     * ``resolution``: ``(width, height)``; ``shard``: ``(index, count)``, 1-based, or
       ``"auto"``: from the environment of a SLURM array task or a Kubernetes Indexed Job pod
       (``REMEMNAV_SHARD_COUNT`` giving the Job's count), as ``rememnav eval --shard auto``.
@@ -208,6 +217,11 @@ def evaluate(
             record=record,
             maps=maps,
             fsync=fsync,
+            noise=noise,
+            actuation_noise=actuation_noise,
+            odometry_drift=odometry_drift,
+            depth_noise=depth_noise,
+            noise_seed=noise_seed,
         )
         return _native.evaluate(options, progress=progress)
     finally:

@@ -313,6 +313,11 @@ class EvalOptions:
         record: Optional[bool] = None,
         maps: Optional[bool] = None,
         fsync: bool = False,
+        noise: Optional[Dict[str, Any]] = None,
+        actuation_noise: Union[float, str, None] = None,
+        odometry_drift: Union[float, str, None] = None,
+        depth_noise: Union[float, str, None] = None,
+        noise_seed: Optional[int] = None,
     ) -> None: ...
     def to_json(self) -> str: ...
     @staticmethod

@@ -11,10 +11,11 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rememnav::eval::{
-    BackendOptions, EpisodeChoice, EvalEvent, EvalOptions, NoiseChoice, OptionError,
+    BackendOptions, EpisodeChoice, EvalEvent, EvalOptions, NoiseChoice, NoiseModel, OptionError,
     ReasonerChoice, ReplayMissingChoice, ReplayOptions, Shard, StopCause, TaggerChoice,
 };
 use rememnav::{EvalReport, Evaluation};
+use rememnav_sim::NoiseConfig;
 
 use crate::agent::PyAgentConfig;
 use crate::backends::{PyOpenAiReasoner, PyOracleReasoner, PyOracleTagger, PyRamTagger};
@@ -232,7 +233,7 @@ pub(crate) struct PyEvalOptions {
 #[pymethods]
 impl PyEvalOptions {
     #[new]
-    #[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false))]
+    #[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false, noise = None, actuation_noise = None, odometry_drift = None, depth_noise = None, noise_seed = None))]
     #[allow(clippy::too_many_arguments, reason = "one keyword per option of rememnav eval")]
     fn new(
         out: PathBuf,
@@ -259,8 +260,45 @@ impl PyEvalOptions {
         record: Option<bool>,
         maps: Option<bool>,
         fsync: bool,
+        noise: Option<&Bound<'_, PyAny>>,
+        actuation_noise: Option<&Bound<'_, PyAny>>,
+        odometry_drift: Option<&Bound<'_, PyAny>>,
+        depth_noise: Option<&Bound<'_, PyAny>>,
+        noise_seed: Option<u64>,
     ) -> PyResult<Self> {
         let defaults = EvalOptions::default();
+        // The `[noise]` table's layout, then each model's level or fields, as the command line.
+        let mut noise: NoiseConfig = crate::pyjson::merged(
+            &NoiseConfig::default(),
+            noise.map(|n| crate::pyjson::to_json(n, "noise")).transpose()?,
+            "noise",
+        )?;
+        for (model, spec) in [
+            (NoiseModel::Actuation, actuation_noise),
+            (NoiseModel::Odometry, odometry_drift),
+            (NoiseModel::Depth, depth_noise),
+        ] {
+            if let Some(spec) = spec {
+                let text = match spec.extract::<f64>() {
+                    Ok(level) => format!("{level:?}"),
+                    Err(_) => spec.extract::<String>().map_err(|_| {
+                        PyTypeError::new_err(format!(
+                            "{} must be a number (a level) or a str of field=value pairs",
+                            model.key().replace('-', "_")
+                        ))
+                    })?,
+                };
+                model.apply(&mut noise, &text).map_err(|e| {
+                    PyValueError::new_err(
+                        format!("{e:#}")
+                            .replace(&format!("--{}", model.key()), &model.key().replace('-', "_")),
+                    )
+                })?;
+            }
+        }
+        if let Some(seed) = noise_seed {
+            noise.seed = seed;
+        }
         let mut backends = BackendOptions::default();
         if let Some(noise) = &oracle_noise {
             backends.oracle_noise = choice("oracle_noise", noise)?;
@@ -298,6 +336,7 @@ impl PyEvalOptions {
             success_distance_m: success_distance_m.unwrap_or(defaults.success_distance_m),
             width,
             height,
+            noise,
             backends,
             seed: seed.unwrap_or(defaults.seed),
             concurrency,

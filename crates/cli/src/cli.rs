@@ -261,6 +261,18 @@ pub(crate) struct EvalRunArgs {
     #[arg(long, value_name = "M")]
     pub success_distance: Option<f64>,
     // Help: `OPTIONS` in eval/options.rs.
+    #[arg(long, value_name = "X|FIELD=V,…", allow_hyphen_values = true)]
+    pub actuation_noise: Option<String>,
+    // Help: `OPTIONS` in eval/options.rs.
+    #[arg(long, value_name = "X|FIELD=V,…", allow_hyphen_values = true)]
+    pub odometry_drift: Option<String>,
+    // Help: `OPTIONS` in eval/options.rs.
+    #[arg(long, value_name = "X|FIELD=V,…", allow_hyphen_values = true)]
+    pub depth_noise: Option<String>,
+    // Help: `OPTIONS` in eval/options.rs.
+    #[arg(long, value_name = "S")]
+    pub noise_seed: Option<u64>,
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, value_name = "N")]
     pub concurrency: Option<usize>,
     // Help: `OPTIONS` in eval/options.rs.

@@ -11,6 +11,7 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use rememnav_agent::oracle::OracleConfig;
 use rememnav_agent::{AgentConfig, BackendInfo};
+use rememnav_sim::NoiseConfig;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -237,6 +238,10 @@ pub struct SimSection {
     pub max_steps: u32,
     /// Whether observations carry the privileged semantic channel.
     pub privileged: bool,
+    /// The noise models (all zero: off); their streams are seeded with `noise.seed` mixed with
+    /// the run seed. Absent in manifests written before noise models existed (off).
+    #[serde(default)]
+    pub noise: NoiseConfig,
 }
 
 /// How an invocation ran.
@@ -418,6 +423,8 @@ impl RunManifest {
         }
         if scope == Scope::Pairing {
             m.sim.privileged = true;
+            // The same episodes with and without noise pair: what the noise costs.
+            m.sim.noise = NoiseConfig::default();
         }
         m
     }
@@ -483,7 +490,18 @@ impl fmt::Display for RunManifest {
             self.tagger.info.as_ref().map_or("none", |i| i.kind.as_str()),
             self.versions.rememnav,
             self.versions.build.git_revision.chars().take(12).collect::<String>(),
-        )
+        )?;
+        // A noisy run says so where its numbers are printed.
+        let noise = &self.sim.noise;
+        for model in super::NoiseModel::ALL {
+            if model.is_active(noise) {
+                write!(f, ", {} {}", model.key(), model.describe(noise))?;
+            }
+        }
+        if noise.is_active() {
+            write!(f, " (noise seed {})", noise.seed)?;
+        }
+        Ok(())
     }
 }
 
@@ -551,6 +569,7 @@ pub(crate) mod tests {
                 success_distance_m: 1.0,
                 max_steps: 40,
                 privileged: true,
+                noise: NoiseConfig::default(),
             },
             run: RunSection {
                 concurrency: 2,

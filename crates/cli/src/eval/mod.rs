@@ -26,6 +26,7 @@ mod hook;
 pub(crate) mod lock;
 pub(crate) mod manifest;
 mod maps;
+pub(crate) mod noise;
 pub(crate) mod options;
 pub(crate) mod prices;
 pub(crate) mod results;
@@ -225,6 +226,7 @@ pub use manifest::{
     OracleSection, PricesSection, Protocol, ReasonerSection, ReplaySection, RunManifest,
     RunSection, SimSection, SourceSection, TaggerSection, Versions,
 };
+pub use noise::NoiseModel;
 pub use options::{
     BackendOptions, EpisodeChoice, EvalOptions, MAX_CONCURRENCY, MAX_OPTIONS_JSON_BYTES, OPTIONS,
     OptionError, OptionSpec, ReplayOptions,

@@ -12,9 +12,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, bail};
 use rememnav_agent::{AgentConfig, AgentError, OpenAiConfig, RamConfig};
 use rememnav_geometry::CameraIntrinsics;
-use rememnav_sim::{Category, SimConfig};
+use rememnav_sim::{Category, NoiseConfig, SimConfig};
 
 use super::choices::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
+use super::noise::NoiseModel;
 use super::settings::{
     BackendSettings, EpisodeSource, EvalSettings, HTTP_DEFAULT_CONCURRENCY, Subset,
 };
@@ -102,6 +103,10 @@ pub struct EvalOptions {
     pub width: u32,
     /// Image height of each view (pixels).
     pub height: u32,
+    /// The simulator's noise models (off by default). In a run its streams are seeded with
+    /// `noise.seed` mixed with the run seed.
+    #[serde(default)]
+    pub noise: NoiseConfig,
     /// The backends.
     pub backends: BackendOptions,
     /// The run seed.
@@ -142,6 +147,7 @@ impl Default for EvalOptions {
             success_distance_m: sim.success_distance_m,
             width: sim.intrinsics.width(),
             height: sim.intrinsics.height(),
+            noise: NoiseConfig::default(),
             backends: BackendOptions::default(),
             seed: 0,
             concurrency: None,
@@ -223,6 +229,11 @@ impl OptionSpec {
 
 fn none(_: &EvalOptions) -> Option<String> {
     None
+}
+
+/// A noise model's default: off, or its fields.
+fn noise_default(o: &EvalOptions, model: NoiseModel) -> String {
+    if model.is_active(&o.noise) { model.describe(&o.noise) } else { "off".to_owned() }
 }
 
 /// When recordings and maps are on by default.
@@ -398,6 +409,53 @@ pub const OPTIONS: &[OptionSpec] = &[
         fields: &["sim.intrinsics.width", "sim.intrinsics.height"],
         help: "Image size of each view, `WIDTHxHEIGHT`",
         default: |o| Some(format!("{}x{}", o.width, o.height)),
+    },
+    OptionSpec {
+        key: "actuation-noise",
+        python: "actuation_noise",
+        fields: &[
+            "sim.noise.actuation.r_std_m",
+            "sim.noise.actuation.theta_std_rad",
+            "sim.noise.actuation.heading_slip_std_rad",
+        ],
+        help: "Actuation noise: each move is executed as (r, θ) drawn around the commanded one \
+               (collisions apply to the executed move), then the heading slips. A level X \
+               (standard deviations of X m in r, X rad in θ, X rad of slip) or \
+               `r_std_m=…,theta_std_rad=…,heading_slip_std_rad=…`; over the config file's \
+               `[noise.actuation]` table",
+        default: |o| Some(noise_default(o, NoiseModel::Actuation)),
+    },
+    OptionSpec {
+        key: "odometry-drift",
+        python: "odometry_drift",
+        fields: &[
+            "sim.noise.odometry.xy_std_m_per_sqrt_m",
+            "sim.noise.odometry.yaw_std_rad_per_sqrt_rad",
+            "sim.noise.odometry.yaw_bias_rad_per_m",
+        ],
+        help: "Odometry drift: the pose the agent is given (and so its memory and trigger) \
+               accumulates an error; metrics, geodesics and success use the true pose. A level \
+               X (a random walk of X m per √m travelled and X rad per √rad turned) or \
+               `xy_std_m_per_sqrt_m=…,yaw_std_rad_per_sqrt_rad=…,yaw_bias_rad_per_m=…`; over \
+               the config file's `[noise.odometry]` table",
+        default: |o| Some(noise_default(o, NoiseModel::Odometry)),
+    },
+    OptionSpec {
+        key: "depth-noise",
+        python: "depth_noise",
+        fields: &["sim.noise.depth.std_m_at_1m", "sim.noise.depth.dropout_fraction"],
+        help: "Depth noise, in the rendered depth only: Gaussian with a standard deviation of \
+               X·z² m at depth z m, and a fraction of valid pixels dropped to 0. A level X or \
+               `std_m_at_1m=…,dropout_fraction=…`; over the config file's `[noise.depth]` table",
+        default: |o| Some(noise_default(o, NoiseModel::Depth)),
+    },
+    OptionSpec {
+        key: "noise-seed",
+        python: "noise_seed",
+        fields: &[],
+        help: "Seed of the noise models; with the run seed and each episode id it seeds each \
+               episode's noise",
+        default: |o| Some(o.noise.seed.to_string()),
     },
     OptionSpec {
         key: "concurrency",
@@ -598,10 +656,13 @@ impl EvalOptions {
                     bad("resolution", e.to_string(), format!("{}x{}", o.width, o.height))
                 })?;
         // The run's one step limit is the agent's.
+        let mut noise = o.noise;
+        noise.seed = super::noise::stream_seed(o.noise.seed, o.seed);
         let mut sim = SimConfig {
             max_steps: agent.max_steps,
             success_distance_m: o.success_distance_m,
             intrinsics,
+            noise,
             ..SimConfig::default()
         };
         let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
@@ -662,6 +723,7 @@ impl EvalOptions {
             backends,
             agent,
             sim,
+            noise_seed: o.noise.seed,
             seed: o.seed,
             concurrency,
             out: o.out.clone(),

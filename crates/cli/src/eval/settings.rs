@@ -58,6 +58,11 @@ pub(crate) struct FileConfig {
     pub(crate) tau_theta_deg: Option<f64>,
     pub(crate) max_steps: Option<u32>,
     pub(crate) success_distance: Option<f64>,
+    pub(crate) noise: Option<rememnav_sim::NoiseConfig>,
+    pub(crate) actuation_noise: Option<NoiseSpec>,
+    pub(crate) odometry_drift: Option<NoiseSpec>,
+    pub(crate) depth_noise: Option<NoiseSpec>,
+    pub(crate) noise_seed: Option<u64>,
     pub(crate) concurrency: Option<usize>,
     pub(crate) seed: Option<u64>,
     pub(crate) out: Option<PathBuf>,
@@ -75,6 +80,25 @@ pub(crate) struct FileConfig {
     pub(crate) replay: Option<PathBuf>,
     pub(crate) replay_missing: Option<ReplayMissingChoice>,
     pub(crate) fsync: Option<bool>,
+}
+
+/// A noise option's value in the config file: a level (`odometry-drift = 0.05`) or the text
+/// its flag takes (`odometry-drift = "yaw_bias_rad_per_m=0.01"`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum NoiseSpec {
+    Level(f64),
+    Text(String),
+}
+
+impl NoiseSpec {
+    /// The value as its flag spells it.
+    pub(crate) fn text(&self) -> String {
+        match self {
+            Self::Level(x) => format!("{x:?}"),
+            Self::Text(t) => t.clone(),
+        }
+    }
 }
 
 /// Where the episodes come from.
@@ -114,7 +138,11 @@ pub(crate) struct EvalSettings {
     /// The reasoner and tagger and their clients' configurations.
     pub backends: BackendSettings,
     pub agent: AgentConfig,
+    /// The simulator's settings; its noise streams are seeded with `noise_seed` mixed with the
+    /// run seed.
     pub sim: SimConfig,
+    /// The options' noise seed (what the manifest records).
+    pub noise_seed: u64,
     pub seed: u64,
     pub concurrency: usize,
     /// `None`: the run directory was not given (a fresh one is made).
@@ -437,6 +465,7 @@ impl EvalSettings {
                 success_distance_m: self.sim.success_distance_m,
                 max_steps: self.sim.max_steps,
                 privileged: self.sim.privileged,
+                noise: rememnav_sim::NoiseConfig { seed: self.noise_seed, ..self.sim.noise },
             },
             run: m::RunSection {
                 concurrency: self.concurrency,

@@ -9,10 +9,11 @@ use anyhow::bail;
 use rememnav_agent::{OpenAiConfig, RamConfig, StructuredOutput};
 
 use crate::cli::{BackendArgs, EvalRunArgs};
+use crate::eval::NoiseModel;
 use crate::eval::Shard;
 use crate::eval::choices::StructuredOutputChoice;
 use crate::eval::options::{BackendOptions, EpisodeChoice, EvalOptions, ReplayOptions};
-use crate::eval::settings::{BackendSettings, FileConfig, load_file};
+use crate::eval::settings::{BackendSettings, FileConfig, NoiseSpec, load_file};
 use crate::eval::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 
 fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
@@ -208,6 +209,20 @@ pub(crate) fn options_with(args: &EvalRunArgs, file: FileConfig) -> anyhow::Resu
     if let Some(n) = pick(args.max_steps, file.max_steps) {
         agent.max_steps = n;
     }
+    // The `[noise]` table, then each model's option (the flag over the file's key).
+    let mut noise = file.noise.unwrap_or_default();
+    for (model, flag, key) in [
+        (NoiseModel::Actuation, &args.actuation_noise, &file.actuation_noise),
+        (NoiseModel::Odometry, &args.odometry_drift, &file.odometry_drift),
+        (NoiseModel::Depth, &args.depth_noise, &file.depth_noise),
+    ] {
+        if let Some(spec) = flag.clone().or_else(|| key.as_ref().map(NoiseSpec::text)) {
+            model.apply(&mut noise, &spec)?;
+        }
+    }
+    if let Some(seed) = pick(args.noise_seed, file.noise_seed) {
+        noise.seed = seed;
+    }
     let (width, height) = match pick(args.resolution.clone(), file.resolution) {
         Some(res) => parse_resolution(&res)?,
         None => (defaults.width, defaults.height),
@@ -237,6 +252,7 @@ pub(crate) fn options_with(args: &EvalRunArgs, file: FileConfig) -> anyhow::Resu
             .unwrap_or(defaults.success_distance_m),
         width,
         height,
+        noise,
         backends,
         seed: pick(args.seed, file.seed).unwrap_or(defaults.seed),
         concurrency: pick(args.concurrency, file.concurrency),
