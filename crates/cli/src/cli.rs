@@ -31,6 +31,7 @@ impl Cli {
             .mut_subcommand("eval", |eval| {
                 with_option_help(eval, &[])
                     .mut_subcommand("ablations", |a| with_option_help(a, &[]))
+                    .mut_subcommand("sweep", |a| with_option_help(a, &[]))
             })
             // The backend options; `serve --seed` is its own (no run seed).
             .mut_subcommand("serve", |serve| with_option_help(serve, &["seed"]))
@@ -351,6 +352,28 @@ pub(crate) enum EvalAction {
     /// with intervals and paired differences against the full agent, printed and written to
     /// `ablations.json`. Takes the options of `rememnav eval` but the module switches.
     Ablations(Box<EvalAblationsArgs>),
+    /// A parameter sweep: every cell of the grid of the --param values runs (resumably) into
+    /// its own run directory under --out, then `sweep.json` and `sweep.csv` (one row per cell:
+    /// its values, SR/SPL/SoftSPL with 95% intervals, episodes, errors) and the plots
+    /// `sweep.png` and `sweep.svg` are written there. Takes the options of `rememnav eval` as
+    /// the base of every cell. Rerunning continues where it stopped.
+    Sweep(Box<EvalSweepArgs>),
+}
+
+/// `rememnav eval sweep`: `--out DIR` is the directory holding the cells' run directories and
+/// the report; `--json` prints `sweep.json` instead of the table.
+#[derive(Debug, Args)]
+pub(crate) struct EvalSweepArgs {
+    /// A swept parameter and its values, `NAME=V1,V2,…` (repeat for a grid; the first is the
+    /// plots' x axis, the others make one line per value). NAME: memory_capacity,
+    /// tau_theta_deg, max_steps, success_distance, seed, noise_seed, actuation_noise,
+    /// odometry_drift, depth_noise, or a dotted numeric or boolean field of the [agent] or
+    /// [noise] table (agent.sampling.ray_count, noise.odometry.yaw_bias_rad_per_m).
+    #[arg(long = "param", value_name = "NAME=V1,V2,…", required = true)]
+    pub params: Vec<String>,
+    // A plain comment: clap would print a doc comment here as help text.
+    #[command(flatten)]
+    pub run: EvalRunArgs,
 }
 
 /// `rememnav eval compare`.
@@ -629,8 +652,9 @@ mod tests {
         let cli = Cli::command_with_option_help();
         let eval = cli.find_subcommand("eval").unwrap();
         let ablations = eval.find_subcommand("ablations").unwrap();
+        let sweep = eval.find_subcommand("sweep").unwrap();
         let serve = cli.find_subcommand("serve").unwrap();
-        for command in [eval, ablations, serve] {
+        for command in [eval, ablations, sweep, serve] {
             for arg in command.get_arguments() {
                 let id = arg.get_id().as_str();
                 if id == "help" || id == "version" {
@@ -651,6 +675,7 @@ mod tests {
                     "quiet",
                     "verbose",
                     "shard_count",
+                    "params",
                 ];
                 if command.get_name() != "serve" && !own.contains(&id) {
                     assert!(spec.is_some(), "--{id} is not in eval::OPTIONS");

@@ -28,6 +28,7 @@ pub(crate) mod manifest;
 mod maps;
 pub(crate) mod noise;
 pub(crate) mod options;
+mod plot;
 pub(crate) mod prices;
 pub(crate) mod results;
 mod runner;
@@ -35,6 +36,7 @@ pub(crate) mod settings;
 mod shard;
 mod source;
 pub(crate) mod stats;
+pub(crate) mod sweep;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -236,6 +238,10 @@ pub use results::{CategoryRow, EpisodeLine, ErrorKind, Latency, Row, StopReason,
 pub use runner::{STUCK_DISTANCE_M, STUCK_WINDOW_STEPS};
 pub use shard::{MAX_SHARDS, Shard, ShardSource};
 pub use stats::Interval;
+pub use sweep::{
+    CellValue, MAX_CELLS, MAX_PARAMS, MAX_VALUES, SWEEP_CSV, SWEEP_JSON, SWEEP_PNG, SWEEP_SVG,
+    SWEEPABLE, Sweep, SweepCell, SweepParam, SweepReport, SweepRow,
+};
 
 /// A prepared evaluation: options checked, backends built, episodes selected, the run
 /// directory locked and its manifest written (or a resumed run's checked). [`Evaluation::run`]

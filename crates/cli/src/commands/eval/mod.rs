@@ -1,12 +1,13 @@
 //! `rememnav eval`: the evaluation library ([`crate::Evaluation`]) with the command line's
-//! options, progress on stderr, Ctrl-C and the summary on stdout; `eval merge`, `eval compare`
-//! and `eval ablations` on top.
+//! options, progress on stderr, Ctrl-C and the summary on stdout; `eval merge`, `eval compare`,
+//! `eval ablations` and `eval sweep` on top.
 
 mod ablations;
 pub(crate) mod args;
 mod compare;
 mod merge;
 mod progress;
+mod sweep;
 
 use std::io::Write;
 
@@ -30,6 +31,9 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
         Some(crate::cli::EvalAction::Compare(compare_args)) => return compare::run(compare_args),
         Some(crate::cli::EvalAction::Ablations(ablations_args)) => {
             return ablations::run(ablations_args, quiet);
+        }
+        Some(crate::cli::EvalAction::Sweep(sweep_args)) => {
+            return sweep::run(sweep_args, quiet);
         }
         None => {}
     }
