@@ -15,7 +15,7 @@ import os
 import shutil
 import sys
 import tempfile
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _native, habitat
 from ._native import (
@@ -83,6 +83,7 @@ __all__ = [
     "soft_spl",
     "spl",
     "success",
+    "sweep",
 ]
 
 # The `error_kind` of `rememnav eval` that each exception stands for.
@@ -276,7 +277,68 @@ def _eval_options(
     )
 
 
+def sweep(
+    params: Mapping[str, Sequence[Union[int, float, bool, str]]],
+    episodes: Union[PathLike, EpisodeSet, None] = None,
+    config: Optional[AgentConfig] = None,
+    *,
+    out: PathLike,
+    progress: Optional[Callable[[Dict[str, Any]], None]] = None,
+    quiet: bool = True,
+    **options: Any,
+) -> List[Dict[str, Any]]:
+    """A parameter sweep, as ``rememnav eval sweep`` runs it: every cell of the grid of
+    ``params`` (an ordered mapping from a parameter name to its values; the first is the plots'
+    x axis) is evaluated into its own run directory under ``out``, which a rerun resumes; then
+    ``sweep.json``, ``sweep.csv``, ``sweep.png`` and ``sweep.svg`` are written in ``out``.
+    Returns the rows, one dict per cell: ``cell``, each parameter's value under its name,
+    ``episodes``, ``errors``, ``sr``/``spl``/``soft_spl`` with their ``…_ci95`` intervals,
+    ``complete`` and ``run_dir`` (``pandas.DataFrame(rows)`` makes a table of them).
+
+    Names: ``memory_capacity``, ``tau_theta_deg``, ``max_steps``, ``success_distance``,
+    ``seed``, ``noise_seed``, ``actuation_noise``, ``odometry_drift``, ``depth_noise`` (levels),
+    or a dotted numeric or boolean field of the ``[agent]`` or ``[noise]`` table
+    (``"agent.sampling.ray_count"``, ``"noise.odometry.yaw_bias_rad_per_m"``). Every cell's
+    options are checked before anything runs (a bad name or value raises ``ValueError``);
+    cells whose options are equal run once. The other keywords are :func:`evaluate`'s, the
+    base of every cell. ``progress`` gets ``{"event": "cell", "cell", "index", "cells"}`` before
+    each cell, then the cell's :func:`evaluate` events. Ctrl-C stops the cell in flight as
+    :func:`evaluate` does; a rerun continues from there.
+    """
+    if not isinstance(params, Mapping):
+        raise TypeError(f"params must be a mapping from names to values, got {type(params).__name__}")
+    pairs = []
+    for name, values in params.items():
+        if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
+            values = [values]
+        texts = []
+        for v in values:
+            if isinstance(v, bool):
+                texts.append("true" if v else "false")
+            elif isinstance(v, (int, float, str)):
+                texts.append(repr(v) if isinstance(v, float) else str(v))
+            else:
+                raise TypeError(f"params[{name!r}]: {v!r} is not a number, a bool or a str")
+        pairs.append((str(name), texts))
+    if progress is None and not quiet:
+        progress = _print_progress
+    run_dir = os.fspath(out)
+    native = _eval_options(run_dir, episodes, config, **options)
+    report = _native.sweep(native, pairs, progress=progress)
+    rows = []
+    for row in report["rows"]:
+        flat: Dict[str, Any] = {"cell": row["cell"]}
+        for v in row["values"]:
+            flat[v["name"]] = v["value"]
+        flat.update({k: v for k, v in row.items() if k not in ("cell", "values")})
+        rows.append(flat)
+    return rows
+
+
 def _print_progress(event: Dict[str, Any]) -> None:
+    if event["event"] == "cell":
+        print(f"sweep cell {event['index']}/{event['cells']}: {event['cell']}", file=sys.stderr,
+              flush=True)
     if event["event"] == "episode":
         sr = event["successes"] / event["done"] if event["done"] else 0.0
         end = "\n" if event["done"] == event["total"] else ""

@@ -343,6 +343,12 @@ def evaluate(
     *,
     progress: Optional[Callable[[Dict[str, Any]], None]] = None,
 ) -> EvalReport: ...
+def sweep(
+    options: EvalOptions,
+    params: Sequence[Tuple[str, Sequence[str]]],
+    *,
+    progress: Optional[Callable[[Dict[str, Any]], None]] = None,
+) -> Dict[str, Any]: ...
 
 class Collector:
     def __init__(self, options: EvalOptions, execution: str) -> None: ...

@@ -12,7 +12,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rememnav::eval::{
     BackendOptions, EpisodeChoice, EvalEvent, EvalOptions, NoiseChoice, NoiseModel, OptionError,
-    ReasonerChoice, ReplayMissingChoice, ReplayOptions, Shard, StopCause, TaggerChoice,
+    ReasonerChoice, ReplayMissingChoice, ReplayOptions, Shard, StopCause, Sweep, SweepParam,
+    TaggerChoice,
 };
 use rememnav::{EvalReport, Evaluation};
 use rememnav_sim::NoiseConfig;
@@ -461,6 +462,64 @@ pub(crate) fn evaluate(
 ) -> PyResult<PyEvalReport> {
     let report = run_waiting(py, &options.options, progress.as_ref())?;
     Ok(PyEvalReport { report })
+}
+
+/// Runs a parameter sweep (see `rememnav.sweep`): `params` are `(name, values)` pairs, the
+/// values as text; `options` are the base of every cell, their `out` the sweep's directory.
+/// `progress` gets `{"event": "cell", "cell", "index", "cells"}` before each cell that runs,
+/// then that cell's evaluation events. Returns `sweep.json` as a dict.
+#[pyfunction]
+#[pyo3(signature = (options, params, *, progress = None))]
+pub(crate) fn sweep(
+    py: Python<'_>,
+    options: PyRef<'_, PyEvalOptions>,
+    params: Vec<(String, Vec<String>)>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Py<PyAny>> {
+    let Some(dir) = options.options.out.clone() else {
+        return Err(SetupError::new_err("a sweep needs out, the directory of its cells"));
+    };
+    let params: Vec<SweepParam> =
+        params.into_iter().map(|(name, values)| SweepParam { name, values }).collect();
+    let base = options.options.clone();
+    let plan = py.detach(|| Sweep::plan(&base, &params, &dir)).map_err(|e| sweep_error(&e))?;
+    let cells = plan.cells.iter().filter(|c| c.same_as.is_none()).count();
+    // A Python exception (Ctrl-C, one the callback raised) is raised as itself, not as the
+    // sweep's error.
+    let mut raised: Option<PyErr> = None;
+    let mut index = 0usize;
+    let result = plan.run(|_, cell| {
+        index += 1;
+        let outcome = progress
+            .as_ref()
+            .map_or(Ok(()), |callback| {
+                let d = PyDict::new(py);
+                d.set_item("event", "cell")?;
+                d.set_item("cell", &cell.name)?;
+                d.set_item("index", index)?;
+                d.set_item("cells", cells)?;
+                callback.call1(py, (d,)).map(|_| ())
+            })
+            .and_then(|()| run_waiting(py, &cell.options, progress.as_ref()));
+        outcome.map_err(|e| {
+            let message = e.to_string();
+            raised = Some(e);
+            anyhow::anyhow!(message)
+        })
+    });
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    let report = result.map_err(|e| sweep_error(&e))?;
+    to_py(py, &report)
+}
+
+/// A sweep's error: a bad value is a `ValueError` with the cell and option it names.
+fn sweep_error(e: &anyhow::Error) -> PyErr {
+    if e.downcast_ref::<OptionError>().is_some() || format!("{e}").starts_with("--param") {
+        return PyValueError::new_err(format!("{e:#}"));
+    }
+    error(e)
 }
 
 /// Prepares and runs the evaluation on a thread of its own while this one waits (see

@@ -54,6 +54,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metrics::soft_spl, m)?)?;
     m.add_function(wrap_pyfunction!(metrics::episode_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(eval::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(eval::sweep, m)?)?;
     m.add_class::<eval::PyEvalOptions>()?;
     m.add_class::<distributed::PyCollector>()?;
     m.add_class::<distributed::PyChunkRunner>()?;

@@ -235,3 +235,60 @@ fn the_same_seed_gives_identical_step_records() {
     // And the serialised form, bit for bit.
     assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
 }
+
+/// One episode of `case` under `noise`: the memory nodes' stored positions and the true
+/// positions at their steps.
+fn memory_against_truth(
+    case: &Case,
+    noise: rememnav_sim::NoiseConfig,
+) -> Vec<(rememnav_geometry::Point3, rememnav_geometry::Point3)> {
+    let oracle = OracleConfig::default();
+    let reasoner: Arc<dyn Reasoner> = Arc::new(OracleReasoner::new(oracle).unwrap());
+    let tagger: Arc<dyn Tagger> = Arc::new(OracleTagger::new(oracle).unwrap());
+    let mut agent = Agent::new(AgentConfig::default(), reasoner, Some(tagger)).unwrap();
+    let config = SimConfig { noise, ..sim_config() };
+    let mut env =
+        SimEnvironment::new(Arc::clone(&case.runtime), config, case.episode.clone(), &case.goals)
+            .unwrap();
+    let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
+    let target = case.episode.object_category.as_str();
+    let run = runtime.block_on(run_episode(&mut agent, &mut env, target, 0, |_, _| {})).unwrap();
+    let expected = if noise.odometry_active() {
+        rememnav_geometry::PoseSource::Odometry
+    } else {
+        rememnav_geometry::PoseSource::GroundTruth
+    };
+    assert!(run.records.iter().all(|r| r.pose_source == expected));
+    let truth = env.true_path();
+    agent
+        .memory()
+        .iter()
+        .map(|node| {
+            // A node stores the pose of the observation it was made from: the believed one.
+            let record = run.records.iter().find(|r| r.step == node.step).unwrap();
+            assert_eq!(node.position, record.pose.position);
+            (node.position, truth[node.step as usize])
+        })
+        .collect()
+}
+
+#[test]
+fn odometry_drift_moves_the_memory_nodes_off_the_true_path() {
+    let case = cases(1, 3)[2];
+    let clean = memory_against_truth(case, rememnav_sim::NoiseConfig::default());
+    assert!(clean.len() >= 5, "a long enough episode: {} nodes", clean.len());
+    assert!(
+        clean.iter().all(|(stored, truth)| stored == truth),
+        "without drift nodes are the truth"
+    );
+
+    let mut noise = rememnav_sim::NoiseConfig::default();
+    noise.odometry.xy_std_m_per_sqrt_m = 0.2;
+    noise.odometry.yaw_std_rad_per_sqrt_rad = 0.2;
+    let drifted = memory_against_truth(case, noise);
+    let errors: Vec<f64> = drifted.iter().map(|(s, t)| (*s - *t).xy().norm()).collect();
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let max = errors.iter().copied().fold(0.0, f64::max);
+    println!("{} nodes, stored − true position: mean {mean:.3} m, max {max:.3} m", errors.len());
+    assert!(mean > 0.1 && max > 0.2, "drift visibly moves the stored positions: {errors:?}");
+}

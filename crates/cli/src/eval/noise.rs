@@ -239,7 +239,9 @@ mod tests {
         let e = err(NoiseModel::Depth, "inf");
         assert!(e.contains("not a finite number"), "{e}");
         let e = err(NoiseModel::Depth, ",=,");
-        assert!(e.contains("--depth-noise expects"), "{e}");
+        assert!(e.contains("--depth-noise: unknown field \"\""), "{e}");
+        let e = err(NoiseModel::Depth, ", ,");
+        assert!(e.contains("--depth-noise expects") && e.contains("\", ,\""), "{e}");
         let e = err(NoiseModel::Depth, &"1".repeat(2000));
         assert!(e.contains("2000 bytes"), "{e}");
     }

@@ -360,6 +360,7 @@ impl Sweep {
                 values.push(CellValue { name: pname.clone(), value: value.clone() });
             }
             options.validate().with_context(|| format!("the sweep cell {name}"))?;
+            options.out = None;
             let same_as = cells.iter().position(|c| {
                 c.same_as.is_none() && EvalOptions { out: None, ..c.options.clone() } == options
             });
@@ -530,7 +531,9 @@ mod tests {
     fn plan(params: &[&str]) -> anyhow::Result<Sweep> {
         let params: Vec<SweepParam> =
             params.iter().map(|p| SweepParam::parse(p)).collect::<anyhow::Result<_>>()?;
-        Sweep::plan(&EvalOptions::default(), &params, Path::new("/tmp/sweep"))
+        // As the command line gives them: the sweep's directory as the base's run directory.
+        let base = EvalOptions { out: Some(PathBuf::from("/tmp/sweep")), ..EvalOptions::default() };
+        Sweep::plan(&base, &params, Path::new("/tmp/sweep"))
     }
 
     fn err(params: &[&str]) -> String {
@@ -583,7 +586,6 @@ mod tests {
     fn equal_options_run_once_and_repeated_values_are_one_value() {
         let s = plan(&["memory_capacity=5,5,10"]).unwrap();
         assert_eq!(s.cells.len(), 2, "a repeated value is one value");
-        // K = 10 is the default: the cell without the parameter's effect equals the other.
         let s = plan(&["max_steps=40,20", "memory_capacity=10"]).unwrap();
         assert!(s.cells.iter().all(|c| c.same_as.is_none()));
         let s = plan(&["odometry_drift=0", "noise.odometry.xy_std_m_per_sqrt_m=0,0.1"]).unwrap();
