@@ -296,6 +296,7 @@ def sweep(
     ``complete`` and ``run_dir`` (``pandas.DataFrame(rows)`` makes a table of them).
 
     Names: ``memory_capacity``, ``tau_theta_deg``, ``max_steps``, ``success_distance``,
+    ``width``, ``height``,
     ``seed``, ``noise_seed``, ``actuation_noise``, ``odometry_drift``, ``depth_noise`` (levels),
     or a dotted numeric or boolean field of the ``[agent]`` or ``[noise]`` table
     (``"agent.sampling.ray_count"``, ``"noise.odometry.yaw_bias_rad_per_m"``). Every cell's

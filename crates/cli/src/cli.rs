@@ -366,9 +366,9 @@ pub(crate) enum EvalAction {
 pub(crate) struct EvalSweepArgs {
     /// A swept parameter and its values, `NAME=V1,V2,…` (repeat for a grid; the first is the
     /// plots' x axis, the others make one line per value). NAME: memory_capacity,
-    /// tau_theta_deg, max_steps, success_distance, seed, noise_seed, actuation_noise,
-    /// odometry_drift, depth_noise, or a dotted numeric or boolean field of the [agent] or
-    /// [noise] table (agent.sampling.ray_count, noise.odometry.yaw_bias_rad_per_m).
+    /// tau_theta_deg, max_steps, success_distance, width, height, seed, noise_seed,
+    /// actuation_noise, odometry_drift, depth_noise, or a dotted numeric or boolean field of the
+    /// [agent] or [noise] table (agent.sampling.ray_count, noise.odometry.yaw_bias_rad_per_m).
     #[arg(long = "param", value_name = "NAME=V1,V2,…", required = true)]
     pub params: Vec<String>,
     // A plain comment: clap would print a doc comment here as help text.

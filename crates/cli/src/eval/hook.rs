@@ -17,6 +17,8 @@ use rememnav_sim::Episode;
 pub(crate) struct EpisodeHook {
     recorder: Option<EpisodeRecorder>,
     episode_id: String,
+    /// Where the body was at each step, when the recorded poses are odometry's (drift on).
+    true_path: Option<Vec<[f64; 3]>>,
 }
 
 impl EpisodeHook {
@@ -41,7 +43,15 @@ impl EpisodeHook {
                 }
             }
         });
-        Self { recorder, episode_id }
+        Self { recorder, episode_id, true_path: None }
+    }
+
+    /// The true path (one position per observation), for a recording whose poses drift: it is
+    /// written with the outcome as `true_path`.
+    pub(crate) fn set_true_path(&mut self, path: &[rememnav_geometry::Point3]) {
+        if self.recorder.is_some() {
+            self.true_path = Some(path.iter().map(|p| [p.x, p.y, p.z]).collect());
+        }
     }
 
     /// Called by `run_episode` after each environment step with the observation the decision
@@ -55,9 +65,13 @@ impl EpisodeHook {
         }
     }
 
-    /// Called once the episode has ended, with its result line as the recording's outcome.
-    pub(crate) fn finish(self, outcome: serde_json::Value) -> anyhow::Result<()> {
+    /// Called once the episode has ended, with its result line as the recording's outcome (and
+    /// the true path, when one was set).
+    pub(crate) fn finish(self, mut outcome: serde_json::Value) -> anyhow::Result<()> {
         if let Some(recorder) = self.recorder {
+            if let (Some(path), Some(o)) = (self.true_path, outcome.as_object_mut()) {
+                o.insert("true_path".to_owned(), serde_json::json!(path));
+            }
             recorder.finish(outcome)?;
         }
         Ok(())

@@ -322,6 +322,9 @@ fn run_recorded(
     // Where the body went, whatever the observations' poses say (they drift under odometry
     // noise): the scored path.
     let true_path = env.true_path();
+    if shared.sim.noise.odometry_active() {
+        hook.set_true_path(true_path);
+    }
     let stop_reason = if metrics.success {
         StopReason::Success
     } else if run.end == EpisodeEnd::Stopped {

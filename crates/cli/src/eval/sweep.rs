@@ -46,6 +46,8 @@ pub const SWEEPABLE: &[(&str, &str)] = &[
     ("tau_theta_deg", "the trigger threshold τθ in degrees (agent.tau_theta_rad)"),
     ("max_steps", "the step limit"),
     ("success_distance", "the success distance in metres"),
+    ("width", "the image width of each view (pixels)"),
+    ("height", "the image height of each view (pixels)"),
     ("seed", "the run seed"),
     ("noise_seed", "the noise models' seed"),
     ("actuation_noise", "the actuation noise level (--actuation-noise X)"),
@@ -119,11 +121,13 @@ impl Target {
                 }
                 let path: Vec<String> = name.split('.').map(str::to_owned).collect();
                 let table = path.first().map(String::as_str);
-                let leaf = if path.len() >= 2 && matches!(table, Some("agent" | "noise")) {
-                    path.iter().try_fold(base, |v, k| v.get(k))
-                } else {
-                    None
-                };
+                let top_level = path.len() == 1 && matches!(table, Some("width" | "height"));
+                let leaf =
+                    if top_level || path.len() >= 2 && matches!(table, Some("agent" | "noise")) {
+                        path.iter().try_fold(base, |v, k| v.get(k))
+                    } else {
+                        None
+                    };
                 let kind = match leaf {
                     Some(Value::Bool(_)) => Kind::Bool,
                     Some(Value::Number(n)) if n.is_f64() => Kind::Float,

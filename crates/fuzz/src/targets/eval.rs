@@ -220,6 +220,10 @@ fn config_seeds() -> Vec<Vec<u8>> {
          maps = true\noracle-noise = \"none\"\n",
         "structured-output = \"json-object\"\nreasoner = \"openai\"\ntemperature = 0.2\n\
          tagger = \"none\"\nrecord-answers = true\nreplay-missing = \"live\"\n",
+        "odometry-drift = 0.05\nactuation-noise = \"r_std_m=0.05,theta_std_rad=0.02\"\n\
+         depth-noise = \"std_m_at_1m=0.01,dropout_fraction=0.1\"\nnoise-seed = 3\n\n[noise]\n\
+         seed = 1\n[noise.odometry]\nyaw_bias_rad_per_m = 0.01\n[noise.actuation]\n\
+         heading_slip_std_rad = 0.02\n[noise.depth]\nstd_m_at_1m = 0.005\n",
     ]
     .iter()
     .map(|s| s.as_bytes().to_vec())

@@ -293,6 +293,47 @@ mod tests {
         assert!(err.contains("I/N") && err.contains("or auto"), "{err}");
     }
 
+    /// The options of `rememnav eval FLAGS…` over the config file `toml`.
+    fn options_of(flags: &[&str], toml: &str) -> anyhow::Result<EvalOptions> {
+        use clap::Parser as _;
+        let cli = crate::cli::Cli::try_parse_from(["rememnav", "eval"].iter().chain(flags))?;
+        let crate::cli::Command::Eval(args) = cli.command else { panic!("not eval") };
+        options_with(&args.run, crate::eval::settings::parse_file(toml)?)
+    }
+
+    #[test]
+    fn noise_comes_from_the_table_then_the_file_keys_then_the_flags() {
+        let toml = "odometry-drift = 0.05\nnoise-seed = 4\n[noise]\nseed = 9\n\
+                    [noise.odometry]\nyaw_bias_rad_per_m = 0.01\nxy_std_m_per_sqrt_m = 0.5\n\
+                    [noise.depth]\nstd_m_at_1m = 0.02\n";
+        let o = options_of(&["--depth-noise", "dropout_fraction=0.1"], toml).unwrap();
+        let n = o.noise;
+        assert_eq!(n.seed, 4, "the key over the table");
+        assert_eq!(n.odometry.xy_std_m_per_sqrt_m, 0.05, "the level over the table's field");
+        assert_eq!(n.odometry.yaw_std_rad_per_sqrt_rad, 0.05);
+        assert_eq!(n.odometry.yaw_bias_rad_per_m, 0.01, "the table's field the level leaves");
+        assert_eq!((n.depth.std_m_at_1m, n.depth.dropout_fraction), (0.02, 0.1));
+        let o = options_of(&["--odometry-drift", "0", "--noise-seed", "1"], toml).unwrap();
+        assert_eq!(o.noise.odometry.xy_std_m_per_sqrt_m, 0.0, "the flag over the file's key");
+        assert_eq!(o.noise.seed, 1);
+        assert_eq!(options_of(&[], "").unwrap().noise, rememnav_sim::NoiseConfig::default());
+        // Out of bounds: refused when checked, naming the flag, its Python keyword and field.
+        let o = options_of(&["--actuation-noise", "theta_std_rad=3"], "").unwrap();
+        let err = format!("{:#}", o.validate().unwrap_err());
+        assert!(
+            err.starts_with("--actuation-noise (Python `actuation_noise`) expects")
+                && err.contains("noise.actuation.theta_std_rad")
+                && err.contains("3.0"),
+            "{err}"
+        );
+        let err = options_of(&["--depth-noise", "lots"], "").unwrap_err().to_string();
+        assert!(err.starts_with("--depth-noise expects"), "{err}");
+        let err = options_of(&[], "[noise.depth]\nsigma = 1\n").unwrap_err().to_string();
+        assert!(err.contains("noise.depth") && err.contains("sigma"), "{err}");
+        let err = options_of(&[], "depth-noise = true\n").unwrap_err().to_string();
+        assert!(err.contains("depth-noise"), "{err}");
+    }
+
     #[test]
     fn resolution_is_width_by_height() {
         assert_eq!(parse_resolution("96x72").unwrap(), (96, 72));
