@@ -363,6 +363,7 @@ pub(crate) enum EvalAction {
 /// `rememnav eval sweep`: `--out DIR` is the directory holding the cells' run directories and
 /// the report; `--json` prints `sweep.json` instead of the table.
 #[derive(Debug, Args)]
+#[allow(clippy::doc_markdown, reason = "clap prints these doc comments as the --help text")]
 pub(crate) struct EvalSweepArgs {
     /// A swept parameter and its values, `NAME=V1,V2,…` (repeat for a grid; the first is the
     /// plots' x axis, the others make one line per value). NAME: memory_capacity,

@@ -112,21 +112,17 @@ pub fn draw_map(scene: &Scene, pixels_per_m: f64, layers: &MapLayers<'_>) -> Rgb
         }
     }
     let width = (ppm * 0.05).max(1.5);
-    for pair in layers.trajectory.windows(2) {
-        draw_line(&mut img, px(&pair[0]), px(&pair[1]), width, PATH, 1.0);
-    }
-    for p in layers.trajectory {
-        let (x, y) = px(p);
-        fill_circle(&mut img, x, y, width * 1.2, PATH, 1.0);
-    }
-    let thin = (width * 0.6).max(1.0);
-    for pair in layers.believed_trajectory.windows(2) {
-        draw_line(&mut img, px(&pair[0]), px(&pair[1]), thin, BELIEVED_PATH, 0.9);
-    }
-    for p in layers.believed_trajectory {
-        let (x, y) = px(p);
-        fill_circle(&mut img, x, y, thin * 1.2, BELIEVED_PATH, 0.9);
-    }
+    let mut path = |points: &[Point3], width: f64, colour: [u8; 3], alpha: f64| {
+        for pair in points.windows(2) {
+            draw_line(&mut img, px(&pair[0]), px(&pair[1]), width, colour, alpha);
+        }
+        for p in points {
+            let (x, y) = px(p);
+            fill_circle(&mut img, x, y, width * 1.2, colour, alpha);
+        }
+    };
+    path(layers.trajectory, width, PATH, 1.0);
+    path(layers.believed_trajectory, (width * 0.6).max(1.0), BELIEVED_PATH, 0.9);
     for g in layers.goal_estimates {
         let (x, y) = px(g);
         let r = (ppm * 0.15).max(3.0);

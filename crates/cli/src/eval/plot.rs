@@ -1,6 +1,6 @@
 //! The sweep's plots (`sweep.png`, `sweep.svg`), drawn with `plotters`: one panel per metric
 //! (SR, SPL, SoftSPL), the first swept parameter on the x axis, the 95% intervals as error bars,
-//! one line per combination of the other parameters' values. The text is set in DejaVu Sans,
+//! one line per combination of the other parameters' values. The text is set in `DejaVu Sans`,
 //! shipped with the crate (`assets/fonts`), so that a machine without fonts draws the same
 //! picture.
 
@@ -150,7 +150,7 @@ fn draw<DB: DrawingBackend>(
     let x_name = report.params.first().map_or("", String::as_str);
     let mut title = format!("rememnav sweep of {x_name}");
     if report.params.len() > 1 {
-        title.push_str(&format!(" (lines: {})", report.params[1..].join(", ")));
+        title = format!("{title} (lines: {})", report.params[1..].join(", "));
     }
     if !report.complete {
         title.push_str(" — incomplete");
