@@ -221,6 +221,51 @@ fn recordings_are_valid_mcap_files_with_one_decision_per_step() {
 }
 
 #[test]
+fn a_drifting_run_records_the_believed_poses_and_the_true_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let output = common::rememnav()
+        .args(["eval", "--resolution", "96x72", "--max-steps", "8", "--quiet", "--json"])
+        .args(["--limit", "1", "--record", "--odometry-drift", "0.3"])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let summary = ok(&output);
+    assert!(summary["protocol"].as_str().unwrap().contains("odometry-drift"), "{summary}");
+    let line = &lines(&out)[0];
+    let id = line["episode_id"].as_str().unwrap();
+    let bytes = std::fs::read(out.join("recordings").join(format!("{id}.mcap"))).unwrap();
+    let mut believed: Vec<Value> = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic == "/decision" {
+            let record: Value = serde_json::from_slice(&message.data).unwrap();
+            assert_eq!(record["pose_source"], "odometry", "{record}");
+            believed.push(record["pose"]["position"].clone());
+        }
+    }
+    // The outcome metadata carries the true path: one position per observation.
+    let outcome = mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .filter_map(|r| match r.unwrap() {
+            mcap::records::Record::Metadata(m) if m.name == "outcome" => Some(m.metadata),
+            _ => None,
+        })
+        .next()
+        .unwrap();
+    let truth: Vec<Value> = serde_json::from_str(&outcome["true_path"]).unwrap();
+    let steps = line["steps"].as_u64().unwrap() as usize;
+    assert!(steps >= 2, "an episode that moves: {line}");
+    assert_eq!(truth.len(), steps + 1);
+    assert_eq!(believed.len(), steps);
+    assert_eq!(truth[0], believed[0], "both start at the episode's start");
+    assert!(
+        truth[1..steps].iter().zip(&believed[1..]).all(|(t, b)| t != b),
+        "after the first move the belief has drifted: {truth:?} {believed:?}"
+    );
+}
+
+#[test]
 fn ctrl_c_writes_the_finished_episodes_and_the_run_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
