@@ -38,9 +38,9 @@ struct Metric {
 }
 
 const METRICS: [Metric; 3] = [
-    Metric { name: "SR", value: |r| (r.sr, r.sr_ci95) },
-    Metric { name: "SPL", value: |r| (r.spl, r.spl_ci95) },
-    Metric { name: "SoftSPL", value: |r| (r.soft_spl, r.soft_spl_ci95) },
+    Metric { name: "SR", value: |r| (r.row.sr, r.row.sr_ci95) },
+    Metric { name: "SPL", value: |r| (r.row.spl, r.row.spl_ci95) },
+    Metric { name: "SoftSPL", value: |r| (r.row.soft_spl, r.row.soft_spl_ci95) },
 ];
 
 /// One line: the rows sharing the values of every parameter but the first, by x.
@@ -239,14 +239,18 @@ mod tests {
                 CellValue { name: "memory_capacity".into(), value: k.into() },
                 CellValue { name: "tau_theta_deg".into(), value: tau.into() },
             ],
-            episodes: 100,
+            row: crate::eval::Row {
+                episodes: 100,
+                sr,
+                sr_ci95: Some([sr - 0.1, sr + 0.1]),
+                spl: sr / 2.0,
+                spl_ci95: Some([sr / 2.0 - 0.05, sr / 2.0 + 0.05]),
+                soft_spl: sr / 1.5,
+                soft_spl_ci95: None,
+                dtg: None,
+                unreachable: 0,
+            },
             errors: 0,
-            sr,
-            sr_ci95: Some([sr - 0.1, sr + 0.1]),
-            spl: sr / 2.0,
-            spl_ci95: Some([sr / 2.0 - 0.05, sr / 2.0 + 0.05]),
-            soft_spl: sr / 1.5,
-            soft_spl_ci95: None,
             complete: true,
             run_dir: String::new(),
         }
@@ -266,7 +270,7 @@ mod tests {
         assert_eq!(labels, ["tau_theta_deg=20", "tau_theta_deg=40"]);
         let xs: Vec<f64> = lines[1].rows.iter().map(|(x, _)| *x).collect();
         assert_eq!(xs, [1.0, 5.0]);
-        assert_eq!(lines[1].rows[0].1.sr, 0.3);
+        assert_eq!(lines[1].rows[0].1.row.sr, 0.3);
     }
 
     #[test]

@@ -19,7 +19,7 @@ use serde_json::Value;
 
 use super::noise::NoiseModel;
 use super::options::EvalOptions;
-use super::results::Durability;
+use super::results::{Durability, Row};
 use super::stats::Interval;
 use super::{EvalReport, write_json};
 
@@ -249,22 +249,12 @@ pub struct SweepRow {
     pub cell: String,
     /// The parameters' values.
     pub values: Vec<CellValue>,
-    /// Scored episodes.
-    pub episodes: usize,
+    /// SR, SPL and SoftSPL with their 95% intervals (Wilson for SR, bootstrap for the others),
+    /// the scored episodes and the final distance to goal, as the cell's `summary.json`.
+    #[serde(flatten)]
+    pub row: Row,
     /// Episodes that ended in an error (scored as failures).
     pub errors: usize,
-    /// Success rate.
-    pub sr: f64,
-    /// Its Wilson 95% interval.
-    pub sr_ci95: Option<Interval>,
-    /// Mean SPL.
-    pub spl: f64,
-    /// Its bootstrap 95% interval.
-    pub spl_ci95: Option<Interval>,
-    /// Mean Soft SPL.
-    pub soft_spl: f64,
-    /// Its bootstrap 95% interval.
-    pub soft_spl_ci95: Option<Interval>,
     /// Whether every selected episode finished.
     pub complete: bool,
     /// The cell's run directory.
@@ -423,14 +413,18 @@ impl Sweep {
             rows.push(SweepRow {
                 cell: cell.name.clone(),
                 values: cell.values.clone(),
-                episodes: s.episodes - s.budget_cut,
+                row: Row {
+                    episodes: s.episodes - s.budget_cut,
+                    sr: s.sr,
+                    sr_ci95: s.sr_ci95,
+                    spl: s.spl,
+                    spl_ci95: s.spl_ci95,
+                    soft_spl: s.soft_spl,
+                    soft_spl_ci95: s.soft_spl_ci95,
+                    dtg: s.dtg,
+                    unreachable: s.unreachable,
+                },
                 errors: s.failure_modes.get("error").copied().unwrap_or(0),
-                sr: s.sr,
-                sr_ci95: s.sr_ci95,
-                spl: s.spl,
-                spl_ci95: s.spl_ci95,
-                soft_spl: s.soft_spl,
-                soft_spl_ci95: s.soft_spl_ci95,
                 complete: s.complete,
                 run_dir: r.run_dir.display().to_string(),
             });
@@ -485,11 +479,13 @@ pub(crate) fn csv(report: &SweepReport) -> String {
         for v in &r.values {
             let _ = write!(out, "{},", label(&v.value));
         }
+        let (errors, complete, run_dir) = (r.errors, r.complete, csv_field(&r.run_dir));
+        let r = &r.row;
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.episodes,
-            r.errors,
+            errors,
             r.sr,
             bound(r.sr_ci95, 0),
             bound(r.sr_ci95, 1),
@@ -499,8 +495,8 @@ pub(crate) fn csv(report: &SweepReport) -> String {
             r.soft_spl,
             bound(r.soft_spl_ci95, 0),
             bound(r.soft_spl_ci95, 1),
-            r.complete,
-            csv_field(&r.run_dir),
+            complete,
+            run_dir,
         );
     }
     out
@@ -649,14 +645,18 @@ mod tests {
             rows: vec![SweepRow {
                 cell: "memory_capacity=5".into(),
                 values: vec![CellValue { name: "memory_capacity".into(), value: Value::from(5) }],
-                episodes: 10,
+                row: Row {
+                    episodes: 10,
+                    sr: 0.5,
+                    sr_ci95: Some([0.25, 0.75]),
+                    spl: 0.25,
+                    spl_ci95: None,
+                    soft_spl: 0.375,
+                    soft_spl_ci95: Some([0.125, 0.5]),
+                    dtg: Some(1.5),
+                    unreachable: 0,
+                },
                 errors: 1,
-                sr: 0.5,
-                sr_ci95: Some([0.25, 0.75]),
-                spl: 0.25,
-                spl_ci95: None,
-                soft_spl: 0.375,
-                soft_spl_ci95: Some([0.125, 0.5]),
                 complete: true,
                 run_dir: "/runs/a,b".into(),
             }],

@@ -41,11 +41,11 @@ fn table(r: &SweepReport) -> String {
         let _ = writeln!(
             out,
             "{line}{:>8} {:>6} {:>20} {:>20} {:>20}",
-            row.episodes,
+            row.row.episodes,
             row.errors,
-            with_ci(row.sr, row.sr_ci95),
-            with_ci(row.spl, row.spl_ci95),
-            with_ci(row.soft_spl, row.soft_spl_ci95),
+            with_ci(row.row.sr, row.row.sr_ci95),
+            with_ci(row.row.spl, row.row.spl_ci95),
+            with_ci(row.row.soft_spl, row.row.soft_spl_ci95),
         );
     }
     out
