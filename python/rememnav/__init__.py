@@ -11,6 +11,7 @@ optical axis in metres (0 = no hit).
 
 from __future__ import annotations
 
+import numbers
 import os
 import shutil
 import sys
@@ -316,8 +317,12 @@ def sweep(
         for v in values:
             if isinstance(v, bool):
                 texts.append("true" if v else "false")
-            elif isinstance(v, (int, float, str)):
-                texts.append(repr(v) if isinstance(v, float) else str(v))
+            elif isinstance(v, numbers.Integral):  # int, numpy integers
+                texts.append(str(int(v)))
+            elif isinstance(v, numbers.Real):  # float, numpy floats
+                texts.append(repr(float(v)))
+            elif isinstance(v, str):
+                texts.append(v)
             else:
                 raise TypeError(f"params[{name!r}]: {v!r} is not a number, a bool or a str")
         pairs.append((str(name), texts))

@@ -6,6 +6,7 @@ believed poses."""
 import json
 import math
 
+import numpy as np
 import pytest
 
 import rememnav
@@ -18,7 +19,8 @@ CONFIG = rememnav.AgentConfig(max_steps=6)
 def test_sweep_returns_a_row_per_cell_and_resumes(tmp_path):
     out = tmp_path / "sweep"
     events = []
-    params = {"memory_capacity": [1, 5], "odometry_drift": [0.0, 0.3]}
+    # numpy numbers are numbers too.
+    params = {"memory_capacity": [1, np.int64(5)], "odometry_drift": [0.0, np.float64(0.3)]}
     rows = rememnav.sweep(params, config=CONFIG, out=out, progress=events.append, **OPTIONS)
     assert [r["cell"] for r in rows] == [
         "memory_capacity=1__odometry_drift=0",
