@@ -247,11 +247,10 @@ fn a_drifting_run_records_the_believed_poses_and_the_true_path() {
     // The outcome metadata carries the true path: one position per observation.
     let outcome = mcap::read::LinearReader::new(&bytes)
         .unwrap()
-        .filter_map(|r| match r.unwrap() {
+        .find_map(|r| match r.unwrap() {
             mcap::records::Record::Metadata(m) if m.name == "outcome" => Some(m.metadata),
             _ => None,
         })
-        .next()
         .unwrap();
     let truth: Vec<Value> = serde_json::from_str(&outcome["true_path"]).unwrap();
     let steps = line["steps"].as_u64().unwrap() as usize;
