@@ -21,7 +21,7 @@
 //! | feature | default | gives | pulls in |
 //! |---|---|---|---|
 //! | `http` | yes | [`http`] ([`HttpClient`], [`HttpPolicy`], [`ApiKey`], [`ImageFormat`], [`RequestGate`](http::RequestGate)), [`OpenAiReasoner`] and [`OpenAiConfig`], [`RamTagger`] and [`RamConfig`], answer record/replay ([`replay`]) | reqwest (hyper, rustls, tokio), url, httpdate, image, base64 |
-//! | `recording` | yes | MCAP episode recordings: [`recording`], [`EpisodeRecorder`] | mcap, base64 |
+//! | `recording` | yes | MCAP episode recordings: [`recording`], [`EpisodeRecorder`] | foxglove (the SDK, without TLS or WebSocket) |
 //!
 //! Either feature brings the crate's JPEG encoder (the images sent to a VLM and those in a
 //! recording are JPEG). With `default-features = false` the crate is the decision loop alone:

@@ -1,6 +1,6 @@
-//! MCAP recordings of a real (short) episode: counts per topic, JSON and images, the checks of
-//! `mcap doctor`, the schemas' required fields, the Python reader, determinism and the
-//! `.partial` discipline.
+//! MCAP recordings of a real (short) episode: counts per topic, every message decoded with its
+//! SDK type and images as images, the checks of `mcap doctor`, the official Python reader and
+//! decoders (`read_mcap.py`), determinism and the `.partial` discipline.
 
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 #![allow(
@@ -13,8 +13,8 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use base64::Engine as _;
-use base64::engine::general_purpose::STANDARD as BASE64;
+use foxglove::Decode as _;
+use foxglove::messages::{CompressedImage, FrameTransforms, Log, RawImage, SceneUpdate};
 use rememnav_agent::oracle::{OracleConfig, OracleReasoner, OracleTagger};
 use rememnav_agent::recording::{
     DECISION_SCHEMA_NAME, EpisodeRecorder, RecordingMeta, RecordingOptions, RecordingStats,
@@ -128,14 +128,25 @@ fn expected_counts(steps: &[(Observation, StepRecord)], depth: bool) -> BTreeMap
     counts
 }
 
-fn decode_image(message: &Value) -> image::DynamicImage {
-    let bytes = BASE64.decode(message["data"].as_str().unwrap()).unwrap();
-    let format = match message["format"].as_str().unwrap() {
+fn decode_image(message: &CompressedImage) -> image::DynamicImage {
+    let format = match message.format.as_str() {
         "jpeg" => image::ImageFormat::Jpeg,
         "png" => image::ImageFormat::Png,
         other => panic!("unexpected format {other:?}"),
     };
-    image::load_from_memory_with_format(&bytes, format).unwrap()
+    image::load_from_memory_with_format(&message.data, format).unwrap()
+}
+
+/// The schema and message encodings a topic's channel must have.
+fn encodings_of(topic: &str) -> (&'static str, &'static str, &'static str) {
+    match topic {
+        "/decision" => (DECISION_SCHEMA_NAME, "jsonschema", "json"),
+        "/tf" => ("foxglove.FrameTransforms", "protobuf", "protobuf"),
+        "/scene" => ("foxglove.SceneUpdate", "protobuf", "protobuf"),
+        "/log" => ("foxglove.Log", "protobuf", "protobuf"),
+        t if t.ends_with("/depth") => ("foxglove.RawImage", "protobuf", "protobuf"),
+        _ => ("foxglove.CompressedImage", "protobuf", "protobuf"),
+    }
 }
 
 #[test]
@@ -154,29 +165,64 @@ fn message_counts_json_and_images_match_the_step_records() {
         let message = message.unwrap();
         let topic = message.channel.topic.clone();
         *counts.entry(topic.clone()).or_insert(0) += 1;
-        assert_eq!(message.channel.message_encoding, "json");
         let schema = message.channel.schema.as_ref().unwrap();
-        assert_eq!(schema.encoding, "jsonschema");
-        let value: Value = serde_json::from_slice(&message.data).unwrap();
+        let (name, schema_encoding, encoding) = encodings_of(&topic);
+        assert_eq!(
+            (
+                schema.name.as_str(),
+                schema.encoding.as_str(),
+                message.channel.message_encoding.as_str()
+            ),
+            (name, schema_encoding, encoding),
+            "{topic}"
+        );
         let step = message.log_time / 1_000_000_000;
         assert_eq!(message.log_time % 1_000_000_000, 0);
-        if schema.name == "foxglove.CompressedImage" {
-            let img = decode_image(&value);
-            let (obs, record) = ep.steps.iter().find(|(_, r)| u64::from(r.step) == step).unwrap();
-            let (w, h) = if topic == "/panorama" {
-                let p = record.images.panorama.as_ref().unwrap();
-                (p.width(), p.height())
-            } else {
-                (obs.intrinsics.width(), obs.intrinsics.height())
-            };
-            assert_eq!((img.width(), img.height()), (w, h), "{topic}");
-            if topic == "/action/annotated" {
-                let view = record.final_direction.unwrap();
-                assert_eq!(value["frame_id"], format!("camera_{}", view.degrees()));
+        match name {
+            "foxglove.CompressedImage" => {
+                let msg = CompressedImage::decode(&message.data[..]).unwrap();
+                let img = decode_image(&msg);
+                let (obs, record) =
+                    ep.steps.iter().find(|(_, r)| u64::from(r.step) == step).unwrap();
+                let (w, h) = if topic == "/panorama" {
+                    let p = record.images.panorama.as_ref().unwrap();
+                    (p.width(), p.height())
+                } else {
+                    (obs.intrinsics.width(), obs.intrinsics.height())
+                };
+                assert_eq!((img.width(), img.height()), (w, h), "{topic}");
+                if topic == "/action/annotated" {
+                    let view = record.final_direction.unwrap();
+                    assert_eq!(msg.frame_id, format!("camera_{}", view.degrees()));
+                }
+                assert_eq!(msg.timestamp.unwrap().sec(), step as u32);
             }
-        }
-        if topic == "/decision" {
-            decisions.push(value);
+            "foxglove.FrameTransforms" => {
+                let msg = FrameTransforms::decode(&message.data[..]).unwrap();
+                let edges: Vec<(String, String)> = msg
+                    .transforms
+                    .iter()
+                    .map(|t| (t.parent_frame_id.clone(), t.child_frame_id.clone()))
+                    .collect();
+                let mut expected = vec![("world".to_owned(), "base".to_owned())];
+                for view in ViewLabel::ALL {
+                    expected.push(("base".to_owned(), format!("camera_{}", view.degrees())));
+                }
+                assert_eq!(edges, expected, "a tree world → base → camera_α");
+            }
+            "foxglove.SceneUpdate" => {
+                let msg = SceneUpdate::decode(&message.data[..]).unwrap();
+                let ids: Vec<&str> = msg.entities.iter().map(|e| e.id.as_str()).collect();
+                assert_eq!(ids, ["trajectory", "memory", "trigger", "goal"]);
+            }
+            "foxglove.Log" => {
+                let msg = Log::decode(&message.data[..]).unwrap();
+                assert!(msg.message.starts_with(&format!("step {step}")), "{}", msg.message);
+            }
+            _ => {
+                let value: Value = serde_json::from_slice(&message.data).unwrap();
+                decisions.push(value);
+            }
         }
     }
     assert_eq!(counts, expected);
@@ -219,11 +265,10 @@ fn depth_is_recorded_as_32fc1_when_asked() {
             continue;
         }
         seen += 1;
-        let value: Value = serde_json::from_slice(&message.data).unwrap();
-        assert_eq!(value["encoding"], "32FC1");
-        assert_eq!(value["width"], WIDTH);
-        assert_eq!(value["step"], WIDTH * 4);
-        let data = BASE64.decode(value["data"].as_str().unwrap()).unwrap();
+        let msg = RawImage::decode(&message.data[..]).unwrap();
+        assert_eq!(msg.encoding, "32FC1");
+        assert_eq!((msg.width, msg.height, msg.step), (WIDTH, HEIGHT, WIDTH * 4));
+        let data = &msg.data;
         assert_eq!(data.len(), (WIDTH * HEIGHT * 4) as usize);
         let step = message.log_time / 1_000_000_000;
         let (obs, _) = ep.steps.iter().find(|(_, r)| u64::from(r.step) == step).unwrap();
@@ -439,124 +484,19 @@ fn recordings_pass_the_doctor_checks() {
     }
 }
 
-/// Checks `value` against the parts of JSON Schema the schemas use: `type`, `required`,
-/// `properties`, `items`, `oneOf` of `const`s, `minimum`/`maximum`, base64 strings.
-fn validate(schema: &Value, value: &Value, at: &str, problems: &mut Vec<String>) {
-    if let Some(types) = schema.get("type") {
-        let types: Vec<&str> = match types {
-            Value::String(s) => vec![s.as_str()],
-            Value::Array(a) => a.iter().filter_map(Value::as_str).collect(),
-            _ => vec![],
-        };
-        let ok = types.iter().any(|t| match *t {
-            "object" => value.is_object(),
-            "array" => value.is_array(),
-            "string" => value.is_string(),
-            "number" => value.is_number(),
-            "integer" => value.is_i64() || value.is_u64(),
-            "boolean" => value.is_boolean(),
-            "null" => value.is_null(),
-            _ => false,
-        });
-        if !ok {
-            problems.push(format!("{at}: {value} is not {types:?}"));
-            return;
-        }
-    }
-    if let Some(options) = schema.get("oneOf").and_then(Value::as_array) {
-        let consts: Vec<&Value> = options.iter().filter_map(|o| o.get("const")).collect();
-        if !consts.is_empty() && !consts.contains(&value) {
-            problems.push(format!("{at}: {value} not one of {consts:?}"));
-        }
-    }
-    if let (Some(min), Some(v)) = (schema.get("minimum").and_then(Value::as_f64), value.as_f64())
-        && v < min
-    {
-        problems.push(format!("{at}: {v} < {min}"));
-    }
-    if let (Some(max), Some(v)) = (schema.get("maximum").and_then(Value::as_f64), value.as_f64())
-        && v > max
-    {
-        problems.push(format!("{at}: {v} > {max}"));
-    }
-    if schema.get("contentEncoding").and_then(Value::as_str) == Some("base64")
-        && BASE64.decode(value.as_str().unwrap_or("")).is_err()
-    {
-        problems.push(format!("{at}: not base64"));
-    }
-    if let Value::Object(map) = value {
-        for key in schema.get("required").and_then(Value::as_array).into_iter().flatten() {
-            let key = key.as_str().unwrap();
-            if !map.contains_key(key) {
-                problems.push(format!("{at}: missing required {key:?}"));
-            }
-        }
-        if let Some(properties) = schema.get("properties").and_then(Value::as_object) {
-            for (key, sub) in properties {
-                if let Some(v) = map.get(key) {
-                    validate(sub, v, &format!("{at}.{key}"), problems);
-                }
-            }
-        }
-    }
-    if let (Value::Array(items), Some(item_schema)) = (value, schema.get("items")) {
-        for (i, item) in items.iter().enumerate() {
-            validate(item_schema, item, &format!("{at}[{i}]"), problems);
-        }
-    }
-}
-
 #[test]
-fn every_message_satisfies_its_channel_schema() {
-    let (_dir, path, _) =
-        recording(RecordingOptions { depth: true, ..RecordingOptions::default() });
-    let bytes = std::fs::read(&path).unwrap();
-    let mut checked: BTreeMap<String, u64> = BTreeMap::new();
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let message = message.unwrap();
-        let schema = message.channel.schema.as_ref().unwrap();
-        let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
-        assert_eq!(schema_json["title"], schema.name.as_str());
-        assert!(
-            schema.name.starts_with("foxglove.") || schema.name == DECISION_SCHEMA_NAME,
-            "{}",
-            schema.name
-        );
-        // The schema is the one the library documents for the topic.
-        let (name, data) =
-            rememnav_agent::recording::schema_for_topic(&message.channel.topic).unwrap();
-        assert_eq!((name, data.as_bytes()), (schema.name.as_str(), &schema.data[..]));
-        let value: Value = serde_json::from_slice(&message.data).unwrap();
-        let mut problems = Vec::new();
-        validate(&schema_json, &value, &message.channel.topic, &mut problems);
-        assert!(problems.is_empty(), "{problems:#?}");
-        *checked.entry(schema.name.clone()).or_insert(0) += 1;
-    }
-    println!("validated: {checked:?}");
-    for name in [
-        "foxglove.CompressedImage",
-        "foxglove.RawImage",
-        "foxglove.FrameTransforms",
-        "foxglove.SceneUpdate",
-        "foxglove.Log",
-        DECISION_SCHEMA_NAME,
-    ] {
-        assert!(checked.contains_key(name), "no {name} message");
-    }
-}
-
-#[test]
-fn python_mcap_reader_agrees_on_the_counts() {
+fn python_mcap_reader_decodes_every_message() {
     let python = std::env::var("REMEMNAV_PYTHON").unwrap_or_else(|_| "python3".to_owned());
     let required = std::env::var("REMEMNAV_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_mcap.py");
-    let (_dir, path, stats) = recording(RecordingOptions::default());
+    let (_dir, path, stats) =
+        recording(RecordingOptions { depth: true, ..RecordingOptions::default() });
     let output = match std::process::Command::new(&python).arg(&script).arg(&path).output() {
         Ok(output) => output,
         Err(e) => {
             assert!(!required, "REMEMNAV_REQUIRE_PYTHON=1 but {python:?} cannot run: {e}");
             eprintln!(
-                "\n*** SKIPPED python_mcap_reader_agrees_on_the_counts: {python:?}: {e} ***\n"
+                "\n*** SKIPPED python_mcap_reader_decodes_every_message: {python:?}: {e} ***\n"
             );
             return;
         }
@@ -564,8 +504,8 @@ fn python_mcap_reader_agrees_on_the_counts() {
     if output.status.code() == Some(3) {
         assert!(!required, "REMEMNAV_REQUIRE_PYTHON=1 but {python:?} has no `mcap` module");
         eprintln!(
-            "\n*** SKIPPED python_mcap_reader_agrees_on_the_counts: {python:?} has no `mcap` \
-             module (pip install mcap==1.6.0, or run scripts/test) ***\n"
+            "\n*** SKIPPED python_mcap_reader_decodes_every_message: {python:?} has no `mcap` \
+             module (pip install -r python/requirements-test.txt, or run scripts/test) ***\n"
         );
         return;
     }
@@ -577,6 +517,35 @@ fn python_mcap_reader_agrees_on_the_counts() {
     assert_eq!(report["statistics_message_count"], total);
     assert_eq!(report["metadata"], json!(["episode", "outcome"]));
     assert_eq!(report["schemas"]["/decision"], json!([DECISION_SCHEMA_NAME, "jsonschema", "json"]));
+    assert_eq!(
+        report["schemas"]["/tf"],
+        json!(["foxglove.FrameTransforms", "protobuf", "protobuf"])
+    );
+    // Every message decoded with its schema, and images as images, by the Python side.
+    assert_eq!(report["decoded"], total);
+    assert_eq!(
+        report["images"],
+        counts
+            .iter()
+            .filter(
+                |(t, _)| !t.ends_with("/depth") && encodings_of(t).0 == "foxglove.CompressedImage"
+            )
+            .map(|(_, n)| n)
+            .sum::<u64>()
+    );
+    assert_eq!(
+        report["frames"],
+        json!([
+            "base",
+            "camera_150",
+            "camera_210",
+            "camera_270",
+            "camera_30",
+            "camera_330",
+            "camera_90",
+            "world"
+        ])
+    );
     println!("python mcap reader: {report}");
 }
 

@@ -14,14 +14,13 @@ pub enum RecordingError {
         #[source]
         source: std::io::Error,
     },
-    /// The MCAP writer failed.
-    #[error("mcap writer failed for recording: {}", path.display())]
-    Mcap {
+    /// The Foxglove SDK's MCAP writer or a channel failed.
+    #[error("the MCAP writer failed for recording {}: {message}", path.display())]
+    Sdk {
         /// The file.
         path: PathBuf,
-        /// The writer's error.
-        #[source]
-        source: mcap::McapError,
+        /// The SDK's error, as it words it.
+        message: String,
     },
     /// An image is larger than JPEG allows (65535 pixels a side).
     #[error("the {what} image is {width}×{height}, too large for JPEG: {}", path.display())]

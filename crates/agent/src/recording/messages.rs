@@ -1,16 +1,14 @@
-//! Foxglove message bodies as JSON values (every field the schemas mark required is present).
+//! Foxglove messages of a step, typed (the SDK's `foxglove::messages`, protobuf on the wire).
 
-use base64::Engine as _;
-use base64::engine::general_purpose::STANDARD as BASE64;
+use foxglove::messages as fg;
 use rememnav_geometry::{Isometry3, Point3};
-use serde_json::{Value, json};
 
 /// Nanoseconds per second: step t is logged at t seconds.
 pub(crate) const NS_PER_S: u64 = 1_000_000_000;
 
-/// `{sec, nsec}` for whole seconds.
-pub(crate) fn timestamp(sec: u64) -> Value {
-    json!({ "sec": sec, "nsec": 0 })
+/// `sec` whole seconds (a step number: far below `u32::MAX`).
+pub(crate) fn timestamp(sec: u64) -> fg::Timestamp {
+    fg::Timestamp::new(u32::try_from(sec).unwrap_or(u32::MAX), 0)
 }
 
 /// An RGBA colour (components in 0..=1).
@@ -18,32 +16,36 @@ pub(crate) fn timestamp(sec: u64) -> Value {
 pub(crate) struct Rgba(pub(crate) f64, pub(crate) f64, pub(crate) f64, pub(crate) f64);
 
 impl Rgba {
-    fn json(self) -> Value {
-        json!({ "r": self.0, "g": self.1, "b": self.2, "a": self.3 })
+    fn color(self) -> fg::Color {
+        fg::Color { r: self.0, g: self.1, b: self.2, a: self.3 }
     }
 }
 
-fn vector3(x: f64, y: f64, z: f64) -> Value {
-    json!({ "x": x, "y": y, "z": z })
-}
-
-fn identity_orientation() -> Value {
-    json!({ "x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0 })
+fn vector3(x: f64, y: f64, z: f64) -> fg::Vector3 {
+    fg::Vector3 { x, y, z }
 }
 
 /// A pose at `p` with no rotation.
-fn pose_at(p: &Point3) -> Value {
-    json!({ "position": vector3(p.x, p.y, p.z), "orientation": identity_orientation() })
+fn pose_at(p: &Point3) -> fg::Pose {
+    fg::Pose {
+        position: Some(vector3(p.x, p.y, p.z)),
+        orientation: Some(fg::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+    }
 }
 
-/// `foxglove.CompressedImage`.
-pub(crate) fn compressed_image(sec: u64, frame_id: &str, format: &str, bytes: &[u8]) -> Value {
-    json!({
-        "timestamp": timestamp(sec),
-        "frame_id": frame_id,
-        "data": BASE64.encode(bytes),
-        "format": format,
-    })
+/// `foxglove.CompressedImage` holding `bytes` (JPEG or PNG, as `format` says).
+pub(crate) fn compressed_image(
+    sec: u64,
+    frame_id: &str,
+    format: &str,
+    bytes: Vec<u8>,
+) -> fg::CompressedImage {
+    fg::CompressedImage {
+        timestamp: Some(timestamp(sec)),
+        frame_id: frame_id.to_owned(),
+        data: bytes.into(),
+        format: format.to_owned(),
+    }
 }
 
 /// `foxglove.RawImage` with `32FC1` (little-endian metres).
@@ -53,17 +55,17 @@ pub(crate) fn depth_image(
     width: u32,
     height: u32,
     depth: &[f32],
-) -> Value {
+) -> fg::RawImage {
     let bytes: Vec<u8> = depth.iter().flat_map(|d| d.to_le_bytes()).collect();
-    json!({
-        "timestamp": timestamp(sec),
-        "frame_id": frame_id,
-        "width": width,
-        "height": height,
-        "encoding": "32FC1",
-        "step": width * 4,
-        "data": BASE64.encode(bytes),
-    })
+    fg::RawImage {
+        timestamp: Some(timestamp(sec)),
+        frame_id: frame_id.to_owned(),
+        width,
+        height,
+        encoding: "32FC1".to_owned(),
+        step: width.saturating_mul(4),
+        data: bytes.into(),
+    }
 }
 
 /// One `foxglove.FrameTransform`: `parent_from_child`.
@@ -72,85 +74,70 @@ pub(crate) fn frame_transform(
     parent: &str,
     child: &str,
     parent_from_child: &Isometry3,
-) -> Value {
+) -> fg::FrameTransform {
     let t = &parent_from_child.translation.vector;
     let q = parent_from_child.rotation.coords;
-    json!({
-        "timestamp": timestamp(sec),
-        "parent_frame_id": parent,
-        "child_frame_id": child,
-        "translation": vector3(t.x, t.y, t.z),
-        "rotation": { "x": q.x, "y": q.y, "z": q.z, "w": q.w },
-    })
+    fg::FrameTransform {
+        timestamp: Some(timestamp(sec)),
+        parent_frame_id: parent.to_owned(),
+        child_frame_id: child.to_owned(),
+        translation: Some(vector3(t.x, t.y, t.z)),
+        rotation: Some(fg::Quaternion { x: q.x, y: q.y, z: q.z, w: q.w }),
+    }
 }
 
 /// `foxglove.Log`.
-pub(crate) fn log(sec: u64, level: u8, message: &str) -> Value {
-    json!({
-        "timestamp": timestamp(sec),
-        "level": level,
-        "message": message,
-        "name": "rememnav.agent",
-        "file": "",
-        "line": 0,
-    })
+pub(crate) fn log(sec: u64, level: fg::log::Level, message: &str) -> fg::Log {
+    fg::Log {
+        timestamp: Some(timestamp(sec)),
+        level: level as i32,
+        message: message.to_owned(),
+        name: "rememnav.agent".to_owned(),
+        file: String::new(),
+        line: 0,
+    }
 }
 
-/// Log levels of `foxglove.Log`.
-pub(crate) const LOG_INFO: u8 = 2;
-/// Log levels of `foxglove.Log`.
-pub(crate) const LOG_WARNING: u8 = 3;
-
-/// A `foxglove.SceneEntity` in `world`, kept until replaced (zero lifetime), built up by
+/// A `foxglove.SceneEntity` in `world`, kept until replaced (no lifetime), built up by
 /// primitive.
 #[derive(Debug)]
-pub(crate) struct Entity {
-    sec: u64,
-    id: String,
-    metadata: Vec<Value>,
-    cubes: Vec<Value>,
-    spheres: Vec<Value>,
-    lines: Vec<Value>,
-    texts: Vec<Value>,
-}
+pub(crate) struct Entity(fg::SceneEntity);
 
 impl Entity {
     pub(crate) fn new(sec: u64, id: impl Into<String>) -> Self {
-        Self {
-            sec,
+        Self(fg::SceneEntity {
+            timestamp: Some(timestamp(sec)),
+            frame_id: "world".to_owned(),
             id: id.into(),
-            metadata: Vec::new(),
-            cubes: Vec::new(),
-            spheres: Vec::new(),
-            lines: Vec::new(),
-            texts: Vec::new(),
-        }
+            lifetime: Some(fg::Duration::new(0, 0)),
+            ..fg::SceneEntity::default()
+        })
     }
 
     pub(crate) fn metadata(&mut self, key: &str, value: &str) -> &mut Self {
-        self.metadata.push(json!({ "key": key, "value": value }));
+        self.0.metadata.push(fg::KeyValuePair { key: key.to_owned(), value: value.to_owned() });
         self
     }
 
     pub(crate) fn sphere(&mut self, at: &Point3, diameter_m: f64, color: Rgba) -> &mut Self {
-        self.spheres.push(json!({
-            "pose": pose_at(at),
-            "size": vector3(diameter_m, diameter_m, diameter_m),
-            "color": color.json(),
-        }));
+        self.0.spheres.push(fg::SpherePrimitive {
+            pose: Some(pose_at(at)),
+            size: Some(vector3(diameter_m, diameter_m, diameter_m)),
+            color: Some(color.color()),
+        });
         self
     }
 
     pub(crate) fn cube(&mut self, at: &Point3, side_m: f64, color: Rgba) -> &mut Self {
-        self.cubes.push(json!({
-            "pose": pose_at(at),
-            "size": vector3(side_m, side_m, side_m),
-            "color": color.json(),
-        }));
+        self.0.cubes.push(fg::CubePrimitive {
+            pose: Some(pose_at(at)),
+            size: Some(vector3(side_m, side_m, side_m)),
+            color: Some(color.color()),
+        });
         self
     }
 
-    /// A line strip (type 0) through `points`.
+    /// A line strip through `points`.
     pub(crate) fn line_strip(
         &mut self,
         points: &[Point3],
@@ -158,55 +145,34 @@ impl Entity {
         color: Rgba,
     ) -> &mut Self {
         if points.len() >= 2 {
-            let points: Vec<Value> = points.iter().map(|p| vector3(p.x, p.y, p.z)).collect();
-            self.lines.push(json!({
-                "type": 0,
-                "pose": pose_at(&Point3::origin()),
-                "thickness": thickness_m,
-                "scale_invariant": false,
-                "points": points,
-                "color": color.json(),
-                "colors": [],
-                "indices": [],
-            }));
+            self.0.lines.push(fg::LinePrimitive {
+                r#type: fg::line_primitive::Type::LineStrip as i32,
+                pose: Some(pose_at(&Point3::origin())),
+                thickness: thickness_m,
+                scale_invariant: false,
+                points: points.iter().map(|p| fg::Point3 { x: p.x, y: p.y, z: p.z }).collect(),
+                color: Some(color.color()),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            });
         }
         self
     }
 
     pub(crate) fn text(&mut self, at: &Point3, text: &str, color: Rgba) -> &mut Self {
-        self.texts.push(json!({
-            "pose": pose_at(at),
-            "billboard": true,
-            "font_size": 14.0,
-            "scale_invariant": true,
-            "color": color.json(),
-            "text": text,
-        }));
+        self.0.texts.push(fg::TextPrimitive {
+            pose: Some(pose_at(at)),
+            billboard: true,
+            font_size: 14.0,
+            scale_invariant: true,
+            color: Some(color.color()),
+            text: text.to_owned(),
+        });
         self
-    }
-
-    pub(crate) fn into_json(self) -> Value {
-        json!({
-            "timestamp": timestamp(self.sec),
-            "frame_id": "world",
-            "id": self.id,
-            "lifetime": { "sec": 0, "nsec": 0 },
-            "frame_locked": false,
-            "metadata": self.metadata,
-            "arrows": [],
-            "cubes": self.cubes,
-            "spheres": self.spheres,
-            "cylinders": [],
-            "lines": self.lines,
-            "triangles": [],
-            "texts": self.texts,
-            "models": [],
-        })
     }
 }
 
 /// `foxglove.SceneUpdate` without deletions.
-pub(crate) fn scene_update(entities: Vec<Entity>) -> Value {
-    let entities: Vec<Value> = entities.into_iter().map(Entity::into_json).collect();
-    json!({ "deletions": [], "entities": entities })
+pub(crate) fn scene_update(entities: Vec<Entity>) -> fg::SceneUpdate {
+    fg::SceneUpdate { deletions: Vec::new(), entities: entities.into_iter().map(|e| e.0).collect() }
 }

@@ -30,7 +30,7 @@ mod schemas;
 
 pub use error::RecordingError;
 pub use recorder::{EpisodeRecorder, RecordingMeta, RecordingOptions, RecordingStats};
-pub use schemas::{DECISION_SCHEMA_NAME, schema_for_topic};
+pub use schemas::{DECISION_SCHEMA, DECISION_SCHEMA_NAME};
 
 #[cfg(test)]
 mod tests;

@@ -4,14 +4,19 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
+use foxglove::messages::{
+    CompressedImage, FrameTransforms, Log, RawImage, SceneUpdate, log::Level,
+};
+use foxglove::{Channel, Context, Encode, McapWriterHandle, RawChannel};
 use rememnav_geometry::{Action, Camera, Observation, Point3, RgbImage, ViewLabel};
 use serde::Serialize;
 use serde_json::Value;
 
 use super::error::RecordingError;
 use super::messages::{self, Entity, NS_PER_S, Rgba};
-use super::schemas::{self, Schema};
+use super::schemas;
 use crate::backend::BackendInfo;
 use crate::record::{Fallback, StepRecord};
 use crate::sampling::draw_candidates;
@@ -59,7 +64,20 @@ pub struct RecordingStats {
     pub bytes: u64,
 }
 
-type McapWriter = mcap::Writer<BufWriter<File>>;
+type McapHandle = McapWriterHandle<BufWriter<File>>;
+
+/// The recording's channels, on its own context: one file per episode.
+struct Channels {
+    views: Vec<Channel<CompressedImage>>,
+    depth: Vec<Channel<RawImage>>,
+    panorama: Channel<CompressedImage>,
+    annotated: Channel<CompressedImage>,
+    approach: Channel<CompressedImage>,
+    tf: Channel<FrameTransforms>,
+    scene: Channel<SceneUpdate>,
+    decision: Arc<RawChannel>,
+    log: Channel<Log>,
+}
 
 /// Writes one episode to an MCAP file, step by step.
 ///
@@ -67,11 +85,13 @@ type McapWriter = mcap::Writer<BufWriter<File>>;
 /// it to `<path>`. A recorder dropped without `finish` (an error, a panic) deletes the partial
 /// file, so no half-written file is ever found under the final name.
 pub struct EpisodeRecorder {
-    writer: Option<McapWriter>,
+    writer: Option<McapHandle>,
+    /// Kept alive as long as the writer: dropping it disconnects the channels.
+    _context: Arc<Context>,
     path: PathBuf,
     partial_path: PathBuf,
     options: RecordingOptions,
-    channels: BTreeMap<String, u16>,
+    channels: Channels,
     counts: BTreeMap<String, u64>,
     last_step: Option<u32>,
     trajectory: Vec<Point3>,
@@ -131,28 +151,35 @@ impl EpisodeRecorder {
         options: RecordingOptions,
     ) -> Result<Self, RecordingError> {
         let partial_path = partial_path_of(path);
-        let file = File::create(&partial_path)
-            .map_err(|source| RecordingError::Io { path: partial_path.clone(), source })?;
-        let mut recorder = Self {
-            writer: None,
+        let file = File::create(&partial_path);
+        let io = |source| RecordingError::Io { path: partial_path.clone(), source };
+        let file = file.map_err(io)?;
+        let context = Context::new();
+        let channels = Channels::new(&context, options).map_err(|e| RecordingError::Sdk {
+            path: partial_path.clone(),
+            message: e.to_string(),
+        })?;
+        // Deterministic: one compression thread (the SDK names itself as the library).
+        let write_options = foxglove::McapWriteOptions::new()
+            .compression(Some(foxglove::McapCompression::Zstd))
+            .compression_threads(0)
+            .profile("");
+        let writer =
+            context.mcap_writer_with_options(write_options).create(BufWriter::new(file)).map_err(
+                |e| RecordingError::Sdk { path: partial_path.clone(), message: e.to_string() },
+            )?;
+        let recorder = Self {
+            writer: Some(writer),
+            _context: context,
             path: path.to_owned(),
             partial_path,
             options,
-            channels: BTreeMap::new(),
+            channels,
             counts: BTreeMap::new(),
             last_step: None,
             trajectory: Vec::new(),
             memory: Vec::new(),
         };
-        // Deterministic: one compression thread, a fixed library string.
-        let writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0)
-            .profile("")
-            .library(format!("rememnav-agent {}", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))
-            .map_err(|source| recorder.mcap_error(source))?;
-        recorder.writer = Some(writer);
 
         // Metadata first: written later, it would close a chunk holding only schemas and
         // channels (a chunk without messages).
@@ -167,44 +194,6 @@ impl EpisodeRecorder {
         metadata.insert("recording_depth".to_owned(), options.depth.to_string());
         metadata.insert("recording_jpeg_quality".to_owned(), options.jpeg_quality.to_string());
         recorder.write_metadata("episode", metadata)?;
-
-        let mut topics: Vec<(String, Schema)> = Vec::new();
-        for view in ViewLabel::ALL {
-            topics.push((format!("/views/{}/image", view.degrees()), schemas::COMPRESSED_IMAGE));
-        }
-        if options.depth {
-            for view in ViewLabel::ALL {
-                topics.push((format!("/views/{}/depth", view.degrees()), schemas::RAW_IMAGE));
-            }
-        }
-        for topic in ["/panorama", "/action/annotated", "/action/approach"] {
-            topics.push((topic.to_owned(), schemas::COMPRESSED_IMAGE));
-        }
-        topics.push(("/tf".to_owned(), schemas::FRAME_TRANSFORMS));
-        topics.push(("/scene".to_owned(), schemas::SCENE_UPDATE));
-        topics.push(("/decision".to_owned(), schemas::DECISION));
-        topics.push(("/log".to_owned(), schemas::LOG));
-
-        let mut schema_ids: BTreeMap<&'static str, u16> = BTreeMap::new();
-        for (topic, schema) in topics {
-            let schema_id = match schema_ids.get(schema.name) {
-                Some(&id) => id,
-                None => {
-                    let id = recorder
-                        .writer()
-                        .add_schema(schema.name, "jsonschema", schema.data.as_bytes())
-                        .map_err(|source| recorder.mcap_error(source))?;
-                    schema_ids.insert(schema.name, id);
-                    id
-                }
-            };
-            let channel_id = recorder
-                .writer()
-                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
-                .map_err(|source| recorder.mcap_error(source))?;
-            recorder.channels.insert(topic, channel_id);
-        }
-
         Ok(recorder)
     }
 
@@ -233,24 +222,24 @@ impl EpisodeRecorder {
         let pose = &record.pose;
 
         // Camera views (and depth).
-        for view_obs in &observation.views {
+        for (i, view_obs) in observation.views.iter().enumerate() {
             let view = view_obs.view;
             let frame = view_frame(view);
             let jpeg = self.jpeg(view_obs.rgb.get(), &format!("view {}", view.degrees()))?;
-            let msg = messages::compressed_image(sec, &frame, "jpeg", &jpeg);
-            self.write(&format!("/views/{}/image", view.degrees()), sec, &msg)?;
-            if self.options.depth {
+            let msg = messages::compressed_image(sec, &frame, "jpeg", jpeg);
+            log(&mut self.counts, &self.channels.views[i], sec, &msg);
+            if let Some(channel) = self.channels.depth.get(i) {
                 let d = &view_obs.depth;
                 let msg = messages::depth_image(sec, &frame, d.width(), d.height(), d.as_slice());
-                self.write(&format!("/views/{}/depth", view.degrees()), sec, &msg)?;
+                log(&mut self.counts, channel, sec, &msg);
             }
         }
 
         // Panorama as sent.
         if let Some(panorama) = &record.images.panorama {
             let jpeg = self.jpeg(panorama.get(), "panorama")?;
-            let msg = messages::compressed_image(sec, "panorama", "jpeg", &jpeg);
-            self.write("/panorama", sec, &msg)?;
+            let msg = messages::compressed_image(sec, "panorama", "jpeg", jpeg);
+            log(&mut self.counts, &self.channels.panorama, sec, &msg);
         }
 
         // The final view with the arrows, the executed one highlighted.
@@ -269,8 +258,8 @@ impl EpisodeRecorder {
                 chosen,
             );
             let jpeg = self.jpeg(&annotated, "annotated")?;
-            let msg = messages::compressed_image(sec, &view_frame(view), "jpeg", &jpeg);
-            self.write("/action/annotated", sec, &msg)?;
+            let msg = messages::compressed_image(sec, &view_frame(view), "jpeg", jpeg);
+            log(&mut self.counts, &self.channels.annotated, sec, &msg);
         }
         if let Some(approach) = &record.approach {
             let camera =
@@ -283,8 +272,8 @@ impl EpisodeRecorder {
                 None,
             );
             let jpeg = self.jpeg(&image, "approach")?;
-            let msg = messages::compressed_image(sec, &view_frame(approach.view), "jpeg", &jpeg);
-            self.write("/action/approach", sec, &msg)?;
+            let msg = messages::compressed_image(sec, &view_frame(approach.view), "jpeg", jpeg);
+            log(&mut self.counts, &self.channels.approach, sec, &msg);
         }
 
         self.record_state(observation, record)
@@ -311,7 +300,7 @@ impl EpisodeRecorder {
                 &base_from_camera,
             ));
         }
-        self.write("/tf", sec, &serde_json::json!({ "transforms": transforms }))?;
+        log(&mut self.counts, &self.channels.tf, sec, &FrameTransforms { transforms });
 
         // Scene.
         self.trajectory.push(pose.position);
@@ -329,20 +318,23 @@ impl EpisodeRecorder {
             });
         }
         let scene = self.scene(sec, record);
-        self.write("/scene", sec, &scene)?;
+        log(&mut self.counts, &self.channels.scene, sec, &scene);
 
         // Decision and log.
-        let decision = serde_json::to_value(record).map_err(|source| RecordingError::Json {
+        let decision = serde_json::to_vec(record).map_err(|source| RecordingError::Json {
             what: "decision".to_owned(),
             path: self.path.clone(),
             source,
         })?;
-        self.write("/decision", sec, &decision)?;
+        let at = foxglove::PartialMetadata { log_time: Some(sec * NS_PER_S) };
+        self.channels.decision.log_with_meta(&decision, at);
+        *self.counts.entry("/decision".to_owned()).or_insert(0) += 1;
         let line = summary_line(record);
-        self.write("/log", sec, &messages::log(sec, messages::LOG_INFO, &line))?;
+        log(&mut self.counts, &self.channels.log, sec, &messages::log(sec, Level::Info, &line));
         for fallback in &record.fallbacks {
             let text = format!("step {}: fallback {}", record.step, fallback_text(fallback));
-            self.write("/log", sec, &messages::log(sec, messages::LOG_WARNING, &text))?;
+            let msg = messages::log(sec, Level::Warning, &text);
+            log(&mut self.counts, &self.channels.log, sec, &msg);
         }
         Ok(())
     }
@@ -367,11 +359,14 @@ impl EpisodeRecorder {
         }
         metadata.insert("json".to_owned(), json);
         self.write_metadata("outcome", metadata)?;
-        let Some(mut writer) = self.writer.take() else {
+        let Some(writer) = self.writer.take() else {
             unreachable!("the writer is only taken by finish, which consumes the recorder")
         };
-        writer.finish().map_err(|source| self.mcap_error(source))?;
-        let file = writer.into_inner().into_inner().map_err(|e| RecordingError::Io {
+        let buffered = writer.close().map_err(|e| RecordingError::Sdk {
+            path: self.partial_path.clone(),
+            message: e.to_string(),
+        })?;
+        let file = buffered.into_inner().map_err(|e| RecordingError::Io {
             path: self.partial_path.clone(),
             source: e.into_error(),
         })?;
@@ -384,17 +379,6 @@ impl EpisodeRecorder {
             .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?
             .len();
         Ok(RecordingStats { messages_by_topic: std::mem::take(&mut self.counts), bytes })
-    }
-
-    fn writer(&mut self) -> &mut McapWriter {
-        match self.writer.as_mut() {
-            Some(w) => w,
-            None => unreachable!("the writer is only taken by finish, which consumes the recorder"),
-        }
-    }
-
-    fn mcap_error(&self, source: mcap::McapError) -> RecordingError {
-        RecordingError::Mcap { path: self.partial_path.clone(), source }
     }
 
     fn to_json_string<T: Serialize>(
@@ -410,34 +394,17 @@ impl EpisodeRecorder {
     }
 
     fn write_metadata(
-        &mut self,
+        &self,
         name: &str,
         metadata: BTreeMap<String, String>,
     ) -> Result<(), RecordingError> {
-        let record = mcap::records::Metadata { name: name.to_owned(), metadata };
-        self.writer().write_metadata(&record).map_err(|source| self.mcap_error(source))
-    }
-
-    fn write(&mut self, topic: &str, sec: u64, message: &Value) -> Result<(), RecordingError> {
-        let Some(&channel_id) = self.channels.get(topic) else {
-            unreachable!("every topic written is declared in create: {topic:?}")
+        let Some(writer) = self.writer.as_ref() else {
+            unreachable!("the writer is only taken by finish, which consumes the recorder")
         };
-        let data = serde_json::to_vec(message).map_err(|source| RecordingError::Json {
-            what: topic.to_owned(),
-            path: self.path.clone(),
-            source,
-        })?;
-        let count = self.counts.entry(topic.to_owned()).or_insert(0);
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence: *count as u32,
-            log_time: sec * NS_PER_S,
-            publish_time: sec * NS_PER_S,
-        };
-        *count += 1;
-        self.writer()
-            .write_to_known_channel(&header, &data)
-            .map_err(|source| self.mcap_error(source))
+        writer.write_metadata(name, metadata).map_err(|e| RecordingError::Sdk {
+            path: self.partial_path.clone(),
+            message: e.to_string(),
+        })
     }
 
     fn jpeg(&self, rgb: &RgbImage, what: &str) -> Result<Vec<u8>, RecordingError> {
@@ -464,7 +431,7 @@ impl EpisodeRecorder {
     /// The scene after this step: trajectory, memory nodes, this step's trigger hits and the
     /// goal buffer. Entities keep fixed ids and are all re-sent each step, so that any message
     /// alone shows the whole state (seeking in Foxglove shows the latest message).
-    fn scene(&self, sec: u64, record: &StepRecord) -> Value {
+    fn scene(&self, sec: u64, record: &StepRecord) -> SceneUpdate {
         let lift = |p: &Point3, dz: f64| Point3::new(p.x, p.y, p.z + dz);
         let mut entities = Vec::new();
 
@@ -523,10 +490,59 @@ impl Drop for EpisodeRecorder {
     /// An unfinished recording is deleted (the final name never appears).
     fn drop(&mut self) {
         if let Some(writer) = self.writer.take() {
-            drop(writer);
+            // Closing flushes what was written; the file is removed either way.
+            let _ = writer.close();
             // Nothing to report to: the recording is being abandoned anyway.
             let _ = std::fs::remove_file(&self.partial_path);
         }
+    }
+}
+
+/// Logs `msg` on `channel` at step time `sec` and counts it.
+fn log<T: Encode>(counts: &mut BTreeMap<String, u64>, channel: &Channel<T>, sec: u64, msg: &T) {
+    channel.log_with_meta(msg, foxglove::PartialMetadata { log_time: Some(sec * NS_PER_S) });
+    *counts.entry(channel.topic().to_owned()).or_insert(0) += 1;
+}
+
+impl Channels {
+    /// Every channel of a recording with `options`, on `context`.
+    fn new(
+        context: &Arc<Context>,
+        options: RecordingOptions,
+    ) -> Result<Self, foxglove::FoxgloveError> {
+        let typed = |topic: String| context.channel_builder(topic);
+        let views = ViewLabel::ALL
+            .iter()
+            .map(|v| typed(format!("/views/{}/image", v.degrees())).build())
+            .collect();
+        let depth = if options.depth {
+            ViewLabel::ALL
+                .iter()
+                .map(|v| typed(format!("/views/{}/depth", v.degrees())).build())
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let decision = context
+            .channel_builder("/decision")
+            .message_encoding("json")
+            .schema(foxglove::Schema::new(
+                schemas::DECISION_SCHEMA_NAME,
+                "jsonschema",
+                schemas::DECISION_SCHEMA.as_bytes().to_vec(),
+            ))
+            .build_raw()?;
+        Ok(Self {
+            views,
+            depth,
+            panorama: typed("/panorama".to_owned()).build(),
+            annotated: typed("/action/annotated".to_owned()).build(),
+            approach: typed("/action/approach".to_owned()).build(),
+            tf: typed("/tf".to_owned()).build(),
+            scene: typed("/scene".to_owned()).build(),
+            decision,
+            log: typed("/log".to_owned()).build(),
+        })
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use serde_json::{Value, json};
 
 use super::recorder::partial_path_of;
-use super::{EpisodeRecorder, RecordingMeta, RecordingOptions, schema_for_topic};
+use super::{EpisodeRecorder, RecordingMeta, RecordingOptions};
 use crate::backend::BackendInfo;
 
 fn meta() -> RecordingMeta {
@@ -34,30 +34,9 @@ fn partial_path_appends_a_suffix() {
 }
 
 #[test]
-fn every_schema_is_json_titled_with_its_name_and_lists_required_fields() {
-    for topic in [
-        "/views/30/image",
-        "/views/330/depth",
-        "/panorama",
-        "/action/annotated",
-        "/action/approach",
-        "/tf",
-        "/scene",
-        "/decision",
-        "/log",
-    ] {
-        let (name, data) = schema_for_topic(topic).unwrap();
-        let schema: Value = serde_json::from_str(data).unwrap();
-        assert_eq!(schema["title"], name, "{topic}");
-        assert!(!schema["required"].as_array().unwrap().is_empty(), "{topic}");
-    }
-    assert!(schema_for_topic("/nope").is_none());
-}
-
-#[test]
 fn decision_schema_requires_exactly_the_step_record_fields() {
-    let (_, data) = schema_for_topic("/decision").unwrap();
-    let schema: Value = serde_json::from_str(data).unwrap();
+    let schema: Value = serde_json::from_str(super::DECISION_SCHEMA).unwrap();
+    assert_eq!(schema["title"], super::DECISION_SCHEMA_NAME);
     let mut required: Vec<&str> =
         schema["required"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
     let mut properties: Vec<&str> =
