@@ -335,6 +335,7 @@ impl Agent {
         )
         .await?;
         timings.sampling_s = sampler.seconds() + proposing_s + selection.sampling_seconds;
+        record.images.navigability = sampler.take_mask(selection.view).map(Arc::new);
         let (goal_arrow, action) = (selection.goal_arrow, selection.action);
         fallbacks.extend(record_selection(&mut record, &mut timings, selection));
 

@@ -2,7 +2,11 @@
 
 use std::time::Duration;
 
-use rememnav_geometry::{Action, AgentPose, LazyRgbImage, Point3, PoseSource, Real, ViewLabel};
+use std::sync::Arc;
+
+use rememnav_geometry::{
+    Action, AgentPose, ImageMask, LazyRgbImage, Point3, PoseSource, Real, ViewLabel,
+};
 use rememnav_memory::TriggerHit;
 use serde::{Deserialize, Serialize};
 
@@ -206,6 +210,9 @@ pub struct StepImages {
     pub panorama: Option<LazyRgbImage>,
     /// The final view with the numbered arrows, as sent to select-action.
     pub annotated: Option<LazyRgbImage>,
+    /// The navigability mask of the final view (`StepRecord::final_direction`), moved out of
+    /// the step's sampler (not copied).
+    pub navigability: Option<Arc<ImageMask>>,
 }
 
 /// Everything one decision step did.

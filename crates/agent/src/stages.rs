@@ -126,6 +126,11 @@ impl<'a> ViewSampler<'a> {
         self.seconds
     }
 
+    /// The navigability mask of `view`, when it was computed, moved out of the sampler.
+    pub fn take_mask(&mut self, view: ViewLabel) -> Option<ImageMask> {
+        self.masks[view.index()].take()
+    }
+
     /// The full navigability mask of `view` (`Mask_nav`, Eq. 5).
     ///
     /// # Errors

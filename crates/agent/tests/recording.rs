@@ -19,8 +19,9 @@ use rememnav_agent::oracle::{OracleConfig, OracleReasoner, OracleTagger};
 use rememnav_agent::recording::{
     DECISION_SCHEMA_NAME, EpisodeRecorder, RecordingMeta, RecordingOptions, RecordingStats,
 };
+use rememnav_agent::sampling::navigability_mask;
 use rememnav_agent::{Agent, AgentConfig, Reasoner, StepRecord, Tagger, run_episode};
-use rememnav_geometry::{CameraIntrinsics, Observation, ViewLabel};
+use rememnav_geometry::{Camera, CameraIntrinsics, Observation, ViewLabel};
 use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment, builtin};
 use serde_json::{Value, json};
 
@@ -99,7 +100,11 @@ fn recording(options: RecordingOptions) -> (tempfile::TempDir, PathBuf, Recordin
 }
 
 /// The counts per topic the step records imply.
-fn expected_counts(steps: &[(Observation, StepRecord)], depth: bool) -> BTreeMap<String, u64> {
+fn expected_counts(
+    steps: &[(Observation, StepRecord)],
+    options: RecordingOptions,
+) -> BTreeMap<String, u64> {
+    let depth = options.depth;
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     let mut add = |topic: String| *counts.entry(topic).or_insert(0) += 1;
     for (_, record) in steps {
@@ -114,6 +119,9 @@ fn expected_counts(steps: &[(Observation, StepRecord)], depth: bool) -> BTreeMap
         }
         if record.final_direction.is_some() {
             add("/action/annotated".to_owned());
+            if options.navigability {
+                add("/action/navigability".to_owned());
+            }
         }
         if record.approach.is_some() {
             add("/action/approach".to_owned());
@@ -144,7 +152,9 @@ fn encodings_of(topic: &str) -> (&'static str, &'static str, &'static str) {
         "/tf" => ("foxglove.FrameTransforms", "protobuf", "protobuf"),
         "/scene" => ("foxglove.SceneUpdate", "protobuf", "protobuf"),
         "/log" => ("foxglove.Log", "protobuf", "protobuf"),
-        t if t.ends_with("/depth") => ("foxglove.RawImage", "protobuf", "protobuf"),
+        t if t.ends_with("/depth") || t == "/action/navigability" => {
+            ("foxglove.RawImage", "protobuf", "protobuf")
+        }
         _ => ("foxglove.CompressedImage", "protobuf", "protobuf"),
     }
 }
@@ -153,7 +163,7 @@ fn encodings_of(topic: &str) -> (&'static str, &'static str, &'static str) {
 fn message_counts_json_and_images_match_the_step_records() {
     let (_dir, path, stats) = recording(RecordingOptions::default());
     let ep = episode();
-    let expected = expected_counts(&ep.steps, false);
+    let expected = expected_counts(&ep.steps, RecordingOptions::default());
     assert_eq!(stats.messages_by_topic, expected);
     assert!(!path.with_extension("mcap.partial").exists());
 
@@ -252,34 +262,59 @@ fn message_counts_json_and_images_match_the_step_records() {
 }
 
 #[test]
-fn depth_is_recorded_as_32fc1_when_asked() {
-    let options = RecordingOptions { depth: true, ..RecordingOptions::default() };
+fn depth_and_the_mask_are_recorded_when_asked() {
+    let options =
+        RecordingOptions { depth: true, navigability: true, ..RecordingOptions::default() };
     let (_dir, path, stats) = recording(options);
     let ep = episode();
-    assert_eq!(stats.messages_by_topic, expected_counts(&ep.steps, true));
+    assert_eq!(stats.messages_by_topic, expected_counts(&ep.steps, options));
     let bytes = std::fs::read(&path).unwrap();
-    let mut seen = 0;
+    let (mut seen, mut masks) = (0, 0);
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
+        if message.channel.topic == "/action/navigability" {
+            let msg = RawImage::decode(&message.data[..]).unwrap();
+            assert_eq!((msg.encoding.as_str(), msg.width, msg.step), ("mono8", WIDTH, WIDTH));
+            let step = message.log_time / 1_000_000_000;
+            let (obs, record) = ep.steps.iter().find(|(_, r)| u64::from(r.step) == step).unwrap();
+            // The step's own mask, or the same computation on its observation.
+            let view = record.final_direction.unwrap();
+            let camera = Camera::for_view(obs.intrinsics, &record.pose, &obs.mount, view);
+            let tolerance = AgentConfig::default().sampling.floor_tolerance_m;
+            let mask = record.images.navigability.as_deref().cloned().unwrap_or_else(|| {
+                navigability_mask(&obs.view(view).depth, &camera, record.pose.position.z, tolerance)
+                    .unwrap()
+            });
+            let expected: Vec<u8> = mask.as_slice().iter().map(|&m| u8::from(m) * 255).collect();
+            assert_eq!(&msg.data[..], &expected[..]);
+            masks += 1;
+            continue;
+        }
         if !message.channel.topic.ends_with("/depth") {
             continue;
         }
         seen += 1;
         let msg = RawImage::decode(&message.data[..]).unwrap();
-        assert_eq!(msg.encoding, "32FC1");
-        assert_eq!((msg.width, msg.height, msg.step), (WIDTH, HEIGHT, WIDTH * 4));
+        assert_eq!(msg.encoding, "16UC1");
+        assert_eq!((msg.width, msg.height, msg.step), (WIDTH, HEIGHT, WIDTH * 2));
         let data = &msg.data;
-        assert_eq!(data.len(), (WIDTH * HEIGHT * 4) as usize);
+        assert_eq!(data.len(), (WIDTH * HEIGHT * 2) as usize);
         let step = message.log_time / 1_000_000_000;
         let (obs, _) = ep.steps.iter().find(|(_, r)| u64::from(r.step) == step).unwrap();
         let view = ViewLabel::ALL
             .iter()
             .find(|v| message.channel.topic == format!("/views/{}/depth", v.degrees()))
             .unwrap();
-        let first = f32::from_le_bytes(data[..4].try_into().unwrap());
-        assert_eq!(first.to_bits(), obs.view(*view).depth.as_slice()[0].to_bits());
+        // Millimetres, rounded: within half a millimetre of the metres observed.
+        let depth = obs.view(*view).depth.as_slice();
+        for (i, pair) in data.chunks_exact(2).enumerate() {
+            let mm = f32::from(u16::from_le_bytes([pair[0], pair[1]]));
+            assert!((mm / 1000.0 - depth[i]).abs() <= 0.000_501, "{mm} mm vs {}", depth[i]);
+        }
     }
     assert_eq!(seen, 6 * ep.steps.len());
+    let moves = ep.steps.iter().filter(|(_, r)| r.final_direction.is_some()).count();
+    assert!(moves > 0 && masks == moves, "{masks} masks for {moves} moves");
 }
 
 type SchemaMap = HashMap<u16, (String, String, Vec<u8>)>;
@@ -477,7 +512,9 @@ fn doctor(bytes: &[u8]) -> Vec<String> {
 #[test]
 fn recordings_pass_the_doctor_checks() {
     for depth in [false, true] {
-        let (_dir, path, _) = recording(RecordingOptions { depth, ..RecordingOptions::default() });
+        let options =
+            RecordingOptions { depth, navigability: depth, ..RecordingOptions::default() };
+        let (_dir, path, _) = recording(options);
         let bytes = std::fs::read(&path).unwrap();
         let problems = doctor(&bytes);
         assert!(problems.is_empty(), "depth {depth}: {problems:#?}");
@@ -489,8 +526,11 @@ fn python_mcap_reader_decodes_every_message() {
     let python = std::env::var("REMEMNAV_PYTHON").unwrap_or_else(|_| "python3".to_owned());
     let required = std::env::var("REMEMNAV_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_mcap.py");
-    let (_dir, path, stats) =
-        recording(RecordingOptions { depth: true, ..RecordingOptions::default() });
+    let (_dir, path, stats) = recording(RecordingOptions {
+        depth: true,
+        navigability: true,
+        ..RecordingOptions::default()
+    });
     let output = match std::process::Command::new(&python).arg(&script).arg(&path).output() {
         Ok(output) => output,
         Err(e) => {
@@ -527,9 +567,9 @@ fn python_mcap_reader_decodes_every_message() {
         report["images"],
         counts
             .iter()
-            .filter(
-                |(t, _)| !t.ends_with("/depth") && encodings_of(t).0 == "foxglove.CompressedImage"
-            )
+            .filter(|(t, _)| !t.ends_with("/depth")
+                && t.as_str() != "/action/navigability"
+                && encodings_of(t).0 == "foxglove.CompressedImage")
             .map(|(_, n)| n)
             .sum::<u64>()
     );
@@ -603,7 +643,8 @@ fn size_per_step_at_640x480() {
     let dir = tempfile::tempdir().unwrap();
     for depth in [false, true] {
         let path = dir.path().join(format!("depth-{depth}.mcap"));
-        let options = RecordingOptions { depth, ..RecordingOptions::default() };
+        let options =
+            RecordingOptions { depth, navigability: depth, ..RecordingOptions::default() };
         let begin = std::time::Instant::now();
         let mut recorder = EpisodeRecorder::create(&path, &ep.meta, options).unwrap();
         for (obs, record) in &ep.steps {
@@ -611,7 +652,7 @@ fn size_per_step_at_640x480() {
         }
         let stats = recorder.finish(json!({})).unwrap();
         println!(
-            "640x480 depth {depth}: {} steps, {} bytes, {} bytes/step, {:.3} s/step to record",
+            "640x480 depth and mask {depth}: {} steps, {} bytes, {} bytes/step, {:.3} s/step to record",
             ep.steps.len(),
             stats.bytes,
             stats.bytes / ep.steps.len() as u64,

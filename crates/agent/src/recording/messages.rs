@@ -48,7 +48,8 @@ pub(crate) fn compressed_image(
     }
 }
 
-/// `foxglove.RawImage` with `32FC1` (little-endian metres).
+/// `foxglove.RawImage` with `16UC1`: depth in whole millimetres (little-endian), 0 where there
+/// is no reading; depths beyond 65.535 m are clamped (the cameras see at most 10 m).
 pub(crate) fn depth_image(
     sec: u64,
     frame_id: &str,
@@ -56,15 +57,45 @@ pub(crate) fn depth_image(
     height: u32,
     depth: &[f32],
 ) -> fg::RawImage {
-    let bytes: Vec<u8> = depth.iter().flat_map(|d| d.to_le_bytes()).collect();
+    let bytes: Vec<u8> = depth
+        .iter()
+        .flat_map(|&d| {
+            let mm = if d.is_finite() && d > 0.0 { (d * 1000.0).round().min(65535.0) } else { 0.0 };
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "in 0..=65535"
+            )]
+            (mm as u16).to_le_bytes()
+        })
+        .collect();
     fg::RawImage {
         timestamp: Some(timestamp(sec)),
         frame_id: frame_id.to_owned(),
         width,
         height,
-        encoding: "32FC1".to_owned(),
-        step: width.saturating_mul(4),
+        encoding: "16UC1".to_owned(),
+        step: width.saturating_mul(2),
         data: bytes.into(),
+    }
+}
+
+/// `foxglove.RawImage` with `mono8`: 255 where the mask is set, 0 elsewhere.
+pub(crate) fn mask_image(
+    sec: u64,
+    frame_id: &str,
+    width: u32,
+    height: u32,
+    mask: &[bool],
+) -> fg::RawImage {
+    fg::RawImage {
+        timestamp: Some(timestamp(sec)),
+        frame_id: frame_id.to_owned(),
+        width,
+        height,
+        encoding: "mono8".to_owned(),
+        step: width,
+        data: mask.iter().map(|&m| if m { 255 } else { 0 }).collect::<Vec<u8>>().into(),
     }
 }
 

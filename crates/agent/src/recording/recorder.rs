@@ -22,19 +22,30 @@ use crate::record::{Fallback, StepRecord};
 use crate::sampling::draw_candidates;
 
 /// What a recording holds besides the always-recorded topics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecordingOptions {
-    /// Record each view's depth as `foxglove.RawImage` `32FC1` (metres) on `/views/<α>/depth`.
-    /// Depth is incompressible floats: about 1.2 MB per view at 640×480 before zstd.
+    /// Record each view's depth as `foxglove.RawImage` `16UC1` (millimetres) on
+    /// `/views/<α>/depth`: 0.6 MB per view at 640×480 before compression.
     pub depth: bool,
+    /// Record the navigability mask of the final view as `foxglove.RawImage` `mono8` on
+    /// `/action/navigability`: the step's own when it computed one, else computed here with
+    /// `floor_tolerance_m`.
+    pub navigability: bool,
+    /// The agent's `sampling.floor_tolerance_m`, for the masks the step did not compute.
+    pub floor_tolerance_m: f64,
     /// JPEG quality (1..=100) of every recorded image.
     pub jpeg_quality: u8,
 }
 
 impl Default for RecordingOptions {
-    /// No depth, JPEG quality 85.
+    /// No depth, no mask, JPEG quality 85.
     fn default() -> Self {
-        Self { depth: false, jpeg_quality: 85 }
+        Self {
+            depth: false,
+            navigability: false,
+            floor_tolerance_m: crate::SamplingConfig::default().floor_tolerance_m,
+            jpeg_quality: 85,
+        }
     }
 }
 
@@ -72,6 +83,7 @@ struct Channels {
     depth: Vec<Channel<RawImage>>,
     panorama: Channel<CompressedImage>,
     annotated: Channel<CompressedImage>,
+    navigability: Option<Channel<RawImage>>,
     approach: Channel<CompressedImage>,
     tf: Channel<FrameTransforms>,
     scene: Channel<SceneUpdate>,
@@ -192,6 +204,7 @@ impl EpisodeRecorder {
         metadata.insert("tagger".to_owned(), recorder.to_json_string("tagger", &meta.tagger)?);
         metadata.insert("config".to_owned(), recorder.to_json_string("config", &meta.config)?);
         metadata.insert("recording_depth".to_owned(), options.depth.to_string());
+        metadata.insert("recording_navigability".to_owned(), options.navigability.to_string());
         metadata.insert("recording_jpeg_quality".to_owned(), options.jpeg_quality.to_string());
         recorder.write_metadata("episode", metadata)?;
         Ok(recorder)
@@ -260,6 +273,31 @@ impl EpisodeRecorder {
             let jpeg = self.jpeg(&annotated, "annotated")?;
             let msg = messages::compressed_image(sec, &view_frame(view), "jpeg", jpeg);
             log(&mut self.counts, &self.channels.annotated, sec, &msg);
+            if let Some(channel) = &self.channels.navigability {
+                let computed;
+                let mask = match &record.images.navigability {
+                    Some(mask) => mask.as_ref(),
+                    None => {
+                        computed = crate::sampling::navigability_mask(
+                            &observation.view(view).depth,
+                            &camera,
+                            pose.position.z,
+                            self.options.floor_tolerance_m,
+                        )
+                        .map_err(|e| RecordingError::Sdk {
+                            path: self.path.clone(),
+                            message: format!(
+                                "the navigability mask of view {}: {e}",
+                                view.degrees()
+                            ),
+                        })?;
+                        &computed
+                    }
+                };
+                let (w, h) = (mask.width(), mask.height());
+                let msg = messages::mask_image(sec, &view_frame(view), w, h, mask.as_slice());
+                log(&mut self.counts, channel, sec, &msg);
+            }
         }
         if let Some(approach) = &record.approach {
             let camera =
@@ -537,6 +575,9 @@ impl Channels {
             depth,
             panorama: typed("/panorama".to_owned()).build(),
             annotated: typed("/action/annotated".to_owned()).build(),
+            navigability: options
+                .navigability
+                .then(|| typed("/action/navigability".to_owned()).build()),
             approach: typed("/action/approach".to_owned()).build(),
             tf: typed("/tf".to_owned()).build(),
             scene: typed("/scene".to_owned()).build(),

@@ -24,8 +24,14 @@ fn meta() -> RecordingMeta {
 }
 
 #[test]
-fn defaults_are_no_depth_and_quality_85() {
-    assert_eq!(RecordingOptions::default(), RecordingOptions { depth: false, jpeg_quality: 85 });
+fn defaults_are_no_depth_no_mask_and_quality_85() {
+    let expected = RecordingOptions {
+        depth: false,
+        navigability: false,
+        floor_tolerance_m: crate::SamplingConfig::default().floor_tolerance_m,
+        jpeg_quality: 85,
+    };
+    assert_eq!(RecordingOptions::default(), expected);
 }
 
 #[test]
