@@ -77,8 +77,8 @@ pub struct RecordingStats {
 
 type McapHandle = McapWriterHandle<BufWriter<File>>;
 
-/// The recording's channels, on its own context: one file per episode.
-struct Channels {
+/// The channels of a recording (on its own context: one file per episode) or of the live view.
+pub(crate) struct Channels {
     views: Vec<Channel<CompressedImage>>,
     depth: Vec<Channel<RawImage>>,
     panorama: Channel<CompressedImage>,
@@ -102,8 +102,16 @@ pub struct EpisodeRecorder {
     _context: Arc<Context>,
     path: PathBuf,
     partial_path: PathBuf,
+    publisher: Publisher,
+}
+
+/// Turns one episode's steps into Foxglove messages on a set of channels: the recording's,
+/// or the live view's. It knows nothing of where the messages go.
+pub(crate) struct Publisher {
+    channels: Arc<Channels>,
     options: RecordingOptions,
-    channels: Channels,
+    /// What errors name: the recording's file, or the live view.
+    label: PathBuf,
     counts: BTreeMap<String, u64>,
     last_step: Option<u32>,
     trajectory: Vec<Point3>,
@@ -115,9 +123,9 @@ impl std::fmt::Debug for EpisodeRecorder {
         f.debug_struct("EpisodeRecorder")
             .field("path", &self.path)
             .field("open", &self.writer.is_some())
-            .field("options", &self.options)
-            .field("counts", &self.counts)
-            .field("last_step", &self.last_step)
+            .field("options", &self.publisher.options)
+            .field("counts", &self.publisher.counts)
+            .field("last_step", &self.publisher.last_step)
             .finish_non_exhaustive()
     }
 }
@@ -185,12 +193,7 @@ impl EpisodeRecorder {
             _context: context,
             path: path.to_owned(),
             partial_path,
-            options,
-            channels,
-            counts: BTreeMap::new(),
-            last_step: None,
-            trajectory: Vec::new(),
-            memory: Vec::new(),
+            publisher: Publisher::new(Arc::new(channels), options, path.to_owned()),
         };
 
         // Metadata first: written later, it would close a chunk holding only schemas and
@@ -221,13 +224,110 @@ impl EpisodeRecorder {
         observation: &Observation,
         record: &StepRecord,
     ) -> Result<(), RecordingError> {
+        self.publisher.publish(observation, record)
+    }
+
+    /// Writes the `outcome` metadata (each top-level key of an object as its own entry, strings
+    /// unquoted, plus the whole value under `json`), the summary and the footer, and renames the
+    /// file to its final name.
+    ///
+    /// # Errors
+    /// Writer errors; [`RecordingError::Io`] when the rename fails.
+    pub fn finish(mut self, outcome: Value) -> Result<RecordingStats, RecordingError> {
+        let json = outcome.to_string();
+        let mut metadata = BTreeMap::new();
+        if let Value::Object(map) = outcome {
+            for (key, value) in map {
+                let text = match value {
+                    Value::String(s) => s,
+                    other => other.to_string(),
+                };
+                metadata.insert(key, text);
+            }
+        }
+        metadata.insert("json".to_owned(), json);
+        self.write_metadata("outcome", metadata)?;
+        let Some(writer) = self.writer.take() else {
+            unreachable!("the writer is only taken by finish, which consumes the recorder")
+        };
+        let buffered = writer.close().map_err(|e| RecordingError::Sdk {
+            path: self.partial_path.clone(),
+            message: e.to_string(),
+        })?;
+        let file = buffered.into_inner().map_err(|e| RecordingError::Io {
+            path: self.partial_path.clone(),
+            source: e.into_error(),
+        })?;
+        file.sync_all()
+            .map_err(|source| RecordingError::Io { path: self.partial_path.clone(), source })?;
+        drop(file);
+        std::fs::rename(&self.partial_path, &self.path)
+            .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?;
+        let bytes = std::fs::metadata(&self.path)
+            .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?
+            .len();
+        Ok(RecordingStats { messages_by_topic: std::mem::take(&mut self.publisher.counts), bytes })
+    }
+
+    fn to_json_string<T: Serialize>(
+        &self,
+        what: &str,
+        value: &T,
+    ) -> Result<String, RecordingError> {
+        serde_json::to_string(value).map_err(|source| RecordingError::Json {
+            what: what.to_owned(),
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    fn write_metadata(
+        &self,
+        name: &str,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), RecordingError> {
+        let Some(writer) = self.writer.as_ref() else {
+            unreachable!("the writer is only taken by finish, which consumes the recorder")
+        };
+        writer.write_metadata(name, metadata).map_err(|e| RecordingError::Sdk {
+            path: self.partial_path.clone(),
+            message: e.to_string(),
+        })
+    }
+}
+
+impl Publisher {
+    /// A publisher of one episode on `channels`; errors name `label`.
+    pub(crate) fn new(channels: Arc<Channels>, options: RecordingOptions, label: PathBuf) -> Self {
+        Self {
+            channels,
+            options,
+            label,
+            counts: BTreeMap::new(),
+            last_step: None,
+            trajectory: Vec::new(),
+            memory: Vec::new(),
+        }
+    }
+
+    /// Records one decision step: `observation` is what the agent saw, `record` what it did
+    /// (as [`crate::run_episode`]'s `on_step` gets them). Steps must come in order.
+    ///
+    /// # Errors
+    /// [`RecordingError::StepOrder`] for a step before the last one; image, JSON and writer
+    /// errors as their variants.
+    pub(crate) fn publish(
+        &mut self,
+        observation: &Observation,
+        record: &StepRecord,
+    ) -> Result<(), RecordingError> {
         if let Some(previous) = self.last_step
             && record.step < previous
         {
             return Err(RecordingError::StepOrder {
                 step: record.step,
                 previous,
-                path: self.path.clone(),
+                path: self.label.clone(),
             });
         }
         self.last_step = Some(record.step);
@@ -285,7 +385,7 @@ impl EpisodeRecorder {
                             self.options.floor_tolerance_m,
                         )
                         .map_err(|e| RecordingError::Sdk {
-                            path: self.path.clone(),
+                            path: self.label.clone(),
                             message: format!(
                                 "the navigability mask of view {}: {e}",
                                 view.degrees()
@@ -361,7 +461,7 @@ impl EpisodeRecorder {
         // Decision and log.
         let decision = serde_json::to_vec(record).map_err(|source| RecordingError::Json {
             what: "decision".to_owned(),
-            path: self.path.clone(),
+            path: self.label.clone(),
             source,
         })?;
         let at = foxglove::PartialMetadata { log_time: Some(sec * NS_PER_S) };
@@ -375,74 +475,6 @@ impl EpisodeRecorder {
             log(&mut self.counts, &self.channels.log, sec, &msg);
         }
         Ok(())
-    }
-
-    /// Writes the `outcome` metadata (each top-level key of an object as its own entry, strings
-    /// unquoted, plus the whole value under `json`), the summary and the footer, and renames the
-    /// file to its final name.
-    ///
-    /// # Errors
-    /// Writer errors; [`RecordingError::Io`] when the rename fails.
-    pub fn finish(mut self, outcome: Value) -> Result<RecordingStats, RecordingError> {
-        let json = outcome.to_string();
-        let mut metadata = BTreeMap::new();
-        if let Value::Object(map) = outcome {
-            for (key, value) in map {
-                let text = match value {
-                    Value::String(s) => s,
-                    other => other.to_string(),
-                };
-                metadata.insert(key, text);
-            }
-        }
-        metadata.insert("json".to_owned(), json);
-        self.write_metadata("outcome", metadata)?;
-        let Some(writer) = self.writer.take() else {
-            unreachable!("the writer is only taken by finish, which consumes the recorder")
-        };
-        let buffered = writer.close().map_err(|e| RecordingError::Sdk {
-            path: self.partial_path.clone(),
-            message: e.to_string(),
-        })?;
-        let file = buffered.into_inner().map_err(|e| RecordingError::Io {
-            path: self.partial_path.clone(),
-            source: e.into_error(),
-        })?;
-        file.sync_all()
-            .map_err(|source| RecordingError::Io { path: self.partial_path.clone(), source })?;
-        drop(file);
-        std::fs::rename(&self.partial_path, &self.path)
-            .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?;
-        let bytes = std::fs::metadata(&self.path)
-            .map_err(|source| RecordingError::Io { path: self.path.clone(), source })?
-            .len();
-        Ok(RecordingStats { messages_by_topic: std::mem::take(&mut self.counts), bytes })
-    }
-
-    fn to_json_string<T: Serialize>(
-        &self,
-        what: &str,
-        value: &T,
-    ) -> Result<String, RecordingError> {
-        serde_json::to_string(value).map_err(|source| RecordingError::Json {
-            what: what.to_owned(),
-            path: self.path.clone(),
-            source,
-        })
-    }
-
-    fn write_metadata(
-        &self,
-        name: &str,
-        metadata: BTreeMap<String, String>,
-    ) -> Result<(), RecordingError> {
-        let Some(writer) = self.writer.as_ref() else {
-            unreachable!("the writer is only taken by finish, which consumes the recorder")
-        };
-        writer.write_metadata(name, metadata).map_err(|e| RecordingError::Sdk {
-            path: self.partial_path.clone(),
-            message: e.to_string(),
-        })
     }
 
     fn jpeg(&self, rgb: &RgbImage, what: &str) -> Result<Vec<u8>, RecordingError> {
@@ -459,7 +491,7 @@ impl EpisodeRecorder {
         )
         .map_err(|_| RecordingError::ImageSize {
             what: what.to_owned(),
-            path: self.path.clone(),
+            path: self.label.clone(),
             width: rgb.width(),
             height: rgb.height(),
         })?;
