@@ -335,6 +335,11 @@ pub(crate) struct EvalRunArgs {
     /// Print only the summary JSON on stdout (no table).
     #[arg(long)]
     pub json: bool,
+    /// Stream the episodes as they run to Foxglove (Open connection → ws://ADDR), one episode at
+    /// a time: the first to start while none is streamed. ADDR defaults to 127.0.0.1:8766;
+    /// anything but loopback exposes the run to the network.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8766")]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// `rememnav eval …` subcommands.
@@ -677,6 +682,7 @@ mod tests {
                     "verbose",
                     "shard_count",
                     "params",
+                    "live",
                 ];
                 if command.get_name() != "serve" && !own.contains(&id) {
                     assert!(spec.is_some(), "--{id} is not in eval::OPTIONS");

@@ -26,11 +26,15 @@
 //! [`EpisodeRecorder::finish`].
 
 mod error;
+#[cfg(feature = "live")]
+mod live;
 mod messages;
 mod recorder;
 mod schemas;
 
 pub use error::RecordingError;
+#[cfg(feature = "live")]
+pub use live::{LiveEpisode, LiveView};
 pub use recorder::{EpisodeRecorder, RecordingMeta, RecordingOptions, RecordingStats};
 pub use schemas::{DECISION_SCHEMA, DECISION_SCHEMA_NAME};
 

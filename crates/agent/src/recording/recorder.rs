@@ -576,7 +576,7 @@ fn log<T: Encode>(counts: &mut BTreeMap<String, u64>, channel: &Channel<T>, sec:
 
 impl Channels {
     /// Every channel of a recording with `options`, on `context`.
-    fn new(
+    pub(crate) fn new(
         context: &Arc<Context>,
         options: RecordingOptions,
     ) -> Result<Self, foxglove::FoxgloveError> {

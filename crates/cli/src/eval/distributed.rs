@@ -942,6 +942,7 @@ impl ChunkRunner {
             scenes: &self.selection.scenes,
             maps_dir,
             recordings_dir,
+            live: None,
             run_config: &run_config,
             stop: &self.cancel.0,
             price: settings.price,

@@ -13,9 +13,19 @@ use rememnav_agent::recording::{EpisodeRecorder, RecordingMeta, RecordingOptions
 use rememnav_geometry::Observation;
 use rememnav_sim::Episode;
 
-/// Sees every step of one episode.
+/// A running live view (`--live`), shared by the episodes of a run.
+#[cfg(feature = "cli")]
+pub(crate) type LiveView = std::sync::Arc<rememnav_agent::recording::LiveView>;
+/// No live view without the command line's feature: never constructed.
+#[cfg(not(feature = "cli"))]
+#[derive(Debug, Clone)]
+pub(crate) enum LiveView {}
+
+/// Sees every step of one episode: its recording and the live view, each unaware of the other.
 pub(crate) struct EpisodeHook {
     recorder: Option<EpisodeRecorder>,
+    #[cfg(feature = "cli")]
+    live: Option<rememnav_agent::recording::LiveEpisode>,
     episode_id: String,
     /// Where the body was at each step, when the recorded poses are odometry's (drift on).
     true_path: Option<Vec<[f64; 3]>>,
@@ -25,6 +35,7 @@ impl EpisodeHook {
     /// A hook for `episode`; `recordings_dir` is `Some` when recordings are on.
     pub(crate) fn start(
         recordings_dir: Option<&Path>,
+        live: Option<&LiveView>,
         episode: &Episode,
         meta: impl FnOnce() -> RecordingMeta,
         options: RecordingOptions,
@@ -43,7 +54,17 @@ impl EpisodeHook {
                 }
             }
         });
-        Self { recorder, episode_id, true_path: None }
+        #[cfg(feature = "cli")]
+        let live = live.and_then(|l| l.episode(&episode_id));
+        #[cfg(not(feature = "cli"))]
+        let _ = live;
+        Self {
+            recorder,
+            #[cfg(feature = "cli")]
+            live,
+            episode_id,
+            true_path: None,
+        }
     }
 
     /// The true path (one position per observation), for a recording whose poses drift: it is
@@ -62,6 +83,13 @@ impl EpisodeHook {
         {
             tracing::warn!("{}: recording dropped: {err}", self.episode_id);
             self.recorder = None;
+        }
+        #[cfg(feature = "cli")]
+        if let Some(live) = &mut self.live
+            && let Err(err) = live.record_step(observation, record)
+        {
+            tracing::warn!("{}: live view stopped for this episode: {err}", self.episode_id);
+            self.live = None;
         }
     }
 

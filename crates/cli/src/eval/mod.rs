@@ -22,7 +22,7 @@ mod budget;
 pub(crate) mod choices;
 pub(crate) mod distributed;
 pub(crate) mod fuzzing;
-mod hook;
+pub(crate) mod hook;
 pub(crate) mod lock;
 pub(crate) mod manifest;
 mod maps;
@@ -251,6 +251,8 @@ pub struct Evaluation {
     /// The run directory and what is written to it.
     collector: distributed::Collector,
     cancel: CancelToken,
+    /// The live view the episodes stream to (`--live`).
+    live: Option<hook::LiveView>,
 }
 
 impl std::fmt::Debug for Evaluation {
@@ -395,7 +397,14 @@ impl Evaluation {
                     as Arc<dyn Tagger>
             });
         }
-        Ok(Self { setup, collector, cancel: CancelToken::new() })
+        Ok(Self { setup, collector, cancel: CancelToken::new(), live: None })
+    }
+
+    /// Streams the run's episodes to `live`, one at a time (`rememnav eval --live`).
+    #[cfg(feature = "cli")]
+    pub(crate) fn with_live(mut self, live: hook::LiveView) -> Self {
+        self.live = Some(live);
+        self
     }
 
     /// The token that stops this evaluation (clone it before [`Evaluation::run`]).
@@ -427,6 +436,7 @@ impl Evaluation {
             setup: Setup { settings, gate, reasoner, tagger, replay, selection },
             mut collector,
             cancel,
+            live,
         } = self;
         let todo: Vec<&source::EvalEpisode> = selection
             .episodes
@@ -456,6 +466,7 @@ impl Evaluation {
             scenes: &selection.scenes,
             maps_dir: collector.maps_dir.clone(),
             recordings_dir: collector.recordings_dir.clone(),
+            live,
             run_config: &run_config,
             stop: &cancel.0,
             price: settings.price,

@@ -42,6 +42,8 @@ pub(crate) struct Shared<'a> {
     pub scenes: &'a SceneTable,
     pub maps_dir: Option<PathBuf>,
     pub recordings_dir: Option<PathBuf>,
+    /// The live view (`--live`), which streams one episode at a time.
+    pub live: Option<super::hook::LiveView>,
     /// The resolved run configuration (`config.json`), stored in each recording.
     pub run_config: &'a serde_json::Value,
     pub stop: &'a AtomicBool,
@@ -293,8 +295,13 @@ fn run_recorded(
         tagger: shared.tagger.as_ref().map(|t| t.info()),
         config: shared.run_config.clone(),
     };
-    let mut hook =
-        EpisodeHook::start(shared.recordings_dir.as_deref(), e, meta, RecordingOptions::default());
+    let mut hook = EpisodeHook::start(
+        shared.recordings_dir.as_deref(),
+        shared.live.as_ref(),
+        e,
+        meta,
+        RecordingOptions::default(),
+    );
     let result = rt.block_on(run_episode(
         agent,
         &mut env,
@@ -468,6 +475,7 @@ mod tests {
             scenes: &selection.scenes,
             maps_dir: None,
             recordings_dir: None,
+            live: None,
             run_config: &config,
             stop: &stop,
             price: None,

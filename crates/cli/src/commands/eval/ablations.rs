@@ -231,6 +231,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
         bail!("eval ablations needs --out DIR, the directory of the variants' run directories");
     };
     check_options(base)?;
+    let live = super::start_live(base.live)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for (i, v) in VARIANTS.iter().enumerate() {
         let variant = variant_args(base, &dir, v);
@@ -242,7 +243,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
             dir.join(v.name).display()
         );
         super::args::options(&variant)
-            .and_then(|options| super::evaluate(&options, quiet)?.ensure_complete())
+            .and_then(|options| super::evaluate(&options, quiet, live.as_ref())?.ensure_complete())
             .with_context(|| format!("the variant {} ({})", v.name, v.label))?;
     }
     // Read under the runs' locks, as `eval compare` reads, so that a variant another process

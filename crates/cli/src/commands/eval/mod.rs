@@ -41,7 +41,8 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     if let Some(from) = &args.estimate_from {
         return print_stdout(&crate::eval::estimate(&options, from)?);
     }
-    let report = evaluate(&options, quiet)?;
+    let live = start_live(args.live)?;
+    let report = evaluate(&options, quiet, live.as_ref())?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&report.summary)?))?;
     } else {
@@ -50,13 +51,32 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     report.ensure_complete()
 }
 
+/// The live view `--live ADDR` asks for, started (its address printed on stderr).
+pub(super) fn start_live(
+    addr: Option<std::net::SocketAddr>,
+) -> anyhow::Result<Option<crate::eval::hook::LiveView>> {
+    let Some(addr) = addr else { return Ok(None) };
+    let options = rememnav_agent::recording::LiveView::default_options();
+    let live = rememnav_agent::recording::LiveView::start(addr, options)
+        .with_context(|| format!("starting the live view on {addr}"))?;
+    eprintln!(
+        "live view on ws://{} (Foxglove: Open connection; docs/foxglove-layout.json)",
+        live.local_addr()
+    );
+    Ok(Some(live))
+}
+
 /// One evaluation with the command line's progress display and Ctrl-C (cancels the run: the
-/// episodes in flight finish and are written).
+/// episodes in flight finish and are written), streamed to `live` when given.
 pub(super) fn evaluate(
     options: &crate::eval::EvalOptions,
     quiet: bool,
+    live: Option<&crate::eval::hook::LiveView>,
 ) -> anyhow::Result<EvalReport> {
-    let evaluation = Evaluation::prepare(options)?;
+    let mut evaluation = Evaluation::prepare(options)?;
+    if let Some(live) = live {
+        evaluation = evaluation.with_live(std::sync::Arc::clone(live));
+    }
     progress::cancel_on_ctrl_c(&evaluation.cancel_token());
     let mut display: Option<progress::Progress> = None;
     let report = evaluation.run(|event| match event {

@@ -65,12 +65,13 @@ pub(super) fn run(args: &EvalSweepArgs, quiet: bool) -> anyhow::Result<()> {
     let params: Vec<SweepParam> =
         args.params.iter().map(|p| SweepParam::parse(p)).collect::<anyhow::Result<_>>()?;
     let sweep = Sweep::plan(&options, &params, &dir)?;
+    let live = super::start_live(base.live)?;
     let total = sweep.cells.iter().filter(|c| c.same_as.is_none()).count();
     let mut done = 0;
     let report = sweep.run(|_, cell| {
         done += 1;
         tracing::info!("sweep cell {done}/{total}: {} in {}", cell.name, cell.run_dir().display());
-        super::evaluate(&cell.options, quiet)
+        super::evaluate(&cell.options, quiet, live.as_ref())
     })?;
     if base.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&report)?))?;

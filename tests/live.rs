@@ -1,0 +1,123 @@
+//! `rememnav eval --live`: a WebSocket client speaking Foxglove's protocol (subprotocol
+//! `foxglove.sdk.v1`, as the SDK's server offers it) connects while episodes run, receives the
+//! server info and the channel advertisements, subscribes, and receives a camera image and a
+//! transform message of a running episode, which decode with their schemas.
+
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
+
+use std::io::{BufRead, BufReader};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use foxglove::Decode as _;
+use foxglove::messages::{CompressedImage, FrameTransforms};
+use serde_json::{Value, json};
+use tungstenite::Message;
+use tungstenite::client::IntoClientRequest as _;
+
+mod common;
+
+#[test]
+fn a_foxglove_client_receives_advertisements_images_and_transforms_of_a_running_episode() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut child = common::rememnav()
+        .args(["eval", "--live", "127.0.0.1:0", "--limit", "200", "--concurrency", "1"])
+        .args(["--resolution", "96x72", "--max-steps", "8", "--no-record", "--no-maps", "-q"])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The address is printed on stderr once the server listens.
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    let addr = loop {
+        line.clear();
+        assert!(stderr.read_line(&mut line).unwrap() > 0, "no live view address printed");
+        if let Some(rest) = line.strip_prefix("live view on ws://") {
+            break rest.split_whitespace().next().unwrap().to_owned();
+        }
+    };
+    std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
+
+    let mut request = format!("ws://{addr}").into_client_request().unwrap();
+    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, response) = tungstenite::connect(request).unwrap();
+    assert_eq!(response.headers()["sec-websocket-protocol"], "foxglove.sdk.v1");
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_ref() {
+        s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    }
+
+    let wanted = ["/views/30/image", "/tf"];
+    let mut channels: Vec<(u64, String, String)> = Vec::new();
+    let mut subscribed = false;
+    let mut server_info = false;
+    let (mut image, mut transform) = (None, None);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while image.is_none() || transform.is_none() {
+        assert!(Instant::now() < deadline, "no image and transform in time");
+        match ws.read().unwrap() {
+            Message::Text(text) => {
+                let v: Value = serde_json::from_str(&text).unwrap();
+                match v["op"].as_str().unwrap_or("") {
+                    "serverInfo" => server_info = true,
+                    "advertise" => {
+                        for c in v["channels"].as_array().unwrap() {
+                            channels.push((
+                                c["id"].as_u64().unwrap(),
+                                c["topic"].as_str().unwrap().to_owned(),
+                                c["schemaName"].as_str().unwrap_or("").to_owned(),
+                            ));
+                        }
+                    }
+                    _ => {}
+                }
+                let ready = wanted.iter().all(|t| channels.iter().any(|c| c.1 == *t));
+                if ready && !subscribed {
+                    let subscriptions: Vec<Value> = wanted
+                        .iter()
+                        .enumerate()
+                        .map(|(i, t)| {
+                            let id = channels.iter().find(|c| c.1 == *t).unwrap().0;
+                            json!({ "id": i, "channelId": id })
+                        })
+                        .collect();
+                    let subscribe = json!({ "op": "subscribe", "subscriptions": subscriptions });
+                    ws.send(Message::text(subscribe.to_string())).unwrap();
+                    subscribed = true;
+                }
+            }
+            Message::Binary(data) => {
+                // Message data: opcode 1, subscription id (u32), log time (u64), payload.
+                if data.first() != Some(&1) || data.len() < 13 {
+                    continue;
+                }
+                let subscription = u32::from_le_bytes(data[1..5].try_into().unwrap());
+                let payload = &data[13..];
+                match subscription {
+                    0 => image = Some(CompressedImage::decode(payload).unwrap()),
+                    1 => transform = Some(FrameTransforms::decode(payload).unwrap()),
+                    other => panic!("a message of subscription {other}"),
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(server_info, "the server introduced itself");
+    let schema_of = |topic: &str| channels.iter().find(|c| c.1 == topic).unwrap().2.clone();
+    assert_eq!(schema_of("/views/30/image"), "foxglove.CompressedImage");
+    assert_eq!(schema_of("/tf"), "foxglove.FrameTransforms");
+    assert!(channels.iter().any(|c| c.1 == "/views/30/depth"), "depth is on for live view");
+    let image = image.unwrap();
+    assert_eq!((image.format.as_str(), image.frame_id.as_str()), ("jpeg", "camera_30"));
+    let decoded = image::load_from_memory_with_format(&image.data, image::ImageFormat::Jpeg);
+    assert_eq!(decoded.unwrap().width(), 96);
+    let transform = transform.unwrap();
+    assert_eq!(transform.transforms[0].parent_frame_id, "world");
+    assert_eq!(transform.transforms[0].child_frame_id, "base");
+
+    let _ = ws.close(None);
+    let _ = child.kill();
+    let _ = child.wait();
+}
