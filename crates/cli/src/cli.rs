@@ -616,6 +616,9 @@ pub(crate) struct BenchEvalArgs {
     /// Episodes in flight (default: what `rememnav eval` picks).
     #[arg(long)]
     pub concurrency: Option<usize>,
+    /// Run with the live view on (`rememnav eval --live 127.0.0.1:0`), no client connected.
+    #[arg(long)]
+    pub live: bool,
 }
 
 #[derive(Debug, Args)]

@@ -335,13 +335,17 @@ impl Publisher {
         let pose = &record.pose;
 
         // Camera views (and depth).
+        // Nothing is encoded (or shaded) for a channel no sink listens to: a live view without
+        // a client costs nothing.
         for (i, view_obs) in observation.views.iter().enumerate() {
             let view = view_obs.view;
             let frame = view_frame(view);
-            let jpeg = self.jpeg(view_obs.rgb.get(), &format!("view {}", view.degrees()))?;
-            let msg = messages::compressed_image(sec, &frame, "jpeg", jpeg);
-            log(&mut self.counts, &self.channels.views[i], sec, &msg);
-            if let Some(channel) = self.channels.depth.get(i) {
+            if self.channels.views[i].has_sinks() {
+                let jpeg = self.jpeg(view_obs.rgb.get(), &format!("view {}", view.degrees()))?;
+                let msg = messages::compressed_image(sec, &frame, "jpeg", jpeg);
+                log(&mut self.counts, &self.channels.views[i], sec, &msg);
+            }
+            if let Some(channel) = self.channels.depth.get(i).filter(|c| c.has_sinks()) {
                 let d = &view_obs.depth;
                 let msg = messages::depth_image(sec, &frame, d.width(), d.height(), d.as_slice());
                 log(&mut self.counts, channel, sec, &msg);
@@ -349,31 +353,38 @@ impl Publisher {
         }
 
         // Panorama as sent.
-        if let Some(panorama) = &record.images.panorama {
+        if let Some(panorama) =
+            record.images.panorama.as_ref().filter(|_| self.channels.panorama.has_sinks())
+        {
             let jpeg = self.jpeg(panorama.get(), "panorama")?;
             let msg = messages::compressed_image(sec, "panorama", "jpeg", jpeg);
             log(&mut self.counts, &self.channels.panorama, sec, &msg);
         }
 
         // The final view with the arrows, the executed one highlighted.
-        if let Some(view) = record.final_direction {
+        if let Some(view) = record.final_direction.filter(|_| {
+            self.channels.annotated.has_sinks()
+                || self.channels.navigability.as_ref().is_some_and(|c| c.has_sinks())
+        }) {
             let camera = Camera::for_view(observation.intrinsics, pose, &observation.mount, view);
-            let chosen = record
-                .candidates
-                .iter()
-                .find(|c| record.action == Action::Move(c.action))
-                .map(|c| c.number);
-            let annotated = draw_candidates(
-                observation.view(view).rgb.get(),
-                &camera,
-                pose,
-                &record.candidates,
-                chosen,
-            );
-            let jpeg = self.jpeg(&annotated, "annotated")?;
-            let msg = messages::compressed_image(sec, &view_frame(view), "jpeg", jpeg);
-            log(&mut self.counts, &self.channels.annotated, sec, &msg);
-            if let Some(channel) = &self.channels.navigability {
+            if self.channels.annotated.has_sinks() {
+                let chosen = record
+                    .candidates
+                    .iter()
+                    .find(|c| record.action == Action::Move(c.action))
+                    .map(|c| c.number);
+                let annotated = draw_candidates(
+                    observation.view(view).rgb.get(),
+                    &camera,
+                    pose,
+                    &record.candidates,
+                    chosen,
+                );
+                let jpeg = self.jpeg(&annotated, "annotated")?;
+                let msg = messages::compressed_image(sec, &view_frame(view), "jpeg", jpeg);
+                log(&mut self.counts, &self.channels.annotated, sec, &msg);
+            }
+            if let Some(channel) = self.channels.navigability.as_ref().filter(|c| c.has_sinks()) {
                 let computed;
                 let mask = match &record.images.navigability {
                     Some(mask) => mask.as_ref(),
@@ -399,7 +410,9 @@ impl Publisher {
                 log(&mut self.counts, channel, sec, &msg);
             }
         }
-        if let Some(approach) = &record.approach {
+        if let Some(approach) =
+            record.approach.as_ref().filter(|_| self.channels.approach.has_sinks())
+        {
             let camera =
                 Camera::for_view(observation.intrinsics, pose, &observation.mount, approach.view);
             let image = draw_candidates(

@@ -113,6 +113,9 @@ pub(crate) fn eval(args: &BenchEvalArgs) -> anyhow::Result<()> {
     if let Some(n) = args.concurrency {
         command.args(["--concurrency", &n.to_string()]);
     }
+    if args.live {
+        command.args(["--live", "127.0.0.1:0"]);
+    }
     command.arg("--out").arg(&out_dir);
     command.stdout(std::process::Stdio::piped());
     let began = Instant::now();
@@ -137,9 +140,10 @@ pub(crate) fn eval(args: &BenchEvalArgs) -> anyhow::Result<()> {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "eval_wall_s ({episodes} built-in episodes, oracle, 640×480, recordings {}, maps off) {wall:.1} \
-         ({:.1} episodes/s), SR {:.3}, peak memory {}",
+        "eval_wall_s ({episodes} built-in episodes, oracle, 640×480, recordings {}, live view {}, \
+         maps off) {wall:.1} ({:.1} episodes/s), SR {:.3}, peak memory {}",
         if args.record { "on" } else { "off" },
+        if args.live { "on, no client" } else { "off" },
         episodes as f64 / wall,
         summary["sr"].as_f64().unwrap_or(f64::NAN),
         peak.map_or_else(|| "unknown".to_owned(), |p| format!("{p:.0} MiB"))
