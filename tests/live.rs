@@ -121,3 +121,80 @@ fn a_foxglove_client_receives_advertisements_images_and_transforms_of_a_running_
     let _ = child.kill();
     let _ = child.wait();
 }
+
+/// Wall time of 100 built-in episodes at 640×480 with the live view and a client subscribed to
+/// every channel, against the same run without it (run with `--ignored --nocapture`, on a
+/// release build: `REMEMNAV_LIVE_BENCH_BIN=target/release/rememnav`).
+#[test]
+#[ignore = "a measurement, not a check: two 100-episode runs"]
+fn live_view_cost_with_a_client_subscribed_to_everything() {
+    let bin = std::env::var("REMEMNAV_LIVE_BENCH_BIN").ok();
+    let command = || match &bin {
+        Some(path) => std::process::Command::new(path),
+        None => common::rememnav(),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let run = |live: bool| {
+        let out = dir.path().join(if live { "live" } else { "plain" });
+        let mut cmd = command();
+        cmd.args(["eval", "--limit", "100", "--no-record", "--no-maps", "-q", "--json"])
+            .args(["--out", out.to_str().unwrap()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        if live {
+            cmd.args(["--live", "127.0.0.1:0"]);
+        }
+        let began = Instant::now();
+        let mut child = cmd.spawn().unwrap();
+        let mut stderr = BufReader::new(child.stderr.take().unwrap());
+        let mut received = 0u64;
+        if live {
+            let mut line = String::new();
+            let addr = loop {
+                line.clear();
+                assert!(stderr.read_line(&mut line).unwrap() > 0);
+                if let Some(rest) = line.strip_prefix("live view on ws://") {
+                    break rest.split_whitespace().next().unwrap().to_owned();
+                }
+            };
+            let mut request = format!("ws://{addr}").into_client_request().unwrap();
+            request
+                .headers_mut()
+                .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+            let (mut ws, _) = tungstenite::connect(request).unwrap();
+            let mut subscribed = std::collections::BTreeSet::new();
+            let mut next_id = 0u32;
+            while let Ok(message) = ws.read() {
+                match message {
+                    Message::Text(text) => {
+                        let v: Value = serde_json::from_str(&text).unwrap();
+                        if v["op"] == "advertise" {
+                            let mut subs = Vec::new();
+                            for c in v["channels"].as_array().unwrap() {
+                                let id = c["id"].as_u64().unwrap();
+                                if subscribed.insert(id) {
+                                    subs.push(json!({ "id": next_id, "channelId": id }));
+                                    next_id += 1;
+                                }
+                            }
+                            let msg = json!({ "op": "subscribe", "subscriptions": subs });
+                            ws.send(Message::text(msg.to_string())).unwrap();
+                        }
+                    }
+                    Message::Binary(_) => received += 1,
+                    Message::Close(_) => break,
+                    _ => {}
+                }
+            }
+        }
+        let status = child.wait().unwrap();
+        assert!(status.success());
+        (began.elapsed().as_secs_f64(), received)
+    };
+    let (plain, _) = run(false);
+    let (live, received) = run(true);
+    println!(
+        "100 episodes, 640x480: {plain:.1} s without --live, {live:.1} s with a client \
+         subscribed to every channel ({received} messages received)"
+    );
+}
