@@ -198,3 +198,62 @@ fn live_view_cost_with_a_client_subscribed_to_everything() {
          subscribed to every channel ({received} messages received)"
     );
 }
+
+/// `docs/foxglove-layout.json`: every panel of the layout tree is configured and every
+/// configured panel placed, and every topic it names is one that recordings and the live view
+/// publish.
+#[test]
+fn the_foxglove_layout_names_only_published_topics_and_places_every_panel() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/foxglove-layout.json");
+    let layout: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    fn leaves(node: &Value, out: &mut Vec<String>) {
+        match node {
+            Value::String(id) => out.push(id.clone()),
+            Value::Object(split) => {
+                leaves(&split["first"], out);
+                leaves(&split["second"], out);
+            }
+            other => panic!("not a layout node: {other}"),
+        }
+    }
+    let mut placed = Vec::new();
+    leaves(&layout["layout"], &mut placed);
+    placed.sort();
+    let mut configured: Vec<String> =
+        layout["configById"].as_object().unwrap().keys().cloned().collect();
+    configured.sort();
+    assert_eq!(placed, configured);
+    let mut topics: Vec<String> = ["/panorama", "/action/annotated", "/action/navigability"]
+        .into_iter()
+        .chain(["/action/approach", "/tf", "/scene", "/decision", "/log"])
+        .map(str::to_owned)
+        .collect();
+    for view in [30, 90, 150, 210, 270, 330] {
+        topics.push(format!("/views/{view}/image"));
+        topics.push(format!("/views/{view}/depth"));
+    }
+    let mut named = 0;
+    for (id, config) in layout["configById"].as_object().unwrap() {
+        let mut names: Vec<&str> = Vec::new();
+        names.extend(config["imageMode"]["imageTopic"].as_str());
+        names.extend(config["topicPath"].as_str());
+        names.extend(config["topicToRender"].as_str());
+        if let Some(t) = config["topics"].as_object() {
+            names.extend(t.keys().map(String::as_str));
+        }
+        assert!(!names.is_empty(), "{id} shows no topic");
+        for name in names {
+            assert!(topics.iter().any(|t| t == name), "{id}: {name} is not published");
+            named += 1;
+        }
+    }
+    assert!(named >= 12, "{named} topics named");
+    // The six views, the panorama, the arrows, the 3D scene, the decision and the log.
+    for panel in ["Image!view30", "Image!view330", "Image!panorama", "Image!annotated"] {
+        assert!(configured.iter().any(|c| c == panel), "{panel}");
+    }
+    for panel in ["3D!scene", "RawMessages!decision", "RosOut!log"] {
+        assert!(configured.iter().any(|c| c == panel), "{panel}");
+    }
+}

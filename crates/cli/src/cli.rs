@@ -157,6 +157,11 @@ pub(crate) struct ServeArgs {
     /// (`<episode_id>.mcap`); without it such a create is refused.
     #[arg(long, value_name = "DIR")]
     pub record_dir: Option<PathBuf>,
+    /// Stream the episodes to Foxglove as their steps are answered (Open connection →
+    /// ws://ADDR), one episode at a time: the first created while none is streamed. ADDR
+    /// defaults to 127.0.0.1:8766; anything but loopback exposes the episodes to the network.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8766")]
+    pub live: Option<std::net::SocketAddr>,
     /// Print the OpenAPI document of the service on stdout and exit.
     #[arg(long)]
     pub print_openapi: bool,

@@ -3,7 +3,7 @@
 mod bench;
 mod bench_agent;
 mod episodes;
-mod eval;
+pub(crate) mod eval;
 mod map;
 mod render;
 mod scenes;

@@ -52,7 +52,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
 }
 
 /// The live view `--live ADDR` asks for, started (its address printed on stderr).
-pub(super) fn start_live(
+pub(crate) fn start_live(
     addr: Option<std::net::SocketAddr>,
 ) -> anyhow::Result<Option<crate::eval::hook::LiveView>> {
     let Some(addr) = addr else { return Ok(None) };

@@ -126,6 +126,8 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         "max_step_decode_mib": args.max_step_decode_mib,
         "decode_budget_mib": args.decode_budget_mib,
     });
+    // Before the service's runtime: the SDK's server starts its own.
+    let live = crate::commands::eval::start_live(args.live)?;
     let max_body = args.max_body_mib << 20;
     let body_timeout = Duration::from_secs(args.body_timeout_s);
     let open = Arc::new(conn::OpenConnections::default());
@@ -137,6 +139,7 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         agent,
         camera: (sim.intrinsics, sim.mount),
         token: token.map(|t| routes::Token::new(t.as_bytes())),
+        live,
         body: body::BodyLimits { max_bytes: max_body, timeout: body_timeout },
         pools: pool::Pools::new(args.buffer_pool_mib << 20),
         max_image_side_px: args.max_image_side,

@@ -62,6 +62,8 @@ pub(super) struct Service {
     pub max_image_side_px: u32,
     /// Where recordings go, when they are allowed.
     pub record_dir: Option<PathBuf>,
+    /// The live view (`--live`).
+    pub live: Option<crate::eval::hook::LiveView>,
     /// An oracle backend answers from the privileged channel, so steps must send semantics.
     pub needs_semantics: bool,
     /// The service's settings (never secrets), for `/healthz` and recordings.
@@ -338,7 +340,9 @@ fn create_episode(service: &Service, body: &[u8]) -> Result<Created, ApiError> {
         camera: CameraOut::of(&intrinsics, &mount),
         recording: recording_path.as_ref().map(|p| p.display().to_string()),
     };
+    let live = service.live.as_ref().and_then(|l| l.episode(&id));
     let episode = Episode {
+        live,
         agent,
         intrinsics,
         mount,
@@ -543,6 +547,12 @@ fn run_step(
     } else {
         None
     };
+    if let Some(live) = &mut episode.live
+        && let Err(err) = live.record_step(&observation, &record)
+    {
+        tracing::warn!("{id}: live view stopped for this episode: {err}");
+        episode.live = None;
+    }
     if let Some(recorder) = &mut episode.recorder
         && let Err(err) = recorder.record_step(&observation, &record)
     {

@@ -32,6 +32,8 @@ pub(super) struct Episode {
     pub last_reply: Option<(u32, Vec<u8>)>,
     /// The MCAP recording, when asked for; `None` again after a write fails.
     pub recorder: Option<EpisodeRecorder>,
+    /// This episode's stream to the live view (`--live`), when it is the one streamed.
+    pub live: Option<rememnav_agent::recording::LiveEpisode>,
     /// Where the recording goes.
     pub recording_path: Option<PathBuf>,
 }
