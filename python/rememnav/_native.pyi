@@ -313,6 +313,7 @@ class EvalOptions:
         record: Optional[bool] = None,
         maps: Optional[bool] = None,
         fsync: bool = False,
+        record_depth: bool = False,
         noise: Optional[Dict[str, Any]] = None,
         actuation_noise: Union[float, str, None] = None,
         odometry_drift: Union[float, str, None] = None,

@@ -234,7 +234,7 @@ pub(crate) struct PyEvalOptions {
 #[pymethods]
 impl PyEvalOptions {
     #[new]
-    #[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false, noise = None, actuation_noise = None, odometry_drift = None, depth_noise = None, noise_seed = None))]
+    #[pyo3(signature = (*, out, episodes = None, scene_dir = None, config = None, reasoner = None, tagger = None, oracle_noise = None, concurrency = None, limit = None, categories = None, scenes = None, seed = None, success_distance_m = None, resolution = None, shard = None, max_requests = None, max_usd = None, prices = None, record_answers = false, replay = None, replay_missing = None, record = None, maps = None, fsync = false, record_depth = false, noise = None, actuation_noise = None, odometry_drift = None, depth_noise = None, noise_seed = None))]
     #[allow(clippy::too_many_arguments, reason = "one keyword per option of rememnav eval")]
     fn new(
         out: PathBuf,
@@ -261,6 +261,7 @@ impl PyEvalOptions {
         record: Option<bool>,
         maps: Option<bool>,
         fsync: bool,
+        record_depth: bool,
         noise: Option<&Bound<'_, PyAny>>,
         actuation_noise: Option<&Bound<'_, PyAny>>,
         odometry_drift: Option<&Bound<'_, PyAny>>,
@@ -348,6 +349,7 @@ impl PyEvalOptions {
             replay,
             out: Some(out),
             record,
+            record_depth,
             maps,
             fsync,
         };

@@ -294,6 +294,9 @@ pub(crate) struct EvalRunArgs {
     #[arg(long)]
     pub record: bool,
     // Help: `OPTIONS` in eval/options.rs.
+    #[arg(long)]
+    pub record_depth: bool,
+    // Help: `OPTIONS` in eval/options.rs.
     #[arg(long, conflicts_with = "maps")]
     pub no_maps: bool,
     // Help: `OPTIONS` in eval/options.rs.

@@ -942,6 +942,7 @@ impl ChunkRunner {
             scenes: &self.selection.scenes,
             maps_dir,
             recordings_dir,
+            recording: settings.recording_options(),
             live: None,
             run_config: &run_config,
             stop: &self.cancel.0,

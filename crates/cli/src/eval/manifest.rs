@@ -263,6 +263,9 @@ pub struct RunSection {
     pub fsync: bool,
     /// Whether MCAP recordings were written.
     pub record: bool,
+    /// Whether recordings hold each view's depth and the final view's navigability mask.
+    #[serde(default)]
+    pub record_depth: bool,
     /// Whether maps were drawn.
     pub maps: bool,
     /// Where the episodes ran (one process, or a cluster). Missing in the files of earlier
@@ -579,6 +582,7 @@ pub(crate) mod tests {
                 record_answers: false,
                 fsync: false,
                 record: true,
+                record_depth: false,
                 maps: true,
                 execution: ExecutionSection::default(),
             },

@@ -466,6 +466,7 @@ impl Evaluation {
             scenes: &selection.scenes,
             maps_dir: collector.maps_dir.clone(),
             recordings_dir: collector.recordings_dir.clone(),
+            recording: settings.recording_options(),
             live,
             run_config: &run_config,
             stop: &cancel.0,

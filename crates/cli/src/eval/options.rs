@@ -128,6 +128,9 @@ pub struct EvalOptions {
     pub out: Option<PathBuf>,
     /// MCAP recordings (`None`: for runs of up to 100 episodes).
     pub record: Option<bool>,
+    /// Recordings also hold each view's depth and the final view's navigability mask.
+    #[serde(default)]
+    pub record_depth: bool,
     /// Maps (`None`: for runs of up to 100 episodes).
     pub maps: Option<bool>,
     /// Sync every result line and run file to disk.
@@ -158,6 +161,7 @@ impl Default for EvalOptions {
             replay: None,
             out: None,
             record: None,
+            record_depth: false,
             maps: None,
             fsync: false,
         }
@@ -538,6 +542,15 @@ pub const OPTIONS: &[OptionSpec] = &[
         default: |_| Some(auto_output()),
     },
     OptionSpec {
+        key: "record-depth",
+        python: "record_depth",
+        fields: &[],
+        help: "Recordings also hold each view's depth (`/views/<α>/depth`, 16-bit millimetres) \
+               and the final view's navigability mask (`/action/navigability`): about twice \
+               the bytes per step at 640×480",
+        default: none,
+    },
+    OptionSpec {
         key: "no-maps",
         python: "maps=False",
         fields: &[],
@@ -728,6 +741,7 @@ impl EvalOptions {
             concurrency,
             out: o.out.clone(),
             record: o.record,
+            record_depth: o.record_depth,
             maps: o.maps,
             durability,
         })

@@ -42,6 +42,8 @@ pub(crate) struct Shared<'a> {
     pub scenes: &'a SceneTable,
     pub maps_dir: Option<PathBuf>,
     pub recordings_dir: Option<PathBuf>,
+    /// What recordings hold.
+    pub recording: RecordingOptions,
     /// The live view (`--live`), which streams one episode at a time.
     pub live: Option<super::hook::LiveView>,
     /// The resolved run configuration (`config.json`), stored in each recording.
@@ -300,7 +302,7 @@ fn run_recorded(
         shared.live.as_ref(),
         e,
         meta,
-        RecordingOptions::default(),
+        shared.recording,
     );
     let result = rt.block_on(run_episode(
         agent,
@@ -475,6 +477,7 @@ mod tests {
             scenes: &selection.scenes,
             maps_dir: None,
             recordings_dir: None,
+            recording: RecordingOptions::default(),
             live: None,
             run_config: &config,
             stop: &stop,

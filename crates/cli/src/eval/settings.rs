@@ -68,6 +68,7 @@ pub(crate) struct FileConfig {
     pub(crate) out: Option<PathBuf>,
     pub(crate) no_record: Option<bool>,
     pub(crate) record: Option<bool>,
+    pub(crate) record_depth: Option<bool>,
     pub(crate) no_maps: Option<bool>,
     pub(crate) maps: Option<bool>,
     pub(crate) resolution: Option<String>,
@@ -149,6 +150,8 @@ pub(crate) struct EvalSettings {
     pub out: Option<PathBuf>,
     /// `None`: on for runs of up to [`AUTO_OUTPUT_MAX_EPISODES`] episodes.
     pub record: Option<bool>,
+    /// Recordings hold depth and the navigability mask (`--record-depth`).
+    pub record_depth: bool,
     /// `None`: as `record`.
     pub maps: Option<bool>,
     /// How durable each result line and run file is (`--fsync`).
@@ -373,6 +376,17 @@ impl FileConfig {
 }
 
 impl EvalSettings {
+    /// What the run's recordings hold: depth and the mask with `--record-depth`, masks the
+    /// step did not compute with the agent's floor tolerance.
+    pub(crate) fn recording_options(&self) -> rememnav_agent::recording::RecordingOptions {
+        rememnav_agent::recording::RecordingOptions {
+            depth: self.record_depth,
+            navigability: self.record_depth,
+            floor_tolerance_m: self.agent.sampling.floor_tolerance_m,
+            ..rememnav_agent::recording::RecordingOptions::default()
+        }
+    }
+
     /// Whether maps are drawn for a run of `episodes` episodes.
     pub(crate) fn maps_on(&self, episodes: usize) -> bool {
         self.maps.unwrap_or(episodes <= AUTO_OUTPUT_MAX_EPISODES)
@@ -483,6 +497,7 @@ impl EvalSettings {
                 record_answers: self.record_answers,
                 fsync: self.durability == super::results::Durability::Synced,
                 record: self.record_on(selected),
+                record_depth: self.record_depth,
                 maps: self.maps_on(selected),
                 execution: m::ExecutionSection::default(),
             },

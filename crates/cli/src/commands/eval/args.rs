@@ -263,6 +263,7 @@ pub(crate) fn options_with(args: &EvalRunArgs, file: FileConfig) -> anyhow::Resu
         replay,
         out: pick(args.out.clone(), file.out),
         record: on_off(args.record, args.no_record, file.record, file.no_record, "record")?,
+        record_depth: switch(args.record_depth, file.record_depth),
         maps: on_off(args.maps, args.no_maps, file.maps, file.no_maps, "maps")?,
         fsync: switch(args.fsync, file.fsync),
     })
