@@ -46,7 +46,7 @@ fn a_foxglove_client_receives_advertisements_images_and_transforms_of_a_running_
     let (mut ws, response) = tungstenite::connect(request).unwrap();
     assert_eq!(response.headers()["sec-websocket-protocol"], "foxglove.sdk.v1");
     if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_ref() {
-        s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+        s.set_read_timeout(Some(Duration::from_mins(1))).unwrap();
     }
 
     let wanted = ["/views/30/image", "/tf"];
@@ -54,7 +54,7 @@ fn a_foxglove_client_receives_advertisements_images_and_transforms_of_a_running_
     let mut subscribed = false;
     let mut server_info = false;
     let (mut image, mut transform) = (None, None);
-    let deadline = Instant::now() + Duration::from_secs(120);
+    let deadline = Instant::now() + Duration::from_mins(2);
     while image.is_none() || transform.is_none() {
         assert!(Instant::now() < deadline, "no image and transform in time");
         match ws.read().unwrap() {
@@ -199,6 +199,18 @@ fn live_view_cost_with_a_client_subscribed_to_everything() {
     );
 }
 
+/// The panel ids at the leaves of a layout tree.
+fn leaves(node: &Value, out: &mut Vec<String>) {
+    match node {
+        Value::String(id) => out.push(id.clone()),
+        Value::Object(split) => {
+            leaves(&split["first"], out);
+            leaves(&split["second"], out);
+        }
+        other => panic!("not a layout node: {other}"),
+    }
+}
+
 /// `docs/foxglove-layout.json`: every panel of the layout tree is configured and every
 /// configured panel placed, and every topic it names is one that recordings and the live view
 /// publish.
@@ -207,16 +219,6 @@ fn the_foxglove_layout_names_only_published_topics_and_places_every_panel() {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/foxglove-layout.json");
     let layout: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    fn leaves(node: &Value, out: &mut Vec<String>) {
-        match node {
-            Value::String(id) => out.push(id.clone()),
-            Value::Object(split) => {
-                leaves(&split["first"], out);
-                leaves(&split["second"], out);
-            }
-            other => panic!("not a layout node: {other}"),
-        }
-    }
     let mut placed = Vec::new();
     leaves(&layout["layout"], &mut placed);
     placed.sort();

@@ -163,7 +163,7 @@ impl EpisodeRecorder {
     /// Creates `<path>.partial`, declares every channel and writes the `episode` metadata.
     ///
     /// # Errors
-    /// [`RecordingError::Io`] when the file cannot be created; [`RecordingError::Mcap`] or
+    /// [`RecordingError::Io`] when the file cannot be created; [`RecordingError::Sdk`] or
     /// [`RecordingError::Json`] when the header records cannot be written.
     pub fn create(
         path: &Path,
@@ -364,7 +364,7 @@ impl Publisher {
         // The final view with the arrows, the executed one highlighted.
         if let Some(view) = record.final_direction.filter(|_| {
             self.channels.annotated.has_sinks()
-                || self.channels.navigability.as_ref().is_some_and(|c| c.has_sinks())
+                || self.channels.navigability.as_ref().is_some_and(Channel::has_sinks)
         }) {
             let camera = Camera::for_view(observation.intrinsics, pose, &observation.mount, view);
             if self.channels.annotated.has_sinks() {
