@@ -280,15 +280,16 @@ impl PyEvalOptions {
             (NoiseModel::Depth, depth_noise),
         ] {
             if let Some(spec) = spec {
-                let text = match spec.extract::<f64>() {
-                    Ok(level) => format!("{level:?}"),
-                    Err(_) => spec.extract::<String>().map_err(|_| {
-                        PyTypeError::new_err(format!(
-                            "{} must be a number (a level) or a str of field=value pairs",
-                            model.key().replace('-', "_")
-                        ))
-                    })?,
-                };
+                if let Ok(level) = spec.extract::<f64>() {
+                    model.set_level(&mut noise, level);
+                    continue;
+                }
+                let text = spec.extract::<String>().map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "{} must be a number (a level) or a str of field=value pairs",
+                        model.key().replace('-', "_")
+                    ))
+                })?;
                 model.apply(&mut noise, &text).map_err(|e| {
                     PyValueError::new_err(
                         format!("{e:#}")

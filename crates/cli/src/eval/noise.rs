@@ -84,26 +84,21 @@ impl NoiseModel {
     /// The model's fields in `noise` as `field=value` pairs, as [`NoiseModel::apply`] reads
     /// them.
     pub fn describe(self, noise: &NoiseConfig) -> String {
-        let values = self.values(noise);
+        // A copy: `slot` is the one map from field to value.
+        let mut copy = *noise;
         self.fields()
             .iter()
-            .zip(values)
-            .map(|(f, v)| format!("{f}={v}"))
+            .enumerate()
+            .map(|(i, f)| format!("{f}={}", *self.slot(&mut copy, i)))
             .collect::<Vec<_>>()
             .join(",")
     }
 
-    fn values(self, noise: &NoiseConfig) -> Vec<f64> {
-        match self {
-            Self::Actuation => {
-                let a = &noise.actuation;
-                vec![a.r_std_m, a.theta_std_rad, a.heading_slip_std_rad]
-            }
-            Self::Odometry => {
-                let o = &noise.odometry;
-                vec![o.xy_std_m_per_sqrt_m, o.yaw_std_rad_per_sqrt_rad, o.yaw_bias_rad_per_m]
-            }
-            Self::Depth => vec![noise.depth.std_m_at_1m, noise.depth.dropout_fraction],
+    /// Sets every standard deviation of the model in `noise` to `level` (what a level means);
+    /// its other fields keep their values. Bounds are checked with the other options.
+    pub fn set_level(self, noise: &mut NoiseConfig, level: f64) {
+        for i in 0..self.std_fields() {
+            *self.slot(noise, i) = level;
         }
     }
 
@@ -148,10 +143,7 @@ impl NoiseModel {
         };
         let spec = spec.trim();
         if !spec.contains('=') {
-            let level = number(spec)?;
-            for i in 0..self.std_fields() {
-                *self.slot(noise, i) = level;
-            }
+            self.set_level(noise, number(spec)?);
             return Ok(());
         }
         let mut seen = Vec::new();

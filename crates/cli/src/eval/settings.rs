@@ -92,11 +92,21 @@ pub(crate) enum NoiseSpec {
 }
 
 impl NoiseSpec {
-    /// The value as its flag spells it.
-    pub(crate) fn text(&self) -> String {
+    /// Sets `model` in `noise` from this value, as its flag does.
+    ///
+    /// # Errors
+    /// As [`crate::eval::NoiseModel::apply`].
+    pub(crate) fn apply(
+        &self,
+        model: crate::eval::NoiseModel,
+        noise: &mut rememnav_sim::NoiseConfig,
+    ) -> anyhow::Result<()> {
         match self {
-            Self::Level(x) => format!("{x:?}"),
-            Self::Text(t) => t.clone(),
+            Self::Level(x) => {
+                model.set_level(noise, *x);
+                Ok(())
+            }
+            Self::Text(t) => model.apply(noise, t),
         }
     }
 }

@@ -161,7 +161,7 @@ impl Target {
             Self::SuccessDistance => options.success_distance_m = float()?,
             Self::Seed => options.seed = int()?,
             Self::NoiseSeed => options.noise.seed = int()?,
-            Self::Level(model) => model.apply(&mut options.noise, &format!("{:?}", float()?))?,
+            Self::Level(model) => model.set_level(&mut options.noise, float()?),
             Self::Path(path) => {
                 let mut json = serde_json::to_value(&*options)?;
                 let slot = path
@@ -193,7 +193,7 @@ fn parse_value(name: &str, kind: Kind, text: &str) -> anyhow::Result<Value> {
 }
 
 /// A value as the sweep writes it (`5`, `0.05`, `true`).
-fn label(value: &Value) -> String {
+pub(crate) fn value_label(value: &Value) -> String {
     match value {
         Value::Number(n) => {
             n.as_f64().filter(|_| n.is_f64()).map_or_else(|| n.to_string(), |f| format!("{f}"))
@@ -347,10 +347,10 @@ impl Sweep {
                 if !name.is_empty() {
                     name.push_str("__");
                 }
-                let _ = write!(name, "{pname}={}", label(value));
+                let _ = write!(name, "{pname}={}", value_label(value));
                 target
                     .apply(&mut options, value)
-                    .with_context(|| format!("--param {pname}={}", label(value)))?;
+                    .with_context(|| format!("--param {pname}={}", value_label(value)))?;
                 values.push(CellValue { name: pname.clone(), value: value.clone() });
             }
             options.validate().with_context(|| format!("the sweep cell {name}"))?;
@@ -477,7 +477,7 @@ pub(crate) fn csv(report: &SweepReport) -> String {
         |ci: Option<Interval>, i: usize| ci.map_or_else(String::new, |c| format!("{}", c[i]));
     for r in &report.rows {
         for v in &r.values {
-            let _ = write!(out, "{},", label(&v.value));
+            let _ = write!(out, "{},", value_label(&v.value));
         }
         let (errors, complete, run_dir) = (r.errors, r.complete, csv_field(&r.run_dir));
         let r = &r.row;
@@ -517,11 +517,6 @@ pub(crate) fn axis_value(value: &Value) -> f64 {
         Value::Bool(b) => f64::from(u8::from(*b)),
         other => other.as_f64().unwrap_or(f64::NAN),
     }
-}
-
-/// A value as the sweep writes it.
-pub(crate) fn value_label(value: &Value) -> String {
-    label(value)
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use crate::eval::NoiseModel;
 use crate::eval::Shard;
 use crate::eval::choices::StructuredOutputChoice;
 use crate::eval::options::{BackendOptions, EpisodeChoice, EvalOptions, ReplayOptions};
-use crate::eval::settings::{BackendSettings, FileConfig, NoiseSpec, load_file};
+use crate::eval::settings::{BackendSettings, FileConfig, load_file};
 use crate::eval::{NoiseChoice, ReasonerChoice, ReplayMissingChoice, TaggerChoice};
 
 fn parse_resolution(value: &str) -> anyhow::Result<(u32, u32)> {
@@ -216,8 +216,10 @@ pub(crate) fn options_with(args: &EvalRunArgs, file: FileConfig) -> anyhow::Resu
         (NoiseModel::Odometry, &args.odometry_drift, &file.odometry_drift),
         (NoiseModel::Depth, &args.depth_noise, &file.depth_noise),
     ] {
-        if let Some(spec) = flag.clone().or_else(|| key.as_ref().map(NoiseSpec::text)) {
-            model.apply(&mut noise, &spec)?;
+        match (flag, key) {
+            (Some(spec), _) => model.apply(&mut noise, spec)?,
+            (None, Some(spec)) => spec.apply(model, &mut noise)?,
+            (None, None) => {}
         }
     }
     if let Some(seed) = pick(args.noise_seed, file.noise_seed) {
