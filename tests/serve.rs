@@ -10,6 +10,8 @@
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 mod common;
+#[path = "common/contract.rs"]
+mod contract;
 
 use common::service::{JsonViews, Server, b64, first_builtin_episode, json_step};
 
@@ -29,6 +31,18 @@ use rememnav_sim::{SceneRuntime, SimConfig, SimEnvironment};
 use serde_json::{Value, json};
 
 const TOKEN: &str = "serve-test-token-4b1f";
+
+/// Starts the service with every answer checked against the `OpenAPI` document.
+fn start(args: &[&str], env: &[(&str, &str)]) -> Server {
+    common::service::ANSWER_CHECK.get_or_init(|| contract::check);
+    Server::start(args, env)
+}
+
+/// [`start`] with at most `max_fds` open file descriptors.
+fn start_with_fd_limit(max_fds: u32, args: &[&str]) -> Server {
+    common::service::ANSWER_CHECK.get_or_init(|| contract::check);
+    Server::start_with_fd_limit(max_fds, args)
+}
 
 fn sim_config() -> SimConfig {
     SimConfig {
@@ -157,7 +171,7 @@ fn drive(
 fn an_episode_over_http_takes_the_in_process_loops_actions_and_is_recorded() {
     let dir = tempfile::tempdir().unwrap();
     let record_dir = dir.path().join("rec");
-    let server = Server::start(&["--record-dir", record_dir.to_str().unwrap()], &[]);
+    let server = start(&["--record-dir", record_dir.to_str().unwrap()], &[]);
     let expected = in_process_actions(12);
     let (actions, id) = drive(&server, 12, true, None);
     assert_eq!(actions, expected, "the service's actions differ from the in-process loop's");
@@ -204,7 +218,7 @@ fn an_episode_over_http_takes_the_in_process_loops_actions_and_is_recorded() {
 
 #[test]
 fn a_multipart_step_with_raw_arrays_decides_as_the_json_one() {
-    let server = Server::start(&[], &[]);
+    let server = start(&[], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
     let create = || {
@@ -239,7 +253,7 @@ fn a_multipart_step_with_raw_arrays_decides_as_the_json_one() {
 
 #[test]
 fn a_retried_step_gets_the_same_answer_and_a_skipped_one_is_refused() {
-    let server = Server::start(&[], &[]);
+    let server = start(&[], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
     let id = create_episode(&server, &target, &obs, &json!({}), None);
@@ -265,10 +279,8 @@ type Case<'a> = (&'a str, &'a str, Value, u16, &'a str, Option<&'a str>);
 #[test]
 #[allow(clippy::too_many_lines, reason = "one table of bad requests")]
 fn bad_requests_get_4xx_with_the_field_named() {
-    let server = Server::start(
-        &["--max-body-mib", "2", "--max-image-side", "200", "--max-episodes", "3"],
-        &[],
-    );
+    let server =
+        start(&["--max-body-mib", "2", "--max-image-side", "200", "--max-episodes", "3"], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
     let id = create_episode(&server, &target, &obs, &json!({}), None);
@@ -500,7 +512,7 @@ fn bad_requests_get_4xx_with_the_field_named() {
 
 #[test]
 fn a_token_is_required_on_every_route_when_set() {
-    let server = Server::start(
+    let server = start(
         &["--token-env", "REMEMNAV_SERVE_TEST_TOKEN"],
         &[("REMEMNAV_SERVE_TEST_TOKEN", TOKEN)],
     );
@@ -525,7 +537,7 @@ fn a_token_is_required_on_every_route_when_set() {
     let (actions, _) = drive(&server, 3, false, Some(TOKEN));
     assert_eq!(actions, in_process_actions(3));
     // Without --token-env there is no authentication.
-    let open = Server::start(&[], &[]);
+    let open = start(&[], &[]);
     assert_eq!(open.call("GET", "/healthz", None, None).0, 200);
     let (status, doc) = open.call("GET", "/openapi.json", None, None);
     assert_eq!((status, doc["openapi"].as_str().map(|v| &v[..2])), (200, Some("3.")));
@@ -540,10 +552,110 @@ fn a_token_is_required_on_every_route_when_set() {
 }
 
 #[test]
+fn every_route_answers_as_the_openapi_document_says() {
+    // Every answer in this suite is checked against the document (`start`); this test makes
+    // sure each operation's success and its common errors were among them, and that the served
+    // document is the checked-in one.
+    let dir = tempfile::tempdir().unwrap();
+    let record_dir = dir.path().join("rec");
+    let server = start(&["--record-dir", record_dir.to_str().unwrap()], &[]);
+    let (status, served) = server.call("GET", "/openapi.json", None, None);
+    assert_eq!(status, 200);
+    assert!(served == *contract::DOCUMENT, "the served document is not crates/cli/openapi.json");
+    let (mut env, target) = environment();
+    let obs = env.reset().unwrap();
+    let extra = json!({"episode_seed": 7, "record": true, "name": "contract"});
+    let id = create_episode(&server, &target, &obs, &extra, None);
+    let step = format!("/v1/episodes/{id}/step");
+    let episode = format!("/v1/episodes/{id}");
+    // Before any step: no memory, no goal mean (null).
+    let (status, state) = server.call("GET", &episode, None, None);
+    assert_eq!(
+        (status, state["busy"].as_bool(), state["goal_buffer"]["mean"].is_null()),
+        (200, Some(false), true)
+    );
+    let mut body = step_body(&obs, true);
+    body["include_record"] = json!(true);
+    let (status, reply) = server.call("POST", &step, Some(&body), None);
+    assert_eq!(status, 200, "{reply}");
+    assert!(reply["record"].is_object());
+    let (status, state) = server.call("GET", &episode, None, None);
+    assert_eq!((status, state["memory"]["len"].as_u64()), (200, Some(1)), "{state}");
+    // A repeat of step 0 is its answer again; step 5 is a mismatch.
+    assert_eq!(server.call("POST", &step, Some(&body), None).0, 200);
+    body["step"] = json!(5);
+    assert_eq!(server.call("POST", &step, Some(&body), None).0, 409);
+    let mut bad = step_body(&obs, true);
+    bad["views"][2]["label"] = json!(45);
+    bad["step"] = json!(1);
+    assert_eq!(server.call("POST", &step, Some(&bad), None).0, 400);
+    assert_eq!(server.call("POST", "/v1/episodes", Some(&json!({"target": 3})), None).0, 400);
+    assert_eq!(server.call("GET", "/v1/episodes/nope", None, None).0, 404);
+    assert_eq!(server.call("POST", "/v1/episodes/nope/step", Some(&body), None).0, 404);
+    assert_eq!(server.call("GET", "/healthz", None, None).0, 200);
+    assert_eq!(server.raw("GET", "/metrics", b"", None).0, 200);
+    let (status, deleted) = server.call("DELETE", &episode, None, None);
+    assert_eq!((status, deleted["deleted"].as_bool()), (200, Some(true)));
+    assert_eq!(server.call("DELETE", &episode, None, None).0, 404);
+    // Outside the operations: an unknown route and a method a route does not have.
+    assert_eq!(server.call("GET", "/v2/nothing", None, None).0, 404);
+    assert_eq!(server.call("PUT", "/healthz", None, None).0, 405);
+    for key in [
+        "GET /openapi.json 200",
+        "POST /v1/episodes 201",
+        "POST /v1/episodes 400",
+        "GET /v1/episodes/{id} 200",
+        "GET /v1/episodes/{id} 404",
+        "POST /v1/episodes/{id}/step 200",
+        "POST /v1/episodes/{id}/step 400",
+        "POST /v1/episodes/{id}/step 404",
+        "POST /v1/episodes/{id}/step 409",
+        "DELETE /v1/episodes/{id} 200",
+        "DELETE /v1/episodes/{id} 404",
+        "GET /healthz 200",
+        "GET /metrics 200",
+    ] {
+        assert!(contract::checked(key) > 0, "{key} was not checked");
+    }
+}
+
+#[test]
+fn the_contract_check_refuses_answers_that_break_the_document() {
+    let health = br#"{"status": "ok", "version": "0.1.0", "episodes": 0, "reasoner": "oracle"}"#;
+    contract::check("GET", "/healthz", 200, "application/json", health);
+    let refused = |status: u16, content_type: &'static str, body: &'static [u8]| {
+        std::panic::catch_unwind(|| contract::check("GET", "/healthz", status, content_type, body))
+            .is_err()
+    };
+    // A value outside its enum, a missing required field, an undocumented status, another
+    // content type.
+    assert!(refused(
+        200,
+        "application/json",
+        br#"{"status": "fine", "version": "0.1.0", "episodes": 0, "reasoner": "oracle"}"#
+    ));
+    assert!(refused(
+        200,
+        "application/json",
+        br#"{"status": "ok", "episodes": 0, "reasoner": "oracle"}"#
+    ));
+    assert!(refused(418, "application/json", health));
+    assert!(refused(200, "text/html", health));
+    // An error without its code.
+    let error = br#"{"error": {"message": "no code"}}"#;
+    assert!(
+        std::panic::catch_unwind(|| {
+            contract::check("GET", "/v1/episodes/x", 404, "application/json", error);
+        })
+        .is_err()
+    );
+}
+
+#[test]
 fn concurrent_episodes_run_in_parallel_and_a_second_step_of_one_is_refused() {
     let (url, seen) = common::stand_in::stand_in();
     seen.delay_ms.store(300, Ordering::SeqCst);
-    let server = Arc::new(Server::start(
+    let server = Arc::new(start(
         &[
             "--reasoner",
             "openai",
@@ -606,7 +718,7 @@ fn a_backend_that_is_down_is_a_504_with_its_reason() {
     let config = dir.path().join("serve.toml");
     std::fs::write(&config, "[openai.http]\nmax_retries = 0\nconnect_timeout_secs = 1.0\n")
         .unwrap();
-    let server = Server::start(
+    let server = start(
         &[
             "--config",
             config.to_str().unwrap(),
@@ -653,7 +765,7 @@ fn a_backend_that_is_down_is_a_504_with_its_reason() {
 fn sigterm_with_stalled_clients_exits_within_the_deadline_and_finishes_live_recordings() {
     let dir = tempfile::tempdir().unwrap();
     let record_dir = dir.path().join("rec");
-    let mut server = Server::start(
+    let mut server = start(
         &[
             "--record-dir",
             record_dir.to_str().unwrap(),
@@ -746,7 +858,7 @@ fn code_of(answer: &[u8]) -> Option<String> {
 
 #[test]
 fn stalled_and_half_sent_requests_are_dropped_within_their_timeouts_while_others_are_served() {
-    let server = Server::start(
+    let server = start(
         &["--header-timeout-s", "1", "--body-timeout-s", "1", "--connection-idle-timeout-s", "2"],
         &[],
     );
@@ -793,7 +905,7 @@ fn stalled_and_half_sent_requests_are_dropped_within_their_timeouts_while_others
 
 #[test]
 fn past_the_connection_cap_a_client_gets_503_and_a_freed_slot_is_reused() {
-    let server = Server::start(&["--max-connections", "2", "--header-timeout-s", "30"], &[]);
+    let server = start(&["--max-connections", "2", "--header-timeout-s", "30"], &[]);
     let holders: Vec<TcpStream> = (0..2).map(|_| server.connect(Duration::from_secs(5))).collect();
     // The two are accepted before the third arrives.
     std::thread::sleep(Duration::from_millis(200));
@@ -832,7 +944,7 @@ fn cpu_ticks(pid: u32) -> u64 {
 #[test]
 fn with_file_descriptors_exhausted_the_service_backs_off_and_stays_reachable() {
     let mut server =
-        Server::start_with_fd_limit(48, &["--max-connections", "1000", "--header-timeout-s", "1"]);
+        start_with_fd_limit(48, &["--max-connections", "1000", "--header-timeout-s", "1"]);
     let pid = server.child.id();
     // Far more stalled clients than the service has descriptors for.
     let stalled: Vec<TcpStream> = (0..90)
@@ -896,7 +1008,7 @@ fn png_declaring(width: u32, height: u32) -> Vec<u8> {
 fn an_image_bomb_is_refused_from_its_header_and_decoding_memory_is_budgeted() {
     // The known answer of the CRC: "123456789" → 0xCBF43926.
     assert_eq!(crc32(b"123456789"), 0xcbf4_3926);
-    let server = Server::start(&[], &[]);
+    let server = start(&[], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
     let id = create_episode(&server, &target, &obs, &json!({}), None);
@@ -922,7 +1034,7 @@ fn an_image_bomb_is_refused_from_its_header_and_decoding_memory_is_budgeted() {
 
     // One step's decoded views over --max-step-decode-mib: the camera is refused at create.
     // Six 160×120 views with ids are 6 × 19200 × 11 = 1 267 200 bytes, over 1 MiB.
-    let small = Server::start(&["--max-step-decode-mib", "1", "--decode-budget-mib", "1"], &[]);
+    let small = start(&["--max-step-decode-mib", "1", "--decode-budget-mib", "1"], &[]);
     let categories = obs.privileged.as_ref().unwrap().instance_categories.as_ref().clone();
     let (status, err) = small.call(
         "POST",
@@ -956,7 +1068,7 @@ fn concurrent_steps_over_the_decoding_budget_get_429_naming_it() {
     let (url, seen) = common::stand_in::stand_in();
     seen.delay_ms.store(400, Ordering::SeqCst);
     // Without ids a step's views are 6 × 19200 × 7 = 806 400 bytes; two do not fit in 1 MiB.
-    let server = Arc::new(Server::start(
+    let server = Arc::new(start(
         &[
             "--reasoner",
             "openai",
@@ -1021,7 +1133,7 @@ fn concurrent_steps_over_the_decoding_budget_get_429_naming_it() {
 
 #[test]
 fn poses_that_overflow_or_are_not_finite_and_oversized_fields_name_the_field() {
-    let server = Server::start(&[], &[]);
+    let server = start(&[], &[]);
     let (mut env, target) = environment();
     let obs = env.reset().unwrap();
     let id = create_episode(&server, &target, &obs, &json!({}), None);
@@ -1118,7 +1230,7 @@ fn series(text: &str, name: &str) -> usize {
 
 #[test]
 fn the_bearer_scheme_matches_in_any_case_and_refused_or_random_requests_create_no_series() {
-    let server = Server::start(
+    let server = start(
         &["--token-env", "REMEMNAV_SERVE_TEST_TOKEN"],
         &[("REMEMNAV_SERVE_TEST_TOKEN", TOKEN)],
     );
@@ -1161,7 +1273,7 @@ fn the_bearer_scheme_matches_in_any_case_and_refused_or_random_requests_create_n
     assert!(after.contains("rememnav_http_unauthorized_requests_total 11\n"), "{after}");
     assert!(!after.contains("unauthorized\""), "{after}");
     // Authorised requests to random paths and methods fall in `other`; the set stays fixed.
-    let open = Server::start(&[], &[]);
+    let open = start(&[], &[]);
     // A first scrape, so that the scrapes' own series exists before the counts.
     open.metrics(None);
     let mut counts = Vec::new();
@@ -1200,10 +1312,8 @@ fn the_bearer_scheme_matches_in_any_case_and_refused_or_random_requests_create_n
 
 #[test]
 fn bodies_held_in_memory_together_stay_within_the_body_budget() {
-    let server = Server::start(
-        &["--max-body-mib", "2", "--body-budget-mib", "3", "--body-timeout-s", "30"],
-        &[],
-    );
+    let server =
+        start(&["--max-body-mib", "2", "--body-budget-mib", "3", "--body-timeout-s", "30"], &[]);
     // Two half-sent steps announce 2 MiB and 1 MiB: together they hold the whole budget.
     let mut holders = Vec::new();
     for mib in [2u32, 1] {

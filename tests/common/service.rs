@@ -6,12 +6,16 @@ use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use base64::Engine;
 use rememnav_geometry::Observation;
 use rememnav_sim::{Episode, GoalObject, SceneRuntime, SimConfig, builtin};
 use serde_json::{Value, json};
+
+/// What checks every answer the client gets (`method`, `path`, status, content type, body): the
+/// serve suite installs its `OpenAPI` check (`contract.rs`); unset elsewhere.
+pub(crate) static ANSWER_CHECK: OnceLock<fn(&str, &str, u16, &str, &[u8])> = OnceLock::new();
 
 /// A running `rememnav serve`; killed when dropped.
 pub(crate) struct Server {
@@ -134,8 +138,16 @@ impl Server {
         let head = String::from_utf8_lossy(&reply[..split]).to_string();
         let status = head.split_whitespace().nth(1).unwrap().parse().unwrap();
         let mut body = reply[split + 4..].to_vec();
-        if head.to_ascii_lowercase().contains("transfer-encoding: chunked") {
+        let lower = head.to_ascii_lowercase();
+        if lower.contains("transfer-encoding: chunked") {
             body = dechunk(&body);
+        }
+        if let Some(check) = ANSWER_CHECK.get() {
+            let content_type = lower
+                .lines()
+                .find_map(|line| line.strip_prefix("content-type:"))
+                .map_or("", str::trim);
+            check(method, path, status, content_type, &body);
         }
         (status, body)
     }

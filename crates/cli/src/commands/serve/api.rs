@@ -11,11 +11,13 @@ use rememnav_geometry::{
 };
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
+use utoipa::ToSchema;
 
 use super::bounded::{BoundedObject, BoundedString, BoundedVec};
 use super::budget::{DecodeBudget, Reservation};
 use super::decode::{self, DepthEncoding, Parts, Payload, RgbFormat};
 use super::error::ApiError;
+use super::openapi as schema;
 use super::pool::Pools;
 
 /// The most entries of `instance_categories` (instance ids 0 to this minus one).
@@ -62,48 +64,67 @@ pub(super) fn parse<'a, T: Deserialize<'a>>(body: &'a [u8]) -> Result<T, ApiErro
     Ok(value)
 }
 
-/// `POST /v1/episodes`.
-#[derive(Debug, Deserialize)]
+/// `POST /v1/episodes`: an episode to start.
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub(super) struct CreateEpisode {
-    /// The target category in words (`bed`, `tv_monitor`).
+    /// The target category in words (`bed`, `chair`, `sofa`, `toilet`, `tv_monitor`, `plant`,
+    /// …): 1 to 64 printable bytes once trimmed.
+    #[schema(value_type = String, max_length = 256)]
     pub target: BoundedString<MAX_TARGET_BYTES>,
     /// Seeds the backends' draws for this episode (the oracle's noise), as `rememnav eval`'s
     /// per-episode seed does.
     #[serde(default)]
+    #[schema(default = 0)]
     pub episode_seed: u64,
-    /// Overrides of the agent configuration (`AgentConfig`'s fields, nested objects merged).
+    /// Overrides of the agent configuration (`AgentConfig`'s fields: `memory_capacity`,
+    /// `tau_theta_rad`, `stop_distance_m`, `max_steps`, `modules`, `sampling`, …; nested objects
+    /// merged, unknown keys refused). At most 1024 values, 8 levels deep, strings and keys of at
+    /// most 256 bytes.
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
     pub config: Option<BoundedObject>,
     /// Overrides of the camera.
     #[serde(default)]
     pub camera: Option<CameraSpec>,
-    /// Category of each instance id sent in `views[].semantics` (index 0: nothing); needed by
-    /// the oracle backends only.
+    /// Category of each instance id sent in `views[].semantics`; entry 0 must be `""` (instance
+    /// id 0 is nothing), printable, at most 128 bytes each. For the oracle backends only.
     #[serde(default)]
+    #[schema(value_type = Option<Vec<String>>, max_items = 65536)]
     pub instance_categories:
         Option<BoundedVec<BoundedString<MAX_CATEGORY_BYTES>, MAX_INSTANCE_CATEGORIES>>,
     /// Record the episode to MCAP in the service's `--record-dir`.
     #[serde(default)]
+    #[schema(default = false)]
     pub record: bool,
-    /// A name for the episode (recording metadata), e.g. the caller's episode id.
+    /// A name for the episode in the recording's metadata (e.g. the caller's episode id),
+    /// printable.
     #[serde(default)]
+    #[schema(value_type = Option<String>, max_length = 256)]
     pub name: Option<BoundedString<MAX_NAME_BYTES>>,
 }
 
-/// The camera shared by the six views.
-#[derive(Debug, Default, Deserialize)]
+/// Overrides of the camera shared by the six views. Defaults: the service's camera (640×480,
+/// the simulator's field of view, 0.88 m high, tilted −0.25 rad, unless configured otherwise).
+/// The six views' decoded size must fit the service's `--max-step-decode-mib`.
+#[derive(Debug, Default, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = CameraOverrides)]
 pub(super) struct CameraSpec {
-    /// Image width in pixels.
+    /// Image width in pixels, at most the service's `--max-image-side`.
+    #[schema(minimum = 1)]
     pub width_px: Option<u32>,
-    /// Image height in pixels.
+    /// Image height in pixels, at most the service's `--max-image-side`.
+    #[schema(minimum = 1)]
     pub height_px: Option<u32>,
     /// Horizontal field of view in radians.
+    #[schema(exclusive_minimum = 0, exclusive_maximum = 3.141592653589793)]
     pub hfov_rad: Option<f64>,
     /// Optical centre above the floor in metres.
+    #[schema(exclusive_minimum = 0, maximum = 100)]
     pub height_m: Option<f64>,
     /// Pitch of the optical axis in radians (negative looks down).
+    #[schema(exclusive_minimum = -1.5707963267948966, exclusive_maximum = 1.5707963267948966)]
     pub tilt_rad: Option<f64>,
 }
 
@@ -238,24 +259,26 @@ impl CreateEpisode {
     }
 }
 
-/// `POST /v1/episodes` → 201.
-#[derive(Debug, Serialize)]
+/// `POST /v1/episodes` → 201: the episode started.
+#[derive(Debug, Serialize, ToSchema)]
 pub(super) struct Created {
     /// The id to use in the episode's URLs.
     pub episode_id: String,
     /// The target.
     pub target: String,
-    /// The agent configuration in force.
+    /// The agent configuration in force (`AgentConfig`, every field).
+    #[schema(value_type = Object)]
     pub config: AgentConfig,
     /// The camera in force.
     pub camera: CameraOut,
-    /// Whether the episode is recorded, and where.
+    /// The path of the episode's MCAP recording, when it is recorded.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
 }
 
 /// The camera as the service uses it.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, ToSchema)]
+#[schema(as = Camera)]
 pub(super) struct CameraOut {
     /// Image width in pixels.
     pub width_px: u32,
@@ -282,7 +305,7 @@ impl CameraOut {
 }
 
 /// The frame a pose is given in.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub(super) enum Frame {
     /// Ours: Z up, yaw counter-clockwise from +X (`x`, `y`, `z`, `yaw_rad`).
@@ -292,24 +315,36 @@ pub(super) enum Frame {
     Habitat,
 }
 
-/// The agent's pose.
-#[derive(Debug, Deserialize)]
+/// The agent's pose. Our frame (the default): `x`, `y`, `z` (the floor under the agent,
+/// metres, Z up) and `yaw_rad` (counter-clockwise from +X). Habitat's frame (`"frame":
+/// "habitat"`): `position` [x, y, z] (Y up) and `rotation` [x, y, z, w] (a yaw about +Y). Every
+/// number finite; coordinates, yaw and quaternion components within ±1e6 (anything else is a 400
+/// naming the field).
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Pose)]
 pub(super) struct PoseSpec {
     /// Which frame the other fields are in.
     #[serde(default)]
+    #[schema(default = "rememnav")]
     pub frame: Frame,
-    /// Our frame: floor position and heading.
+    /// Our frame: metres.
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub x: Option<f64>,
-    /// Our frame.
+    /// Our frame: metres.
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub y: Option<f64>,
-    /// Our frame (the floor under the agent).
+    /// Our frame: metres (the floor under the agent).
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub z: Option<f64>,
-    /// Our frame: heading, counter-clockwise from +X.
+    /// Our frame: heading in radians, counter-clockwise from +X.
+    #[schema(minimum = -1e6, maximum = 1e6)]
     pub yaw_rad: Option<f64>,
-    /// Habitat frame: the agent's position.
+    /// Habitat's frame: the agent's position [x, y, z] in metres.
+    #[schema(min_items = 3, max_items = 3)]
     pub position: Option<[f64; 3]>,
-    /// Habitat frame: the agent's rotation quaternion [x, y, z, w] (yaw about +Y only).
+    /// Habitat's frame: the agent's rotation quaternion [x, y, z, w] (a yaw about +Y only).
+    #[schema(min_items = 4, max_items = 4)]
     pub rotation: Option<[f64; 4]>,
 }
 
@@ -374,8 +409,9 @@ impl PoseSpec {
 
 /// Colour of a view. The base64 fields borrow from the request body (they hold no JSON
 /// escapes), so megabytes of image data are not copied before decoding.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Rgb)]
 pub(super) struct RgbSpec<'a> {
     /// `png` or `jpeg`; guessed from the bytes when absent.
     #[serde(default)]
@@ -386,8 +422,9 @@ pub(super) struct RgbSpec<'a> {
 }
 
 /// Depth of a view.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Depth)]
 pub(super) struct DepthSpec<'a> {
     /// `f32le` (metres) or `png16_mm` (millimetres).
     pub encoding: DepthEncoding,
@@ -397,10 +434,12 @@ pub(super) struct DepthSpec<'a> {
 }
 
 /// One of the six views.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = View)]
 pub(super) struct ViewSpec<'a> {
-    /// The view's angle in degrees: 30, 90, 150, 210, 270 or 330.
+    /// The view.
+    #[schema(value_type = schema::ViewDegrees)]
     pub label: i64,
     /// Colour.
     #[serde(borrow)]
@@ -408,14 +447,15 @@ pub(super) struct ViewSpec<'a> {
     /// Depth.
     #[serde(borrow)]
     pub depth: DepthSpec<'a>,
-    /// Instance ids (little-endian uint32, as base64 or `{"part": name}`; for the oracle
-    /// backends only).
+    /// Instance ids (row-major little-endian uint32, as base64 or `{"part": name}`; for the
+    /// oracle backends only, with all six views or none).
     #[serde(default, borrow)]
+    #[schema(value_type = Option<Payload>)]
     pub semantics: Option<Payload<'a>>,
 }
 
-/// `POST /v1/episodes/{id}/step`.
-#[derive(Debug, Deserialize)]
+/// `POST /v1/episodes/{id}/step`: one step's observation.
+#[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub(super) struct StepRequest<'a> {
     /// The step this request is for (0 first). Optional; when given, a repeat of the last step
@@ -426,9 +466,11 @@ pub(super) struct StepRequest<'a> {
     pub pose: PoseSpec,
     /// The six views, in any order.
     #[serde(borrow)]
+    #[schema(value_type = Vec<ViewSpec>, min_items = 6, max_items = 6)]
     pub views: BoundedVec<ViewSpec<'a>, 6>,
     /// Add the full step record (every query, candidate and fallback) to the answer.
     #[serde(default)]
+    #[schema(default = false)]
     pub include_record: bool,
 }
 
@@ -702,14 +744,15 @@ fn decode_view(
 }
 
 /// The action to execute.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
 #[serde(tag = "type", rename_all = "lowercase")]
+#[schema(as = Action)]
 pub(super) enum ActionOut {
     /// Turn by `theta_rad` (counter-clockwise, i.e. left, positive), then move `r_m` forward.
     Move {
-        /// Distance in metres.
+        /// Distance forward after the turn, metres.
         r_m: f64,
-        /// Turn in radians.
+        /// Turn in radians, counter-clockwise (left) positive; the same in Habitat's frame.
         theta_rad: f64,
     },
     /// End the episode: the agent believes it is at the target.
@@ -726,12 +769,13 @@ impl From<Action> for ActionOut {
 }
 
 /// What the step decided, in brief.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, ToSchema)]
 #[allow(clippy::struct_excessive_bools, reason = "the wire shape: one flag per decision")]
 pub(super) struct Decision {
     /// The goal buffer's mean was within the stop distance (Eq. 15): the step stopped there.
     pub stop_check: bool,
     /// The navigate query's direction (degrees), after fallbacks.
+    #[schema(value_type = Option<schema::ViewDegrees>)]
     pub initial_direction: Option<ViewLabel>,
     /// The navigate answer claimed the target visible.
     pub target_claimed: bool,
@@ -742,18 +786,23 @@ pub(super) struct Decision {
     /// Whether the correction query ran.
     pub corrected: bool,
     /// The direction whose view produced the move (degrees).
+    #[schema(value_type = Option<schema::ViewDegrees>)]
     pub final_direction: Option<ViewLabel>,
     /// `explore` or `approach`.
+    #[schema(value_type = Option<schema::ActionModeName>)]
     pub mode: Option<ActionMode>,
     /// Numbered candidates offered to the selection.
     pub candidates: usize,
-    /// Fallbacks applied.
+    /// Fallbacks applied, each an object whose `kind` says which (`unusable_answer`,
+    /// `no_candidate_in_view`, …).
+    #[schema(value_type = Vec<Object>)]
     pub fallbacks: Vec<Fallback>,
     /// Nodes in memory after the step.
     pub memory_len: usize,
     /// Goal estimates in the buffer after the step (world frame).
     pub goal_estimates: usize,
     /// The goal buffer's mean (world frame), when there is one.
+    #[schema(value_type = Option<schema::Point>)]
     pub goal_mean: Option<Point3>,
     /// Model-server requests the step made (VLM and tagging, retries included).
     pub model_requests: u64,
@@ -761,6 +810,7 @@ pub(super) struct Decision {
     /// decoding the request), `decision` (the agent's step, model time included), `service`
     /// (everything after `receive` until the answer is built: the service's own overhead plus
     /// model time), and the agent's modules.
+    #[schema(value_type = std::collections::BTreeMap<String, f64>)]
     pub timings_ms: serde_json::Map<String, Value>,
 }
 
@@ -812,7 +862,7 @@ impl Decision {
 }
 
 /// Why an episode is over.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub(super) enum End {
     /// The agent answered STOP.
@@ -821,8 +871,8 @@ pub(super) enum End {
     StepLimit,
 }
 
-/// `POST /v1/episodes/{id}/step` → 200.
-#[derive(Debug, Serialize)]
+/// `POST /v1/episodes/{id}/step` → 200: the action and the decision in brief.
+#[derive(Debug, Serialize, ToSchema)]
 pub(super) struct StepReply {
     /// The episode.
     pub episode_id: String,
@@ -830,16 +880,132 @@ pub(super) struct StepReply {
     pub step: u32,
     /// What to execute.
     pub action: ActionOut,
-    /// Whether the episode is over (no further step is accepted).
+    /// Whether the episode is over: no further step is accepted; execute this action and end
+    /// the episode.
     pub done: bool,
     /// Why, when it is over.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub end: Option<End>,
     /// The step in brief.
     pub decision: Decision,
-    /// The full step record, when asked for.
+    /// The full step record (`StepRecord`: queries, candidates, fallbacks), when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
     pub record: Option<Value>,
+}
+
+/// `GET /v1/episodes/{id}` → 200: the episode between steps, or busy with one.
+#[derive(Debug, Serialize, ToSchema)]
+#[serde(untagged)]
+pub(super) enum EpisodeState<'a> {
+    /// The episode between steps.
+    Idle(IdleEpisode<'a>),
+    /// A step is running: nothing else is read until it is answered.
+    Busy(BusyEpisode),
+}
+
+/// A step of the episode is running; the other fields are absent.
+#[derive(Debug, Serialize, ToSchema)]
+pub(super) struct BusyEpisode {
+    /// The episode.
+    pub episode_id: String,
+    /// Always `true`.
+    #[schema(schema_with = schema::always_true)]
+    pub busy: bool,
+}
+
+/// An episode between steps: its steps, memory nodes and goal buffer.
+#[derive(Debug, Serialize, ToSchema)]
+pub(super) struct IdleEpisode<'a> {
+    /// The episode.
+    pub episode_id: &'a str,
+    /// Always `false`.
+    #[schema(schema_with = schema::always_false)]
+    pub busy: bool,
+    /// The target.
+    pub target: &'a str,
+    /// Steps answered.
+    pub steps: u32,
+    /// Whether the episode is over.
+    pub done: bool,
+    /// Why it is over (`null` while it is not).
+    pub end: Option<End>,
+    /// The agent configuration in force (`AgentConfig`, every field).
+    #[schema(value_type = Object)]
+    pub config: &'a AgentConfig,
+    /// The camera in force.
+    pub camera: CameraOut,
+    /// The episodic memory (Eq. 3).
+    pub memory: MemoryOut<'a>,
+    /// The goal buffer (Eq. 14).
+    pub goal_buffer: GoalBufferOut,
+    /// The path of the episode's MCAP recording (`null` when it is not recorded).
+    pub recording: Option<String>,
+}
+
+/// The episodic memory: the last `capacity` visited nodes, oldest first.
+#[derive(Debug, Serialize, ToSchema)]
+#[schema(as = Memory)]
+pub(super) struct MemoryOut<'a> {
+    /// K, the most nodes it holds.
+    pub capacity: usize,
+    /// Nodes held.
+    pub len: usize,
+    /// The nodes, oldest first.
+    pub nodes: Vec<MemoryNodeOut<'a>>,
+}
+
+/// One visited node.
+#[derive(Debug, Serialize, ToSchema)]
+#[schema(as = MemoryNode)]
+pub(super) struct MemoryNodeOut<'a> {
+    /// The agent's floor position (world frame) when the node was stored.
+    #[schema(value_type = schema::Point)]
+    pub position: Point3,
+    /// The VLM's scene description at that step.
+    pub description: &'a str,
+    /// The step at which it was stored (0 first).
+    pub step: u32,
+}
+
+/// The goal buffer: the target position estimates and their mean.
+#[derive(Debug, Serialize, ToSchema)]
+#[schema(as = GoalBuffer)]
+pub(super) struct GoalBufferOut {
+    /// The estimates (world frame), oldest first.
+    #[schema(value_type = Vec<schema::Point>)]
+    pub estimates: Vec<Point3>,
+    /// Their mean (`null` when there is none).
+    #[schema(value_type = Option<schema::Point>)]
+    pub mean: Option<Point3>,
+}
+
+/// `DELETE /v1/episodes/{id}` → 200.
+#[derive(Debug, Serialize, ToSchema)]
+pub(super) struct Deleted {
+    /// The episode.
+    pub episode_id: String,
+    /// Always `true`.
+    #[schema(schema_with = schema::always_true)]
+    pub deleted: bool,
+    /// Steps it answered.
+    pub steps: u32,
+}
+
+/// `GET /healthz` → 200.
+#[derive(Debug, Serialize, ToSchema)]
+pub(super) struct Health<'a> {
+    /// Always `ok`.
+    #[schema(schema_with = schema::ok)]
+    pub status: &'static str,
+    /// The service's version.
+    pub version: &'static str,
+    /// Episodes alive.
+    pub episodes: usize,
+    /// The reasoner backend's kind (`oracle`, `openai`, …).
+    pub reasoner: &'a str,
+    /// The tagger backend's kind, when there is one.
+    pub tagger: Option<&'a str>,
 }
 
 #[cfg(test)]

@@ -175,8 +175,8 @@ impl Drop for FieldBytes<'_> {
     }
 }
 
-/// How colour is encoded.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+/// How colour is encoded (PNG or JPEG are guessed from the bytes when absent).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub(super) enum RgbFormat {
     /// PNG (8-bit RGB or RGBA; alpha is dropped).
@@ -188,7 +188,7 @@ pub(super) enum RgbFormat {
 }
 
 /// How depth is encoded.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub(super) enum DepthEncoding {
     /// Row-major little-endian float32, metres along the optical axis (0: no hit).

@@ -6,13 +6,20 @@ use axum::response::{IntoResponse, Response};
 use rememnav_agent::{AgentError, BackendError};
 use serde::Serialize;
 
-/// An error answer: `{"error": {"status", "code", "message", "field"?, "kind"?}}`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// An error answer: `{"error": {"code", "message", "field"?, "kind"?, "query"?}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[schema(as = ErrorDetail)]
 pub(super) struct ApiError {
     /// HTTP status.
     #[serde(skip)]
     pub status: StatusCode,
-    /// Stable machine-readable code (`invalid_json`, `invalid_field`, `unknown_episode`, …).
+    /// Stable machine-readable code: `invalid_json`, `invalid_field`, `invalid_multipart`,
+    /// `invalid_observation`, `unreadable_body`, `body_too_large`, `body_timeout`,
+    /// `image_too_large`, `step_too_large`, `unauthorized`,
+    /// `unknown_episode`, `no_route`, `method_not_allowed`, `step_in_progress`, `step_mismatch`,
+    /// `episode_over`, `too_many_episodes`, `decode_budget_exhausted`, `body_budget_exhausted`,
+    /// `backend_failed`, `agent_error`, `recording_failed`, `internal`; each response says which
+    /// it may carry.
     pub code: &'static str,
     /// What was wrong and what was expected, for a person.
     pub message: String,
@@ -22,6 +29,7 @@ pub(super) struct ApiError {
     /// For a backend failure: `backend_transient` or `backend` (as `rememnav eval`'s
     /// `error_kind`), and the query that failed.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(schema_with = super::openapi::error_kind)]
     pub kind: Option<&'static str>,
     /// The query that failed (`navigate`, `tag`, …), for a backend failure.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -111,9 +119,11 @@ impl ApiError {
     }
 }
 
-/// The wire shape.
-#[derive(Serialize)]
-struct Body<'a> {
+/// The wire shape of every error answer.
+#[derive(Serialize, utoipa::ToSchema)]
+#[schema(as = Error)]
+pub(super) struct Body<'a> {
+    /// What went wrong.
     error: &'a ApiError,
 }
 

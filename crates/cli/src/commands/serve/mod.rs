@@ -14,6 +14,7 @@ mod error;
 pub(crate) mod fuzzing;
 mod lift;
 mod metrics;
+mod openapi;
 mod pool;
 mod routes;
 mod state;
@@ -82,7 +83,7 @@ fn check_limits(args: &ServeArgs) -> anyhow::Result<()> {
 /// Runs the service until SIGTERM or Ctrl-C.
 pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
     if args.print_openapi {
-        return print_stdout(routes::OPENAPI);
+        return print_stdout(&openapi::DOCUMENT);
     }
     let file = match &args.config {
         Some(path) => load_backend_file(path)?,

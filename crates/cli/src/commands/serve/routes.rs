@@ -23,7 +23,8 @@ use serde_json::{Value, json};
 use subtle::ConstantTimeEq;
 
 use super::api::{
-    self, CameraOut, CreateEpisode, Created, Decision, End, Expect, StepReply, StepRequest,
+    self, BusyEpisode, CameraOut, CreateEpisode, Created, Decision, Deleted, End, EpisodeState,
+    Expect, GoalBufferOut, Health, IdleEpisode, MemoryNodeOut, MemoryOut, StepReply, StepRequest,
 };
 use super::body::{self, BodyLimits, Form, PooledBuffer};
 use super::budget::{BodyBudget, DecodeBudget};
@@ -34,9 +35,6 @@ use super::lift::{self, Lifted};
 use super::metrics::{Gauges, MethodLabel, Metrics, Route};
 use super::pool::Pools;
 use super::state::{Episode, Registry, StepsInFlight};
-
-/// The `OpenAPI` document (kept in the repository next to this crate's manifest).
-pub(super) const OPENAPI: &str = include_str!("../../../openapi.json");
 
 /// Everything the handlers share.
 pub(super) struct Service {
@@ -233,7 +231,28 @@ fn busy(id: &str) -> ApiError {
     )
 }
 
-async fn create(State(service): State<Arc<Service>>, request: Request) -> Response {
+/// Start an episode.
+#[utoipa::path(
+    post,
+    path = "/v1/episodes",
+    operation_id = "createEpisode",
+    request_body = CreateEpisode,
+    responses(
+        (status = 201, description = "The episode started", body = Created),
+        (status = 400, description = "Malformed JSON (invalid_json) or a bad field, named \
+            (invalid_field)", body = super::error::Body),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+        (status = 408, description = "The body did not arrive within --body-timeout-s \
+            (body_timeout; the connection is closed)", body = super::error::Body),
+        (status = 413, description = "Body beyond --max-body-mib (body_too_large), camera \
+            beyond --max-image-side (image_too_large) or its six decoded views beyond \
+            --max-step-decode-mib (step_too_large)", body = super::error::Body),
+        (status = 429, description = "--max-episodes episodes are alive (too_many_episodes), or \
+            the bodies in memory hold the service's --body-budget-mib (body_budget_exhausted)", body = super::error::Body),
+        (status = 500, description = "The recording could not be started (recording_failed)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn create(State(service): State<Arc<Service>>, request: Request) -> Response {
     let limits =
         BodyLimits { max_bytes: service.body.max_bytes.min(MAX_CREATE_BODY_BYTES), ..service.body };
     let body = match read_body(&service, request, limits).await {
@@ -426,7 +445,52 @@ async fn read_step_body(service: &Service, request: Request) -> Result<StepBody,
     Ok(StepBody { bytes, boundary, receive_s: began.elapsed().as_secs_f64() })
 }
 
-async fn step(
+/// One decision step: observation in, action out.
+#[utoipa::path(
+    post,
+    path = "/v1/episodes/{id}/step",
+    operation_id = "step",
+    params(("id" = String, Path, description = "The episode's id (from createEpisode)")),
+    request_body(
+        description = "The StepRequest as JSON, or as multipart/form-data: the JSON in the part \
+            named `request`, whose `data` fields name the other parts (`{\"part\": \
+            \"rgb_30\"}`), which hold raw bytes (no base64). The cheapest way to send numpy \
+            arrays: raw RGB8, float32 depth, uint32 ids.",
+        content(
+            (StepRequest = "application/json"),
+            (super::openapi::StepMultipart = "multipart/form-data",
+                encoding(("request" = (content_type = "application/json")))),
+        ),
+    ),
+    responses(
+        (status = 200, description = "The action and the decision in brief", body = StepReply),
+        (status = 400, description = "Malformed JSON or multipart (invalid_json, \
+            invalid_multipart), a bad field (invalid_field), or an observation that does not fit \
+            the episode (invalid_observation): missing views, wrong image sizes, non-finite \
+            numbers", body = super::error::Body),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+        (status = 404, description = "Unknown or expired episode (unknown_episode)", body = super::error::Body),
+        (status = 408, description = "The body did not arrive within --body-timeout-s \
+            (body_timeout; the connection is closed)", body = super::error::Body),
+        (status = 409, description = "A step of this episode is still running \
+            (step_in_progress), the step number does not match (step_mismatch), or the episode \
+            is over (episode_over)", body = super::error::Body),
+        (status = 413, description = "Body beyond --max-body-mib (body_too_large), an image \
+            whose header declares a side beyond --max-image-side (image_too_large, nothing \
+            decoded), or a step whose decoding would take more than --max-step-decode-mib \
+            (step_too_large)", body = super::error::Body),
+        (status = 429, description = "The steps in flight hold the service's \
+            --decode-budget-mib (decode_budget_exhausted), or the bodies in memory its \
+            --body-budget-mib (body_budget_exhausted); Retry-After says when to send the step \
+            again (it did not advance)", body = super::error::Body),
+        (status = 500, description = "The agent's own failure (agent_error, internal)", body = super::error::Body),
+        (status = 502, description = "The VLM or tagging server refused the request or broke \
+            its contract (backend_failed, kind backend)", body = super::error::Body),
+        (status = 504, description = "The VLM or tagging server timed out or kept failing \
+            after the retries (backend_failed, kind backend_transient)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn step(
     State(service): State<Arc<Service>>,
     Path(id): Path<String>,
     request: Request,
@@ -592,60 +656,111 @@ fn run_step(
     Ok(bytes)
 }
 
-async fn show(State(service): State<Arc<Service>>, Path(id): Path<String>) -> Response {
+/// An episode's state: steps, memory nodes, goal buffer.
+#[utoipa::path(
+    get,
+    path = "/v1/episodes/{id}",
+    operation_id = "getEpisode",
+    params(("id" = String, Path, description = "The episode's id")),
+    responses(
+        (status = 200, description = "The state (only the id while a step runs)", body = EpisodeState),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+        (status = 404, description = "Unknown or expired episode (unknown_episode)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn show(State(service): State<Arc<Service>>, Path(id): Path<String>) -> Response {
     let Some(slot) = service.registry.get(&id) else { return error_response(unknown(&id)) };
     let Ok(episode) = slot.episode.try_lock() else {
-        return json_value(StatusCode::OK, &json!({"episode_id": id, "busy": true}));
+        let busy = EpisodeState::Busy(BusyEpisode { episode_id: id, busy: true });
+        return json_value(StatusCode::OK, &busy);
     };
     let memory = episode.agent.memory();
     let goals = episode.agent.goal_buffer();
-    json_value(
-        StatusCode::OK,
-        &json!({
-            "episode_id": id,
-            "busy": false,
-            "target": episode.agent.target(),
-            "steps": episode.steps,
-            "done": episode.end.is_some(),
-            "end": episode.end,
-            "config": episode.agent.config(),
-            "camera": CameraOut::of(&episode.intrinsics, &episode.mount),
-            "memory": {
-                "capacity": memory.capacity(),
-                "len": memory.len(),
-                "nodes": memory.iter().collect::<Vec<_>>(),
-            },
-            "goal_buffer": {
-                "estimates": goals.estimates(),
-                "mean": goals.mean(),
-            },
-            "recording": episode.recording_path.as_ref().map(|p| p.display().to_string()),
-        }),
-    )
+    let state = EpisodeState::Idle(IdleEpisode {
+        episode_id: &id,
+        busy: false,
+        target: episode.agent.target(),
+        steps: episode.steps,
+        done: episode.end.is_some(),
+        end: episode.end,
+        config: episode.agent.config(),
+        camera: CameraOut::of(&episode.intrinsics, &episode.mount),
+        memory: MemoryOut {
+            capacity: memory.capacity(),
+            len: memory.len(),
+            nodes: memory
+                .iter()
+                .map(|node| MemoryNodeOut {
+                    position: node.position,
+                    description: &node.description,
+                    step: node.step,
+                })
+                .collect(),
+        },
+        goal_buffer: GoalBufferOut { estimates: goals.estimates().to_vec(), mean: goals.mean() },
+        recording: episode.recording_path.as_ref().map(|p| p.display().to_string()),
+    });
+    json_value(StatusCode::OK, &state)
 }
 
-async fn delete(State(service): State<Arc<Service>>, Path(id): Path<String>) -> Response {
+/// End an episode (its recording is finished).
+#[utoipa::path(
+    delete,
+    path = "/v1/episodes/{id}",
+    operation_id = "deleteEpisode",
+    params(("id" = String, Path, description = "The episode's id")),
+    responses(
+        (status = 200, description = "Deleted", body = Deleted),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+        (status = 404, description = "Unknown or expired episode (unknown_episode)", body = super::error::Body),
+        (status = 409, description = "A step is running (step_in_progress)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn delete(
+    State(service): State<Arc<Service>>,
+    Path(id): Path<String>,
+) -> Response {
     let Some(slot) = service.registry.get(&id) else { return error_response(unknown(&id)) };
     let Ok(mut episode) = slot.episode.try_lock() else { return error_response(busy(&id)) };
     service.registry.remove(&id);
     episode.finish_recording(&id, "deleted");
-    json_value(StatusCode::OK, &json!({"episode_id": id, "deleted": true, "steps": episode.steps}))
+    json_value(StatusCode::OK, &Deleted { episode_id: id, deleted: true, steps: episode.steps })
 }
 
-async fn healthz(State(service): State<Arc<Service>>) -> Response {
-    json_value(
-        StatusCode::OK,
-        &json!({
-            "status": "ok",
-            "version": env!("CARGO_PKG_VERSION"),
-            "episodes": service.registry.len(),
-            "reasoner": service.reasoner.info().kind,
-            "tagger": service.tagger.as_ref().map(|t| t.info().kind),
-        }),
-    )
+/// Liveness.
+#[utoipa::path(
+    get,
+    path = "/healthz",
+    operation_id = "healthz",
+    responses(
+        (status = 200, description = "The service runs", body = Health),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn healthz(State(service): State<Arc<Service>>) -> Response {
+    let reasoner = service.reasoner.info();
+    let tagger = service.tagger.as_ref().map(|t| t.info());
+    let health = Health {
+        status: "ok",
+        version: env!("CARGO_PKG_VERSION"),
+        episodes: service.registry.len(),
+        reasoner: &reasoner.kind,
+        tagger: tagger.as_ref().map(|t| t.kind.as_str()),
+    };
+    json_value(StatusCode::OK, &health)
 }
 
-async fn metrics(State(service): State<Arc<Service>>) -> Response {
+/// Prometheus metrics.
+#[utoipa::path(
+    get,
+    path = "/metrics",
+    operation_id = "metrics",
+    responses(
+        (status = 200, description = "The Prometheus text exposition format", body = String, content_type = "text/plain"),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn metrics(State(service): State<Arc<Service>>) -> Response {
     let mut response = service
         .metrics
         .render(Gauges {
@@ -662,8 +777,18 @@ async fn metrics(State(service): State<Arc<Service>>) -> Response {
     response
 }
 
-async fn openapi() -> Response {
-    json_bytes(StatusCode::OK, OPENAPI.as_bytes().to_vec())
+/// This document.
+#[utoipa::path(
+    get,
+    path = "/openapi.json",
+    operation_id = "openapi",
+    responses(
+        (status = 200, description = "OpenAPI 3.1", body = Object),
+        (status = 401, description = "Missing or wrong bearer token (unauthorized)", body = super::error::Body),
+    ),
+)]
+pub(super) async fn openapi() -> Response {
+    json_bytes(StatusCode::OK, super::openapi::DOCUMENT.as_bytes().to_vec())
 }
 
 #[cfg(test)]
@@ -697,7 +822,7 @@ mod tests {
 
     #[test]
     fn the_openapi_document_is_json_and_names_every_route() {
-        let doc: Value = serde_json::from_str(OPENAPI).unwrap();
+        let doc: Value = serde_json::from_str(&super::super::openapi::DOCUMENT).unwrap();
         assert_eq!(doc["openapi"].as_str().map(|v| &v[..2]), Some("3."));
         for (path, method) in [
             ("/v1/episodes", "post"),
