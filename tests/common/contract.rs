@@ -2,7 +2,7 @@
 //! which a unit test keeps equal to the one generated from the code): every answer the serve
 //! suite's client gets is matched to its route and status, its content type must be one the
 //! document names, and a JSON body must validate against the documented schema (JSON Schema
-//! 2020-12, the dialect of OpenAPI 3.1). An undocumented status of a documented route fails the
+//! 2020-12, the dialect of `OpenAPI` 3.1). An undocumented status of a documented route fails the
 //! test that got it.
 //!
 //! Declared by the serve suite alone (`#[path]`), which installs [`check`] as the client's

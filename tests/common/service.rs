@@ -15,7 +15,10 @@ use serde_json::{Value, json};
 
 /// What checks every answer the client gets (`method`, `path`, status, content type, body): the
 /// serve suite installs its `OpenAPI` check (`contract.rs`); unset elsewhere.
-pub(crate) static ANSWER_CHECK: OnceLock<fn(&str, &str, u16, &str, &[u8])> = OnceLock::new();
+pub(crate) static ANSWER_CHECK: OnceLock<AnswerCheck> = OnceLock::new();
+
+/// A check of one answer: `method`, `path`, status, content type, body.
+pub(crate) type AnswerCheck = fn(&str, &str, u16, &str, &[u8]);
 
 /// A running `rememnav serve`; killed when dropped.
 pub(crate) struct Server {

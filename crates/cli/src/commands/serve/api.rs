@@ -117,14 +117,14 @@ pub(super) struct CameraSpec {
     /// Image height in pixels, at most the service's `--max-image-side`.
     #[schema(minimum = 1)]
     pub height_px: Option<u32>,
-    /// Horizontal field of view in radians.
-    #[schema(exclusive_minimum = 0, exclusive_maximum = 3.141592653589793)]
+    /// Horizontal field of view in radians, in (0, π).
+    #[schema(schema_with = schema::hfov_rad)]
     pub hfov_rad: Option<f64>,
     /// Optical centre above the floor in metres.
     #[schema(exclusive_minimum = 0, maximum = 100)]
     pub height_m: Option<f64>,
-    /// Pitch of the optical axis in radians (negative looks down).
-    #[schema(exclusive_minimum = -1.5707963267948966, exclusive_maximum = 1.5707963267948966)]
+    /// Pitch of the optical axis in radians (negative looks down), in (−π/2, π/2).
+    #[schema(schema_with = schema::tilt_rad)]
     pub tilt_rad: Option<f64>,
 }
 
@@ -982,6 +982,7 @@ pub(super) struct GoalBufferOut {
 
 /// `DELETE /v1/episodes/{id}` → 200.
 #[derive(Debug, Serialize, ToSchema)]
+#[allow(clippy::struct_field_names, reason = "the wire shape")]
 pub(super) struct Deleted {
     /// The episode.
     pub episode_id: String,

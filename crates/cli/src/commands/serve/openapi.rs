@@ -13,7 +13,7 @@ use rememnav_agent::ActionMode;
 use rememnav_geometry::ViewLabel;
 use utoipa::openapi::RefOr;
 use utoipa::openapi::schema::{
-    AdditionalProperties, ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema, Type,
+    AdditionalProperties, ArrayBuilder, ObjectBuilder, OneOfBuilder, Schema, SchemaType, Type,
 };
 use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa::{Modify, OpenApi, PartialSchema, ToSchema};
@@ -189,6 +189,27 @@ impl PartialSchema for Point {
 
 impl ToSchema for Point {}
 
+/// The camera's horizontal field of view (`schema_with` has no doc comment to read: the
+/// description is here).
+pub(super) fn hfov_rad() -> ObjectBuilder {
+    ObjectBuilder::new()
+        .schema_type(SchemaType::from_iter([Type::Number, Type::Null]))
+        .exclusive_minimum(Some(0.0))
+        .exclusive_maximum(Some(std::f64::consts::PI))
+        .description(Some("Horizontal field of view in radians, in (0, π)."))
+}
+
+/// The camera's pitch.
+pub(super) fn tilt_rad() -> ObjectBuilder {
+    ObjectBuilder::new()
+        .schema_type(SchemaType::from_iter([Type::Number, Type::Null]))
+        .exclusive_minimum(Some(-std::f64::consts::FRAC_PI_2))
+        .exclusive_maximum(Some(std::f64::consts::FRAC_PI_2))
+        .description(Some(
+            "Pitch of the optical axis in radians (negative looks down), in (−π/2, π/2).",
+        ))
+}
+
 /// The constant `true` (the field's description).
 pub(super) fn always_true() -> ObjectBuilder {
     ObjectBuilder::new()
@@ -243,7 +264,7 @@ mod tests {
                 .lines()
                 .zip(DOCUMENT.lines())
                 .position(|(a, b)| a != b)
-                .map_or_else(|| checked_in.lines().count().min(DOCUMENT.lines().count()), |i| i);
+                .unwrap_or_else(|| checked_in.lines().count().min(DOCUMENT.lines().count()));
             panic!(
                 "crates/cli/openapi.json differs from the document the code generates (first at \
                  line {}: {:?} there, {:?} generated); refresh it with `cargo run -p rememnav -- \
