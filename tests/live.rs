@@ -123,8 +123,9 @@ fn a_foxglove_client_receives_advertisements_images_and_transforms_of_a_running_
 }
 
 /// Wall time of 100 built-in episodes at 640×480 with the live view and a client subscribed to
-/// every channel, against the same run without it (run with `--ignored --nocapture`, on a
-/// release build: `REMEMNAV_LIVE_BENCH_BIN=target/release/rememnav`).
+/// every channel, at image rates of 2 and 10 steps a second and at every step's images,
+/// against the same run without it; twice, interleaved (run with `--ignored --nocapture`, on a release build:
+/// `REMEMNAV_LIVE_BENCH_BIN=target/release/rememnav`).
 #[test]
 #[ignore = "a measurement, not a check: two 100-episode runs"]
 fn live_view_cost_with_a_client_subscribed_to_everything() {
@@ -134,21 +135,36 @@ fn live_view_cost_with_a_client_subscribed_to_everything() {
         None => common::rememnav(),
     };
     let dir = tempfile::tempdir().unwrap();
-    let run = |live: bool| {
-        let out = dir.path().join(if live { "live" } else { "plain" });
+    let run = |live: Option<&str>| {
+        let out =
+            dir.path().join(live.map_or_else(|| "plain".to_owned(), |hz| format!("live-{hz}")));
+        let _ = std::fs::remove_dir_all(&out);
         let mut cmd = command();
         cmd.args(["eval", "--limit", "100", "--no-record", "--no-maps", "-q", "--json"])
             .args(["--out", out.to_str().unwrap()])
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
-        if live {
-            cmd.args(["--live", "127.0.0.1:0"]);
+        if let Some(hz) = live {
+            cmd.args(["--live", "127.0.0.1:0", "--live-image-rate", hz]);
         }
         let began = Instant::now();
         let mut child = cmd.spawn().unwrap();
+        // The run's CPU time: its /proc ticks, polled until it exits (the last reading is at
+        // most one poll before the end).
+        let pid = child.id();
+        let ticks = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let poller = {
+            let ticks = std::sync::Arc::clone(&ticks);
+            std::thread::spawn(move || {
+                while let Some(t) = cpu_ticks(pid) {
+                    ticks.store(t, std::sync::atomic::Ordering::Relaxed);
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+            })
+        };
         let mut stderr = BufReader::new(child.stderr.take().unwrap());
         let mut received = 0u64;
-        if live {
+        if live.is_some() {
             let mut line = String::new();
             let addr = loop {
                 line.clear();
@@ -188,15 +204,24 @@ fn live_view_cost_with_a_client_subscribed_to_everything() {
             }
         }
         let status = child.wait().unwrap();
+        let wall = began.elapsed().as_secs_f64();
+        poller.join().unwrap();
         assert!(status.success());
-        (began.elapsed().as_secs_f64(), received)
+        // Clock ticks are 1/100 s on Linux.
+        let cpu = ticks.load(std::sync::atomic::Ordering::Relaxed) as f64 / 100.0;
+        (format!("{wall:.1} s ({cpu:.1} s CPU)"), received)
     };
-    let (plain, _) = run(false);
-    let (live, received) = run(true);
-    println!(
-        "100 episodes, 640x480: {plain:.1} s without --live, {live:.1} s with a client \
-         subscribed to every channel ({received} messages received)"
-    );
+    for round in 1..=2 {
+        let (plain, _) = run(None);
+        println!("round {round}, 100 episodes, 640x480: {plain} without --live");
+        for hz in ["2", "10", "0"] {
+            let (time, received) = run(Some(hz));
+            println!(
+                "round {round}: {time} with a client subscribed to every channel, \
+                 --live-image-rate {hz} ({received} messages received)"
+            );
+        }
+    }
 }
 
 /// The panel ids at the leaves of a layout tree.
@@ -258,4 +283,17 @@ fn the_foxglove_layout_names_only_published_topics_and_places_every_panel() {
     for panel in ["3D!scene", "RawMessages!decision", "RosOut!log"] {
         assert!(configured.iter().any(|c| c == panel), "{panel}");
     }
+}
+
+/// utime + stime of process `pid`, in clock ticks; `None` once it is gone (or a zombie).
+fn cpu_ticks(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the parenthesised command name: the state is the 3rd, utime and stime the
+    // 14th and 15th.
+    let after = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    if fields.first() == Some(&"Z") {
+        return None;
+    }
+    Some(fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?)
 }

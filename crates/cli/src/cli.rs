@@ -162,6 +162,15 @@ pub(crate) struct ServeArgs {
     /// defaults to 127.0.0.1:8766; anything but loopback exposes the episodes to the network.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8766")]
     pub live: Option<std::net::SocketAddr>,
+    /// With `--live`: the most steps a second whose images (views, depth, panorama, arrows) are
+    /// streamed; transforms, the 3D scene, the decision and the log go out every step. 0 streams
+    /// every step's images.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = rememnav_agent::recording::LiveOptions::DEFAULT_IMAGE_RATE_HZ
+    )]
+    pub live_image_rate: f64,
     /// Print the OpenAPI document of the service on stdout and exit.
     #[arg(long)]
     pub print_openapi: bool,
@@ -348,6 +357,15 @@ pub(crate) struct EvalRunArgs {
     /// anything but loopback exposes the run to the network.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8766")]
     pub live: Option<std::net::SocketAddr>,
+    /// With `--live`: the most steps a second whose images (views, depth, panorama, arrows) are
+    /// streamed; transforms, the 3D scene, the decision and the log go out every step. 0 streams
+    /// every step's images.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = rememnav_agent::recording::LiveOptions::DEFAULT_IMAGE_RATE_HZ
+    )]
+    pub live_image_rate: f64,
 }
 
 /// `rememnav eval …` subcommands.
@@ -694,6 +712,7 @@ mod tests {
                     "shard_count",
                     "params",
                     "live",
+                    "live_image_rate",
                 ];
                 if command.get_name() != "serve" && !own.contains(&id) {
                     assert!(spec.is_some(), "--{id} is not in eval::OPTIONS");

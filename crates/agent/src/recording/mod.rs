@@ -34,7 +34,7 @@ mod schemas;
 
 pub use error::RecordingError;
 #[cfg(feature = "live")]
-pub use live::{LiveEpisode, LiveView};
+pub use live::{LiveEpisode, LiveOptions, LiveView};
 pub use recorder::{EpisodeRecorder, RecordingMeta, RecordingOptions, RecordingStats};
 pub use schemas::{DECISION_SCHEMA, DECISION_SCHEMA_NAME};
 

@@ -321,6 +321,17 @@ impl Publisher {
         observation: &Observation,
         record: &StepRecord,
     ) -> Result<(), RecordingError> {
+        self.publish_step(observation, record, true)
+    }
+
+    /// [`Publisher::publish`], with the step's images (views, depth, panorama, action images)
+    /// only when `images`; transforms, scene, decision and log always.
+    pub(crate) fn publish_step(
+        &mut self,
+        observation: &Observation,
+        record: &StepRecord,
+        images: bool,
+    ) -> Result<(), RecordingError> {
         if let Some(previous) = self.last_step
             && record.step < previous
         {
@@ -331,6 +342,9 @@ impl Publisher {
             });
         }
         self.last_step = Some(record.step);
+        if !images {
+            return self.record_state(observation, record);
+        }
         let sec = u64::from(record.step);
         let pose = &record.pose;
 
