@@ -157,20 +157,8 @@ pub(crate) struct ServeArgs {
     /// (`<episode_id>.mcap`); without it such a create is refused.
     #[arg(long, value_name = "DIR")]
     pub record_dir: Option<PathBuf>,
-    /// Stream the episodes to Foxglove as their steps are answered (Open connection →
-    /// ws://ADDR), one episode at a time: the first created while none is streamed. ADDR
-    /// defaults to 127.0.0.1:8766; anything but loopback exposes the episodes to the network.
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8766")]
-    pub live: Option<std::net::SocketAddr>,
-    /// With `--live`: the most steps a second whose images (views, depth, panorama, arrows) are
-    /// streamed; transforms, the 3D scene, the decision and the log go out every step. 0 streams
-    /// every step's images.
-    #[arg(
-        long,
-        value_name = "HZ",
-        default_value_t = rememnav_agent::recording::LiveOptions::DEFAULT_IMAGE_RATE_HZ
-    )]
-    pub live_image_rate: f64,
+    #[command(flatten)]
+    pub live: LiveArgs,
     /// Print the OpenAPI document of the service on stdout and exit.
     #[arg(long)]
     pub print_openapi: bool,
@@ -352,9 +340,16 @@ pub(crate) struct EvalRunArgs {
     /// Print only the summary JSON on stdout (no table).
     #[arg(long)]
     pub json: bool,
-    /// Stream the episodes as they run to Foxglove (Open connection → ws://ADDR), one episode at
+    #[command(flatten)]
+    pub live: LiveArgs,
+}
+
+/// The live view's flags (`rememnav eval`, its `sweep` and `ablations`, and `rememnav serve`).
+#[derive(Debug, Clone, Args)]
+pub(crate) struct LiveArgs {
+    /// Stream the episodes to Foxglove as they run (Open connection → `ws://ADDR`), one episode at
     /// a time: the first to start while none is streamed. ADDR defaults to 127.0.0.1:8766;
-    /// anything but loopback exposes the run to the network.
+    /// anything but loopback exposes the episodes to the network.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8766")]
     pub live: Option<std::net::SocketAddr>,
     /// With `--live`: the most steps a second whose images (views, depth, panorama, arrows) are

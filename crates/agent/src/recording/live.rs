@@ -223,7 +223,7 @@ mod tests {
         assert_eq!(interval(0.5).image_interval(), Ok(Some(Duration::from_secs(2))));
         assert_eq!(interval(0.0).image_interval(), Ok(None));
         // Tiny rates stop at an hour; negative and non-finite ones are refused.
-        assert_eq!(interval(1e-9).image_interval(), Ok(Some(Duration::from_secs(3600))));
+        assert_eq!(interval(1e-9).image_interval(), Ok(Some(Duration::from_hours(1))));
         for hz in [-1.0, f64::NAN, f64::INFINITY] {
             let err = interval(hz).image_interval().unwrap_err();
             assert!(err.contains("max_image_rate_hz"), "{err}");

@@ -342,9 +342,18 @@ impl Publisher {
             });
         }
         self.last_step = Some(record.step);
-        if !images {
-            return self.record_state(observation, record);
+        if images {
+            self.record_images(observation, record)?;
         }
+        self.record_state(observation, record)
+    }
+
+    /// The views, depth, panorama and action images of a step.
+    fn record_images(
+        &mut self,
+        observation: &Observation,
+        record: &StepRecord,
+    ) -> Result<(), RecordingError> {
         let sec = u64::from(record.step);
         let pose = &record.pose;
 
@@ -440,8 +449,7 @@ impl Publisher {
             let msg = messages::compressed_image(sec, &view_frame(approach.view), "jpeg", jpeg);
             log(&mut self.counts, &self.channels.approach, sec, &msg);
         }
-
-        self.record_state(observation, record)
+        Ok(())
     }
 
     /// `/tf`, `/scene`, `/decision` and `/log` of a step.

@@ -231,7 +231,7 @@ pub(super) fn run(args: &EvalAblationsArgs, quiet: bool) -> anyhow::Result<()> {
         bail!("eval ablations needs --out DIR, the directory of the variants' run directories");
     };
     check_options(base)?;
-    let live = super::start_live(base.live, base.live_image_rate)?;
+    let live = super::start_live(&base.live)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for (i, v) in VARIANTS.iter().enumerate() {
         let variant = variant_args(base, &dir, v);

@@ -41,7 +41,7 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
     if let Some(from) = &args.estimate_from {
         return print_stdout(&crate::eval::estimate(&options, from)?);
     }
-    let live = start_live(args.live, args.live_image_rate)?;
+    let live = start_live(&args.live)?;
     let report = evaluate(&options, quiet, live.as_ref())?;
     if args.json {
         print_stdout(&format!("{}\n", serde_json::to_string_pretty(&report.summary)?))?;
@@ -53,12 +53,13 @@ pub(crate) fn run(args: &EvalArgs, quiet: bool) -> anyhow::Result<()> {
 
 /// The live view `--live ADDR` asks for, started (its address printed on stderr).
 pub(crate) fn start_live(
-    addr: Option<std::net::SocketAddr>,
-    max_image_rate_hz: f64,
+    args: &crate::cli::LiveArgs,
 ) -> anyhow::Result<Option<crate::eval::hook::LiveView>> {
-    let Some(addr) = addr else { return Ok(None) };
-    let options =
-        rememnav_agent::recording::LiveOptions { max_image_rate_hz, ..Default::default() };
+    let Some(addr) = args.live else { return Ok(None) };
+    let options = rememnav_agent::recording::LiveOptions {
+        max_image_rate_hz: args.live_image_rate,
+        ..Default::default()
+    };
     if let Err(message) = options.image_interval() {
         anyhow::bail!("--live-image-rate: {message}");
     }

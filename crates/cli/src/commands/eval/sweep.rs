@@ -65,7 +65,7 @@ pub(super) fn run(args: &EvalSweepArgs, quiet: bool) -> anyhow::Result<()> {
     let params: Vec<SweepParam> =
         args.params.iter().map(|p| SweepParam::parse(p)).collect::<anyhow::Result<_>>()?;
     let sweep = Sweep::plan(&options, &params, &dir)?;
-    let live = super::start_live(base.live, base.live_image_rate)?;
+    let live = super::start_live(&base.live)?;
     let total = sweep.cells.iter().filter(|c| c.same_as.is_none()).count();
     let mut done = 0;
     let report = sweep.run(|_, cell| {

@@ -128,7 +128,7 @@ pub(crate) fn run(args: &ServeArgs, quiet: bool) -> anyhow::Result<()> {
         "decode_budget_mib": args.decode_budget_mib,
     });
     // Before the service's runtime: the SDK's server starts its own.
-    let live = crate::commands::eval::start_live(args.live, args.live_image_rate)?;
+    let live = crate::commands::eval::start_live(&args.live)?;
     let max_body = args.max_body_mib << 20;
     let body_timeout = Duration::from_secs(args.body_timeout_s);
     let open = Arc::new(conn::OpenConnections::default());
