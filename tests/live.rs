@@ -156,7 +156,7 @@ fn live_view_cost_with_a_client_subscribed_to_everything() {
         let poller = {
             let ticks = std::sync::Arc::clone(&ticks);
             std::thread::spawn(move || {
-                while let Some(t) = cpu_ticks(pid) {
+                while let Some(t) = common::cpu_ticks(pid) {
                     ticks.store(t, std::sync::atomic::Ordering::Relaxed);
                     std::thread::sleep(Duration::from_millis(20));
                 }
@@ -283,17 +283,4 @@ fn the_foxglove_layout_names_only_published_topics_and_places_every_panel() {
     for panel in ["3D!scene", "RawMessages!decision", "RosOut!log"] {
         assert!(configured.iter().any(|c| c == panel), "{panel}");
     }
-}
-
-/// utime + stime of process `pid`, in clock ticks; `None` once it is gone (or a zombie).
-fn cpu_ticks(pid: u32) -> Option<u64> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // Fields after the parenthesised command name: the state is the 3rd, utime and stime the
-    // 14th and 15th.
-    let after = &stat[stat.rfind(')')? + 2..];
-    let fields: Vec<&str> = after.split_whitespace().collect();
-    if fields.first() == Some(&"Z") {
-        return None;
-    }
-    Some(fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?)
 }

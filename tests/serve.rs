@@ -933,13 +933,6 @@ fn past_the_connection_cap_a_client_gets_503_and_a_freed_slot_is_reused() {
 }
 
 /// User and system CPU time of process `pid` so far, in clock ticks.
-fn cpu_ticks(pid: u32) -> u64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
-    // Fields after the parenthesised command name; utime and stime are the 14th and 15th.
-    let after = &stat[stat.rfind(')').unwrap() + 2..];
-    let fields: Vec<&str> = after.split_whitespace().collect();
-    fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap()
-}
 
 #[test]
 fn with_file_descriptors_exhausted_the_service_backs_off_and_stays_reachable() {
@@ -956,9 +949,9 @@ fn with_file_descriptors_exhausted_the_service_backs_off_and_stays_reachable() {
         .collect();
     std::thread::sleep(Duration::from_millis(300));
     // Out of descriptors, the accept loop waits instead of spinning on the failing accept.
-    let before = cpu_ticks(pid);
+    let before = common::cpu_ticks(pid).unwrap();
     std::thread::sleep(Duration::from_millis(700));
-    let spent = cpu_ticks(pid) - before;
+    let spent = common::cpu_ticks(pid).unwrap() - before;
     assert!(spent < 35, "{spent} ticks of CPU in 0.7 s with descriptors exhausted");
     // The stalled ones are dropped by the header timeout, and a real client gets through.
     let began = Instant::now();

@@ -63,3 +63,16 @@ pub(crate) fn comparable(mut lines: Vec<Value>) -> Vec<Value> {
     lines.sort_by_key(|l| l["index"].as_u64().unwrap());
     lines
 }
+
+/// utime + stime of process `pid`, in clock ticks; `None` once it is gone (or a zombie).
+pub(crate) fn cpu_ticks(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the parenthesised command name: the state is the 3rd, utime and stime the
+    // 14th and 15th.
+    let after = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    if fields.first() == Some(&"Z") {
+        return None;
+    }
+    Some(fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?)
+}
